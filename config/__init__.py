@@ -1,0 +1,1 @@
+"""Shipped configuration files (rig.toml, body.toml); installed as the package `armik_config`."""
