@@ -1,0 +1,163 @@
+"""Rotation and frame helpers shared by the arm model, the limits and the solver.
+
+Naming rule (stated once, here): ``R_<to>_<from>`` is a 3×3 rotation matrix whose columns are the
+axes of frame ``<from>`` expressed in frame ``<to>``, and ``T_<to>_<from>`` the 4×4 homogeneous
+equivalent, so compositions cancel the inner index: ``R_shoulder_hand = R_shoulder_humerus @
+R_humerus_hand``. The frame ``"shoulder"`` is the body frame of DESIGN.md: origin at the shoulder
+centre S, X lateral, Y anterior, Z superior (the frame of Wang 1999, Fig. 2).
+
+All angles are radians; all lengths metres.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from armik.errors import InputError
+
+FloatArray = NDArray[np.float64]
+
+#: Tolerance on ``R.T @ R - I`` and ``det(R) - 1`` for accepting a user-supplied rotation matrix.
+ORTHONORMAL_TOLERANCE = 1e-6
+
+#: The mirror that turns a left arm into a right arm: X (lateral) negated.
+MIRROR_X: FloatArray = np.diag([-1.0, 1.0, 1.0])
+
+#: Right-multiplied after MIRROR_X on a hand frame, so the mirrored frame stays right-handed with
+#: ``w = u × v`` (a mirrored ``w`` would otherwise point the wrong way).
+_FLIP_W: FloatArray = np.diag([1.0, 1.0, -1.0])
+
+
+def rot_x(angle: float) -> FloatArray:
+    """Rotation by ``angle`` (rad) about the X axis, shape (3, 3)."""
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def rot_y(angle: float) -> FloatArray:
+    """Rotation by ``angle`` (rad) about the Y axis, shape (3, 3)."""
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def rot_z(angle: float) -> FloatArray:
+    """Rotation by ``angle`` (rad) about the Z axis, shape (3, 3)."""
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def rotation_about(axis: FloatArray, angle: float) -> FloatArray:
+    """Rotation by ``angle`` (rad) about the unit vector ``axis`` (Rodrigues), shape (3, 3)."""
+    x, y, z = float(axis[0]), float(axis[1]), float(axis[2])
+    c, s = math.cos(angle), math.sin(angle)
+    k = 1.0 - c
+    return np.array(
+        [
+            [c + x * x * k, x * y * k - z * s, x * z * k + y * s],
+            [y * x * k + z * s, c + y * y * k, y * z * k - x * s],
+            [z * x * k - y * s, z * y * k + x * s, c + z * z * k],
+        ]
+    )
+
+
+def unit(vector: FloatArray) -> FloatArray:
+    """``vector`` scaled to length 1; the zero vector stays zero (callers guard degeneracy)."""
+    norm = math.sqrt(float(vector @ vector))
+    return vector / norm if norm > 0.0 else vector * 0.0
+
+
+def minimal_rotation(source: FloatArray, target: FloatArray) -> FloatArray:
+    """The smallest rotation taking direction ``source`` onto direction ``target``, shape (3, 3).
+
+    For opposite directions the axis is any perpendicular of ``source`` (chosen deterministically).
+    """
+    a, b = unit(source), unit(target)
+    axis = np.cross(a, b)
+    sin_angle = math.sqrt(float(axis @ axis))
+    cos_angle = float(a @ b)
+    if sin_angle < 1e-12:
+        if cos_angle > 0.0:
+            return np.eye(3)
+        helper = np.array([1.0, 0.0, 0.0]) if abs(a[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+        return rotation_about(unit(np.cross(a, helper)), math.pi)
+    return rotation_about(axis / sin_angle, math.atan2(sin_angle, cos_angle))
+
+
+def rotvec_from_matrix(R: FloatArray) -> FloatArray:
+    """Axis × angle of a rotation matrix (the log map), shape (3,), robust up to 180°."""
+    cos_angle = max(-1.0, min(1.0, (float(np.trace(R)) - 1.0) / 2.0))
+    angle = math.acos(cos_angle)
+    axis_sin = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]) / 2.0
+    if angle < 1e-6:
+        return axis_sin  # sin(angle) ≈ angle
+    if angle < math.pi - 1e-4:
+        return axis_sin * (angle / math.sin(angle))
+    # Near 180° the antisymmetric part vanishes: take the axis from the symmetric part.
+    B = (R + np.eye(3)) / 2.0
+    column = int(np.argmax(np.diag(B)))
+    axis = unit(B[:, column])
+    # Fix the sign with the (small) antisymmetric part where it is still informative.
+    if float(axis @ axis_sin) < 0.0:
+        axis = -axis
+    return axis * angle
+
+
+def rotation_angle(R: FloatArray) -> float:
+    """The angle (rad, in [0, π]) of a rotation matrix."""
+    return math.acos(max(-1.0, min(1.0, (float(np.trace(R)) - 1.0) / 2.0)))
+
+
+def angle_between_rotations(R_a: FloatArray, R_b: FloatArray) -> float:
+    """Geodesic distance (rad) between two rotation matrices."""
+    return rotation_angle(R_a.T @ R_b)
+
+
+def orthonormality_error(R: FloatArray) -> float:
+    """Largest deviation of ``R`` from a proper rotation: ``max(|RᵀR − I|, |det R − 1|)``."""
+    gram = np.abs(R.T @ R - np.eye(3)).max()
+    return float(max(gram, abs(np.linalg.det(R) - 1.0)))
+
+
+def check_rotation_matrix(R: object, what: str = "rotation matrix") -> FloatArray:
+    """Return ``R`` as a float (3, 3) array if it is a proper rotation, else raise.
+
+    Raises:
+        InputError: ``R`` is not 3×3, not finite, or not orthonormal with determinant +1
+            within ``ORTHONORMAL_TOLERANCE``. A bad matrix is never silently "fixed".
+    """
+    try:
+        array = np.asarray(R, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise InputError(f"{what} must be a 3×3 array of numbers") from err
+    if array.shape != (3, 3):
+        raise InputError(f"{what} must be 3×3, got shape {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise InputError(f"{what} contains NaN or infinity")
+    error = orthonormality_error(array)
+    if error > ORTHONORMAL_TOLERANCE:
+        raise InputError(
+            f"{what} is not a rotation (orthonormality/determinant error {error:.2g} > "
+            f"{ORTHONORMAL_TOLERANCE:g}); give orthonormal columns u, v, w = u × v"
+        )
+    return array
+
+
+def mirror_point(point: FloatArray) -> FloatArray:
+    """Mirror a point or direction across the sagittal plane (X negated); an involution."""
+    return MIRROR_X @ point
+
+
+def mirror_hand_frame(R: FloatArray) -> FloatArray:
+    """Mirror a hand frame ``[u, v, w]`` across the sagittal plane, keeping ``w = u × v``.
+
+    ``u`` and ``v`` are mirrored as directions; ``w`` follows from them. An involution.
+    """
+    return MIRROR_X @ R @ _FLIP_W
+
+
+def wrap_angle(angle: float) -> float:
+    """``angle`` wrapped to [−π, π)."""
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi

@@ -1,0 +1,311 @@
+"""Joint limits of the human arm (Wang 1999, Appendix A; gaps.md §2–3), radians.
+
+Each limit answers "inside?" and gives a signed violation (negative inside, positive outside,
+radians), so step 5 of the solver can compare postures and reports can say "by how much":
+
+* shoulder excursion cone: elevation θ ≤ θ_max(φ), θ_max periodic piecewise linear in the plane of
+  elevation φ (approximate tables, gaps.md §2.2 — replace the data in ``config/body.toml``);
+* humeral axial rotation: −ER(θ) ≤ τ ≤ IR(θ), piecewise linear in elevation;
+* elbow flexion 0…142°, forearm pronation −90° (supination) … +80°;
+* the wrist ellipse of Wang (1998) with the corrected variable assignment of gaps.md §3.1: first
+  coordinate t_a (adduction, > 0 ulnar), second t_f (extension); its violation is the signed
+  distance to the boundary along the ray from the ellipse centre.
+
+The tables are plain data classes built from config (``armik.config``); any object with the same
+methods can replace them (``ConeLimit``/``AxialLimit`` protocols).
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from dataclasses import dataclass
+from typing import Protocol
+
+from armik.errors import ConfigError
+from armik.kinematics.posture import AnatomicalAngles, ArmPosture, anatomical_from_posture
+
+LIMIT_NAMES: tuple[str, ...] = (
+    "shoulder_cone",
+    "shoulder_axial_rotation",
+    "elbow_flexion",
+    "forearm_pronation",
+    "wrist_ellipse",
+)
+
+_TWO_PI = 2.0 * math.pi
+
+
+def _check_table(what: str, xs: tuple[float, ...], *columns: tuple[float, ...]) -> None:
+    if len(xs) < 2:
+        raise ConfigError(f"{what}: needs at least two table points")
+    if any(not math.isfinite(x) for col in (xs, *columns) for x in col):
+        raise ConfigError(f"{what}: table values must be finite numbers")
+    if any(b <= a for a, b in zip(xs, xs[1:], strict=False)):
+        raise ConfigError(f"{what}: breakpoints must be strictly increasing")
+    for col in columns:
+        if len(col) != len(xs):
+            raise ConfigError(f"{what}: every column needs {len(xs)} values, got {len(col)}")
+
+
+def _interpolate(xs: tuple[float, ...], ys: tuple[float, ...], x: float) -> float:
+    """Piecewise linear, held constant beyond the ends."""
+    if x <= xs[0]:
+        return ys[0]
+    if x >= xs[-1]:
+        return ys[-1]
+    i = bisect.bisect_right(xs, x) - 1
+    t = (x - xs[i]) / (xs[i + 1] - xs[i])
+    return ys[i] + t * (ys[i + 1] - ys[i])
+
+
+class ConeLimit(Protocol):
+    """Anything that gives the largest elevation allowed in a plane of elevation."""
+
+    def max_elevation(self, plane_of_elevation_rad: float) -> float:
+        """θ_max(φ), radians."""
+        ...
+
+
+class AxialLimit(Protocol):
+    """Anything that gives the humeral axial-rotation range at a humerus direction."""
+
+    def bounds(self, plane_of_elevation_rad: float, elevation_rad: float) -> tuple[float, float]:
+        """(−ER, IR): lowest and highest axial rotation τ allowed, radians."""
+        ...
+
+
+@dataclass(frozen=True, slots=True)
+class ShoulderCone:
+    """Excursion cone θ ≤ θ_max(φ), periodic piecewise linear in φ.
+
+    Attributes:
+        plane_rad: Breakpoints φ, strictly increasing, spanning less than one turn.
+        max_elevation_rad: θ_max at each breakpoint.
+    """
+
+    plane_rad: tuple[float, ...]
+    max_elevation_rad: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        _check_table("shoulder cone", self.plane_rad, self.max_elevation_rad)
+        if self.plane_rad[-1] - self.plane_rad[0] >= _TWO_PI:
+            raise ConfigError("shoulder cone: breakpoints must span less than 360°")
+
+    def max_elevation(self, plane_of_elevation_rad: float) -> float:
+        """θ_max(φ), radians; the table wraps around the full turn."""
+        xs, ys = self.plane_rad, self.max_elevation_rad
+        phi = (plane_of_elevation_rad - xs[0]) % _TWO_PI + xs[0]
+        if phi <= xs[-1]:
+            return _interpolate(xs, ys, phi)
+        t = (phi - xs[-1]) / (xs[0] + _TWO_PI - xs[-1])
+        return ys[-1] + t * (ys[0] - ys[-1])
+
+    def violation(self, plane_of_elevation_rad: float, elevation_rad: float) -> float:
+        """θ − θ_max(φ), radians (negative inside)."""
+        return elevation_rad - self.max_elevation(plane_of_elevation_rad)
+
+
+@dataclass(frozen=True, slots=True)
+class AxialRotationRange:
+    """Humeral axial rotation −ER(θ) ≤ τ ≤ IR(θ), piecewise linear in elevation θ.
+
+    Attributes:
+        elevation_rad: Breakpoints θ, strictly increasing.
+        internal_rad: IR(θ), the largest internal rotation.
+        external_rad: ER(θ), the largest external rotation (a positive number).
+    """
+
+    elevation_rad: tuple[float, ...]
+    internal_rad: tuple[float, ...]
+    external_rad: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        _check_table("axial rotation", self.elevation_rad, self.internal_rad, self.external_rad)
+        for ir, er in zip(self.internal_rad, self.external_rad, strict=True):
+            if ir + er <= 0.0:
+                raise ConfigError("axial rotation: internal + external range must be positive")
+
+    def bounds(self, plane_of_elevation_rad: float, elevation_rad: float) -> tuple[float, float]:
+        """(−ER(θ), IR(θ)), radians; independent of φ in this table (gaps.md §2.2 caveat)."""
+        ir = _interpolate(self.elevation_rad, self.internal_rad, elevation_rad)
+        er = _interpolate(self.elevation_rad, self.external_rad, elevation_rad)
+        return -er, ir
+
+    def violation(
+        self, plane_of_elevation_rad: float, elevation_rad: float, axial_rotation_rad: float
+    ) -> float:
+        """``max(τ − IR, −ER − τ)``, radians (negative inside)."""
+        low, high = self.bounds(plane_of_elevation_rad, elevation_rad)
+        return max(axial_rotation_rad - high, low - axial_rotation_rad)
+
+
+@dataclass(frozen=True, slots=True)
+class RangeLimit:
+    """A one-dimensional range ``low ≤ x ≤ high``, radians."""
+
+    low_rad: float
+    high_rad: float
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.low_rad) and math.isfinite(self.high_rad)):
+            raise ConfigError("range limit bounds must be finite")
+        if self.low_rad > self.high_rad:
+            raise ConfigError(f"range limit min {self.low_rad} > max {self.high_rad}")
+
+    def violation(self, value_rad: float) -> float:
+        """``max(low − x, x − high)``, radians (negative inside)."""
+        return max(self.low_rad - value_rad, value_rad - self.high_rad)
+
+    def clamp(self, value_rad: float) -> float:
+        """``value_rad`` clamped into the range."""
+        return min(self.high_rad, max(self.low_rad, value_rad))
+
+
+@dataclass(frozen=True, slots=True)
+class WristEllipse:
+    """The wrist sinus of Wang (1998): an ellipse in (t_a, t_f), gaps.md §3.1, radians.
+
+    Attributes:
+        a_rad: Semi-axis along the direction α.
+        b_rad: The other semi-axis.
+        alpha_rad: Direction of the ``a`` axis in the (t_a, t_f) plane.
+        adduction_centre_rad: Centre in t_a (the printed x0).
+        extension_centre_rad: Centre in t_f (the printed y0).
+    """
+
+    a_rad: float
+    b_rad: float
+    alpha_rad: float
+    adduction_centre_rad: float
+    extension_centre_rad: float
+
+    def __post_init__(self) -> None:
+        values = (self.a_rad, self.b_rad, self.alpha_rad)
+        if not all(math.isfinite(v) for v in values) or self.a_rad <= 0 or self.b_rad <= 0:
+            raise ConfigError("wrist ellipse: semi-axes must be positive and finite")
+
+    def _axes(self, adduction_rad: float, extension_rad: float) -> tuple[float, float]:
+        dx = adduction_rad - self.adduction_centre_rad
+        dy = extension_rad - self.extension_centre_rad
+        c, s = math.cos(self.alpha_rad), math.sin(self.alpha_rad)
+        return dx * c + dy * s, -dx * s + dy * c
+
+    def value(self, adduction_rad: float, extension_rad: float) -> float:
+        """The ellipse function E = (p/a)² + (q/b)²: ≤ 1 inside."""
+        p, q = self._axes(adduction_rad, extension_rad)
+        return (p / self.a_rad) ** 2 + (q / self.b_rad) ** 2
+
+    def violation(self, adduction_rad: float, extension_rad: float) -> float:
+        """Signed distance to the boundary along the ray from the centre, radians."""
+        p, q = self._axes(adduction_rad, extension_rad)
+        radius = math.hypot(p, q)
+        e = (p / self.a_rad) ** 2 + (q / self.b_rad) ** 2
+        if radius < 1e-12:
+            return -min(self.a_rad, self.b_rad)
+        return radius * (1.0 - 1.0 / math.sqrt(e))
+
+    def extension_range(self, adduction_rad: float) -> tuple[float, float] | None:
+        """(min, max) t_f inside the ellipse at a given t_a, or None if t_a is outside."""
+        c, s = math.cos(self.alpha_rad), math.sin(self.alpha_rad)
+        dx = adduction_rad - self.adduction_centre_rad
+        ia, ib = 1.0 / self.a_rad**2, 1.0 / self.b_rad**2
+        # E(dy) = A dy² + B dy + C = 1 with p = dx c + dy s, q = −dx s + dy c.
+        A = s * s * ia + c * c * ib
+        B = 2.0 * dx * c * s * ia - 2.0 * dx * s * c * ib
+        C = dx * dx * c * c * ia + dx * dx * s * s * ib - 1.0
+        disc = B * B - 4.0 * A * C
+        if disc < 0.0:
+            return None
+        root = math.sqrt(disc)
+        y0 = self.extension_centre_rad
+        return y0 + (-B - root) / (2.0 * A), y0 + (-B + root) / (2.0 * A)
+
+
+@dataclass(frozen=True, slots=True)
+class LimitCheck:
+    """One limit's verdict on a posture."""
+
+    name: str
+    violation_rad: float
+
+    @property
+    def inside(self) -> bool:
+        """True if the posture is inside this limit."""
+        return self.violation_rad <= 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class LimitReport:
+    """Every limit's verdict on one posture, in ``LIMIT_NAMES`` order."""
+
+    checks: tuple[LimitCheck, ...]
+
+    @property
+    def ok(self) -> bool:
+        """True if no limit is violated."""
+        return all(check.inside for check in self.checks)
+
+    @property
+    def violated(self) -> tuple[LimitCheck, ...]:
+        """The violated limits."""
+        return tuple(check for check in self.checks if not check.inside)
+
+    @property
+    def total_violation_rad(self) -> float:
+        """Sum of the positive violations (gaps.md §1.4 step-5 measure), radians."""
+        return sum(max(0.0, check.violation_rad) for check in self.checks)
+
+    def __getitem__(self, name: str) -> LimitCheck:
+        for check in self.checks:
+            if check.name == name:
+                return check
+        raise KeyError(name)
+
+    def describe(self) -> str:
+        """A one-line summary, e.g. "ok" or "wrist_ellipse +3.1°, shoulder_cone +0.4°"."""
+        if self.ok:
+            return "ok"
+        return ", ".join(
+            f"{check.name} +{math.degrees(check.violation_rad):.1f}°" for check in self.violated
+        )
+
+
+@dataclass(frozen=True, slots=True)
+class JointLimits:
+    """All limits of the arm model; build it with ``armik.config.load_body()``."""
+
+    shoulder_cone: ConeLimit
+    axial_rotation: AxialLimit
+    elbow_flexion: RangeLimit
+    forearm_pronation: RangeLimit
+    wrist: WristEllipse
+
+    def violations(self, angles: AnatomicalAngles) -> tuple[float, float, float, float, float]:
+        """Signed violations in ``LIMIT_NAMES`` order, radians (negative inside)."""
+        phi, theta = angles.plane_of_elevation_rad, angles.elevation_rad
+        low, high = self.axial_rotation.bounds(phi, theta)
+        tau = angles.axial_rotation_rad
+        return (
+            theta - self.shoulder_cone.max_elevation(phi),
+            max(tau - high, low - tau),
+            self.elbow_flexion.violation(angles.elbow_flexion_rad),
+            self.forearm_pronation.violation(angles.pronation_rad),
+            self.wrist.violation(angles.wrist_adduction_rad, angles.wrist_extension_rad),
+        )
+
+    def check(self, posture: ArmPosture | AnatomicalAngles) -> LimitReport:
+        """Which limits a posture violates, and by how much."""
+        angles = (
+            posture if isinstance(posture, AnatomicalAngles) else anatomical_from_posture(posture)
+        )
+        return LimitReport(
+            tuple(
+                LimitCheck(name, value)
+                for name, value in zip(LIMIT_NAMES, self.violations(angles), strict=True)
+            )
+        )
+
+    def is_inside(self, posture: ArmPosture | AnatomicalAngles) -> bool:
+        """True if the posture violates no limit."""
+        return self.check(posture).ok
