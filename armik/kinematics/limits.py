@@ -19,8 +19,13 @@ from __future__ import annotations
 
 import bisect
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
 
 from armik.errors import ConfigError
 from armik.kinematics.posture import AnatomicalAngles, ArmPosture, anatomical_from_posture
@@ -283,15 +288,72 @@ class JointLimits:
 
     def violations(self, angles: AnatomicalAngles) -> tuple[float, float, float, float, float]:
         """Signed violations in ``LIMIT_NAMES`` order, radians (negative inside)."""
-        phi, theta = angles.plane_of_elevation_rad, angles.elevation_rad
-        low, high = self.axial_rotation.bounds(phi, theta)
-        tau = angles.axial_rotation_rad
+        return self.violations_of(
+            angles.plane_of_elevation_rad,
+            angles.elevation_rad,
+            angles.axial_rotation_rad,
+            angles.elbow_flexion_rad,
+            angles.pronation_rad,
+            angles.wrist_extension_rad,
+            angles.wrist_adduction_rad,
+        )
+
+    def violations_of(
+        self,
+        plane_of_elevation_rad: float,
+        elevation_rad: float,
+        axial_rotation_rad: float,
+        elbow_flexion_rad: float,
+        pronation_rad: float,
+        wrist_extension_rad: float,
+        wrist_adduction_rad: float,
+    ) -> tuple[float, float, float, float, float]:
+        """``violations`` from the seven anatomical angles as plain floats (the hot path)."""
+        low, high = self.axial_rotation.bounds(plane_of_elevation_rad, elevation_rad)
         return (
-            theta - self.shoulder_cone.max_elevation(phi),
-            max(tau - high, low - tau),
-            self.elbow_flexion.violation(angles.elbow_flexion_rad),
-            self.forearm_pronation.violation(angles.pronation_rad),
-            self.wrist.violation(angles.wrist_adduction_rad, angles.wrist_extension_rad),
+            elevation_rad - self.shoulder_cone.max_elevation(plane_of_elevation_rad),
+            max(axial_rotation_rad - high, low - axial_rotation_rad),
+            self.elbow_flexion.violation(elbow_flexion_rad),
+            self.forearm_pronation.violation(pronation_rad),
+            self.wrist.violation(wrist_adduction_rad, wrist_extension_rad),
+        )
+
+    def violations_many(self, *angles: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``violations_of`` for arrays of the seven angles (each shape (N,)), shape (N, 5)."""
+        plane, elevation, axial, elbow, pronation, extension, adduction = angles
+        cone = self.shoulder_cone
+        if isinstance(cone, ShoulderCone):
+            max_elevation = np.interp(plane, cone.plane_rad, cone.max_elevation_rad, period=_TWO_PI)
+        else:
+            max_elevation = np.array([cone.max_elevation(float(p)) for p in plane])
+        rotation = self.axial_rotation
+        if isinstance(rotation, AxialRotationRange):
+            low = -np.interp(elevation, rotation.elevation_rad, rotation.external_rad)
+            high = np.interp(elevation, rotation.elevation_rad, rotation.internal_rad)
+        else:
+            pairs = [
+                rotation.bounds(float(p), float(e)) for p, e in zip(plane, elevation, strict=True)
+            ]
+            low, high = (np.array(column) for column in zip(*pairs, strict=True))
+        w = self.wrist
+        dx, dy = adduction - w.adduction_centre_rad, extension - w.extension_centre_rad
+        c, s = math.cos(w.alpha_rad), math.sin(w.alpha_rad)
+        p, q = dx * c + dy * s, -dx * s + dy * c
+        radius = np.hypot(p, q)
+        e = np.maximum((p / w.a_rad) ** 2 + (q / w.b_rad) ** 2, 1e-300)
+        wrist = np.where(radius < 1e-12, -min(w.a_rad, w.b_rad), radius * (1.0 - 1.0 / np.sqrt(e)))
+        elbow_range, pronation_range = self.elbow_flexion, self.forearm_pronation
+        return np.stack(
+            [
+                elevation - max_elevation,
+                np.maximum(axial - high, low - axial),
+                np.maximum(elbow_range.low_rad - elbow, elbow - elbow_range.high_rad),
+                np.maximum(
+                    pronation_range.low_rad - pronation, pronation - pronation_range.high_rad
+                ),
+                wrist,
+            ],
+            axis=1,
         )
 
     def check(self, posture: ArmPosture | AnatomicalAngles) -> LimitReport:
@@ -309,3 +371,82 @@ class JointLimits:
     def is_inside(self, posture: ArmPosture | AnatomicalAngles) -> bool:
         """True if the posture violates no limit."""
         return self.check(posture).ok
+
+
+ViolationFunction = Callable[
+    [float, float, float, float, float, float, float], tuple[float, float, float, float, float]
+]
+
+
+@lru_cache(maxsize=32)
+def compile_violations(limits: JointLimits) -> ViolationFunction:
+    """``limits.violations_of`` as a closure over plain locals, for the solver's inner loop.
+
+    Same answers as ``violations_of`` (tested); table types other than the shipped ones fall back
+    to their own methods.
+    """
+    cone, axial = limits.shoulder_cone, limits.axial_rotation
+    if not (isinstance(cone, ShoulderCone) and isinstance(axial, AxialRotationRange)):
+        return limits.violations_of
+    cone_x, cone_y = cone.plane_rad, cone.max_elevation_rad
+    cone_first, cone_last = cone_x[0], cone_x[-1]
+    cone_gap = cone_first + _TWO_PI - cone_last
+    ax_x, ax_in, ax_ex = axial.elevation_rad, axial.internal_rad, axial.external_rad
+    ax_first, ax_last = ax_x[0], ax_x[-1]
+    elbow_lo, elbow_hi = limits.elbow_flexion.low_rad, limits.elbow_flexion.high_rad
+    pro_lo, pro_hi = limits.forearm_pronation.low_rad, limits.forearm_pronation.high_rad
+    w = limits.wrist
+    w_c, w_s = math.cos(w.alpha_rad), math.sin(w.alpha_rad)
+    w_x0, w_y0 = w.adduction_centre_rad, w.extension_centre_rad
+    w_ia, w_ib = 1.0 / w.a_rad, 1.0 / w.b_rad
+    w_inside = -min(w.a_rad, w.b_rad)
+    search = bisect.bisect_right
+
+    def violations(
+        plane: float,
+        elevation: float,
+        axial_rotation: float,
+        elbow: float,
+        pronation: float,
+        extension: float,
+        adduction: float,
+    ) -> tuple[float, float, float, float, float]:
+        phi = (plane - cone_first) % _TWO_PI + cone_first
+        if phi <= cone_last:
+            i = search(cone_x, phi) - 1
+            if i >= len(cone_x) - 1:
+                theta_max = cone_y[-1]
+            else:
+                t = (phi - cone_x[i]) / (cone_x[i + 1] - cone_x[i])
+                theta_max = cone_y[i] + t * (cone_y[i + 1] - cone_y[i])
+        else:
+            theta_max = cone_y[-1] + (phi - cone_last) / cone_gap * (cone_y[0] - cone_y[-1])
+        if elevation <= ax_first:
+            internal, external = ax_in[0], ax_ex[0]
+        elif elevation >= ax_last:
+            internal, external = ax_in[-1], ax_ex[-1]
+        else:
+            j = search(ax_x, elevation) - 1
+            t = (elevation - ax_x[j]) / (ax_x[j + 1] - ax_x[j])
+            internal = ax_in[j] + t * (ax_in[j + 1] - ax_in[j])
+            external = ax_ex[j] + t * (ax_ex[j + 1] - ax_ex[j])
+        dx, dy = adduction - w_x0, extension - w_y0
+        p, q = dx * w_c + dy * w_s, dy * w_c - dx * w_s
+        radius = math.sqrt(p * p + q * q)
+        if radius < 1e-12:
+            wrist = w_inside
+        else:
+            pa, qb = p * w_ia, q * w_ib
+            wrist = radius * (1.0 - 1.0 / math.sqrt(pa * pa + qb * qb))
+        a1, a2 = axial_rotation - internal, -external - axial_rotation
+        e1, e2 = elbow_lo - elbow, elbow - elbow_hi
+        r1, r2 = pro_lo - pronation, pronation - pro_hi
+        return (
+            elevation - theta_max,
+            a1 if a1 > a2 else a2,
+            e1 if e1 > e2 else e2,
+            r1 if r1 > r2 else r2,
+            wrist,
+        )
+
+    return violations

@@ -1,0 +1,168 @@
+"""The arm chain on scalar state: the solver's view of ``ArmPosture``.
+
+Same conventions as ``posture.py`` (gaps.md §0), but the hand frame is kept in the gaps.md column
+order ``H' = [dorsal, radial, proximal]`` (``H' = H · HAND_FROM_GAPSᵀ``), which saves a product per
+step, and matrices are row-major 9-tuples (``smallmath``). The public API converts at its edges.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from armik.kinematics.frames import FloatArray
+from armik.kinematics.limits import ViolationFunction
+from armik.kinematics.posture import HAND_FROM_GAPS, ArmPosture
+from armik.kinematics.smallmath import (
+    Mat,
+    Vec,
+    array_from_mat,
+    mat_from_array,
+    matmul,
+    matmul_tn,
+    post_rotate,
+    rotation_about,
+)
+
+_HAND_FROM_GAPS_T: Mat = mat_from_array(HAND_FROM_GAPS.T)
+_HAND_FROM_GAPS: Mat = mat_from_array(HAND_FROM_GAPS)
+
+
+@dataclass(slots=True)
+class ChainState:
+    """A mutable posture for the solver loop (radians; ``R_h`` row-major)."""
+
+    R_h: Mat
+    elbow: float
+    pronation: float
+    wrist_flexion: float
+    wrist_abduction: float
+
+    @classmethod
+    def from_posture(cls, posture: ArmPosture) -> ChainState:
+        """The scalar state of a posture."""
+        return cls(
+            mat_from_array(posture.R_shoulder_humerus),
+            posture.elbow_flexion_rad,
+            posture.forearm_pronation_rad,
+            posture.wrist_flexion_rad,
+            posture.wrist_abduction_rad,
+        )
+
+    def to_posture(self) -> ArmPosture:
+        """The public posture of this state."""
+        return ArmPosture(
+            array_from_mat(self.R_h),
+            self.elbow,
+            self.pronation,
+            self.wrist_flexion,
+            self.wrist_abduction,
+        )
+
+    def copy(self) -> ChainState:
+        """An independent copy."""
+        return ChainState(
+            self.R_h, self.elbow, self.pronation, self.wrist_flexion, self.wrist_abduction
+        )
+
+
+def hand_gaps_from_design(R_shoulder_hand: FloatArray) -> Mat:
+    """A DESIGN.md hand frame ``[u, v, w]`` as the solver's ``H' = [dorsal, radial, proximal]``."""
+    return matmul(mat_from_array(R_shoulder_hand), _HAND_FROM_GAPS_T)
+
+
+def hand_design_from_gaps(H: Mat) -> FloatArray:
+    """The solver's hand frame back as the DESIGN.md ``[u, v, w]``, shape (3, 3)."""
+    return array_from_mat(matmul(H, _HAND_FROM_GAPS))
+
+
+def elbow_frame(state: ChainState) -> Mat:
+    """``R_h · Rx(φ_ef)``: the forearm frame before pronation."""
+    return post_rotate(state.R_h, 0, state.elbow)
+
+
+def wrist_point(state: ChainState, upper_arm_m: float, forearm_m: float) -> Vec:
+    """Wrist centre W, body frame, metres."""
+    R = state.R_h
+    c, s = math.cos(state.elbow), math.sin(state.elbow)
+    # −(R_h Rx(φ)) e_z = s · R_h[:,1] − c · R_h[:,2] is the forearm direction.
+    return (
+        -upper_arm_m * R[2] + forearm_m * (s * R[1] - c * R[2]),
+        -upper_arm_m * R[5] + forearm_m * (s * R[4] - c * R[5]),
+        -upper_arm_m * R[8] + forearm_m * (s * R[7] - c * R[8]),
+    )
+
+
+def elbow_point(state: ChainState, upper_arm_m: float) -> Vec:
+    """Elbow centre E, body frame, metres."""
+    R = state.R_h
+    return (-upper_arm_m * R[2], -upper_arm_m * R[5], -upper_arm_m * R[8])
+
+
+def forearm_frame(state: ChainState) -> Mat:
+    """``R_h Rx(φ_ef) Rz(ρ)``: columns dorsal, radial, proximal (``a_ep`` = third column)."""
+    return post_rotate(elbow_frame(state), 2, state.pronation)
+
+
+def hand_frame(state: ChainState) -> Mat:
+    """The solver's hand frame ``H'`` (gaps.md column order)."""
+    return post_rotate(
+        post_rotate(forearm_frame(state), 1, state.wrist_flexion), 0, state.wrist_abduction
+    )
+
+
+def set_distal_for_hand(state: ChainState, H: Mat) -> None:
+    """Set pronation and wrist angles so that the hand frame becomes ``H`` (gaps.md §0 inverse)."""
+    M = matmul_tn(elbow_frame(state), H)
+    state.pronation = math.atan2(M[3], M[0])
+    s = -M[6]
+    state.wrist_flexion = math.asin(-1.0 if s < -1.0 else (1.0 if s > 1.0 else s))
+    state.wrist_abduction = math.atan2(M[7], M[8])
+
+
+def pivot(state: ChainState, axis: Vec, angle: float, *, hold_hand: bool) -> None:
+    """Rotate the arm about the shoulder–wrist axis (Wang's a_sw), which keeps the wrist.
+
+    With ``hold_hand`` the hand frame stays fixed and the distal angles absorb the motion (the
+    self-motion of step 5); without it the hand is carried (the pivot of step 4).
+    """
+    H = hand_frame(state) if hold_hand else None
+    state.R_h = matmul(rotation_about(axis, angle), state.R_h)
+    if H is not None:
+        set_distal_for_hand(state, H)
+
+
+def shoulder_anatomy(R_h: Mat) -> tuple[float, float, float]:
+    """(plane of elevation, elevation, axial rotation) of a humerus frame (``posture`` §0)."""
+    ex, ey = -R_h[2], -R_h[5]
+    cos_t = R_h[8]
+    cos_t = -1.0 if cos_t < -1.0 else (1.0 if cos_t > 1.0 else cos_t)
+    elevation = math.acos(cos_t)
+    plane = math.atan2(ey, ex)
+    kx, ky = math.sin(plane), -math.cos(plane)
+    sin_t = math.sin(elevation)
+    k = 1.0 - cos_t
+    # Columns 0 and 1 of the swing rotation (axis (kx, ky, 0), angle θ), dotted with R_h[:,0].
+    ax, ay, az = R_h[0], R_h[3], R_h[6]
+    t00 = (cos_t + kx * kx * k) * ax + ky * kx * k * ay - ky * sin_t * az
+    t10 = kx * ky * k * ax + (cos_t + ky * ky * k) * ay + kx * sin_t * az
+    return plane, elevation, math.atan2(t10, t00)
+
+
+def violations(
+    state: ChainState, violation_of: ViolationFunction
+) -> tuple[float, float, float, float, float]:
+    """Signed violations (``LIMIT_NAMES`` order, radians, negative inside) of a state.
+
+    ``violation_of`` is ``limits.compile_violations(limits)``, compiled once per solve.
+    """
+    plane, elevation, axial = shoulder_anatomy(state.R_h)
+    return violation_of(
+        plane,
+        elevation,
+        axial,
+        state.elbow,
+        state.pronation,
+        -state.wrist_flexion,
+        -state.wrist_abduction,
+    )

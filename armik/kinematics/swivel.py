@@ -1,0 +1,299 @@
+"""The swivel circle of a hand pose and its feasible arcs (gaps.md §4), vectorised.
+
+For a fixed wrist centre W and hand frame, the elbow can only move on a circle about the
+shoulder–wrist axis ``n``; the swivel angle ψ is a right-handed rotation about ``n`` (the sense of
+Wang's Δθ_sw), zero at the lowest elbow. Every ψ fixes a whole posture; the joint limits cut the
+circle into feasible arcs. This module scans ψ on a grid with numpy, refines each arc end by
+bisection, and answers: the arcs, the middle elbow (middle of the chosen arc, as IKAN's
+``choose_largest_range``), and the feasible ψ closest to a wanted one.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from armik.kinematics.chain import ChainState, set_distal_for_hand, violations
+from armik.kinematics.frames import FloatArray
+from armik.kinematics.limits import JointLimits, ViolationFunction, compile_violations
+from armik.kinematics.smallmath import Mat, cross, mat_from_array
+
+_TWO_PI = 2.0 * math.pi
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class SwivelCircle:
+    """The elbow circle of a wrist position, body frame, metres.
+
+    Attributes:
+        wrist: W, shape (3,).
+        normal: n = unit(W − S), the pivot axis a_sw, shape (3,).
+        u: Reference direction (ψ = 0, lowest elbow), ⟂ n, shape (3,).
+        v: n × u, shape (3,).
+        centre: Circle centre, shape (3,).
+        radius_m: Circle radius.
+        elbow_flexion_rad: The elbow flexion every ψ shares (law of cosines).
+        upper_arm_m: |SE|.
+    """
+
+    wrist: FloatArray
+    normal: FloatArray
+    u: FloatArray
+    v: FloatArray
+    centre: FloatArray
+    radius_m: float
+    elbow_flexion_rad: float
+    upper_arm_m: float
+
+    def elbow(self, psi: float) -> FloatArray:
+        """Elbow centre at swivel angle ψ, shape (3,)."""
+        return self.centre + self.radius_m * (math.cos(psi) * self.u + math.sin(psi) * self.v)
+
+    def psi_of(self, point: FloatArray) -> float:
+        """Swivel angle of the point's projection on the circle plane (an elbow, usually)."""
+        d = np.asarray(point, dtype=float) - self.centre
+        return math.atan2(float(d @ self.v), float(d @ self.u))
+
+
+def reach_range(upper_arm_m: float, forearm_m: float, limits: JointLimits) -> tuple[float, float]:
+    """(nearest, farthest) shoulder–wrist distance the elbow limits allow, metres."""
+    lo = limits.elbow_flexion.low_rad
+    hi = limits.elbow_flexion.high_rad
+
+    def distance(flexion: float) -> float:
+        l1, l2 = upper_arm_m, forearm_m
+        return math.sqrt(max(0.0, l1 * l1 + l2 * l2 + 2.0 * l1 * l2 * math.cos(flexion)))
+
+    return distance(min(math.pi, hi)), distance(max(0.0, lo))
+
+
+def swivel_circle(wrist: FloatArray, upper_arm_m: float, forearm_m: float) -> SwivelCircle | None:
+    """The elbow circle for a wrist position, or None if the arm cannot reach it."""
+    W = np.asarray(wrist, dtype=float)
+    distance = math.sqrt(float(W @ W))
+    l1, l2 = upper_arm_m, forearm_m
+    if distance < 1e-9 or distance > l1 + l2 + 1e-12 or distance < abs(l1 - l2) - 1e-12:
+        return None
+    n = W / distance
+    cos_beta = max(-1.0, min(1.0, (l1 * l1 + distance * distance - l2 * l2) / (2 * l1 * distance)))
+    sin_beta = math.sqrt(max(0.0, 1.0 - cos_beta * cos_beta))
+    reference = np.array([0.0, 0.0, -1.0])
+    u = reference - float(reference @ n) * n
+    if float(u @ u) < 1e-12:  # S–W vertical: fall back to forward (gaps.md §4 step 3)
+        reference = np.array([0.0, 1.0, 0.0])
+        u = reference - float(reference @ n) * n
+    u = u / math.sqrt(float(u @ u))
+    cos_flexion = (distance * distance - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
+    return SwivelCircle(
+        wrist=W,
+        normal=n,
+        u=u,
+        v=np.cross(n, u),
+        centre=l1 * cos_beta * n,
+        radius_m=l1 * sin_beta,
+        elbow_flexion_rad=math.acos(max(-1.0, min(1.0, cos_flexion))),
+        upper_arm_m=l1,
+    )
+
+
+def frames_at(circle: SwivelCircle, psi: FloatArray) -> FloatArray:
+    """Humerus frames for swivel angles ψ, shape (N, 3, 3).
+
+    The elbow axis is ``a_ef(ψ) = sin ψ u − cos ψ v`` (= unit(e_h × l) whenever the elbow is bent),
+    so the frame stays defined when the arm is straight.
+    """
+    c, s = np.cos(psi)[:, None], np.sin(psi)[:, None]
+    elbows = circle.centre + circle.radius_m * (c * circle.u + s * circle.v)
+    z_h = -elbows / circle.upper_arm_m
+    a_ef = s * circle.u - c * circle.v
+    y_h = np.cross(z_h, a_ef)
+    return np.stack([a_ef, y_h, z_h], axis=2)
+
+
+def anatomy_at(circle: SwivelCircle, H_gaps: FloatArray, psi: FloatArray) -> tuple[FloatArray, ...]:
+    """The seven anatomical angles (``posture.AnatomicalAngles`` order) at each ψ, arrays (N,)."""
+    R_h = frames_at(circle, psi)
+    a_ef, y_h, z_h = R_h[:, :, 0], R_h[:, :, 1], R_h[:, :, 2]
+    cf, sf = math.cos(circle.elbow_flexion_rad), math.sin(circle.elbow_flexion_rad)
+    y_e = cf * y_h + sf * z_h
+    z_e = -sf * y_h + cf * z_h
+    m00 = a_ef @ H_gaps[:, 0]
+    m10 = y_e @ H_gaps[:, 0]
+    m20 = z_e @ H_gaps[:, 0]
+    m21 = z_e @ H_gaps[:, 1]
+    m22 = z_e @ H_gaps[:, 2]
+    pronation = np.arctan2(m10, m00)
+    wrist_flexion = np.arcsin(np.clip(-m20, -1.0, 1.0))
+    wrist_abduction = np.arctan2(m21, m22)
+    # Shoulder swing–twist, as chain.shoulder_anatomy.
+    ex, ey = -z_h[:, 0], -z_h[:, 1]
+    cos_t = np.clip(z_h[:, 2], -1.0, 1.0)
+    elevation = np.arccos(cos_t)
+    plane = np.arctan2(ey, ex)
+    kx, ky = np.sin(plane), -np.cos(plane)
+    sin_t = np.sin(elevation)
+    k = 1.0 - cos_t
+    ax, ay, az = a_ef[:, 0], a_ef[:, 1], a_ef[:, 2]
+    t00 = (cos_t + kx * kx * k) * ax + ky * kx * k * ay - ky * sin_t * az
+    t10 = kx * ky * k * ax + (cos_t + ky * ky * k) * ay + kx * sin_t * az
+    axial = np.arctan2(t10, t00)
+    flexion = np.full_like(psi, circle.elbow_flexion_rad)
+    return plane, elevation, axial, flexion, pronation, -wrist_flexion, -wrist_abduction
+
+
+def violations_at(
+    circle: SwivelCircle, H_gaps: FloatArray, psi: FloatArray, limits: JointLimits
+) -> FloatArray:
+    """Signed violations (``LIMIT_NAMES`` order, radians) at each ψ, shape (N, 5)."""
+    return limits.violations_many(*anatomy_at(circle, H_gaps, psi))
+
+
+@dataclass(frozen=True, slots=True)
+class SwivelArc:
+    """A feasible arc ``[start, start + width]`` of swivel angles, radians."""
+
+    start_rad: float
+    width_rad: float
+
+    @property
+    def end_rad(self) -> float:
+        """The arc's end (may exceed π: arcs are unwrapped)."""
+        return self.start_rad + self.width_rad
+
+    @property
+    def middle_rad(self) -> float:
+        """The middle of the arc, wrapped to [−π, π) (gaps.md §4 step 8)."""
+        return _wrap(self.start_rad + 0.5 * self.width_rad)
+
+    def contains(self, psi: float) -> bool:
+        """True if ψ lies on the arc."""
+        return (psi - self.start_rad) % _TWO_PI <= self.width_rad + 1e-12
+
+    def distance(self, psi: float) -> float:
+        """Circular distance from ψ to the arc (0 on it)."""
+        if self.contains(psi):
+            return 0.0
+        return min(abs(_wrap(psi - self.start_rad)), abs(_wrap(psi - self.end_rad)))
+
+    def clamp(self, psi: float) -> float:
+        """ψ if on the arc, else the nearer end."""
+        if self.contains(psi):
+            return psi
+        to_start = abs(_wrap(psi - self.start_rad))
+        to_end = abs(_wrap(psi - self.end_rad))
+        return _wrap(self.start_rad if to_start <= to_end else self.end_rad)
+
+
+def _wrap(angle: float) -> float:
+    return (angle + math.pi) % _TWO_PI - math.pi
+
+
+def _feasible(
+    circle: SwivelCircle, H_gaps: FloatArray, psi: FloatArray, limits: JointLimits
+) -> NDArray[np.bool_]:
+    return np.asarray(violations_at(circle, H_gaps, psi, limits).max(axis=1) <= 0.0, dtype=bool)
+
+
+def state_at(circle: SwivelCircle, H_gaps: Mat, psi: float) -> ChainState:
+    """The solver state at one swivel angle (scalar twin of ``frames_at`` + distal angles)."""
+    c, s = math.cos(psi), math.sin(psi)
+    u, v, centre, r = circle.u, circle.v, circle.centre, circle.radius_m
+    inv = 1.0 / circle.upper_arm_m
+    z = (
+        -(centre[0] + r * (c * u[0] + s * v[0])) * inv,
+        -(centre[1] + r * (c * u[1] + s * v[1])) * inv,
+        -(centre[2] + r * (c * u[2] + s * v[2])) * inv,
+    )
+    a = (s * u[0] - c * v[0], s * u[1] - c * v[1], s * u[2] - c * v[2])
+    y = cross(z, a)
+    state = ChainState(
+        (a[0], y[0], z[0], a[1], y[1], z[1], a[2], y[2], z[2]),
+        circle.elbow_flexion_rad,
+        0.0,
+        0.0,
+        0.0,
+    )
+    set_distal_for_hand(state, H_gaps)
+    return state
+
+
+def _feasible_at(
+    circle: SwivelCircle, H_gaps: Mat, psi: float, violation_of: ViolationFunction
+) -> bool:
+    return max(violations(state_at(circle, H_gaps, psi), violation_of)) <= 0.0
+
+
+def feasible_arcs(
+    circle: SwivelCircle,
+    H_gaps: FloatArray,
+    limits: JointLimits,
+    *,
+    grid_rad: float = math.radians(0.5),
+    tolerance_rad: float = math.radians(0.001),
+) -> list[SwivelArc]:
+    """The feasible arcs of a hand pose (gaps.md §4 steps 5–6); empty if none.
+
+    Arcs narrower than the grid can be missed; that is the price of a scan (0.5° by default).
+    """
+    count = max(8, int(math.ceil(_TWO_PI / grid_rad)))
+    step = _TWO_PI / count
+    psi: FloatArray = -math.pi + step * np.arange(count, dtype=float)
+    ok = _feasible(circle, H_gaps, psi, limits)
+    if ok.all():
+        return [SwivelArc(-math.pi, _TWO_PI)]
+    if not ok.any():
+        return []
+    # Circular runs of feasible samples: rising edges (False → True) start them.
+    starts = np.flatnonzero(ok & ~np.roll(ok, 1))
+    ends = np.flatnonzero(ok & ~np.roll(ok, -1))
+    # Bisection on every edge at once: the boundary lies between a feasible and an infeasible
+    # sample, one grid step apart.
+    # Bisection on every edge, in scalar code: a handful of points is cheaper without numpy.
+    H = mat_from_array(H_gaps)
+    violation_of = compile_violations(limits)
+    refined = []
+    for inside, outside in zip(
+        [*psi[starts].tolist(), *psi[ends].tolist()],
+        [*(psi[starts] - step).tolist(), *(psi[ends] + step).tolist()],
+        strict=True,
+    ):
+        width = step
+        while width > tolerance_rad:
+            width *= 0.5
+            middle = 0.5 * (inside + outside)
+            if _feasible_at(circle, H, middle, violation_of):
+                inside = middle
+            else:
+                outside = middle
+        refined.append(inside)
+    arc_starts, arc_ends = refined[: len(starts)], refined[len(starts) :]
+    arcs = []
+    for index, start in enumerate(arc_starts):
+        # The run that starts at starts[index] ends at the first end index at or after it.
+        following = np.flatnonzero(ends >= starts[index])
+        j = int(following[0]) if following.size else 0
+        width = (arc_ends[j] - start) % _TWO_PI
+        arcs.append(SwivelArc(_wrap(float(start)), float(width)))
+    return arcs
+
+
+def choose_arc(arcs: list[SwivelArc], psi_now: float | None) -> SwivelArc | None:
+    """The arc containing ψ_now (continuity), else the widest (IKAN's choice), else None."""
+    if not arcs:
+        return None
+    if psi_now is not None:
+        for arc in arcs:
+            if arc.contains(psi_now):
+                return arc
+    return max(arcs, key=lambda arc: arc.width_rad)
+
+
+def closest_feasible(arcs: list[SwivelArc], psi_wanted: float) -> float | None:
+    """The feasible ψ nearest to ψ_wanted, or None if there is none."""
+    if not arcs:
+        return None
+    best = min(arcs, key=lambda arc: arc.distance(psi_wanted))
+    return best.clamp(psi_wanted)
