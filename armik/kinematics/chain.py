@@ -135,12 +135,10 @@ def pivot(state: ChainState, axis: Vec, angle: float, *, hold_hand: bool) -> Non
 def shoulder_anatomy(R_h: Mat) -> tuple[float, float, float]:
     """(plane of elevation, elevation, axial rotation) of a humerus frame (``posture`` §0)."""
     ex, ey = -R_h[2], -R_h[5]
-    cos_t = R_h[8]
-    cos_t = -1.0 if cos_t < -1.0 else (1.0 if cos_t > 1.0 else cos_t)
-    elevation = math.acos(cos_t)
+    elevation = math.atan2(math.sqrt(ex * ex + ey * ey), R_h[8])
     plane = math.atan2(ey, ex)
     kx, ky = math.sin(plane), -math.cos(plane)
-    sin_t = math.sin(elevation)
+    cos_t, sin_t = math.cos(elevation), math.sin(elevation)
     k = 1.0 - cos_t
     # Columns 0 and 1 of the swing rotation (axis (kx, ky, 0), angle θ), dotted with R_h[:,0].
     ax, ay, az = R_h[0], R_h[3], R_h[6]

@@ -262,7 +262,8 @@ def swing_rotation(plane_of_elevation_rad: float, elevation_rad: float) -> Float
 def shoulder_angles(R_shoulder_humerus: FloatArray) -> tuple[float, float, float]:
     """(plane of elevation, elevation, axial rotation) of a humerus frame, radians."""
     e_h = -R_shoulder_humerus[:, 2]
-    elevation = math.acos(max(-1.0, min(1.0, -float(e_h[2]))))
+    # atan2, not acos: acos loses angles below ~1e-8 rad next to the hanging arm.
+    elevation = math.atan2(math.hypot(float(e_h[0]), float(e_h[1])), -float(e_h[2]))
     plane = math.atan2(float(e_h[1]), float(e_h[0]))
     twist = swing_rotation(plane, elevation).T @ R_shoulder_humerus
     return plane, elevation, math.atan2(float(twist[1, 0]), float(twist[0, 0]))

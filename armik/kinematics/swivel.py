@@ -130,11 +130,10 @@ def anatomy_at(circle: SwivelCircle, H_gaps: FloatArray, psi: FloatArray) -> tup
     wrist_abduction = np.arctan2(m21, m22)
     # Shoulder swing–twist, as chain.shoulder_anatomy.
     ex, ey = -z_h[:, 0], -z_h[:, 1]
-    cos_t = np.clip(z_h[:, 2], -1.0, 1.0)
-    elevation = np.arccos(cos_t)
+    elevation = np.arctan2(np.hypot(ex, ey), z_h[:, 2])
     plane = np.arctan2(ey, ex)
     kx, ky = np.sin(plane), -np.cos(plane)
-    sin_t = np.sin(elevation)
+    cos_t, sin_t = np.cos(elevation), np.sin(elevation)
     k = 1.0 - cos_t
     ax, ay, az = a_ef[:, 0], a_ef[:, 1], a_ef[:, 2]
     t00 = (cos_t + kx * kx * k) * ax + ky * kx * k * ay - ky * sin_t * az

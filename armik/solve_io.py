@@ -1,0 +1,180 @@
+"""JSON Lines in and out for ``armik solve`` (the contract of DESIGN.md).
+
+A target line: ``{"position": [x, y, z], "orientation": {"matrix" | "quat_wxyz" | "quat_xyzw"},
+"start"?: {"joints_deg": {...}} | {"elbow": [..], "wrist": [..], "hand_matrix": [[..]]},
+"body"?: {"upper_arm_m": .., "forearm_m": .., "hand_m"?: ..}}`` — body frame of the chosen side,
+metres. A result line: converged, method, iterations, errors, limits, joints, points, hand frame.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from armik.errors import InputError
+from armik.kinematics.body import ArmBody
+from armik.kinematics.frames import mirror_hand_frame, mirror_point
+from armik.kinematics.posture import (
+    JOINT_NAMES,
+    ArmPosture,
+    anatomical_from_posture,
+    forward_kinematics,
+    joints_from_posture,
+    posture_from_joints,
+    posture_from_points,
+)
+from armik.kinematics.solver import HandTarget, IKResult
+from armik.teleop.pose import (
+    MessageFieldError,
+    matrix_from_rows,
+    orientation_from_message,
+    position_from_message,
+)
+
+TARGET_KEYS = ("position", "orientation", "start", "body")
+BODY_KEYS = ("upper_arm_m", "forearm_m", "hand_m")
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class SolveRequest:
+    """One parsed target line: the target, where to start, and whose arm."""
+
+    target: HandTarget
+    start: ArmPosture | None
+    body: ArmBody
+
+
+def _finite_number(value: object, field: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise MessageFieldError(field, f"expected a number, got {value!r}")
+    if not math.isfinite(value):
+        raise MessageFieldError(field, "must be finite")
+    return float(value)
+
+
+def _parse_start(value: object, side: str) -> ArmPosture:
+    if not isinstance(value, dict):
+        raise MessageFieldError("start", f"expected an object, got {type(value).__name__}")
+    if "joints_deg" in value:
+        if set(value) != {"joints_deg"}:
+            raise MessageFieldError("start", "give either joints_deg or elbow/wrist/hand_matrix")
+        joints = value["joints_deg"]
+        if not isinstance(joints, dict):
+            raise MessageFieldError("start.joints_deg", "expected an object of joint angles")
+        unknown = sorted(set(joints) - set(JOINT_NAMES))
+        if unknown:
+            raise MessageFieldError(
+                f"start.joints_deg.{unknown[0]}",
+                f"unknown joint (expected {', '.join(JOINT_NAMES)})",
+            )
+        radians = {
+            name: math.radians(_finite_number(angle, f"start.joints_deg.{name}"))
+            for name, angle in joints.items()
+        }
+        return posture_from_joints(radians)
+    missing = [key for key in ("elbow", "wrist", "hand_matrix") if key not in value]
+    if missing:
+        raise MessageFieldError(f"start.{missing[0]}", "missing (or give joints_deg)")
+    unknown = sorted(set(value) - {"elbow", "wrist", "hand_matrix"})
+    if unknown:
+        raise MessageFieldError(f"start.{unknown[0]}", "unknown field")
+    elbow = position_from_message(value["elbow"], "start.elbow")
+    wrist = position_from_message(value["wrist"], "start.wrist")
+    hand = matrix_from_rows(value["hand_matrix"], "start.hand_matrix")
+    if side == "left":
+        elbow, wrist, hand = mirror_point(elbow), mirror_point(wrist), mirror_hand_frame(hand)
+    try:
+        return posture_from_points(elbow, wrist, hand)
+    except InputError as err:
+        raise MessageFieldError("start", str(err)) from err
+
+
+def _parse_body(value: object, default: ArmBody) -> ArmBody:
+    if not isinstance(value, dict):
+        raise MessageFieldError("body", f"expected an object, got {type(value).__name__}")
+    unknown = sorted(set(value) - set(BODY_KEYS))
+    if unknown:
+        raise MessageFieldError(f"body.{unknown[0]}", f"unknown (expected {', '.join(BODY_KEYS)})")
+    lengths = {key: _finite_number(value[key], f"body.{key}") for key in value}
+    for key, length in lengths.items():
+        if length <= 0.0:
+            raise MessageFieldError(f"body.{key}", "must be a positive length in metres")
+    return replace(default, **lengths)
+
+
+def request_from_message(obj: object, default_body: ArmBody, side: str) -> SolveRequest:
+    """Parse one decoded target line.
+
+    Raises:
+        MessageFieldError: A field is missing, unknown or malformed (the message names it).
+    """
+    if not isinstance(obj, dict):
+        raise MessageFieldError("line", f"expected a JSON object, got {type(obj).__name__}")
+    unknown = sorted(set(obj) - set(TARGET_KEYS))
+    if unknown:
+        raise MessageFieldError(unknown[0], f"unknown field (expected {', '.join(TARGET_KEYS)})")
+    for key in ("position", "orientation"):
+        if key not in obj:
+            raise MessageFieldError(key, "missing")
+    target = HandTarget(
+        position_from_message(obj["position"]), orientation_from_message(obj["orientation"])
+    )
+    start = _parse_start(obj["start"], side) if "start" in obj else None
+    body = _parse_body(obj["body"], default_body) if "body" in obj else default_body
+    return SolveRequest(target, start, body)
+
+
+def _rounded(values: Any, digits: int = 6) -> Any:
+    return np.round(np.asarray(values, dtype=float), digits).tolist()
+
+
+def message_from_result(result: IKResult) -> dict[str, Any]:
+    """The DESIGN.md result object of one solve (plus diagnostics: fallback, violations)."""
+    points = result.points
+    return {
+        "converged": result.converged,
+        "method": result.method,
+        "iterations": result.iterations,
+        "position_error_mm": round(result.position_error_m * 1e3, 4),
+        "orientation_error_deg": round(math.degrees(result.orientation_error_rad), 4),
+        "limits_ok": result.limits.ok,
+        "joints_deg": {
+            name: round(math.degrees(value), 4)
+            for name, value in joints_from_posture(result.posture).items()
+        },
+        "points_m": {
+            "shoulder": _rounded(points.shoulder),
+            "elbow": _rounded(points.elbow),
+            "wrist": _rounded(points.wrist),
+        },
+        "hand_matrix": _rounded(points.R_shoulder_hand, 9),
+        "fallback": result.fallback,
+        "violated_limits_deg": {
+            check.name: round(math.degrees(check.violation_rad), 4)
+            for check in result.limits.violated
+        },
+        "active_limits": list(result.active_limits),
+    }
+
+
+def ergonomics_fields(result: IKResult) -> dict[str, Any]:
+    """The ergonomic scores of a result's posture (``armik solve --ergonomics``)."""
+    from armik.validate.ergonomics import ArmPostureAngles, score_arm_posture
+
+    a = anatomical_from_posture(result.posture)
+    points = forward_kinematics(result.posture, result.body)  # right-arm sense, as scored
+    angles = ArmPostureAngles(
+        elevation_rad=a.elevation_rad,
+        plane_of_elevation_rad=a.plane_of_elevation_rad,
+        humeral_rotation_rad=a.axial_rotation_rad,
+        elbow_flexion_rad=a.elbow_flexion_rad,
+        forearm_pronation_rad=a.pronation_rad,
+        wrist_flexion_rad=a.wrist_extension_rad,
+        wrist_abduction_rad=a.wrist_adduction_rad,
+        wrist_m=(float(points.wrist[0]), float(points.wrist[1]), float(points.wrist[2])),
+        shoulder_m=(0.0, 0.0, 0.0),
+    )
+    return {"ergonomics": score_arm_posture(angles).to_dict()}

@@ -1,0 +1,191 @@
+"""Operator → body mapping (the rig's ``[operator]`` table) and the clutch.
+
+Mapping, applied to a pose ``(p, R)`` in the operator's frame (``p`` metres, ``R`` the hand frame)::
+
+    p_body = offset_m + scale · R_body_operator · mirror(p)
+    R_body = R_body_operator · mirror(R)
+
+``mirror`` (when on) negates X in the operator frame, turning a left hand into a right hand (or a
+mirrored operator into the body frame the solver expects). Positions mirror as points; a hand
+frame mirrors with ``armik.kinematics.frames.mirror_hand_frame`` (u and v as directions, then
+``w = u × v``), which keeps det = +1. Plain conjugation ``M R M`` would keep det = +1 too but
+reverse u: a hanging left hand (u = −Z) would come out pointing up. ``scale`` multiplies
+translation only, never rotation (research/teleop.md §2.2). The rig table::
+
+    [operator]
+    rotation_matrix = [[1, 0, 0], [0, 1, 0], [0, 0, 1]]   # rows; body ← operator
+    offset_m = [0.0, 0.0, 0.0]
+    scale = 1.0
+    mirror = false
+
+All keys optional (identity by default). A rotation matrix, not a quaternion or angles, because
+the usual content is an axis swap (e.g. Y-up trackers: ``[[1,0,0],[0,0,-1],[0,1,0]]``), which reads
+directly as a matrix and has no order ambiguity.
+
+``Clutch`` implements relative motion from a captured reference (teleop.md §2.2): while engaged,
+the body target is the target held at disengage moved by the operator's motion since engagement,
+both expressed in the body frame::
+
+    p_target = p_held + (p_now − p_engage)
+    R_target = (R_now R_engageᵀ) R_held
+
+so on every re-engage the target starts exactly where it was held (no jump), and moving the hand
+right moves the target right however the hand was re-gripped.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from armik.errors import ConfigError, InputError
+from armik.kinematics.frames import (
+    ORTHONORMAL_TOLERANCE,
+    mirror_hand_frame,
+    mirror_point,
+    orthonormality_error,
+)
+from armik.teleop.pose import HandPose, matrix_from_rows, position_from_message
+
+FloatArray = NDArray[np.float64]
+
+OPERATOR_KEYS = ("rotation_matrix", "offset_m", "scale", "mirror")
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class OperatorMap:
+    """The rig's operator → body mapping (module docstring); identity by default.
+
+    Attributes:
+        R_body_operator: Rotation taking operator-frame vectors to body-frame vectors, (3, 3).
+        offset_m: Body-frame position of the operator frame's origin, metres, shape (3,).
+        scale: Translation scale (body metres per operator metre), > 0.
+        mirror: Negate the operator's X (a left arm or a mirrored operator).
+
+    Raises:
+        ConfigError: Not a rotation, a non-finite offset, or a scale that is not positive.
+    """
+
+    R_body_operator: FloatArray = field(default_factory=lambda: np.eye(3))
+    offset_m: FloatArray = field(default_factory=lambda: np.zeros(3))
+    scale: float = 1.0
+    mirror: bool = False
+
+    def __post_init__(self) -> None:
+        rotation = np.array(self.R_body_operator, dtype=np.float64)
+        offset = np.array(self.offset_m, dtype=np.float64)
+        if rotation.shape != (3, 3) or not np.all(np.isfinite(rotation)):
+            raise ConfigError("[operator] rotation_matrix: must be a finite 3×3 matrix")
+        if orthonormality_error(rotation) > ORTHONORMAL_TOLERANCE:
+            raise ConfigError("[operator] rotation_matrix: not a rotation (orthonormal, det +1)")
+        if offset.shape != (3,) or not np.all(np.isfinite(offset)):
+            raise ConfigError("[operator] offset_m: must be 3 finite numbers (metres)")
+        if isinstance(self.scale, bool) or not (math.isfinite(self.scale) and self.scale > 0.0):
+            raise ConfigError(f"[operator] scale = {self.scale!r}: must be a positive number")
+        rotation.flags.writeable = False
+        offset.flags.writeable = False
+        object.__setattr__(self, "R_body_operator", rotation)
+        object.__setattr__(self, "offset_m", offset)
+        object.__setattr__(self, "scale", float(self.scale))
+
+    @classmethod
+    def from_table(cls, table: Mapping[str, object]) -> OperatorMap:
+        """Build the mapping from a rig's ``[operator]`` table (a TOML-decoded dict).
+
+        Raises:
+            ConfigError: An unknown key, or a value of the wrong type or out of range.
+        """
+        unknown = sorted(set(table) - set(OPERATOR_KEYS))
+        if unknown:
+            raise ConfigError(
+                f"[operator]: unknown key {unknown[0]!r} (valid keys: {', '.join(OPERATOR_KEYS)})"
+            )
+        rotation: FloatArray = np.eye(3)
+        offset: FloatArray = np.zeros(3)
+        try:
+            if "rotation_matrix" in table:
+                rows = table["rotation_matrix"]
+                rotation = matrix_from_rows(rows, "[operator] rotation_matrix")
+            if "offset_m" in table:
+                offset = position_from_message(table["offset_m"], "[operator] offset_m")
+        except InputError as err:
+            raise ConfigError(str(err)) from err
+        scale = table.get("scale", 1.0)
+        if isinstance(scale, bool) or not isinstance(scale, (int, float)):
+            raise ConfigError(f"[operator] scale = {scale!r}: must be a positive number")
+        mirror = table.get("mirror", False)
+        if not isinstance(mirror, bool):
+            raise ConfigError(f"[operator] mirror = {mirror!r}: must be true or false")
+        return cls(R_body_operator=rotation, offset_m=offset, scale=float(scale), mirror=mirror)
+
+    def apply(self, pose: HandPose) -> HandPose:
+        """Map an operator-frame pose to the body frame (same ``t_s`` and ``enabled``)."""
+        position = pose.position_m
+        R_operator_hand = pose.R_body_hand  # noqa: N806 -- the pose is still in the operator frame
+        if self.mirror:
+            position = mirror_point(position)
+            R_operator_hand = mirror_hand_frame(R_operator_hand)  # noqa: N806
+        return replace(
+            pose,
+            position_m=self.offset_m + self.scale * (self.R_body_operator @ position),
+            R_body_hand=self.R_body_operator @ R_operator_hand,
+        )
+
+
+class Clutch:
+    """Relative motion with re-anchoring on every engage (module docstring).
+
+    Feed it body-frame poses (after ``OperatorMap.apply``) in time order; ``enabled`` on the
+    input is the dead-man switch. While disengaged the output holds the last target.
+
+    Args:
+        held: Target to start from on the first engage (e.g. the robot's present hand pose from
+            forward kinematics). ``None``: the first engage is absolute (target = input), which
+            the loop's alignment step must then guard.
+    """
+
+    def __init__(self, held: HandPose | None = None) -> None:
+        self._held = held
+        self._engage: HandPose | None = None
+        self._target: HandPose | None = held
+
+    @property
+    def engaged(self) -> bool:
+        """True while the operator holds the dead-man switch."""
+        return self._engage is not None
+
+    def reset(self, held: HandPose | None = None) -> None:
+        """Disengage and set the target to hold (``None``: next engage is absolute)."""
+        self._held = held
+        self._engage = None
+        self._target = held
+
+    def update(self, pose: HandPose) -> HandPose | None:
+        """The body target for this input, or ``None`` before anything could be held.
+
+        The output carries the input's ``t_s`` and ``enabled``.
+        """
+        if not pose.enabled:
+            if self._engage is not None:
+                self._engage = None
+                self._held = self._target
+            if self._held is None:
+                return None
+            return replace(self._held, t_s=pose.t_s, enabled=False)
+        if self._engage is None:
+            self._engage = pose
+            if self._held is None:
+                self._held = pose
+        engage = self._engage
+        held = self._held if self._held is not None else pose
+        self._target = HandPose(
+            t_s=pose.t_s,
+            position_m=held.position_m + (pose.position_m - engage.position_m),
+            R_body_hand=pose.R_body_hand @ engage.R_body_hand.T @ held.R_body_hand,
+            enabled=True,
+        )
+        return self._target

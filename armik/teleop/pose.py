@@ -1,0 +1,277 @@
+"""The hand pose value object and the parser of the pose stream message (DESIGN.md).
+
+Message (a UDP datagram, or one line of a JSON Lines file)::
+
+    {"t": 12.25, "position": [x, y, z],
+     "orientation": {"matrix": [[..], [..], [..]]} | {"quat_wxyz": [w, x, y, z]}
+                    | {"quat_xyzw": [x, y, z, w]},
+     "enabled": true}
+
+``t`` is in seconds, ``position`` in metres; ``enabled`` is optional (default ``true``; ``false``
+means the dead-man switch is released: hold). Unknown top-level keys are rejected, so a typo such as
+``"enable": false`` can never silently keep the arm moving.
+
+Orientation: exactly one of the three keys. Quaternions are normalised (a zero or non-finite one is
+rejected); the quaternion order is in the key and converted once, here, to scipy's ``xyzw``. A
+matrix is accepted only if it is a rotation within ``ORTHONORMAL_TOLERANCE`` (``max |RᵀR − I|`` and
+``|det R − 1|`` ≤ 1e-6, from ``armik.kinematics.frames``); it is never silently re-orthonormalised,
+because a bad matrix usually means a wrong convention upstream, not rounding.
+
+``HandPose.R_body_hand`` is a 3×3 matrix (columns u, v, w of DESIGN.md's hand frame in the body
+frame), not a scipy ``Rotation``: the hand frame ``H`` is a matrix everywhere else in the project
+(IK targets, ``hand_matrix`` in JSON), and the validation contract is stated on the matrix.
+``HandPose.rotation`` gives the ``Rotation`` when one is needed.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import numbers
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation
+
+from armik.errors import InputError
+from armik.kinematics.frames import ORTHONORMAL_TOLERANCE, orthonormality_error
+
+FloatArray = NDArray[np.float64]
+
+ORIENTATION_KEYS = ("matrix", "quat_wxyz", "quat_xyzw")
+MESSAGE_KEYS = ("t", "position", "orientation", "enabled")
+#: Quaternions with a smaller norm carry no direction and are rejected rather than normalised.
+MIN_QUATERNION_NORM = 1e-9
+
+
+class MessageFieldError(InputError):
+    """One field of a pose message (or target line) is missing or malformed.
+
+    Attributes:
+        field: Dotted path of the offending field, e.g. ``"orientation.quat_wxyz[2]"``.
+        problem: What is wrong with it, in words.
+    """
+
+    def __init__(self, field: str, problem: str) -> None:
+        self.field = field
+        self.problem = problem
+        super().__init__(f"{field}: {problem}")
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class HandPose:
+    """A hand pose in one frame (the operator's or the body frame), SI units.
+
+    Arrays are copied and made read-only, so a pose can be shared between the loop, the filter and
+    the recorder. Equality is identity (``eq=False``): compare poses with ``numpy.allclose``.
+
+    Attributes:
+        t_s: Time stamp, seconds (the sender's clock; only differences are meaningful).
+        position_m: Wrist centre W, metres, shape (3,).
+        R_body_hand: Hand frame, shape (3, 3): columns u (wrist → fingertips), v (thumb),
+            w = u × v, expressed in the pose's frame (the body frame after mapping).
+        enabled: False when the operator's dead-man switch is released (hold).
+
+    Raises:
+        InputError: On construction, for a non-finite time or position, a wrong shape, or a matrix
+            that is not a rotation within ``ORTHONORMAL_TOLERANCE``.
+    """
+
+    t_s: float
+    position_m: FloatArray
+    R_body_hand: FloatArray
+    enabled: bool = True
+
+    def __post_init__(self) -> None:
+        if isinstance(self.t_s, bool) or not (
+            isinstance(self.t_s, numbers.Real) and math.isfinite(self.t_s)
+        ):
+            raise InputError(f"HandPose t_s = {self.t_s!r}: must be a finite number of seconds")
+        try:
+            position = np.array(self.position_m, dtype=np.float64)
+            matrix = np.array(self.R_body_hand, dtype=np.float64)
+        except (TypeError, ValueError) as err:
+            raise InputError(
+                f"HandPose: position_m and R_body_hand must be numeric ({err})"
+            ) from err
+        if position.shape != (3,) or not np.all(np.isfinite(position)):
+            raise InputError(f"HandPose position_m = {self.position_m!r}: must be 3 finite numbers")
+        if matrix.shape != (3, 3) or not np.all(np.isfinite(matrix)):
+            raise InputError("HandPose R_body_hand: must be a finite 3×3 matrix")
+        error = orthonormality_error(matrix)
+        if error > ORTHONORMAL_TOLERANCE:
+            raise InputError(
+                f"HandPose R_body_hand is not a rotation (error {error:.2g} > "
+                f"{ORTHONORMAL_TOLERANCE:g})"
+            )
+        position.flags.writeable = False
+        matrix.flags.writeable = False
+        object.__setattr__(self, "t_s", float(self.t_s))
+        object.__setattr__(self, "position_m", position)
+        object.__setattr__(self, "R_body_hand", matrix)
+        object.__setattr__(self, "enabled", bool(self.enabled))
+
+    @property
+    def rotation(self) -> Rotation:
+        """The hand orientation as a scipy ``Rotation`` (body ← hand)."""
+        return Rotation.from_matrix(self.R_body_hand)
+
+
+def _number(value: object, field: str) -> float:
+    """A finite float from a JSON number; bools and strings are rejected."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise MessageFieldError(field, f"expected a number, got {type(value).__name__} {value!r}")
+    number = float(value)
+    if not math.isfinite(number):
+        raise MessageFieldError(field, f"{value!r} is not finite")
+    return number
+
+
+def _numbers(value: object, field: str, count: int) -> FloatArray:
+    """``count`` finite numbers from a JSON array, shape (count,)."""
+    if not isinstance(value, (list, tuple)):
+        raise MessageFieldError(
+            field, f"expected an array of {count} numbers, got {type(value).__name__}"
+        )
+    if len(value) != count:
+        raise MessageFieldError(field, f"expected {count} numbers, got {len(value)}")
+    return np.array([_number(item, f"{field}[{i}]") for i, item in enumerate(value)])
+
+
+def position_from_message(value: object, field: str = "position") -> FloatArray:
+    """Parse a position ``[x, y, z]`` (metres) into an array, shape (3,).
+
+    Raises:
+        MessageFieldError: Not an array of 3 finite numbers (the message names ``field``).
+    """
+    return _numbers(value, field, 3)
+
+
+def matrix_from_rows(value: object, field: str) -> FloatArray:
+    """Parse a rotation matrix given as 3 rows of 3 numbers, shape (3, 3).
+
+    Raises:
+        MessageFieldError: Wrong shape, a non-finite entry, or not a rotation within
+            ``ORTHONORMAL_TOLERANCE`` (a reflection is named as such).
+    """
+    if not isinstance(value, (list, tuple)) or len(value) != 3:
+        raise MessageFieldError(field, "expected 3 rows of 3 numbers")
+    matrix = np.array([_numbers(row, f"{field}[{i}]", 3) for i, row in enumerate(value)])
+    if np.linalg.det(matrix) < 0.0:
+        raise MessageFieldError(field, "determinant is negative (a reflection, not a rotation)")
+    error = orthonormality_error(matrix)
+    if error > ORTHONORMAL_TOLERANCE:
+        raise MessageFieldError(
+            field,
+            f"not orthonormal (max |RᵀR − I|, |det − 1| = {error:.2g} > "
+            f"{ORTHONORMAL_TOLERANCE:g}); send more digits or a quaternion",
+        )
+    return matrix
+
+
+def orientation_from_message(value: object, field: str = "orientation") -> FloatArray:
+    """Parse an orientation object into a rotation matrix ``R_body_hand``, shape (3, 3).
+
+    Args:
+        value: ``{"matrix": rows}``, ``{"quat_wxyz": [w, x, y, z]}`` or
+            ``{"quat_xyzw": [x, y, z, w]}`` — exactly one key.
+        field: Name used in error messages (``"orientation"`` in a pose message).
+
+    Raises:
+        MessageFieldError: Not an object, no key or several keys, an unknown key, a zero or
+            non-finite quaternion, or a matrix that is not a rotation.
+    """
+    if not isinstance(value, dict):
+        raise MessageFieldError(field, f"expected an object, got {type(value).__name__}")
+    unknown = sorted(set(value) - set(ORIENTATION_KEYS))
+    if unknown:
+        raise MessageFieldError(
+            field, f"unknown key {unknown[0]!r} (expected one of {', '.join(ORIENTATION_KEYS)})"
+        )
+    given = [key for key in ORIENTATION_KEYS if key in value]
+    if len(given) != 1:
+        found = " and ".join(repr(key) for key in given) if given else "none"
+        raise MessageFieldError(
+            field, f"give exactly one of {', '.join(ORIENTATION_KEYS)}; got {found}"
+        )
+    key = given[0]
+    if key == "matrix":
+        return matrix_from_rows(value[key], f"{field}.matrix")
+    quat = _numbers(value[key], f"{field}.{key}", 4)
+    norm = float(np.linalg.norm(quat))
+    if norm < MIN_QUATERNION_NORM:
+        raise MessageFieldError(f"{field}.{key}", "zero quaternion has no orientation")
+    xyzw = np.roll(quat, -1) if key == "quat_wxyz" else quat
+    matrix: FloatArray = Rotation.from_quat(xyzw / norm).as_matrix()
+    return matrix
+
+
+def pose_from_message(obj: object) -> HandPose:
+    """Parse a decoded pose message (see the module docstring) into a ``HandPose``.
+
+    Raises:
+        MessageFieldError: A field is missing, unknown or malformed; the message names it.
+    """
+    if not isinstance(obj, dict):
+        raise MessageFieldError("message", f"expected a JSON object, got {type(obj).__name__}")
+    unknown = sorted(set(obj) - set(MESSAGE_KEYS))
+    if unknown:
+        raise MessageFieldError(unknown[0], f"unknown field (expected {', '.join(MESSAGE_KEYS)})")
+    for key in ("t", "position", "orientation"):
+        if key not in obj:
+            raise MessageFieldError(key, "missing")
+    enabled = obj.get("enabled", True)
+    if not isinstance(enabled, bool):
+        raise MessageFieldError("enabled", f"expected true or false, got {enabled!r}")
+    return HandPose(
+        t_s=_number(obj["t"], "t"),
+        position_m=position_from_message(obj["position"]),
+        R_body_hand=orientation_from_message(obj["orientation"]),
+        enabled=enabled,
+    )
+
+
+def _reject_constant(name: str) -> Any:
+    """Refuse the non-standard JSON constants NaN and Infinity that Python accepts by default."""
+    raise MessageFieldError("message", f"{name} is not valid JSON (numbers must be finite)")
+
+
+def load_json(text: str | bytes) -> Any:
+    """Decode strict JSON (no NaN/Infinity), raising a one-line ``MessageFieldError``.
+
+    Raises:
+        MessageFieldError: The text is not valid UTF-8 JSON.
+    """
+    try:
+        if isinstance(text, bytes):
+            text = text.decode("utf-8")  # RFC 8259: JSON exchanged between systems is UTF-8
+        return json.loads(text, parse_constant=_reject_constant)
+    except UnicodeDecodeError as err:
+        raise MessageFieldError("message", "not UTF-8 text") from err
+    except json.JSONDecodeError as err:
+        problem = f"not valid JSON: {err.msg} at column {err.colno}"
+        raise MessageFieldError("message", problem) from err
+
+
+def pose_from_json(text: str | bytes) -> HandPose:
+    """Parse one pose message from JSON text.
+
+    Raises:
+        MessageFieldError: Invalid JSON (NaN and Infinity included) or a bad field.
+    """
+    return pose_from_message(load_json(text))
+
+
+def message_from_pose(pose: HandPose) -> dict[str, Any]:
+    """The pose as a message dict (orientation as ``matrix``), the inverse of ``pose_from_message``.
+
+    Used to record raw poses so a recording can be replayed through ``FilePoseSource``.
+    """
+    return {
+        "t": pose.t_s,
+        "position": pose.position_m.tolist(),
+        "orientation": {"matrix": pose.R_body_hand.tolist()},
+        "enabled": pose.enabled,
+    }

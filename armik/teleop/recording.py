@@ -1,0 +1,306 @@
+"""JSON Lines recordings of a teleoperation run: one header line, then one line per cycle.
+
+Header (line 1)::
+
+    {"format": "armik-recording", "version": 1, "armik_version": "0.1.0",
+     "rig": {"name": "default", "path": "config/rig.toml"}, "config_sha256": "…",
+     "start_time_utc": "2026-12-13T04:00:00+00:00"}
+
+``config_sha256`` is the SHA-256 of the canonical JSON of the run's config (sorted keys, no
+spaces, UTF-8), so two recordings made with the same settings carry the same hash.
+
+Each cycle line is whatever dict the loop passes (raw pose, mapped target, IK summary, commanded
+and present ticks, timings, state). Numpy arrays and scalars become lists and numbers, a
+``HandPose`` becomes a pose message (so raw input can be replayed), an ``Enum`` its name. NaN and
+infinity are refused (JSON has neither): record ``None`` for "no value".
+
+Every line is flushed as soon as it is written, so a crash loses at most the cycle being written;
+the reader tolerates (and reports) a truncated last line. Lines are not fsync'ed: that protects
+against power loss, not crashes, and costs milliseconds per cycle.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime as dt
+import hashlib
+import json
+import logging
+import math
+from collections.abc import Mapping
+from enum import Enum
+from pathlib import Path
+from types import TracebackType
+from typing import Any, TextIO
+
+import numpy as np
+
+import armik
+from armik.errors import InputError
+from armik.teleop.pose import HandPose, message_from_pose
+
+logger = logging.getLogger(__name__)
+
+FORMAT_NAME = "armik-recording"
+FORMAT_VERSION = 1
+
+
+class RecordingError(InputError):
+    """A recording cannot be written (unserialisable value) or read (bad header, corrupt line)."""
+
+
+def jsonable(value: object, where: str = "cycle") -> Any:
+    """Convert ``value`` to plain JSON types, refusing NaN and unknown types.
+
+    Raises:
+        RecordingError: A non-finite number or an unsupported type; ``where`` names the field.
+    """
+    if value is None or isinstance(value, (bool, str, int)):
+        return value
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            raise RecordingError(f"{where} = {value}: NaN/infinity cannot be recorded; use None")
+        return value
+    if isinstance(value, np.generic):
+        return jsonable(value.item(), where)
+    if isinstance(value, np.ndarray):
+        return jsonable(value.tolist(), where)
+    if isinstance(value, HandPose):
+        return message_from_pose(value)
+    if isinstance(value, Enum):
+        return value.name
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        value = {f.name: getattr(value, f.name) for f in dataclasses.fields(value)}
+    if isinstance(value, Mapping):
+        return {str(key): jsonable(item, f"{where}.{key}") for key, item in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [jsonable(item, f"{where}[{i}]") for i, item in enumerate(value)]
+    raise RecordingError(f"{where}: cannot record a {type(value).__name__}")
+
+
+def config_hash(config: Mapping[str, object]) -> str:
+    """SHA-256 (hex) of the canonical JSON of ``config``.
+
+    Raises:
+        RecordingError: The config holds a value that ``jsonable`` refuses.
+    """
+    canonical = json.dumps(
+        jsonable(config, "config"), sort_keys=True, separators=(",", ":"), ensure_ascii=False
+    )
+    return hashlib.sha256(canonical.encode("utf-8")).hexdigest()
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class RecordingHeader:
+    """The first line of a recording.
+
+    Attributes:
+        version: Format version (``FORMAT_VERSION`` when written by this armik).
+        armik_version: ``armik.__version__`` of the writer.
+        rig_name: Name of the rig.
+        rig_path: Path of the rig file, or ``None`` for a built-in rig.
+        config_sha256: Hash of the canonical config (``config_hash``).
+        start_time_utc: ISO 8601 start time, UTC.
+    """
+
+    version: int
+    armik_version: str
+    rig_name: str
+    rig_path: str | None
+    config_sha256: str
+    start_time_utc: str
+
+    def to_json(self) -> dict[str, Any]:
+        """The header line as a dict."""
+        return {
+            "format": FORMAT_NAME,
+            "version": self.version,
+            "armik_version": self.armik_version,
+            "rig": {"name": self.rig_name, "path": self.rig_path},
+            "config_sha256": self.config_sha256,
+            "start_time_utc": self.start_time_utc,
+        }
+
+
+class RecordingWriter:
+    """Write a recording; use as a context manager (``with RecordingWriter(...) as rec:``).
+
+    Args:
+        path: Output file (created or truncated).
+        rig_name: Name of the rig.
+        rig_path: Path of the rig file, or ``None``.
+        config: The run's full config, hashed into the header.
+        start_time: Start time (default: now, UTC).
+
+    Raises:
+        RecordingError: The file cannot be opened or the config cannot be hashed.
+    """
+
+    def __init__(
+        self,
+        path: str | Path,
+        *,
+        rig_name: str,
+        rig_path: str | Path | None,
+        config: Mapping[str, object],
+        start_time: dt.datetime | None = None,
+    ) -> None:
+        start = start_time if start_time is not None else dt.datetime.now(dt.UTC)
+        self.header = RecordingHeader(
+            version=FORMAT_VERSION,
+            armik_version=armik.__version__,
+            rig_name=rig_name,
+            rig_path=None if rig_path is None else str(rig_path),
+            config_sha256=config_hash(config),
+            start_time_utc=start.astimezone(dt.UTC).isoformat(),
+        )
+        self.path = Path(path)
+        try:
+            self._file = self.path.open("w", encoding="utf-8")
+        except OSError as err:
+            raise RecordingError(f"cannot write recording '{self.path}': {err.strerror}") from err
+        self.cycles = 0
+        self._write_line(self.header.to_json())
+
+    def _write_line(self, obj: Any) -> None:
+        self._file.write(json.dumps(obj, allow_nan=False, ensure_ascii=False) + "\n")
+        self._file.flush()
+
+    def write(self, cycle: Mapping[str, object]) -> None:
+        """Append one cycle and flush it.
+
+        Raises:
+            RecordingError: A value is NaN/infinite or of an unsupported type (nothing is written).
+        """
+        self._write_line(jsonable(cycle))
+        self.cycles += 1
+
+    def close(self) -> None:
+        """Close the file; idempotent."""
+        if not self._file.closed:
+            self._file.close()
+
+    def __enter__(self) -> RecordingWriter:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+
+def _header_from_json(obj: object, where: str) -> RecordingHeader:
+    if not isinstance(obj, dict) or obj.get("format") != FORMAT_NAME:
+        raise RecordingError(
+            f"{where}: not an armik recording (line 1 has no format '{FORMAT_NAME}')"
+        )
+    if obj.get("version") != FORMAT_VERSION:
+        raise RecordingError(
+            f"{where}: recording format version {obj.get('version')!r} is not supported "
+            f"(this armik {armik.__version__} reads version {FORMAT_VERSION})"
+        )
+    rig = obj.get("rig")
+    try:
+        if not isinstance(rig, dict):
+            raise TypeError("rig")
+        return RecordingHeader(
+            version=FORMAT_VERSION,
+            armik_version=str(obj["armik_version"]),
+            rig_name=str(rig["name"]),
+            rig_path=None if rig.get("path") is None else str(rig["path"]),
+            config_sha256=str(obj["config_sha256"]),
+            start_time_utc=str(obj["start_time_utc"]),
+        )
+    except (KeyError, TypeError) as err:
+        raise RecordingError(f"{where}: header misses field {err}") from err
+
+
+class CycleReader:
+    """Iterator over the cycle dicts of a recording (after the header).
+
+    Attributes:
+        truncated: Set once iteration reaches a last line that is cut off (a crash while writing);
+            that line is skipped and a warning logged.
+        cycles: Number of cycles yielded so far.
+    """
+
+    def __init__(self, path: Path, file: TextIO, first_line_number: int) -> None:
+        self.path = path
+        self.truncated = False
+        self.cycles = 0
+        self._file = file
+        self._line_number = first_line_number
+
+    def close(self) -> None:
+        """Close the file early; iteration then stops."""
+        self._file.close()
+
+    def __iter__(self) -> CycleReader:
+        return self
+
+    def __next__(self) -> dict[str, Any]:
+        if self._file.closed:
+            raise StopIteration
+        for line in self._file:
+            self._line_number += 1
+            if not line.strip():
+                continue
+            try:
+                cycle = json.loads(line)
+            except json.JSONDecodeError as err:
+                if not line.endswith("\n"):  # only the last line can lack its newline
+                    self.truncated = True
+                    logger.warning(
+                        "recording '%s': last line %d is truncated (%d bytes), ignored",
+                        self.path,
+                        self._line_number,
+                        len(line),
+                    )
+                    break
+                self._file.close()
+                raise RecordingError(
+                    f"recording '{self.path}' line {self._line_number}: corrupt ({err.msg})"
+                ) from err
+            if not isinstance(cycle, dict):
+                self._file.close()
+                raise RecordingError(
+                    f"recording '{self.path}' line {self._line_number}: not a JSON object"
+                )
+            self.cycles += 1
+            return cycle
+        self._file.close()
+        raise StopIteration
+
+
+def read_recording(path: str | Path) -> tuple[RecordingHeader, CycleReader]:
+    """Open a recording: parse and check its header, return it with an iterator of cycles.
+
+    The iterator reads lazily and owns the open file; it closes it at the end (or on ``close()``).
+
+    Raises:
+        RecordingError: The file cannot be read, is empty, is not an armik recording, or has an
+            unsupported format version; later, while iterating, a corrupt line other than the last.
+    """
+    path = Path(path)
+    try:
+        file = path.open(encoding="utf-8", errors="replace")
+    except OSError as err:
+        raise RecordingError(f"cannot read recording '{path}': {err.strerror}") from err
+    try:
+        first = file.readline()
+        if not first.strip():
+            raise RecordingError(f"recording '{path}': empty file, no header")
+        try:
+            header_obj = json.loads(first)
+        except json.JSONDecodeError as err:
+            raise RecordingError(
+                f"recording '{path}': header line is not JSON ({err.msg})"
+            ) from err
+        header = _header_from_json(header_obj, f"recording '{path}'")
+    except RecordingError:
+        file.close()
+        raise
+    return header, CycleReader(path, file, 1)

@@ -1,0 +1,365 @@
+"""Pose sources: where operator hand poses come from (UDP, a JSON Lines file, a built-in motion).
+
+Every source is non-blocking: ``poll()`` returns the newest pose that arrived (or became due)
+since the previous call, or ``None``; the loop's watchdog decides what "no pose" means. A
+malformed message is dropped and counted; the first drop is logged as a warning naming the
+problem, later ones only at debug level (one bad sender must not flood the log), and ``close()``
+logs the total.
+
+Specs for ``source_from_spec`` (the ``--source`` option): ``udp://HOST:PORT``, ``motion:NAME``
+(see ``armik.teleop.motions.MOTIONS``), or a path to a ``.jsonl`` file.
+"""
+
+from __future__ import annotations
+
+import logging
+import socket
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from types import TracebackType
+from typing import Protocol, Self
+from urllib.parse import urlsplit
+
+from armik.errors import InputError
+from armik.kinematics.body import ArmBody
+from armik.teleop.motions import DEFAULT_BODY, MOTIONS, Motion
+from armik.teleop.pose import HandPose, pose_from_json
+
+logger = logging.getLogger(__name__)
+
+DEFAULT_UDP_PORT = 9870
+#: A pose message with a matrix is ~250 bytes; anything far larger is not one of ours.
+DEFAULT_MAX_DATAGRAM_BYTES = 4096
+#: Datagrams read per ``poll``, so a flooding sender cannot stall the loop.
+MAX_DATAGRAMS_PER_POLL = 256
+
+
+class Clock(Protocol):
+    """A monotonic time source: calling it gives seconds (``time.monotonic`` is one).
+
+    The same shape as ``hardware.sim.clock.ManualClock``, so one injected clock can drive the
+    sources, the loop and the simulated bus, and tests never sleep.
+    """
+
+    def __call__(self) -> float:
+        """Seconds since an arbitrary fixed origin; never decreases."""
+        ...
+
+
+@dataclass(frozen=True, slots=True)
+class SourceStats:
+    """Counters of a pose source.
+
+    Attributes:
+        received: Messages read (valid or not).
+        dropped: Messages rejected as malformed (also too large, NaN, bad fields).
+        superseded: Messages skipped because a newer valid one arrived before the next poll
+            (UDP skips them unparsed).
+    """
+
+    received: int = 0
+    dropped: int = 0
+    superseded: int = 0
+
+
+class PoseSource(Protocol):
+    """Anything that yields operator hand poses without blocking."""
+
+    def poll(self) -> HandPose | None:
+        """The newest pose since the last call, or ``None`` if none arrived."""
+        ...
+
+    @property
+    def exhausted(self) -> bool:
+        """True when no pose will ever come again (end of file or motion)."""
+        ...
+
+    def stats(self) -> SourceStats:
+        """A snapshot of the counters."""
+        ...
+
+    def close(self) -> None:
+        """Release the socket or file; idempotent."""
+        ...
+
+
+class _CountingSource:
+    """Counters, the log-once drop policy and the context manager shared by the sources."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+        self._received = self._dropped = self._superseded = 0
+
+    def _drop(self, where: str, err: Exception) -> None:
+        self._dropped += 1
+        first = self._dropped == 1
+        logger.log(
+            logging.WARNING if first else logging.DEBUG,
+            "%s: dropped %s: %s%s",
+            self.name,
+            where,
+            err,
+            " (further drops are counted, logged at debug level)" if first else "",
+        )
+
+    def _log_summary(self) -> None:
+        if self._dropped:
+            logger.warning(
+                "%s: dropped %d of %d messages", self.name, self._dropped, self._received
+            )
+
+    def stats(self) -> SourceStats:
+        """A snapshot of the counters."""
+        return SourceStats(self._received, self._dropped, self._superseded)
+
+    def close(self) -> None:
+        """Release resources; idempotent."""
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+
+class UdpPoseSource(_CountingSource):
+    """Pose messages as UDP datagrams (one JSON message each), newest wins.
+
+    Args:
+        host: Address to bind. Loopback by default; binding anything else is logged as a
+            warning, since anyone who can reach the port can move the arm.
+        port: UDP port; 0 picks a free one (see ``address``).
+        max_datagram_bytes: Larger datagrams are dropped unparsed.
+
+    Raises:
+        InputError: The address cannot be bound (in use, or not an address of this host).
+    """
+
+    def __init__(
+        self,
+        host: str = "127.0.0.1",
+        port: int = DEFAULT_UDP_PORT,
+        max_datagram_bytes: int = DEFAULT_MAX_DATAGRAM_BYTES,
+    ) -> None:
+        self.max_datagram_bytes = max_datagram_bytes
+        super().__init__(f"udp://{host}:{port}")
+        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            self._sock.bind((host, port))
+        except OSError as err:
+            self._sock.close()
+            raise InputError(
+                f"cannot listen on udp://{host}:{port}: {err.strerror}; pick another port"
+            ) from err
+        self._sock.setblocking(False)
+        if not host.startswith("127.") and host != "localhost":
+            logger.warning("listening for poses on non-loopback address %s", host)
+        self.name = "udp://{}:{}".format(*self.address)
+
+    @property
+    def address(self) -> tuple[str, int]:
+        """The bound (host, port)."""
+        host, port = self._sock.getsockname()[:2]
+        return str(host), int(port)
+
+    @property
+    def exhausted(self) -> bool:
+        """Always False: a UDP stream has no end."""
+        return False
+
+    def poll(self) -> HandPose | None:
+        """Drain the pending datagrams (up to a bound); return the newest valid pose.
+
+        Only the newest datagrams are parsed: older ones behind a valid pose are counted as
+        superseded unread, so a burst costs one parse, not one per datagram.
+        """
+        datagrams: list[bytes] = []
+        while len(datagrams) < MAX_DATAGRAMS_PER_POLL:
+            try:
+                datagrams.append(self._sock.recv(self.max_datagram_bytes + 1))
+            except (BlockingIOError, InterruptedError):
+                break
+            except OSError as err:  # e.g. ICMP errors surfacing on Windows
+                logger.debug("%s: recv failed: %s", self.name, err)
+                break
+        self._received += len(datagrams)
+        for i in range(len(datagrams) - 1, -1, -1):
+            data = datagrams[i]
+            try:
+                if len(data) > self.max_datagram_bytes:
+                    raise InputError(f"datagram larger than {self.max_datagram_bytes} bytes")
+                pose = pose_from_json(data)
+            except InputError as err:
+                self._drop("datagram", err)
+                continue
+            self._superseded += i
+            return pose
+        return None
+
+    def close(self) -> None:
+        """Close the socket; idempotent."""
+        if self._sock.fileno() != -1:
+            self._sock.close()
+            self._log_summary()
+
+
+class FilePoseSource(_CountingSource):
+    """Replay a JSON Lines file of pose messages in real time, by their ``t`` field.
+
+    A line is due when ``(t − t_first) / speed`` seconds have passed on ``clock`` since the first
+    ``poll`` (``t_first`` is the first valid line's ``t``). Blank lines are skipped; malformed
+    lines are dropped, counted and logged once.
+
+    Args:
+        path: The ``.jsonl`` file.
+        clock: Time source (inject a fake one in tests).
+        speed: Replay speed factor (2.0 = twice as fast), > 0.
+
+    Raises:
+        InputError: The file cannot be opened, or ``speed`` is not positive.
+    """
+
+    def __init__(self, path: str | Path, clock: Clock, speed: float = 1.0) -> None:
+        if not speed > 0.0:
+            raise InputError(f"replay speed {speed!r}: must be > 0")
+        self.path = Path(path)
+        self._clock, self._speed = clock, speed
+        try:
+            self._file = self.path.open(encoding="utf-8", errors="replace")
+        except OSError as err:
+            raise InputError(f"pose file '{self.path}': {err.strerror}") from err
+        super().__init__(f"pose file '{self.path}'")
+        self._line_number = 0
+        self._pending: HandPose | None = None
+        self._eof = False
+        self._start_s: float | None = None
+        self._t_first: float | None = None
+
+    @property
+    def exhausted(self) -> bool:
+        """True once every line has been read and delivered."""
+        return self._eof and self._pending is None
+
+    def _read_next(self) -> HandPose | None:
+        """The next valid pose in the file, or ``None`` at end of file."""
+        while not self._eof:
+            line = self._file.readline()
+            if not line:
+                self._eof = True
+                break
+            self._line_number += 1
+            if not line.strip():
+                continue
+            self._received += 1
+            try:
+                return pose_from_json(line)
+            except InputError as err:
+                self._drop(f"line {self._line_number}", err)
+        return None
+
+    def poll(self) -> HandPose | None:
+        """The newest pose that has become due since the last call, or ``None``."""
+        now = self._clock()
+        if self._start_s is None:
+            self._start_s = now
+        elapsed = (now - self._start_s) * self._speed
+        newest: HandPose | None = None
+        while True:
+            if self._pending is None:
+                self._pending = self._read_next()
+                if self._pending is None:
+                    return newest
+            if self._t_first is None:
+                self._t_first = self._pending.t_s
+            if self._pending.t_s - self._t_first > elapsed:
+                return newest
+            if newest is not None:
+                self._superseded += 1
+            newest, self._pending = self._pending, None
+
+    def close(self) -> None:
+        """Close the file; idempotent."""
+        if not self._file.closed:
+            self._file.close()
+            self._log_summary()
+
+
+class MotionSource(_CountingSource):
+    """A built-in motion sampled on ``clock``; every poll yields a fresh pose.
+
+    Args:
+        motion: The motion (``MOTIONS[name]``).
+        clock: Time source.
+        body: Arm the motion is sized for.
+        duration_s: Run length; default one ``motion.duration_s``. A periodic motion repeats,
+            another holds its last pose until the end.
+    """
+
+    def __init__(
+        self,
+        motion: Motion,
+        clock: Clock,
+        body: ArmBody = DEFAULT_BODY,
+        duration_s: float | None = None,
+    ) -> None:
+        self.motion, self.body = motion, body
+        self.duration_s = motion.duration_s if duration_s is None else duration_s
+        super().__init__(f"motion:{motion.name}")
+        self._clock = clock
+        self._start_s: float | None = None
+        self._elapsed_s = 0.0
+
+    @property
+    def exhausted(self) -> bool:
+        """True once ``duration_s`` has passed since the first poll."""
+        return self._start_s is not None and self._elapsed_s > self.duration_s
+
+    def poll(self) -> HandPose | None:
+        """The motion's pose now (``t_s`` from the first poll), or ``None`` once exhausted."""
+        now = self._clock()
+        if self._start_s is None:
+            self._start_s = now
+        self._elapsed_s = now - self._start_s
+        if self.exhausted:
+            return None
+        self._received += 1
+        return self.motion.pose_at(self._elapsed_s, self.body)
+
+
+def source_from_spec(spec: str, clock: Clock | None = None) -> PoseSource:
+    """Open the pose source named by a ``--source`` spec (module docstring).
+
+    Raises:
+        InputError: The spec is malformed, names an unknown motion, or the file or port cannot
+            be opened. The message lists the accepted forms.
+    """
+    forms = "expected udp://HOST:PORT, motion:NAME or a .jsonl file"
+    clock = clock if clock is not None else time.monotonic
+    if spec.startswith("motion:"):
+        name = spec.removeprefix("motion:")
+        if name not in MOTIONS:
+            raise InputError(
+                f"source '{spec}': unknown motion {name!r} (choose from {', '.join(MOTIONS)})"
+            )
+        return MotionSource(MOTIONS[name], clock)
+    if "://" in spec:
+        parts = urlsplit(spec)
+        if parts.scheme != "udp":
+            raise InputError(f"source '{spec}': unsupported scheme {parts.scheme!r}; {forms}")
+        try:
+            port = parts.port
+        except ValueError as err:
+            raise InputError(f"source '{spec}': port must be 0–65535; {forms}") from err
+        if not parts.hostname or port is None or parts.path not in ("", "/"):
+            raise InputError(f"source '{spec}': needs a host and a port; {forms}")
+        return UdpPoseSource(parts.hostname, port)
+    path = Path(spec)
+    if not path.is_file():
+        raise InputError(f"source '{spec}': no such file; {forms}")
+    return FilePoseSource(path, clock)

@@ -1,0 +1,90 @@
+"""The solver's scalar hot path agrees with the public (numpy) arm model and limits."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from armik.kinematics.chain import (
+    ChainState,
+    elbow_point,
+    hand_design_from_gaps,
+    hand_frame,
+    shoulder_anatomy,
+    wrist_point,
+)
+from armik.kinematics.limits import compile_violations
+from armik.kinematics.posture import (
+    JOINT_NAMES,
+    anatomical_from_posture,
+    forward_kinematics,
+    posture_from_joints,
+    shoulder_angles,
+)
+from armik.kinematics.smallmath import array_from_mat, mat_from_array, rotvec
+from armik.kinematics.swivel import anatomy_at, state_at, swivel_circle
+
+
+def random_postures(rng, count):
+    for _ in range(count):
+        joints = dict(zip(JOINT_NAMES, rng.uniform(-2.5, 2.5, 7), strict=True))
+        joints["elbow_flexion"] = abs(joints["elbow_flexion"]) + 0.05
+        yield posture_from_joints(joints)
+
+
+def test_scalar_fk_matches_the_model(body, rng):
+    for posture in random_postures(rng, 300):
+        state = ChainState.from_posture(posture)
+        points = forward_kinematics(posture, body)
+        np.testing.assert_allclose(elbow_point(state, body.upper_arm_m), points.elbow, atol=1e-12)
+        np.testing.assert_allclose(
+            wrist_point(state, body.upper_arm_m, body.forearm_m), points.wrist, atol=1e-12
+        )
+        np.testing.assert_allclose(
+            hand_design_from_gaps(hand_frame(state)), points.R_shoulder_hand, atol=1e-12
+        )
+        assert shoulder_anatomy(state.R_h) == pytest.approx(
+            shoulder_angles(posture.R_shoulder_humerus), abs=1e-12
+        )
+
+
+def test_compiled_violations_match_the_limit_objects(limits, rng):
+    fast = compile_violations(limits)
+    for _ in range(3000):
+        angles = rng.uniform(-4.0, 4.0, 7)
+        assert fast(*angles) == pytest.approx(limits.violations_of(*angles), abs=1e-12)
+
+
+def test_vectorised_swivel_matches_the_scalar_state(body, limits, rng):
+    from armik.kinematics.chain import hand_gaps_from_design
+
+    for posture in random_postures(rng, 30):
+        points = forward_kinematics(posture, body)
+        circle = swivel_circle(points.wrist, body.upper_arm_m, body.forearm_m)
+        H = hand_gaps_from_design(points.R_shoulder_hand)
+        psi = rng.uniform(-math.pi, math.pi, 16)
+        many = np.column_stack(anatomy_at(circle, array_from_mat(H), psi))
+        for row, angle in zip(many, psi, strict=True):
+            state = state_at(circle, H, float(angle))
+            one = anatomical_from_posture(state.to_posture())
+            expected = [getattr(one, name) for name in one.__dataclass_fields__]
+            assert row == pytest.approx(expected, abs=1e-9)
+            # The swivel posture holds the hand pose exactly.
+            held = forward_kinematics(state.to_posture(), body)
+            np.testing.assert_allclose(held.wrist, points.wrist, atol=1e-12)
+            np.testing.assert_allclose(held.R_shoulder_hand, points.R_shoulder_hand, atol=1e-12)
+
+
+def test_rotvec_is_robust_near_zero_and_half_turn():
+    from armik.kinematics.frames import rotation_about
+
+    for angle in (0.0, 1e-9, 0.3, math.pi - 1e-6, math.pi):
+        axis = np.array([0.2, -0.5, 0.84])
+        axis /= np.linalg.norm(axis)
+        m = mat_from_array(rotation_about(axis, angle))
+        found_axis, found_angle = rotvec(m)
+        assert found_angle == pytest.approx(angle, abs=1e-9)
+        if angle > 1e-6:
+            np.testing.assert_allclose(found_axis, axis, atol=1e-6)

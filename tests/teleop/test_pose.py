@@ -1,0 +1,221 @@
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from armik.errors import InputError
+from armik.teleop.pose import (
+    HandPose,
+    MessageFieldError,
+    message_from_pose,
+    orientation_from_message,
+    pose_from_json,
+    pose_from_message,
+)
+
+R_Z90 = [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]
+
+
+def message(**overrides: object) -> dict[str, object]:
+    base: dict[str, object] = {
+        "t": 1.5,
+        "position": [0.1, 0.2, -0.3],
+        "orientation": {"matrix": R_Z90},
+    }
+    base.update(overrides)
+    return base
+
+
+def test_valid_message_parses() -> None:
+    pose = pose_from_message(message())
+    assert pose.t_s == 1.5
+    np.testing.assert_array_equal(pose.position_m, [0.1, 0.2, -0.3])
+    np.testing.assert_allclose(pose.R_body_hand, R_Z90)
+    assert pose.enabled is True
+    assert pose_from_message(message(enabled=False)).enabled is False
+
+
+def test_pose_arrays_are_read_only_copies() -> None:
+    position = np.array([0.1, 0.2, 0.3])
+    pose = HandPose(0.0, position, np.eye(3))
+    position[0] = 9.0
+    assert pose.position_m[0] == 0.1
+    with pytest.raises(ValueError):
+        pose.position_m[0] = 1.0
+
+
+def test_quaternion_orders_give_the_same_matrix(rng: np.random.Generator) -> None:
+    for xyzw in Rotation.random(20, random_state=1).as_quat():
+        scaled = 3.7 * xyzw  # not unit: must be normalised
+        wxyz = [scaled[3], *scaled[:3]]
+        from_wxyz = orientation_from_message({"quat_wxyz": list(wxyz)})
+        from_xyzw = orientation_from_message({"quat_xyzw": list(scaled)})
+        np.testing.assert_allclose(from_wxyz, from_xyzw, atol=1e-12)
+        np.testing.assert_allclose(from_xyzw, Rotation.from_quat(xyzw).as_matrix(), atol=1e-12)
+
+
+def test_wxyz_order_is_really_w_first() -> None:
+    # 90° about Z: w = cos 45°, z = sin 45°.
+    c = math.cos(math.pi / 4)
+    np.testing.assert_allclose(
+        orientation_from_message({"quat_wxyz": [c, 0, 0, c]}), R_Z90, atol=1e-12
+    )
+    np.testing.assert_allclose(
+        orientation_from_message({"quat_xyzw": [0, 0, c, c]}), R_Z90, atol=1e-12
+    )
+
+
+def test_q_and_minus_q_are_the_same_orientation() -> None:
+    q = Rotation.from_euler("xyz", [0.3, -0.2, 1.1]).as_quat()
+    a = orientation_from_message({"quat_xyzw": list(q)})
+    b = orientation_from_message({"quat_xyzw": list(-q)})
+    np.testing.assert_allclose(a, b, atol=1e-12)
+
+
+NOT_ORTHONORMAL = [[1.0, 0.01, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+REFLECTION = [[-1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+
+BAD_MESSAGES = [
+    ("missing t", {"position": [0, 0, 0], "orientation": {"matrix": R_Z90}}, "t", "missing"),
+    ("missing position", {"t": 0, "orientation": {"matrix": R_Z90}}, "position", "missing"),
+    ("missing orientation", {"t": 0, "position": [0, 0, 0]}, "orientation", "missing"),
+    ("t string", message(t="1.0"), "t", "number"),
+    ("t bool", message(t=True), "t", "number"),
+    ("position short", message(position=[0, 0]), "position", "3 numbers"),
+    ("position not list", message(position="0,0,0"), "position", "array"),
+    ("position string item", message(position=[0, "x", 0]), "position[1]", "number"),
+    ("position inf", message(position=[0, 0, math.inf]), "position[2]", "not finite"),
+    ("position nan", message(position=[math.nan, 0, 0]), "position[0]", "not finite"),
+    ("enabled string", message(enabled="no"), "enabled", "true or false"),
+    ("unknown top key", message(enable=False), "enable", "unknown field"),
+    ("orientation not object", message(orientation=[1, 0, 0, 0]), "orientation", "object"),
+    ("orientation empty", message(orientation={}), "orientation", "exactly one"),
+    (
+        "matrix and quaternion",
+        message(orientation={"matrix": R_Z90, "quat_wxyz": [1, 0, 0, 0]}),
+        "orientation",
+        "'matrix' and 'quat_wxyz'",
+    ),
+    (
+        "unknown orientation key",
+        message(orientation={"quat": [1, 0, 0, 0]}),
+        "orientation",
+        "'quat'",
+    ),
+    (
+        "zero quaternion",
+        message(orientation={"quat_wxyz": [0, 0, 0, 0]}),
+        "orientation.quat_wxyz",
+        "zero",
+    ),
+    (
+        "quaternion short",
+        message(orientation={"quat_xyzw": [0, 0, 1]}),
+        "orientation.quat_xyzw",
+        "4 numbers",
+    ),
+    (
+        "quaternion nan",
+        message(orientation={"quat_xyzw": [0, 0, math.nan, 1]}),
+        "orientation.quat_xyzw[2]",
+        "not finite",
+    ),
+    ("matrix 2 rows", message(orientation={"matrix": R_Z90[:2]}), "orientation.matrix", "3 rows"),
+    (
+        "matrix short row",
+        message(orientation={"matrix": [[1, 0], [0, 1, 0], [0, 0, 1]]}),
+        "orientation.matrix[0]",
+        "3 numbers",
+    ),
+    (
+        "matrix not orthonormal",
+        message(orientation={"matrix": NOT_ORTHONORMAL}),
+        "orientation.matrix",
+        "not orthonormal",
+    ),
+    (
+        "matrix reflection",
+        message(orientation={"matrix": REFLECTION}),
+        "orientation.matrix",
+        "reflection",
+    ),
+    ("not an object", [1, 2, 3], "message", "JSON object"),
+]
+
+
+@pytest.mark.parametrize(
+    ("obj", "field", "words"), [c[1:] for c in BAD_MESSAGES], ids=[c[0] for c in BAD_MESSAGES]
+)
+def test_bad_message_names_the_field(obj: object, field: str, words: str) -> None:
+    with pytest.raises(MessageFieldError) as info:
+        pose_from_message(obj)
+    err = info.value
+    assert isinstance(err, InputError)
+    assert err.field == field
+    assert str(err).startswith(f"{field}: ")
+    assert words in str(err)
+    assert "\n" not in str(err)
+
+
+def test_matrix_within_tolerance_is_accepted_unchanged() -> None:
+    nearly = np.array(R_Z90) + 2e-7 * np.array([[1, 0, 0], [0, 0, 0], [0, 0, 0]])
+    out = orientation_from_message({"matrix": nearly.tolist()})
+    np.testing.assert_array_equal(out, nearly)  # never silently re-orthonormalised
+
+
+@pytest.mark.parametrize(
+    ("text", "words"),
+    [
+        ('{"t": NaN, "position": [0,0,0], "orientation": {"quat_wxyz": [1,0,0,0]}}', "NaN"),
+        (
+            '{"t": 0, "position": [Infinity,0,0], "orientation": {"quat_wxyz": [1,0,0,0]}}',
+            "Infinity",
+        ),
+        ('{"t": 0, "position": [0,0,0]', "not valid JSON"),
+        (b"\xff\xfe", "UTF-8"),
+    ],
+    ids=["nan", "infinity", "truncated", "binary"],
+)
+def test_bad_json_text(text: str | bytes, words: str) -> None:
+    with pytest.raises(InputError, match=words):
+        pose_from_json(text)
+
+
+def test_json_round_trip_through_message_from_pose() -> None:
+    pose = pose_from_message(message(enabled=False))
+    again = pose_from_json(json.dumps(message_from_pose(pose)))
+    assert again.t_s == pose.t_s and again.enabled is False
+    np.testing.assert_array_equal(again.position_m, pose.position_m)
+    np.testing.assert_array_equal(again.R_body_hand, pose.R_body_hand)
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"t_s": math.nan},
+        {"position_m": [0.0, math.inf, 0.0]},
+        {"position_m": [0.0, 0.0]},
+        {"R_body_hand": np.diag([1.0, 1.0, -1.0])},
+        {"R_body_hand": 2.0 * np.eye(3)},
+        {"t_s": "0"},
+        {"position_m": ["a", "b", "c"]},
+    ],
+    ids=[
+        "nan-time",
+        "inf-position",
+        "short-position",
+        "reflection",
+        "scaled",
+        "str-time",
+        "str-pos",
+    ],
+)
+def test_hand_pose_validates(kwargs: dict[str, object]) -> None:
+    args: dict[str, object] = {"t_s": 0.0, "position_m": np.zeros(3), "R_body_hand": np.eye(3)}
+    args.update(kwargs)
+    with pytest.raises(InputError):
+        HandPose(**args)  # type: ignore[arg-type]

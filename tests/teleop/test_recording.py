@@ -1,0 +1,152 @@
+from __future__ import annotations
+
+import datetime as dt
+import enum
+import json
+import logging
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import armik
+from armik.errors import InputError
+from armik.teleop.pose import HandPose, pose_from_message
+from armik.teleop.recording import (
+    FORMAT_VERSION,
+    RecordingError,
+    RecordingWriter,
+    config_hash,
+    read_recording,
+)
+
+CONFIG = {"rate_hz": 100.0, "operator": {"scale": 1.0, "mirror": False}}
+START = dt.datetime(2026, 12, 13, 4, 0, 0, tzinfo=dt.UTC)
+
+
+class State(enum.Enum):
+    ENGAGED = "engaged"
+
+
+def cycle(i: int) -> dict[str, object]:
+    return {
+        "t_s": 0.01 * i,
+        "state": State.ENGAGED,
+        "raw": HandPose(0.01 * i, np.array([0.1, 0.2, 0.3]), np.eye(3)),
+        "commanded_ticks": np.array([2048, 2050 + i], dtype=np.int32),
+        "ik": {"converged": True, "iterations": np.int64(3), "error_mm": np.float64(0.5)},
+        "present_ticks": None,
+    }
+
+
+def record(path: Path, n: int) -> None:
+    with RecordingWriter(
+        path, rig_name="default", rig_path="config/rig.toml", config=CONFIG, start_time=START
+    ) as rec:
+        for i in range(n):
+            rec.write(cycle(i))
+        assert rec.cycles == n
+
+
+def test_round_trip(tmp_path: Path) -> None:
+    path = tmp_path / "run.jsonl"
+    record(path, 3)
+    header, cycles = read_recording(path)
+    assert header.version == FORMAT_VERSION
+    assert header.armik_version == armik.__version__
+    assert header.rig_name == "default" and header.rig_path == "config/rig.toml"
+    assert header.config_sha256 == config_hash(CONFIG) and len(header.config_sha256) == 64
+    assert header.start_time_utc == "2026-12-13T04:00:00+00:00"
+    rows = list(cycles)
+    assert len(rows) == 3 and not cycles.truncated
+    assert rows[2]["commanded_ticks"] == [2048, 2052]
+    assert rows[1]["state"] == "ENGAGED"
+    assert rows[0]["ik"] == {"converged": True, "iterations": 3, "error_mm": 0.5}
+    assert rows[0]["present_ticks"] is None
+    raw = pose_from_message(rows[2]["raw"])  # raw poses replay as pose messages
+    assert raw.t_s == pytest.approx(0.02)
+
+
+def test_each_line_is_flushed_as_written(tmp_path: Path) -> None:
+    path = tmp_path / "run.jsonl"
+    rec = RecordingWriter(path, rig_name="r", rig_path=None, config={}, start_time=START)
+    rec.write(cycle(0))
+    lines = path.read_text(encoding="utf-8").splitlines()  # read while still open
+    assert len(lines) == 2 and json.loads(lines[1])["t_s"] == 0.0
+    rec.close()
+
+
+def test_config_hash_is_canonical() -> None:
+    a = config_hash({"b": 1, "a": [1.0, 2.0]})
+    assert a == config_hash({"a": np.array([1.0, 2.0]), "b": 1})
+    assert a != config_hash({"b": 2, "a": [1.0, 2.0]})
+
+
+@pytest.mark.parametrize(
+    ("bad", "field"),
+    [
+        ({"x": math.nan}, "cycle.x"),
+        ({"ik": {"err": np.float64("inf")}}, "cycle.ik.err"),
+        ({"q": np.array([0.0, np.nan])}, "cycle.q[1]"),
+        ({"s": {1, 2}}, "cycle.s"),
+    ],
+    ids=["nan", "inf-numpy", "nan-array", "set"],
+)
+def test_unrecordable_values_are_refused_and_nothing_written(
+    tmp_path: Path, bad: dict[str, object], field: str
+) -> None:
+    path = tmp_path / "run.jsonl"
+    with RecordingWriter(path, rig_name="r", rig_path=None, config={}) as rec:
+        with pytest.raises(RecordingError, match=field.replace("[", r"\[").replace("]", r"\]")):
+            rec.write(bad)
+        assert rec.cycles == 0
+    assert len(path.read_text(encoding="utf-8").splitlines()) == 1
+
+
+def test_truncated_last_line_is_tolerated_and_reported(
+    tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    path = tmp_path / "run.jsonl"
+    record(path, 4)
+    text = path.read_text(encoding="utf-8")
+    path.write_text(text[: len(text) - 25], encoding="utf-8")  # crash mid-write of the last cycle
+    caplog.set_level(logging.WARNING, logger="armik.teleop.recording")
+    _, cycles = read_recording(path)
+    rows = list(cycles)
+    assert len(rows) == 3 and cycles.truncated
+    assert any("truncated" in r.getMessage() for r in caplog.records)
+
+
+def test_corrupt_middle_line_is_an_error(tmp_path: Path) -> None:
+    path = tmp_path / "run.jsonl"
+    record(path, 3)
+    lines = path.read_text(encoding="utf-8").splitlines(keepends=True)
+    lines[2] = "{broken\n"
+    path.write_text("".join(lines), encoding="utf-8")
+    _, cycles = read_recording(path)
+    with pytest.raises(RecordingError, match="line 3"):
+        list(cycles)
+
+
+def test_wrong_version_is_refused(tmp_path: Path) -> None:
+    path = tmp_path / "run.jsonl"
+    record(path, 1)
+    lines = path.read_text(encoding="utf-8").splitlines(keepends=True)
+    header = json.loads(lines[0])
+    header["version"] = FORMAT_VERSION + 1
+    path.write_text(json.dumps(header) + "\n" + "".join(lines[1:]), encoding="utf-8")
+    with pytest.raises(RecordingError, match=f"version {FORMAT_VERSION + 1} is not supported"):
+        read_recording(path)
+
+
+@pytest.mark.parametrize(
+    ("content", "words"),
+    [("", "empty"), ('{"t": 0}\n', "not an armik recording"), ("nonsense\n", "not JSON")],
+    ids=["empty", "pose-file", "garbage"],
+)
+def test_not_a_recording(tmp_path: Path, content: str, words: str) -> None:
+    path = tmp_path / "x.jsonl"
+    path.write_text(content, encoding="utf-8")
+    with pytest.raises(InputError, match=words):
+        read_recording(path)

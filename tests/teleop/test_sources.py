@@ -1,0 +1,230 @@
+from __future__ import annotations
+
+import json
+import logging
+import socket
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from armik.errors import InputError
+from armik.teleop.motions import MOTIONS
+from armik.teleop.pose import HandPose
+from armik.teleop.sources import (
+    FilePoseSource,
+    MotionSource,
+    UdpPoseSource,
+    source_from_spec,
+)
+
+from .conftest import FakeClock, some
+
+LOOPBACK = "127.0.0.1"
+Udp = tuple[UdpPoseSource, socket.socket]
+
+
+def msg(t: float, x: float = 0.0, **extra: object) -> str:
+    body = {"t": t, "position": [x, 0.2, -0.1], "orientation": {"quat_wxyz": [1, 0, 0, 0]}}
+    body.update(extra)
+    return json.dumps(body)
+
+
+@pytest.fixture
+def udp() -> Iterator[tuple[UdpPoseSource, socket.socket]]:
+    source = UdpPoseSource(LOOPBACK, 0)
+    sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    yield source, sender
+    sender.close()
+    source.close()
+
+
+def poll_until(source: UdpPoseSource, want_received: int, timeout_s: float = 1.0) -> list[HandPose]:
+    """Poll (bounded) until `want_received` datagrams were read; returns the poses seen."""
+    poses: list[HandPose] = []
+    deadline = time.monotonic() + timeout_s
+    while source.stats().received < want_received and time.monotonic() < deadline:
+        pose = source.poll()
+        if pose is not None:
+            poses.append(pose)
+        else:
+            time.sleep(0.001)
+    pose = source.poll()
+    if pose is not None:
+        poses.append(pose)
+    return poses
+
+
+def test_udp_binds_loopback_on_an_ephemeral_port(udp: Udp) -> None:
+    source, _ = udp
+    host, port = source.address
+    assert host == LOOPBACK and port > 0
+    assert source.poll() is None  # non-blocking, nothing there
+    assert not source.exhausted
+
+
+def test_udp_receives_and_keeps_only_the_newest(udp: Udp) -> None:
+    source, sender = udp
+    for i in range(5):
+        sender.sendto(msg(float(i), x=0.01 * i).encode(), source.address)
+    time.sleep(0.01)
+    poses = poll_until(source, 5)
+    assert poses[-1].t_s == 4.0
+    np.testing.assert_allclose(poses[-1].position_m, [0.04, 0.2, -0.1])
+    stats = source.stats()
+    assert stats.received == 5 and stats.dropped == 0
+    assert stats.superseded == 5 - len(poses)
+
+
+def test_udp_drops_bad_and_oversized_messages_and_logs_once(
+    udp: Udp, caplog: pytest.LogCaptureFixture
+) -> None:
+    source, sender = udp
+    bad = [b"not json", msg(1.0).replace("1.0", "NaN").encode(), b'{"t": 1}', b"x" * 5000]
+    caplog.set_level(logging.WARNING, logger="armik.teleop.sources")
+    for data in bad:
+        sender.sendto(data, source.address)
+    assert poll_until(source, 4) == []
+    assert source.stats().dropped == 4
+    sender.sendto(msg(2.0).encode(), source.address)
+    poses = poll_until(source, 5)
+    assert [p.t_s for p in poses] == [2.0]
+    warnings = [r for r in caplog.records if r.levelno == logging.WARNING]
+    assert len(warnings) == 1
+    assert "dropped" in warnings[0].getMessage()
+    source.close()
+    assert "dropped 4 of 5" in caplog.records[-1].getMessage()
+
+
+def test_udp_newest_valid_wins_over_a_newer_bad_one(udp: Udp) -> None:
+    source, sender = udp
+    sender.sendto(msg(1.0).encode(), source.address)
+    sender.sendto(msg(2.0).encode(), source.address)
+    sender.sendto(b"garbage", source.address)
+    time.sleep(0.01)
+    poses = poll_until(source, 3)
+    assert poses[-1].t_s == 2.0
+    assert source.stats().dropped == 1
+
+
+def test_udp_port_in_use_is_an_input_error(udp: Udp) -> None:
+    source, _ = udp
+    with pytest.raises(InputError, match="cannot listen"):
+        UdpPoseSource(LOOPBACK, source.address[1])
+
+
+def write_lines(path: Path, lines: list[str]) -> Path:
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return path
+
+
+def test_file_replays_in_real_time_with_a_fake_clock(tmp_path: Path, clock: FakeClock) -> None:
+    path = write_lines(tmp_path / "poses.jsonl", [msg(10.0), msg(10.1), msg(10.2), msg(10.5)])
+    source = FilePoseSource(path, clock)
+    assert some(source.poll()).t_s == 10.0  # the first line is due at once
+    assert source.poll() is None
+    clock.advance(0.05)
+    assert source.poll() is None
+    clock.advance(0.06)  # 0.11 s: line 2 due
+    assert some(source.poll()).t_s == 10.1
+    clock.advance(0.3)  # 0.41 s: line 3 due, line 4 not yet
+    assert some(source.poll()).t_s == 10.2
+    assert not source.exhausted
+    clock.advance(0.1)
+    assert some(source.poll()).t_s == 10.5
+    assert source.exhausted
+    assert source.poll() is None
+    assert source.stats().received == 4
+    source.close()
+
+
+def test_file_skips_to_the_newest_due_line(tmp_path: Path, clock: FakeClock) -> None:
+    path = write_lines(tmp_path / "p.jsonl", [msg(0.01 * i) for i in range(10)])
+    with FilePoseSource(path, clock) as source:
+        source.poll()
+        clock.advance(0.055)
+        assert some(source.poll()).t_s == pytest.approx(0.05)
+        assert source.stats().superseded == 4
+
+
+def test_file_speed_factor(tmp_path: Path, clock: FakeClock) -> None:
+    path = write_lines(tmp_path / "p.jsonl", [msg(0.0), msg(1.0)])
+    source = FilePoseSource(path, clock, speed=2.0)
+    source.poll()
+    clock.advance(0.51)
+    assert some(source.poll()).t_s == 1.0
+
+
+def test_file_bad_lines_are_dropped_counted_logged_once(
+    tmp_path: Path, clock: FakeClock, caplog: pytest.LogCaptureFixture
+) -> None:
+    caplog.set_level(logging.WARNING, logger="armik.teleop.sources")
+    path = write_lines(
+        tmp_path / "p.jsonl",
+        ["garbage", msg(0.0), "", msg(0.1, enabled="no"), '{"t": NaN}', msg(0.2)],
+    )
+    source = FilePoseSource(path, clock)
+    assert some(source.poll()).t_s == 0.0  # the replay clock starts at the first poll
+    clock.advance(1.0)
+    assert some(source.poll()).t_s == 0.2
+    assert source.exhausted
+    stats = source.stats()
+    assert stats.received == 5 and stats.dropped == 3
+    warnings = [r.getMessage() for r in caplog.records if r.levelno == logging.WARNING]
+    assert len(warnings) == 1 and "line 1" in warnings[0]
+
+
+def test_file_missing_is_an_input_error(tmp_path: Path, clock: FakeClock) -> None:
+    with pytest.raises(InputError, match="nope.jsonl"):
+        FilePoseSource(tmp_path / "nope.jsonl", clock)
+
+
+def test_motion_source_samples_on_the_clock(clock: FakeClock) -> None:
+    motion = MOTIONS["steering_wheel"]
+    source = MotionSource(motion, clock)
+    first = some(source.poll())
+    assert first.t_s == 0.0
+    clock.advance(2.0)
+    pose = some(source.poll())
+    np.testing.assert_allclose(pose.position_m, motion.pose_at(2.0).position_m)
+    clock.advance(motion.duration_s)
+    assert source.poll() is None and source.exhausted
+    assert source.stats().received == 2
+
+
+def test_spec_udp(clock: FakeClock) -> None:
+    source = source_from_spec("udp://127.0.0.1:0", clock)
+    try:
+        assert isinstance(source, UdpPoseSource)
+        assert source.address[0] == LOOPBACK
+    finally:
+        source.close()
+
+
+def test_spec_motion_and_file(tmp_path: Path, clock: FakeClock) -> None:
+    assert isinstance(source_from_spec("motion:figure8", clock), MotionSource)
+    path = write_lines(tmp_path / "p.jsonl", [msg(0.0)])
+    source = source_from_spec(str(path), clock)
+    assert isinstance(source, FilePoseSource)
+    source.close()
+
+
+@pytest.mark.parametrize(
+    ("spec", "words"),
+    [
+        ("motion:spiral", "unknown motion 'spiral'"),
+        ("tcp://127.0.0.1:9870", "unsupported scheme 'tcp'"),
+        ("udp://127.0.0.1", "needs a host and a port"),
+        ("udp://127.0.0.1:99999", "port"),
+        ("udp://:9870", "needs a host"),
+        ("missing.jsonl", "no such file"),
+    ],
+    ids=["motion", "scheme", "no-port", "bad-port", "no-host", "no-file"],
+)
+def test_bad_specs(spec: str, words: str, clock: FakeClock) -> None:
+    with pytest.raises(InputError) as info:
+        source_from_spec(spec, clock)
+    assert words in str(info.value)
+    assert "udp://HOST:PORT" in str(info.value) or "choose from" in str(info.value)

@@ -1,0 +1,145 @@
+"""`armik solve`: the JSON Lines contract of DESIGN.md, and its one-line input errors."""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from armik.cli import main
+
+CYLINDER = {
+    "position": [0.0, 0.245, 0.0],
+    "orientation": {"matrix": [[0, 0, 1], [1, 0, 0], [0, 1, 0]]},
+}
+
+
+def run(monkeypatch, capsys, lines, *args):
+    monkeypatch.setattr(sys, "stdin", io.StringIO("".join(line + "\n" for line in lines)))
+    code = main(["solve", *args])
+    captured = capsys.readouterr()
+    return code, [json.loads(line) for line in captured.out.splitlines()], captured.err
+
+
+def test_solve_reaches_the_target_and_reports_every_field(monkeypatch, capsys):
+    code, results, err = run(monkeypatch, capsys, [json.dumps(CYLINDER)])
+    assert code == 0 and err == ""
+    (result,) = results
+    assert set(result) >= {
+        "converged", "method", "iterations", "position_error_mm", "orientation_error_deg",
+        "limits_ok", "joints_deg", "points_m", "hand_matrix",
+    }  # fmt: skip
+    assert result["converged"] and result["limits_ok"] and result["method"] == "optimization"
+    assert list(result["joints_deg"]) == [
+        "shoulder_flexion", "shoulder_abduction", "shoulder_rotation", "elbow_flexion",
+        "forearm_pronation", "wrist_flexion", "wrist_abduction",
+    ]  # fmt: skip
+    points = result["points_m"]
+    assert np.allclose(points["wrist"], CYLINDER["position"], atol=1e-3)
+    assert np.linalg.norm(points["elbow"]) == pytest.approx(0.30, abs=1e-6)
+    assert np.allclose(result["hand_matrix"], CYLINDER["orientation"]["matrix"], atol=0.01)
+
+
+def test_quaternion_orders_and_methods(monkeypatch, capsys):
+    # Hand frame of CYLINDER as quaternions: rotation taking I to [[0,0,1],[1,0,0],[0,1,0]].
+    half = 0.5
+    wxyz = {
+        "position": CYLINDER["position"],
+        "orientation": {"quat_wxyz": [half, half, half, half]},
+    }
+    xyzw = {
+        "position": CYLINDER["position"],
+        "orientation": {"quat_xyzw": [half, half, half, half]},
+    }
+    for method in ("optimization", "rules", "middle"):
+        code, results, _ = run(
+            monkeypatch, capsys, [json.dumps(wxyz), json.dumps(xyzw)], "--method", method
+        )
+        assert code == 0
+        assert all(r["converged"] and r["method"] == method for r in results)
+        assert np.allclose(results[0]["hand_matrix"], results[1]["hand_matrix"], atol=1e-6)
+
+
+def test_start_as_joints_or_geometry_and_per_line_body(monkeypatch, capsys):
+    lines = [
+        json.dumps({**CYLINDER, "start": {"joints_deg": {"shoulder_abduction": 90}}}),
+        json.dumps(
+            {**CYLINDER, "start": {"elbow": [0, 0, -0.3], "wrist": [0, 0.27, -0.3],
+                                   "hand_matrix": [[0, 0, 1], [1, 0, 0], [0, 1, 0]]}}
+        ),
+        json.dumps({**CYLINDER, "body": {"upper_arm_m": 0.33, "forearm_m": 0.29}}),
+    ]  # fmt: skip
+    code, results, _ = run(monkeypatch, capsys, lines)
+    assert code == 0 and results[0]["converged"] and results[1]["converged"]
+    assert results[2]["limits_ok"]  # a longer arm folds more for the same target
+    assert np.linalg.norm(results[2]["points_m"]["elbow"]) == pytest.approx(0.33, abs=1e-6)
+    forearm = np.subtract(results[2]["points_m"]["wrist"], results[2]["points_m"]["elbow"])
+    assert np.linalg.norm(forearm) == pytest.approx(0.29, abs=1e-6)
+
+
+def test_left_side_mirrors_the_target(monkeypatch, capsys):
+    left = CYLINDER  # u and v have no lateral part: the mirrored hand frame is the same matrix
+    code, results, _ = run(monkeypatch, capsys, [json.dumps(left)], "--side", "left")
+    assert code == 0
+    code, right, _ = run(monkeypatch, capsys, [json.dumps(CYLINDER)])
+    assert results[0]["converged"]
+    elbow_left, elbow_right = results[0]["points_m"]["elbow"], right[0]["points_m"]["elbow"]
+    assert elbow_left == pytest.approx([-elbow_right[0], elbow_right[1], elbow_right[2]], abs=1e-6)
+    assert results[0]["joints_deg"] == right[0]["joints_deg"]
+
+
+def test_unreachable_target_still_answers(monkeypatch, capsys):
+    far = {"position": [0.0, 1.0, 0.0], "orientation": CYLINDER["orientation"]}
+    code, results, _ = run(monkeypatch, capsys, [json.dumps(far)])
+    assert code == 0
+    assert results[0]["converged"] is False and results[0]["limits_ok"] is True
+
+
+def test_ergonomics_fields(monkeypatch, capsys):
+    code, results, _ = run(monkeypatch, capsys, [json.dumps(CYLINDER)], "--ergonomics")
+    assert code == 0
+    assert {"rula", "reba"} <= set(results[0]["ergonomics"])
+
+
+BAD_LINES = {
+    "not_json": ("{oops", "line 2: message: not valid JSON"),
+    "missing_orientation": ('{"position": [0, 0.3, 0]}', "line 2: orientation: missing"),
+    "non_numeric": ('{"position": [0, "a", 0], "orientation": {"quat_wxyz": [1, 0, 0, 0]}}', "position"),
+    "nan": ('{"position": [0, NaN, 0], "orientation": {"quat_wxyz": [1, 0, 0, 0]}}', "NaN"),
+    "zero_quaternion": ('{"position": [0, 0.3, 0], "orientation": {"quat_wxyz": [0, 0, 0, 0]}}', "zero quaternion"),
+    "not_orthonormal": ('{"position": [0, 0.3, 0], "orientation": {"matrix": [[1, 0, 0], [0, 1, 0], [0, 0, 2]]}}', "orthonormal"),
+    "unknown_joint": ('{"position": [0, 0.3, 0], "orientation": {"quat_wxyz": [1, 0, 0, 0]}, "start": {"joints_deg": {"knee": 3}}}', "knee"),
+    "negative_body": ('{"position": [0, 0.3, 0], "orientation": {"quat_wxyz": [1, 0, 0, 0]}, "body": {"upper_arm_m": -1}}', "body.upper_arm_m"),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize(("line", "expected"), BAD_LINES.values(), ids=BAD_LINES.keys())
+def test_bad_input_exits_2_with_one_line_naming_the_line(monkeypatch, capsys, line, expected):
+    code, results, err = run(monkeypatch, capsys, [json.dumps(CYLINDER), line])
+    assert code == 2
+    assert len(results) == 1  # the good first line was answered before the bad one
+    assert len(err.strip().splitlines()) == 1
+    assert expected in err and "Traceback" not in err
+
+
+def test_the_installed_command_runs_without_traceback(tmp_path):
+    targets = tmp_path / "targets.jsonl"
+    targets.write_text(json.dumps(CYLINDER) + "\n" + "[1, 2]\n")
+    done = subprocess.run(
+        [sys.executable, "-m", "armik.cli", "solve", str(targets)],
+        capture_output=True, text=True, timeout=60, check=False,
+    )  # fmt: skip
+    assert done.returncode == 2
+    assert len(done.stdout.splitlines()) == 1
+    assert "line 2" in done.stderr and "Traceback" not in done.stderr
+    missing = subprocess.run(
+        [sys.executable, "-m", "armik.cli", "solve", str(tmp_path / "nope.jsonl")],
+        capture_output=True, text=True, timeout=60, check=False,
+    )  # fmt: skip
+    assert missing.returncode == 2 and "cannot read" in missing.stderr
+    assert math.isfinite(json.loads(done.stdout)["position_error_mm"])
