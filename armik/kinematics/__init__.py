@@ -1,1 +1,29 @@
-"""Placeholder."""
+"""Pure maths of the arm: model and FK, joint limits, the Wang (1999) solver, swivel range.
+
+No I/O, no time, no threads. The names below are the public API; everything else is internal.
+"""
+
+from __future__ import annotations
+
+from armik.kinematics.body import ArmBody as ArmBody
+from armik.kinematics.dls import DLSResult as DLSResult
+from armik.kinematics.dls import solve_dls as solve_dls
+from armik.kinematics.limits import LIMIT_NAMES as LIMIT_NAMES
+from armik.kinematics.limits import JointLimits as JointLimits
+from armik.kinematics.limits import LimitReport as LimitReport
+from armik.kinematics.posture import JOINT_NAMES as JOINT_NAMES
+from armik.kinematics.posture import AnatomicalAngles as AnatomicalAngles
+from armik.kinematics.posture import ArmPoints as ArmPoints
+from armik.kinematics.posture import ArmPosture as ArmPosture
+from armik.kinematics.posture import anatomical_from_posture as anatomical_from_posture
+from armik.kinematics.posture import forward_kinematics as forward_kinematics
+from armik.kinematics.posture import joints_from_posture as joints_from_posture
+from armik.kinematics.posture import posture_from_anatomical as posture_from_anatomical
+from armik.kinematics.posture import posture_from_joints as posture_from_joints
+from armik.kinematics.posture import posture_from_points as posture_from_points
+from armik.kinematics.posture import rest_posture as rest_posture
+from armik.kinematics.solver import HandTarget as HandTarget
+from armik.kinematics.solver import IKResult as IKResult
+from armik.kinematics.solver import solve as solve
+from armik.kinematics.solver import solve_path as solve_path
+from armik.kinematics.wang1999 import WangParameters as WangParameters

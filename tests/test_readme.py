@@ -1,0 +1,52 @@
+"""The README says what the code does: joint table, parameter defaults, the two commands."""
+
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+
+from armik.kinematics.posture import JOINT_NAMES, JOINT_POSITIVE_DIRECTION
+from armik.kinematics.wang1999 import WangParameters
+
+README = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+
+
+def _table_after(marker: str) -> list[list[str]]:
+    block = README.split(marker, 1)[1].strip().splitlines()
+    rows = []
+    for line in block:
+        if not line.startswith("|"):
+            break
+        rows.append([cell.strip() for cell in line.strip("|").split("|")])
+    return rows[2:]  # drop header and separator
+
+
+def test_joint_table_matches_the_code():
+    rows = _table_after("<!-- joint-table -->")
+    assert [row[1].strip("`") for row in rows] == list(JOINT_NAMES)
+    assert [int(row[0]) for row in rows] == list(range(1, 8))
+    for row in rows:
+        assert row[2] == JOINT_POSITIVE_DIRECTION[row[1].strip("`")]
+
+
+def test_parameter_table_matches_the_defaults():
+    defaults = WangParameters()
+    table = {row[0]: row[1] for row in _table_after("<!-- parameter-table -->")}
+    assert table["`k_sw`, `k_ep`, `k_wf`, `k_wa`"] == "1.5, 1, 2, 3"
+    assert (defaults.k_sw, defaults.k_ep, defaults.k_wf, defaults.k_wa) == (1.5, 1.0, 2.0, 3.0)
+    assert float(table["`position_step_m`"]) == defaults.position_step_m
+    assert table["`orientation_step_rad`"] == f"{math.degrees(defaults.orientation_step_rad):.0f}°"
+    assert table["`pivot_step_rad`"] == f"{math.degrees(defaults.pivot_step_rad):.0f}°"
+    assert float(table["`far_threshold_m`"]) == defaults.far_threshold_m
+    assert table["`impose_comfort`"] == str(defaults.impose_comfort).lower()
+    assert table["`adaptive_steps`"] == str(defaults.adaptive_steps).lower()
+
+
+def test_the_two_setup_commands_are_there():
+    for marker in ("<!-- main-command -->", "<!-- test-command -->"):
+        block = README.split(marker, 1)[1]
+        command = re.search(r"```bash\n(.+?)\n```", block, re.S)
+        assert (
+            command and "python3 -m venv" in command.group(1) and "pip install" in command.group(1)
+        )
