@@ -23,5 +23,96 @@ class CommError(BusError):
     """A transaction failed at the protocol level (timeout, CRC, no status packet)."""
 
 
-class ServoFault(BusError):
+class ServoFault(BusError):  # noqa: N818 -- the name is fixed by STYLE.md §4
     """A servo reported a hardware error or stopped answering."""
+
+
+class RigError(BusError):
+    """The servo side of a rig file is invalid (missing key, bad value, out-of-range limit).
+
+    Attributes:
+        path: The rig file, or ``"<rig>"`` when the rig was built in code.
+        key: The dotted key that is wrong (e.g. ``"servo.elbow_flexion.max_rad"``).
+        problem: What is wrong with it, including the valid range.
+    """
+
+    def __init__(self, path: str, key: str, problem: str) -> None:
+        self.path = path
+        self.key = key
+        self.problem = problem
+        super().__init__(f"{path}: {key}: {problem}")
+
+
+class ServoMismatchError(BusError):
+    """Servos on the bus do not match the rig: missing IDs, wrong models, or failed read-back.
+
+    Attributes:
+        problems: One line per servo, e.g. ``"ID 4 (elbow_flexion): no reply to ping"``.
+    """
+
+    def __init__(self, summary: str, problems: list[str]) -> None:
+        self.problems = list(problems)
+        super().__init__(f"{summary}: " + "; ".join(self.problems))
+
+
+class ServoNotResponding(ServoFault):
+    """A servo stopped answering for longer than the rig's fault budget.
+
+    Attributes:
+        servo_id: The servo's bus ID.
+        joint: The joint it drives.
+        silent_s: How long it has been silent, seconds.
+        result: The last SDK result text (e.g. "There is no status packet").
+    """
+
+    def __init__(self, servo_id: int, joint: str, silent_s: float, result: str) -> None:
+        self.servo_id = servo_id
+        self.joint = joint
+        self.silent_s = silent_s
+        self.result = result
+        super().__init__(
+            f"servo ID {servo_id} ({joint}) not answering for {silent_s * 1e3:.0f} ms ({result}); "
+            "check its cable and power, then `armik scan` the port"
+        )
+
+
+class ServoHardwareError(ServoFault):
+    """A servo raised its alert bit; its Hardware_Error_Status register is decoded to words.
+
+    Attributes:
+        servo_id: The servo's bus ID.
+        joint: The joint it drives.
+        status: Raw Hardware_Error_Status value (register 70).
+        words: The set bits as words (e.g. ``("overload",)``).
+    """
+
+    def __init__(self, servo_id: int, joint: str, status: int, words: tuple[str, ...]) -> None:
+        self.servo_id = servo_id
+        self.joint = joint
+        self.status = status
+        self.words = words
+        what = ", ".join(words) if words else "unknown alert"
+        super().__init__(
+            f"servo ID {servo_id} ({joint}) hardware error 0x{status:02X}: {what}; the servo has "
+            "shut its torque off; fix the cause, then reboot it explicitly (power cycle or reboot)"
+        )
+
+
+class ServoWatchdogTripped(ServoFault):
+    """The host fell silent for longer than the Bus_Watchdog: the servos stopped and ignore goals.
+
+    Attributes:
+        servo_ids: The tripped servos.
+        joints: Their joints.
+        gap_s: How long the host had not written, seconds.
+    """
+
+    def __init__(self, servo_ids: list[int], joints: list[str], gap_s: float) -> None:
+        self.servo_ids = list(servo_ids)
+        self.joints = list(joints)
+        self.gap_s = gap_s
+        who = ", ".join(f"ID {i} ({j})" for i, j in zip(servo_ids, joints, strict=True))
+        super().__init__(
+            f"bus watchdog tripped on {who} after {gap_s * 1e3:.0f} ms without goals: the servos "
+            "stopped and refuse goals; re-enable with torque_on() once the loop keeps its rate"
+        )

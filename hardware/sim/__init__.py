@@ -1,1 +1,112 @@
-"""Placeholder."""
+"""Stateful Dynamixel Protocol 2.0 servo simulator.
+
+A `SimChain` of `SimServo` devices answers instruction packets with the bytes real X-series
+servos would send (control-table access rules, hardware-error latch, Bus Watchdog, Status
+Return Level, Return Delay Time, motion toward the goal) and can inject faults. Two transports
+put the unmodified dynamixel-sdk on top of it:
+
+* `sim_port_handler` (in-process `MockSerial`, virtual time: fast unit tests);
+* `PtyServer` (a pseudo-terminal the SDK opens like a USB adapter: black-box tests, `armik sim`).
+
+Example:
+    >>> from hardware.sim import ManualClock, make_chain, sim_port_handler
+    >>> chain = make_chain(range(1, 8), clock=ManualClock())
+    >>> port = sim_port_handler(chain)  # use with dynamixel_sdk.PacketHandler(2.0)
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping, Sequence
+
+from hardware.sim.clock import ManualClock as ManualClock
+from hardware.sim.device import HW_ENCODER as HW_ENCODER
+from hardware.sim.device import HW_OVERHEAT as HW_OVERHEAT
+from hardware.sim.device import HW_OVERLOAD as HW_OVERLOAD
+from hardware.sim.device import HW_SHOCK as HW_SHOCK
+from hardware.sim.device import HW_VOLTAGE as HW_VOLTAGE
+from hardware.sim.device import Clock as Clock
+from hardware.sim.device import SimServo as SimServo
+from hardware.sim.engine import Reply as Reply
+from hardware.sim.engine import SimChain as SimChain
+from hardware.sim.faults import FAULT_KINDS as FAULT_KINDS
+from hardware.sim.faults import HARDWARE_FAULTS as HARDWARE_FAULTS
+from hardware.sim.mock_serial import MockSerial as MockSerial
+from hardware.sim.mock_serial import SimPortHandler as SimPortHandler
+from hardware.sim.mock_serial import sim_port_handler as sim_port_handler
+from hardware.sim.pty_server import PtyServer as PtyServer
+from hardware.sim.pty_server import serve_forever as serve_forever
+
+__all__ = [
+    "Clock",
+    "ManualClock",
+    "SimServo",
+    "SimChain",
+    "Reply",
+    "make_chain",
+    "MockSerial",
+    "SimPortHandler",
+    "sim_port_handler",
+    "PtyServer",
+    "serve_forever",
+    "FAULT_KINDS",
+    "HARDWARE_FAULTS",
+    "HW_VOLTAGE",
+    "HW_OVERHEAT",
+    "HW_ENCODER",
+    "HW_SHOCK",
+    "HW_OVERLOAD",
+]
+
+
+def make_chain(
+    ids: Sequence[int] = range(1, 8),
+    model: int | str = "xm430-w350",
+    *,
+    initial: Mapping[int, Mapping[str, int]] | None = None,
+    clock: Clock = time.monotonic,
+    stall_policy: str = "stall",
+    goal_limit_policy: str = "reject",
+) -> SimChain:
+    """A chain of identical servos with factory defaults, optionally pre-set per ID.
+
+    Args:
+        ids: Servo IDs (0–252), e.g. ``range(1, 8)``.
+        model: Model name or number known to dynamixel-sdk.
+        initial: Per ID, registers to set before start, by manual name, bypassing access
+            rules (a rig as it comes out of the box: ``{3: {"Present_Position": 3100,
+            "Homing_Offset": -200, "Drive_Mode": 1}}``). ``Present_Position`` is applied last and
+            moves the shaft; unless ``Goal_Position`` is also given the goal follows it.
+        clock: Time source, seconds (`ManualClock` in tests).
+        stall_policy: ``"stall"`` or ``"skip"`` for a silent servo in a Sync/Bulk Read.
+        goal_limit_policy: ``"reject"`` or ``"clamp"`` for mode-3 goals beyond the limits.
+
+    Returns:
+        The chain.
+
+    Raises:
+        ValueError: Duplicate or out-of-range IDs, or `initial` names an ID not in `ids`.
+        KeyError: `initial` names a register the model does not have.
+        hardware.errors.UnknownModelError: dynamixel-sdk has no table for `model`.
+    """
+    id_list = list(ids)
+    if len(set(id_list)) != len(id_list) or any(not 0 <= i <= 252 for i in id_list):
+        raise ValueError(f"servo IDs must be unique and within 0..252, got {id_list}")
+    initial = initial or {}
+    unknown = sorted(set(initial) - set(id_list))
+    if unknown:
+        raise ValueError(f"initial registers given for IDs {unknown} not in the chain {id_list}")
+    servos = [SimServo(i, model, clock=clock, goal_limit_policy=goal_limit_policy) for i in id_list]
+    chain = SimChain(servos, clock, stall_policy=stall_policy)
+    for servo, dxl_id in zip(servos, id_list, strict=True):
+        values = dict(initial.get(dxl_id, {}))
+        position = values.pop("Present_Position", None)
+        goal = values.pop("Goal_Position", None)
+        for name, value in values.items():
+            servo.write(name, value)
+        if position is not None:
+            servo.write("Present_Position", position)
+            servo.memory.set("Goal_Position", servo.read("Present_Position"))
+        if goal is not None:
+            servo.write("Goal_Position", goal)
+    return chain
