@@ -117,8 +117,18 @@ def angle_between_rotations(R_a: FloatArray, R_b: FloatArray) -> float:
 
 def orthonormality_error(R: FloatArray) -> float:
     """Largest deviation of ``R`` from a proper rotation: ``max(|RᵀR − I|, |det R − 1|)``."""
-    gram = np.abs(R.T @ R - np.eye(3)).max()
-    return float(max(gram, abs(np.linalg.det(R) - 1.0)))
+    a, b, c, d, e, f, g, h, i = (float(x) for x in np.asarray(R, dtype=float).ravel())
+    # Scalar arithmetic: this guards every target, and numpy costs ~30 µs on a 3×3.
+    gram = (
+        abs(a * a + d * d + g * g - 1.0),
+        abs(b * b + e * e + h * h - 1.0),
+        abs(c * c + f * f + i * i - 1.0),
+        abs(a * b + d * e + g * h),
+        abs(a * c + d * f + g * i),
+        abs(b * c + e * f + h * i),
+    )
+    det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+    return max(*gram, abs(det - 1.0))
 
 
 def check_rotation_matrix(R: object, what: str = "rotation matrix") -> FloatArray:
@@ -134,7 +144,7 @@ def check_rotation_matrix(R: object, what: str = "rotation matrix") -> FloatArra
         raise InputError(f"{what} must be a 3×3 array of numbers") from err
     if array.shape != (3, 3):
         raise InputError(f"{what} must be 3×3, got shape {array.shape}")
-    if not np.all(np.isfinite(array)):
+    if not all(math.isfinite(x) for x in array.ravel().tolist()):
         raise InputError(f"{what} contains NaN or infinity")
     error = orthonormality_error(array)
     if error > ORTHONORMAL_TOLERANCE:

@@ -26,15 +26,26 @@ import numpy as np
 
 from armik.errors import InputError
 from armik.kinematics.body import ArmBody
-from armik.kinematics.chain import ChainState, hand_gaps_from_design
+from armik.kinematics.chain import (
+    ChainState,
+    hand_frame,
+    hand_gaps_from_design,
+    violations,
+    wrist_point,
+)
 from armik.kinematics.frames import (
     FloatArray,
-    angle_between_rotations,
     check_rotation_matrix,
     mirror_hand_frame,
     mirror_point,
 )
-from armik.kinematics.limits import JointLimits, LimitReport
+from armik.kinematics.limits import (
+    LIMIT_NAMES,
+    JointLimits,
+    LimitCheck,
+    LimitReport,
+    compile_violations,
+)
 from armik.kinematics.posture import (
     AnatomicalAngles,
     ArmPoints,
@@ -45,7 +56,7 @@ from armik.kinematics.posture import (
     posture_from_anatomical,
     rest_posture,
 )
-from armik.kinematics.smallmath import Vec, array_from_mat
+from armik.kinematics.smallmath import Vec, array_from_mat, matmul_nt, norm, rotvec, sub
 from armik.kinematics.swivel import (
     SwivelCircle,
     choose_arc,
@@ -225,10 +236,22 @@ def _result(
     path: tuple[ArmPosture, ...] | None,
     params: WangParameters,
 ) -> IKResult:
-    points = forward_kinematics(posture, body)
-    position_error = float(np.linalg.norm(points.wrist - target.position_m))
-    orientation_error = angle_between_rotations(points.R_shoulder_hand, target.R_shoulder_hand)
-    report = limits.check(posture)
+    # Scalar twins of forward_kinematics / limits.check (tests/kinematics/test_chain.py keeps
+    # them equal): this runs on every solve, and the numpy versions cost ~100 µs.
+    state = ChainState.from_posture(posture)
+    wrist = wrist_point(state, body.upper_arm_m, body.forearm_m)
+    position_error = norm(sub(tuple(target.position_m.tolist()), wrist))  # type: ignore[arg-type]
+    _, orientation_error = rotvec(
+        matmul_nt(hand_gaps_from_design(target.R_shoulder_hand), hand_frame(state))
+    )
+    report = LimitReport(
+        tuple(
+            LimitCheck(name, value)
+            for name, value in zip(
+                LIMIT_NAMES, violations(state, compile_violations(limits)), strict=True
+            )
+        )
+    )
     converged = (
         position_error <= params.position_tolerance_m
         and orientation_error <= params.orientation_tolerance_rad
