@@ -20,17 +20,17 @@ import time
 from collections.abc import Mapping, Sequence
 
 from hardware.sim.clock import ManualClock as ManualClock
-from hardware.sim.device import HW_ENCODER as HW_ENCODER
-from hardware.sim.device import HW_OVERHEAT as HW_OVERHEAT
-from hardware.sim.device import HW_OVERLOAD as HW_OVERLOAD
-from hardware.sim.device import HW_SHOCK as HW_SHOCK
-from hardware.sim.device import HW_VOLTAGE as HW_VOLTAGE
 from hardware.sim.device import Clock as Clock
 from hardware.sim.device import SimServo as SimServo
 from hardware.sim.engine import Reply as Reply
 from hardware.sim.engine import SimChain as SimChain
 from hardware.sim.faults import FAULT_KINDS as FAULT_KINDS
 from hardware.sim.faults import HARDWARE_FAULTS as HARDWARE_FAULTS
+from hardware.sim.faults import HW_ENCODER as HW_ENCODER
+from hardware.sim.faults import HW_OVERHEAT as HW_OVERHEAT
+from hardware.sim.faults import HW_OVERLOAD as HW_OVERLOAD
+from hardware.sim.faults import HW_SHOCK as HW_SHOCK
+from hardware.sim.faults import HW_VOLTAGE as HW_VOLTAGE
 from hardware.sim.mock_serial import MockSerial as MockSerial
 from hardware.sim.mock_serial import SimPortHandler as SimPortHandler
 from hardware.sim.mock_serial import sim_port_handler as sim_port_handler
@@ -76,7 +76,9 @@ def make_chain(
         initial: Per ID, registers to set before start, by manual name, bypassing access
             rules (a rig as it comes out of the box: ``{3: {"Present_Position": 3100,
             "Homing_Offset": -200, "Drive_Mode": 1}}``). ``Present_Position`` is applied last and
-            moves the shaft; unless ``Goal_Position`` is also given the goal follows it.
+            moves the shaft (taken as given, not folded into one turn); unless
+            ``Goal_Position`` is also given the goal follows it. Without ``initial`` every servo
+            powers up at Present Position 0 with factory defaults.
         clock: Time source, seconds (`ManualClock` in tests).
         stall_policy: ``"stall"`` or ``"skip"`` for a silent servo in a Sync/Bulk Read.
         goal_limit_policy: ``"reject"`` or ``"clamp"`` for mode-3 goals beyond the limits.

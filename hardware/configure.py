@@ -1,0 +1,144 @@
+"""What the bus writes into each servo at connect, and the read-back check (dynamixel.md §7.2).
+
+Each servo gets, with torque off:
+
+* Operating_Mode 3 (single-turn position: the firmware's own Min/Max_Position_Limit apply);
+  written first, because changing the mode resets the profile registers;
+* Homing_Offset 0 (the joint zero lives in the rig, host side) and Drive_Mode 0 (normal direction,
+  velocity-based profile, and *no* "torque on by goal update": a goal must never enable torque);
+* Return_Delay_Time 0 (the factory 500 µs per servo costs 3.5 ms per 7-servo sync read);
+* Min/Max_Position_Limit = the joint limits in ticks; Velocity_Limit from ``max_speed_rad_s``;
+* Startup_Configuration 0 where the model has it (a servo must not power up stiff);
+* RAM: Status_Return_Level 2, Profile_Velocity / Profile_Acceleration (a firmware-side rate limit
+  behind the host's), Bus_Watchdog 0 (off; writing 0 also clears a trip).
+
+EEPROM cells are written only when they differ (EEPROM wears), and everything is read back.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+
+from hardware.control_table import ModelTable, model_number_from_name
+from hardware.mapping import JointMapper
+from hardware.rig import ServoSpec
+from hardware.servo_io import ServoIO
+
+__all__ = [
+    "VELOCITY_UNIT_RAD_S",
+    "ACCEL_UNIT_RAD_S2",
+    "velocity_units",
+    "accel_units",
+    "register_plan",
+    "configure_servo",
+    "check_models",
+]
+
+VELOCITY_UNIT_RAD_S = 0.229 * 2.0 * math.pi / 60.0
+"""Velocity register LSB: 0.229 rpm, in rad/s."""
+ACCEL_UNIT_RAD_S2 = 214.577 * 2.0 * math.pi / 3600.0
+"""Profile_Acceleration LSB: 214.577 rev/min², in rad/s²."""
+
+_SIGNED = {"Homing_Offset"}
+
+
+def velocity_units(spec: ServoSpec) -> int:
+    """Velocity_Limit / Profile_Velocity for a servo, in 0.229 rpm units (1..1023)."""
+    units = math.ceil(spec.max_speed_rad_s * spec.gear_ratio / VELOCITY_UNIT_RAD_S - 1e-9)
+    return min(max(units, 1), 1023)
+
+
+def accel_units(spec: ServoSpec) -> int:
+    """Profile_Acceleration for a servo, in 214.577 rev/min² units (1..32767)."""
+    units = math.ceil(spec.max_accel_rad_s2 * spec.gear_ratio / ACCEL_UNIT_RAD_S2 - 1e-9)
+    return min(max(units, 1), 32767)
+
+
+def register_plan(spec: ServoSpec, table: ModelTable) -> list[tuple[str, int]]:
+    """The (register, value) pairs for one servo, in write order.
+
+    Args:
+        spec: The servo's rig entry.
+        table: Its model's control table.
+    """
+    lo, hi = JointMapper(spec).joint_limits_ticks
+    vel = velocity_units(spec)
+    plan = [
+        ("Operating_Mode", 3),
+        ("Homing_Offset", 0),
+        ("Drive_Mode", 0),
+        ("Return_Delay_Time", 0),
+        ("Min_Position_Limit", lo),
+        ("Max_Position_Limit", hi),
+        ("Velocity_Limit", vel),
+    ]
+    if table.has("Startup_Configuration"):
+        plan.append(("Startup_Configuration", 0))
+    plan += [
+        ("Status_Return_Level", 2),
+        ("Profile_Acceleration", accel_units(spec)),
+        ("Profile_Velocity", vel),
+        ("Bus_Watchdog", 0),
+    ]
+    return plan
+
+
+def _decode(name: str, raw: int, size: int) -> int:
+    if name in _SIGNED and raw & (1 << (8 * size - 1)):
+        return raw - (1 << (8 * size))
+    return raw
+
+
+def configure_servo(io: ServoIO, spec: ServoSpec, table: ModelTable) -> list[str]:
+    """Write the register plan into one servo (torque must be off) and read every value back.
+
+    Args:
+        io: Transactions on the bus.
+        spec: The servo's rig entry.
+        table: Its model's control table.
+
+    Returns:
+        Problems, one line each (empty if the servo now matches the plan).
+
+    Raises:
+        CommError: The servo stopped answering.
+    """
+    problems: list[str] = []
+    who = f"ID {spec.id} ({spec.joint})"
+    # A servo set to Status_Return_Level 0/1 would not acknowledge writes: fix that blind first.
+    io.write_no_reply(spec.id, table["Status_Return_Level"], 2)
+    for name, want in register_plan(spec, table):
+        reg = table[name]
+        raw, _ = io.read(spec.id, reg)
+        if _decode(name, raw, reg.size) != want:
+            error = io.write(spec.id, reg, want)
+            if error & 0x7F:
+                problems.append(f"{who}: writing {name} = {want} was refused (error {error:#x})")
+                continue
+        raw, _ = io.read(spec.id, reg)
+        got = _decode(name, raw, reg.size)
+        if got != want:
+            problems.append(f"{who}: {name} reads back {got}, expected {want}")
+    return problems
+
+
+def check_models(io: ServoIO, servos: Iterable[ServoSpec]) -> list[str]:
+    """Ping every servo of the rig and compare its model number with the rig's.
+
+    Returns:
+        Problems, one line per missing or wrong servo (empty if all match).
+    """
+    problems = []
+    for spec in servos:
+        want = model_number_from_name(spec.model)
+        got, result = io.ping(spec.id)
+        if got is None:
+            text = io.result_text(result)
+            problems.append(f"ID {spec.id} ({spec.joint}): no reply to ping ({text})")
+        elif got != want:
+            problems.append(
+                f"ID {spec.id} ({spec.joint}): model number {got}, the rig says "
+                f"{spec.model} ({want})"
+            )
+    return problems

@@ -1,0 +1,334 @@
+"""The servo side of a rig: typed, validated value objects for `config/rig.toml`.
+
+Every value object checks itself in ``__post_init__`` (NaN, min > max, duplicate IDs, unknown
+joint names, limits a single-turn servo cannot reach), so a `Rig` that exists is a rig the bus can
+drive. `load_rig` builds one from TOML and names the file and key of anything wrong. The armik
+side owns the other sections of the same file (``[operator]``, ``[filter]``, ``[safety]``,
+``[teleop]``); they are ignored here.
+"""
+
+from __future__ import annotations
+
+import importlib.resources
+import math
+import os
+import tomllib
+from dataclasses import dataclass, field
+from typing import Literal, TypeAlias
+
+from hardware.control_table import model_number_from_name
+from hardware.errors import RigError, UnknownModelError
+from hardware.mapping import TICK_MAX, TICK_MIN, ticks_from_rad
+
+__all__ = [
+    "JOINT_NAMES",
+    "TorquePolicyName",
+    "SUPPORTED_BAUDS",
+    "WATCHDOG_STEP_S",
+    "ServoSpec",
+    "BusSpec",
+    "TorquePolicy",
+    "Rig",
+    "load_rig",
+]
+
+JOINT_NAMES: tuple[str, ...] = (
+    "shoulder_flexion",
+    "shoulder_abduction",
+    "shoulder_rotation",
+    "elbow_flexion",
+    "forearm_pronation",
+    "wrist_flexion",
+    "wrist_abduction",
+)
+"""The joint names of DESIGN.md, in their fixed order."""
+
+TorquePolicyName: TypeAlias = Literal["hold", "rest_then_off", "off"]
+_POLICIES = ("hold", "rest_then_off", "off")
+
+SUPPORTED_BAUDS = (57_600, 115_200, 1_000_000, 2_000_000, 3_000_000, 4_000_000)
+"""Baud rates both the X series and dynamixel-sdk's port layer accept."""
+WATCHDOG_STEP_S = 0.020
+"""Bus_Watchdog unit: 20 ms per count, 1..127 counts."""
+_RIG = "<rig>"
+_VELOCITY_UNIT_RAD_S = 0.229 * 2.0 * math.pi / 60.0  # Velocity_Limit LSB (0.229 rpm)
+_VELOCITY_LIMIT_MAX = 1023  # XM430/XL430/XM540 Velocity_Limit range 0..1023
+
+
+def _check_finite(key: str, value: float) -> None:
+    if not math.isfinite(value):
+        raise RigError(_RIG, key, f"must be a finite number, got {value!r}")
+
+
+def _check_range(key: str, value: float, lo: float, hi: float, unit: str = "") -> None:
+    _check_finite(key, value)
+    if not lo <= value <= hi:
+        raise RigError(_RIG, key, f"{value!r}{unit} outside [{lo}{unit}, {hi}{unit}]")
+
+
+@dataclass(frozen=True, slots=True)
+class ServoSpec:
+    """One servo and the joint it drives.
+
+    Attributes:
+        joint: Joint name, one of `JOINT_NAMES`.
+        id: Bus ID, 0..252.
+        model: Model name as dynamixel-sdk spells it, e.g. ``"xm430-w350"``.
+        zero_ticks: Servo position at joint zero, ticks (0..4095).
+        direction: +1 if servo ticks grow with the joint angle, else -1.
+        gear_ratio: Servo turns per joint turn (> 0).
+        min_rad: Lower joint limit, radians.
+        max_rad: Upper joint limit, radians.
+        max_speed_rad_s: Joint speed limit, rad/s (host rate limit and servo Velocity_Limit).
+        max_accel_rad_s2: Joint acceleration for the servo's Profile_Acceleration, rad/s².
+    """
+
+    joint: str
+    id: int
+    model: str
+    min_rad: float
+    max_rad: float
+    max_speed_rad_s: float
+    zero_ticks: int = 2048
+    direction: int = 1
+    gear_ratio: float = 1.0
+    max_accel_rad_s2: float = 20.0
+
+    def __post_init__(self) -> None:
+        if self.joint not in JOINT_NAMES:
+            raise RigError(
+                _RIG, "joint", f"unknown joint {self.joint!r}; valid: {', '.join(JOINT_NAMES)}"
+            )
+        _check_range("id", self.id, 0, 252)
+        try:
+            model_number_from_name(self.model)
+        except UnknownModelError as err:
+            raise RigError(_RIG, "model", str(err)) from err
+        _check_range("zero_ticks", self.zero_ticks, TICK_MIN, TICK_MAX)
+        if self.direction not in (1, -1):
+            raise RigError(_RIG, "direction", f"must be 1 or -1, got {self.direction!r}")
+        _check_range("gear_ratio", self.gear_ratio, 0.01, 100.0)
+        _check_finite("min_rad", self.min_rad)
+        _check_finite("max_rad", self.max_rad)
+        if self.min_rad > self.max_rad:
+            raise RigError(
+                _RIG, "min_rad", f"min_rad {self.min_rad} > max_rad {self.max_rad} (swap them?)"
+            )
+        servo_max_rad_s = _VELOCITY_LIMIT_MAX * _VELOCITY_UNIT_RAD_S / self.gear_ratio
+        _check_finite("max_speed_rad_s", self.max_speed_rad_s)
+        if not 0.0 < self.max_speed_rad_s <= servo_max_rad_s:
+            raise RigError(
+                _RIG,
+                "max_speed_rad_s",
+                f"{self.max_speed_rad_s} outside (0, {servo_max_rad_s:.3f}] rad/s "
+                "(the servo's Velocity_Limit range at this gear ratio)",
+            )
+        _check_range("max_accel_rad_s2", self.max_accel_rad_s2, 0.1, 1000.0, " rad/s²")
+        ends = [
+            ticks_from_rad(a, self.zero_ticks, self.direction, self.gear_ratio)
+            for a in (self.min_rad, self.max_rad)
+        ]
+        if min(ends) < TICK_MIN or max(ends) > TICK_MAX:
+            raise RigError(
+                _RIG,
+                "min_rad/max_rad",
+                f"joint range maps to ticks [{min(ends):.0f}, {max(ends):.0f}], outside the "
+                f"single-turn window [{TICK_MIN}, {TICK_MAX}]; move zero_ticks or narrow the range",
+            )
+
+
+@dataclass(frozen=True, slots=True)
+class BusSpec:
+    """The serial bus and the timing of traffic on it.
+
+    Attributes:
+        port: Serial device, e.g. ``"/dev/ttyUSB0"``.
+        baud: Baud rate, one of `SUPPORTED_BAUDS`.
+        latency_timer_max_ms: Warn at connect if the USB adapter's latency timer is above this.
+        cycle_s: Nominal control period, seconds; caps the rate limit's dt after a stall.
+        retries: Extra attempts of a failed sync read before per-servo reads name the culprit.
+        rx_timeout_s: How long to wait for one servo's status packet, seconds.
+        comm_fault_timeout_s: A servo silent for this long raises `ServoNotResponding`.
+        watchdog_timeout_s: Bus_Watchdog once torque is on (multiple of 20 ms); 0 turns it off.
+        health_poll_s: Read Hardware_Error_Status of every servo at least this often, seconds.
+        read_velocity: Also read Present_Velocity each cycle.
+    """
+
+    port: str = "/dev/ttyUSB0"
+    baud: int = 1_000_000
+    latency_timer_max_ms: int = 1
+    cycle_s: float = 0.01
+    retries: int = 1
+    rx_timeout_s: float = 0.02
+    comm_fault_timeout_s: float = 0.1
+    watchdog_timeout_s: float = 0.1
+    health_poll_s: float = 0.5
+    read_velocity: bool = False
+
+    def __post_init__(self) -> None:
+        if not self.port:
+            raise RigError(_RIG, "port", "must not be empty (e.g. '/dev/ttyUSB0')")
+        if self.baud not in SUPPORTED_BAUDS:
+            valid = ", ".join(str(b) for b in SUPPORTED_BAUDS)
+            raise RigError(_RIG, "baud", f"{self.baud} not supported; valid: {valid}")
+        _check_range("latency_timer_max_ms", self.latency_timer_max_ms, 1, 255, " ms")
+        _check_range("cycle_s", self.cycle_s, 1e-4, 1.0, " s")
+        _check_range("retries", self.retries, 0, 10)
+        _check_range("rx_timeout_s", self.rx_timeout_s, 1e-3, 1.0, " s")
+        _check_range("comm_fault_timeout_s", self.comm_fault_timeout_s, self.rx_timeout_s, 5.0)
+        _check_range("health_poll_s", self.health_poll_s, 1e-3, 60.0, " s")
+        w = self.watchdog_timeout_s
+        _check_range("watchdog_timeout_s", w, 0.0, 127 * WATCHDOG_STEP_S, " s")
+        if abs(w / WATCHDOG_STEP_S - round(w / WATCHDOG_STEP_S)) > 1e-6:
+            raise RigError(_RIG, "watchdog_timeout_s", f"{w} s is not a multiple of 0.02 s")
+        if 0.0 < w < 2.0 * self.cycle_s:
+            raise RigError(
+                _RIG,
+                "watchdog_timeout_s",
+                f"{w} s is shorter than two cycles ({2 * self.cycle_s} s): it would trip while "
+                "the loop runs; use 0 (off) or a longer timeout",
+            )
+
+    @property
+    def watchdog_counts(self) -> int:
+        """The Bus_Watchdog register value (20 ms units; 0 = off)."""
+        return round(self.watchdog_timeout_s / WATCHDOG_STEP_S)
+
+
+@dataclass(frozen=True, slots=True)
+class TorquePolicy:
+    """What happens to torque when the bus is closed (normally, on an exception or on SIGTERM).
+
+    Attributes:
+        policy: ``"hold"`` keeps torque on (the watchdog is turned off so the servos keep holding);
+            ``"rest_then_off"`` moves to `rest_rad` at the rate limit, then turns torque off;
+            ``"off"`` turns torque off at once (the arm goes limp).
+        rest_rad: Rest posture, joint name -> radians; joints not listed stay where they are.
+        rest_timeout_s: Longest time spent moving to rest before torque goes off, seconds.
+    """
+
+    policy: TorquePolicyName = "off"
+    rest_rad: tuple[tuple[str, float], ...] = field(default=())
+    rest_timeout_s: float = 5.0
+
+    def __post_init__(self) -> None:
+        if self.policy not in _POLICIES:
+            raise RigError(
+                _RIG, "policy", f"unknown policy {self.policy!r}; valid: {', '.join(_POLICIES)}"
+            )
+        seen: set[str] = set()
+        for joint, angle in self.rest_rad:
+            if joint not in JOINT_NAMES:
+                raise RigError(_RIG, f"rest_rad.{joint}", f"unknown joint {joint!r}")
+            if joint in seen:
+                raise RigError(_RIG, f"rest_rad.{joint}", "listed twice")
+            seen.add(joint)
+            _check_finite(f"rest_rad.{joint}", angle)
+        _check_range("rest_timeout_s", self.rest_timeout_s, 0.0, 60.0, " s")
+
+    @property
+    def rest(self) -> dict[str, float]:
+        """The rest posture as a dict, joint name -> radians."""
+        return dict(self.rest_rad)
+
+
+@dataclass(frozen=True, slots=True)
+class Rig:
+    """A whole servo rig: the bus, its servos (in `JOINT_NAMES` order) and the torque policy.
+
+    Attributes:
+        servos: One entry per servo; a rig may drive a subset of the seven joints.
+        bus: Bus settings.
+        torque: Torque policy on close.
+        source: Where the rig came from (a file path, or ``"<rig>"``), for messages.
+    """
+
+    servos: tuple[ServoSpec, ...]
+    bus: BusSpec = field(default_factory=BusSpec)
+    torque: TorquePolicy = field(default_factory=TorquePolicy)
+    source: str = _RIG
+
+    def __post_init__(self) -> None:
+        if not self.servos:
+            raise RigError(self.source, "servo", "a rig needs at least one servo")
+        joints = [s.joint for s in self.servos]
+        for name in set(joints):
+            if joints.count(name) > 1:
+                raise RigError(self.source, f"servo.{name}", "joint listed twice")
+        ids = [s.id for s in self.servos]
+        dup = sorted({i for i in ids if ids.count(i) > 1})
+        if dup:
+            owners = [f"{s.joint}={s.id}" for s in self.servos if s.id in dup]
+            raise RigError(self.source, "servo.*.id", f"duplicate IDs: {', '.join(owners)}")
+        ordered = tuple(sorted(self.servos, key=lambda s: JOINT_NAMES.index(s.joint)))
+        object.__setattr__(self, "servos", ordered)
+        by_joint = {s.joint: s for s in self.servos}
+        for joint, angle in self.torque.rest_rad:
+            spec = by_joint.get(joint)
+            if spec is None:
+                raise RigError(self.source, f"torque.rest_rad.{joint}", "joint has no servo")
+            if not spec.min_rad <= angle <= spec.max_rad:
+                raise RigError(
+                    self.source,
+                    f"torque.rest_rad.{joint}",
+                    f"{angle} rad outside the joint limits [{spec.min_rad}, {spec.max_rad}] rad",
+                )
+
+    @property
+    def joints(self) -> tuple[str, ...]:
+        """Joint names driven by this rig, in `JOINT_NAMES` order."""
+        return tuple(s.joint for s in self.servos)
+
+    def servo(self, joint: str) -> ServoSpec:
+        """The servo driving a joint.
+
+        Raises:
+            KeyError: No servo drives that joint.
+        """
+        for spec in self.servos:
+            if spec.joint == joint:
+                return spec
+        raise KeyError(f"no servo drives {joint!r}; this rig drives {', '.join(self.joints)}")
+
+    def servo_by_id(self, servo_id: int) -> ServoSpec:
+        """The servo with a bus ID.
+
+        Raises:
+            KeyError: No servo has that ID.
+        """
+        for spec in self.servos:
+            if spec.id == servo_id:
+                return spec
+        raise KeyError(f"no servo with ID {servo_id} in this rig")
+
+
+def load_rig(path: str | os.PathLike[str] | None = None) -> Rig:
+    """Load the servo side of a rig file.
+
+    Args:
+        path: A rig TOML file; None loads the shipped default (``armik_config/rig.toml``).
+
+    Returns:
+        The validated rig.
+
+    Raises:
+        RigError: The file is missing, is not TOML, or holds a bad value (the message names
+            the file, the key and the valid range).
+    """
+    if path is None:
+        source = "armik_config/rig.toml"
+        text = (importlib.resources.files("armik_config") / "rig.toml").read_text("utf-8")
+    else:
+        source = os.fspath(path)
+        try:
+            with open(source, encoding="utf-8") as fh:
+                text = fh.read()
+        except OSError as err:
+            raise RigError(source, "-", f"cannot read the rig file ({err.strerror})") from err
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise RigError(source, "-", f"not valid TOML: {err}") from err
+    from hardware.rig_toml import rig_from_dict  # the builder imports this module's classes
+
+    return rig_from_dict(data, source)

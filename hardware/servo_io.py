@@ -1,0 +1,279 @@
+"""Register transactions on dynamixel-sdk, with per-servo error bytes, retries and counters.
+
+Built on the SDK's `PacketHandler` at the level below its convenience calls, for two reasons
+(dynamixel.md §4.7, §7.1):
+
+* `GroupSyncRead` hides each servo's error byte (so the alert bit of a shut-down servo is never
+  seen) and returns no partial data. Here the Sync Read instruction is sent with ``syncReadTx``
+  and every reply is collected with ``rxPacket``, keeping its error byte.
+* The SDK's reply timeout has a ~34 ms floor (it assumes a 16 ms USB latency timer). Here each
+  transaction is sent first and the timeout is then set from the rig (``rx_timeout_s``).
+
+All times come from the port handler's clock (`PortHandler.getCurrentTime`), the same clock the
+SDK times out on, so a simulator with a virtual clock stays consistent.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+
+from dynamixel_sdk import COMM_SUCCESS, GroupSyncWrite, PacketHandler, PortHandler
+
+from hardware.control_table import Register
+from hardware.errors import CommError
+from hardware.health import ServoHealth
+
+__all__ = ["SyncReadResult", "ServoIO"]
+
+logger = logging.getLogger(__name__)
+
+
+def _le(value: int, size: int) -> list[int]:
+    """Little-endian bytes of a register value (negative values in two's complement)."""
+    return list((value & ((1 << (8 * size)) - 1)).to_bytes(size, "little"))
+
+
+@dataclass(slots=True)
+class SyncReadResult:
+    """The replies to one Sync Read.
+
+    Attributes:
+        data: Reply data by servo ID (little-endian bytes), for the servos that answered.
+        errors: Status error byte by servo ID, for the servos that answered.
+        failed: Servo ID -> SDK result code, for the first servo that did not answer properly
+            (later servos in the list are not read: a missing reply stalls the chain).
+    """
+
+    data: dict[int, bytes] = field(default_factory=dict)
+    errors: dict[int, int] = field(default_factory=dict)
+    failed: dict[int, int] = field(default_factory=dict)
+
+
+class ServoIO:
+    """One thread's access to a bus: reads, writes, sync read/write, ping.
+
+    Args:
+        port: An open `dynamixel_sdk.PortHandler`.
+        health: Counters by servo ID; transactions with unknown IDs are not counted.
+        retries: Extra attempts for single reads and writes.
+        rx_timeout_s: Wait for one status packet, seconds.
+    """
+
+    def __init__(
+        self,
+        port: PortHandler,
+        health: Mapping[int, ServoHealth],
+        retries: int,
+        rx_timeout_s: float,
+    ) -> None:
+        self.port = port
+        self.ph = PacketHandler(2.0)
+        self.health = health
+        self.retries = retries
+        self.rx_timeout_ms = rx_timeout_s * 1e3
+
+    def now_s(self) -> float:
+        """The bus clock, seconds: the port's own clock if it has one (a simulator), else monotonic.
+
+        The stock `PortHandler` clock is ``time.time`` (wall time, which can jump); fault budgets
+        are kept on ``time.monotonic`` instead.
+        """
+        if type(self.port).getCurrentTime is PortHandler.getCurrentTime:
+            return time.monotonic()
+        return float(self.port.getCurrentTime()) / 1e3
+
+    def result_text(self, result: int) -> str:
+        """The SDK's words for a result code, without its ``[TxRxResult]`` prefix."""
+        return str(self.ph.getTxRxResult(result)).removeprefix("[TxRxResult] ")
+
+    def _record(self, servo_id: int, result: int, error: int) -> None:
+        h = self.health.get(servo_id)
+        if h is not None:
+            h.record(result, error, self.now_s())
+
+    def _wire_ms(self, n_bytes: int) -> float:
+        return float(getattr(self.port, "tx_time_per_byte", 0.0)) * n_bytes
+
+    def _receive(self, servo_id: int, n_params: int) -> tuple[bytes, int, int]:
+        """Wait for one servo's status packet with exactly ``n_params`` data bytes.
+
+        Unlike the SDK's ``readRx`` this also skips a same-ID packet of the wrong length (a late
+        reply to an earlier instruction), which would otherwise be read as data.
+
+        Returns:
+            (data, SDK result code, status error byte).
+        """
+        while True:
+            packet, result = self.ph.rxPacket(self.port, False)
+            if result != COMM_SUCCESS:
+                return b"", int(result), 0
+            length = packet[5] | (packet[6] << 8)
+            if packet[4] == servo_id and length == n_params + 4:
+                return bytes(packet[9 : 9 + n_params]), COMM_SUCCESS, int(packet[8])
+            logger.debug("skipped a stray status packet from ID %d", packet[4])
+
+    # -- single transactions -----------------------------------------------------------------
+
+    def try_read(self, servo_id: int, reg: Register) -> tuple[int | None, int, int]:
+        """One read of a register, no retry.
+
+        Returns:
+            (unsigned value or None, SDK result code, status error byte).
+        """
+        result = int(self.ph.readTx(self.port, servo_id, reg.address, reg.size))
+        error = 0
+        data = b""
+        if result == COMM_SUCCESS:
+            self.port.setPacketTimeoutMillis(self.rx_timeout_ms + self._wire_ms(11 + reg.size))
+            data, result, error = self._receive(servo_id, reg.size)
+        self._record(servo_id, result, error)
+        if result != COMM_SUCCESS:
+            return None, result, error
+        return int.from_bytes(data, "little"), COMM_SUCCESS, error
+
+    def read(self, servo_id: int, reg: Register) -> tuple[int, int]:
+        """Read a register, retrying.
+
+        Returns:
+            (unsigned value, status error byte); the value is valid even if the alert bit is set.
+
+        Raises:
+            CommError: No good reply after ``1 + retries`` attempts.
+        """
+        result = COMM_SUCCESS
+        for _ in range(1 + self.retries):
+            value, result, error = self.try_read(servo_id, reg)
+            if value is not None:
+                return value, error
+        raise CommError(
+            f"servo ID {servo_id}: reading {reg.name} failed {1 + self.retries} times "
+            f"({self.result_text(result)})"
+        )
+
+    def write(self, servo_id: int, reg: Register, value: int) -> int:
+        """Write a register and wait for the servo's status, retrying.
+
+        Args:
+            servo_id: Bus ID.
+            reg: The register.
+            value: Value (negative values are sent in two's complement).
+
+        Returns:
+            The status error byte (0 = accepted).
+
+        Raises:
+            CommError: No good reply after ``1 + retries`` attempts.
+        """
+        payload = _le(value, reg.size)
+        result = COMM_SUCCESS
+        for _ in range(1 + self.retries):
+            result = int(self.ph.writeTxOnly(self.port, servo_id, reg.address, reg.size, payload))
+            error = 0
+            if result == COMM_SUCCESS:
+                self.port.setPacketTimeoutMillis(self.rx_timeout_ms + self._wire_ms(11))
+                _, result, error = self._receive(servo_id, 0)
+            self._record(servo_id, result, error)
+            if result == COMM_SUCCESS:
+                return int(error)
+        raise CommError(
+            f"servo ID {servo_id}: writing {reg.name} = {value} failed {1 + self.retries} times "
+            f"({self.result_text(result)})"
+        )
+
+    def write_no_reply(self, servo_id: int, reg: Register, value: int) -> None:
+        """Write a register that may not be acknowledged (e.g. Status_Return_Level).
+
+        A reply, if one comes within the timeout, is consumed so that it cannot be mistaken for
+        the answer to the next instruction.
+        """
+        payload = _le(value, reg.size)
+        if self.ph.writeTxOnly(self.port, servo_id, reg.address, reg.size, payload) == COMM_SUCCESS:
+            self.port.setPacketTimeoutMillis(self.rx_timeout_ms + self._wire_ms(11))
+            self._receive(servo_id, 0)
+        self.port.is_using = False
+
+    def ping(self, servo_id: int) -> tuple[int | None, int]:
+        """Ping one servo.
+
+        Returns:
+            (model number or None, SDK result code).
+        """
+        model, result, error = self.ph.ping(self.port, servo_id)
+        self._record(servo_id, int(result), int(error))
+        return (int(model) if result == COMM_SUCCESS else None), int(result)
+
+    # -- group transactions ------------------------------------------------------------------
+
+    def sync_write(self, reg: Register, values: Mapping[int, int]) -> None:
+        """One Sync Write of a register to several servos (no replies).
+
+        Raises:
+            CommError: The instruction could not be sent (port busy or TX failure).
+        """
+        group = GroupSyncWrite(self.port, self.ph, reg.address, reg.size)
+        for servo_id, value in values.items():
+            group.addParam(servo_id, _le(value, reg.size))
+        result = int(group.txPacket())
+        if result != COMM_SUCCESS:
+            raise CommError(f"sync write of {reg.name} failed: {self.result_text(result)}")
+
+    def sync_read(self, ids: Iterable[int], address: int, length: int) -> SyncReadResult:
+        """One Sync Read, keeping every reply's error byte.
+
+        Args:
+            ids: Servo IDs, in the order they should reply.
+            address: First register address.
+            length: Bytes per servo.
+
+        Returns:
+            The replies; `SyncReadResult.failed` names the first servo that did not answer.
+        """
+        id_list = list(ids)
+        out = SyncReadResult()
+        result = int(self.ph.syncReadTx(self.port, address, length, id_list, len(id_list), False))
+        if result != COMM_SUCCESS:
+            out.failed[id_list[0]] = result
+            return out
+        self.port.setPacketTimeoutMillis(
+            self.rx_timeout_ms + self._wire_ms(len(id_list) * (11 + length))
+        )
+        for servo_id in id_list:
+            data, result, error = self._receive(servo_id, length)
+            self._record(servo_id, result, error)
+            if result != COMM_SUCCESS:
+                out.failed[servo_id] = result
+                break
+            out.data[servo_id] = data
+            out.errors[servo_id] = error
+        # rxPacket leaves the port free only after a reply or a timeout; make sure it is free.
+        self.port.is_using = False
+        return out
+
+    def read_block(self, ids: list[int], block: Register, retries: int) -> SyncReadResult:
+        """A Sync Read with retries, then per-servo reads for whoever is still missing.
+
+        A dead servo stalls every servo listed after it (DynamixelSDK #364), so after
+        ``retries`` repeated sync reads each missing servo is read on its own: that names the
+        culprit (its counters grow) and rescues the servos behind it.
+
+        Returns:
+            Replies for every servo that answered one way or the other.
+        """
+        res = self.sync_read(ids, block.address, block.size)
+        for _ in range(retries):
+            if not res.failed:
+                break
+            h = self.health.get(next(iter(res.failed)))
+            if h is not None:
+                h.retries += 1
+            res = self.sync_read(ids, block.address, block.size)
+        for servo_id in ids:
+            if servo_id not in res.data:
+                value, _, error = self.try_read(servo_id, block)
+                if value is not None:
+                    res.data[servo_id] = value.to_bytes(block.size, "little")
+                    res.errors[servo_id] = error
+        return res

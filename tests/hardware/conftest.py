@@ -1,0 +1,28 @@
+"""Fixtures for the servo-simulator tests: a virtual clock, a 7-servo chain, SDK objects."""
+
+from __future__ import annotations
+
+import pytest
+from dynamixel_sdk import PacketHandler, PortHandler
+
+from hardware.sim import ManualClock, SimChain, make_chain, sim_port_handler
+
+
+@pytest.fixture
+def clock() -> ManualClock:
+    return ManualClock()
+
+
+@pytest.fixture
+def chain(clock: ManualClock) -> SimChain:
+    return make_chain(range(1, 8), clock=clock)
+
+
+@pytest.fixture
+def port(chain: SimChain) -> PortHandler:
+    return sim_port_handler(chain)
+
+
+@pytest.fixture
+def ph() -> PacketHandler:
+    return PacketHandler(2.0)

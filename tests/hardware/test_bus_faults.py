@@ -1,0 +1,223 @@
+"""DynamixelBus fault handling against injected simulator faults (hardware/bus.py, servo_io.py)."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import pytest
+
+from hardware.bus import DynamixelBus
+from hardware.errors import CommError, ServoHardwareError, ServoNotResponding, ServoWatchdogTripped
+from hardware.health import hardware_error_words, status_error_text
+from hardware.rig import JOINT_NAMES, BusSpec, Rig, ServoSpec, TorquePolicy
+from hardware.sim import ManualClock, make_chain, sim_port_handler
+
+
+def make_bus(policy="off", **bus):
+    servos = tuple(
+        ServoSpec(j, i + 1, "xm430-w350", -1.0, 1.0, 2.0) for i, j in enumerate(JOINT_NAMES)
+    )
+    rig = Rig(servos=servos, bus=BusSpec(**bus), torque=TorquePolicy(policy))
+    clock = ManualClock()
+    chain = make_chain(
+        range(1, 8), clock=clock, initial={i: {"Present_Position": 2048} for i in range(1, 8)}
+    )
+    bus_ = DynamixelBus(rig, port_handler=sim_port_handler(chain), sleep=clock.advance)
+    return bus_, chain, clock
+
+
+def cycle(bus, clock, dt=0.01):
+    bus.write_goals({"elbow_flexion": 0.1}, dt_s=dt)
+    clock.advance(dt)
+    return bus.read_present()
+
+
+@pytest.mark.parametrize(
+    ("status", "words"),
+    [
+        (0x00, ()),
+        (0x20, ("overload",)),
+        (0x24, ("overheating", "overload")),
+        (0x01, ("input voltage",)),
+        (0x18, ("motor encoder", "electrical shock")),
+        (0x80, ("bit 7",)),
+    ],
+    ids=["none", "overload", "overheat+overload", "voltage", "encoder+shock", "unknown"],
+)
+def test_hardware_error_words(status, words):
+    assert hardware_error_words(status) == words
+
+
+def test_status_error_text():
+    assert status_error_text(0x00) == "ok"
+    assert status_error_text(0x80) == "alert"
+    assert status_error_text(0x86) == "data limit error, alert"
+
+
+def test_silent_servo_raises_naming_it_within_a_bounded_time():
+    bus, chain, clock = make_bus(rx_timeout_s=0.02, comm_fault_timeout_s=0.1, retries=1)
+    # leaving normally, torque-off cannot reach the dead servo: that is reported, after the rest
+    exit_error = pytest.raises(CommError, match=r"torque off failed: servo ID 4:")
+    with exit_error, bus:
+        bus.torque_on()
+        cycle(bus, clock)
+        chain.inject(4, "silent")
+        t0, wall0 = clock(), time.perf_counter()
+        state = cycle(bus, clock)
+        # the chain stalls behind ID 4; per-servo reads rescue 5..7 and name the culprit
+        assert state.stale == ("elbow_flexion",)
+        with pytest.raises(ServoNotResponding) as info:
+            for _ in range(20):
+                cycle(bus, clock)
+        err = info.value
+        assert (err.servo_id, err.joint) == (4, "elbow_flexion")
+        assert "servo ID 4 (elbow_flexion) not answering" in str(err)
+        assert "There is no status packet" in str(err)
+        # budget 0.1 s + one cycle's worst case: 3 timed-out reads of 20 ms + 10 ms period
+        assert 0.1 <= clock() - t0 <= 0.1 + 0.1
+        assert time.perf_counter() - wall0 < 2.0
+        assert bus.health()["elbow_flexion"].timeouts >= 3
+    assert chain.servo(1).read("Torque_Enable") == 0  # exit path still reached the others
+
+
+def test_overload_is_decoded_to_words():
+    bus, chain, clock = make_bus()
+    with bus:
+        bus.torque_on()
+        cycle(bus, clock)
+        chain.inject(5, "overload")
+        with pytest.raises(ServoHardwareError) as info:
+            cycle(bus, clock)
+        err = info.value
+        assert (err.servo_id, err.joint, err.status, err.words) == (
+            5,
+            "forearm_pronation",
+            0x20,
+            ("overload",),
+        )
+        assert "hardware error 0x20: overload" in str(err)
+        assert "reboot" in str(err)
+        assert bus.health()["forearm_pronation"].alerts >= 1
+
+
+def test_hardware_error_found_by_the_periodic_poll(monkeypatch):
+    bus, chain, clock = make_bus(health_poll_s=0.05)
+    with bus:
+        bus.torque_on()
+        # A firmware that latches register 70 without flagging the alert bit: only the periodic
+        # poll of Hardware_Error_Status (one servo per cycle) can find it.
+        servo = chain.servo(2)
+        plain = servo.error_byte
+        monkeypatch.setattr(servo, "error_byte", lambda code=0: plain(code) & 0x7F)
+        chain.inject(2, "voltage")
+        n = 0
+        with pytest.raises(ServoHardwareError, match="input voltage") as info:
+            for n in range(1, 30):  # noqa: B007 -- n is read after the loop
+                cycle(bus, clock)
+        assert info.value.servo_id == 2
+        assert n <= 7  # every servo is polled within 7 cycles once due
+        assert bus.health()["shoulder_abduction"].alerts == 0
+
+
+def test_corrupt_reply_is_counted_and_retried():
+    bus, chain, clock = make_bus(retries=1)
+    with bus:
+        bus.torque_on()
+        cycle(bus, clock)
+        chain.inject(3, "corrupt", count=1)
+        state = cycle(bus, clock)
+        assert state.stale == ()
+        h = bus.health()["shoulder_rotation"]
+        assert (h.corrupt, h.retries, h.timeouts) == (1, 1, 0)
+        assert state.positions_rad["shoulder_rotation"] == pytest.approx(0.0, abs=1e-3)
+
+
+def test_dropped_reply_is_rescued_by_a_per_servo_read_without_retries():
+    bus, chain, clock = make_bus(retries=0)
+    with bus:
+        bus.torque_on()
+        chain.inject(6, "drop", count=1)
+        state = cycle(bus, clock)
+        assert state.stale == ()
+        h = bus.health()["wrist_flexion"]
+        assert (h.timeouts, h.retries) == (1, 0)
+
+
+def test_transient_silence_is_stale_not_a_fault():
+    bus, chain, clock = make_bus(comm_fault_timeout_s=0.2)
+    with bus:
+        bus.torque_on()
+        chain.inject(7, "silent")
+        state = cycle(bus, clock)
+        assert state.stale == ("wrist_abduction",)
+        assert math.isfinite(state.positions_rad["wrist_abduction"])  # last good value
+        chain.clear_faults(7)
+        state = cycle(bus, clock)
+        assert state.stale == ()
+
+
+def test_garbage_before_a_reply_is_skipped():
+    bus, chain, clock = make_bus()
+    with bus:
+        bus.torque_on()
+        chain.inject(2, "garbage", count=1)
+        state = cycle(bus, clock)
+        assert state.stale == ()
+
+
+def test_watchdog_trip_after_a_stalled_loop_is_reported():
+    bus, chain, clock = make_bus(watchdog_timeout_s=0.1)
+    with bus:
+        bus.torque_on()
+        cycle(bus, clock)
+        clock.advance(0.3)  # the host stalls for 300 ms: every servo's watchdog trips
+        with pytest.raises(ServoWatchdogTripped) as info:
+            bus.write_goals({"elbow_flexion": 0.2})
+        assert info.value.servo_ids == list(range(1, 8))
+        assert "bus watchdog tripped on ID 1 (shoulder_flexion)" in str(info.value)
+    assert chain.servo(4).read("Torque_Enable") == 0
+
+
+def test_a_gap_shorter_than_the_watchdog_is_fine():
+    bus, chain, clock = make_bus(watchdog_timeout_s=0.2)
+    with bus:
+        bus.torque_on()
+        cycle(bus, clock)
+        clock.advance(0.12)
+        sent = bus.write_goals({"elbow_flexion": 0.2})
+        assert sent["elbow_flexion"].sent_ticks == chain.servo(4).read("Goal_Position")
+
+
+def test_a_late_reply_is_not_read_as_the_next_answer():
+    bus, chain, clock = make_bus(rx_timeout_s=0.01)
+    with bus:
+        bus.torque_on()
+        for _ in range(30):
+            cycle(bus, clock)
+        chain.inject(3, "latency", count=1, latency_s=0.05)
+        cycle(bus, clock)
+        for _ in range(10):
+            state = cycle(bus, clock)
+        assert state.stale == ()
+        assert state.positions_rad["elbow_flexion"] == pytest.approx(0.1, abs=2e-3)
+        assert state.positions_rad["shoulder_rotation"] == pytest.approx(0.0, abs=2e-3)
+        assert bus.health()["shoulder_rotation"].timeouts >= 1
+
+
+def test_explicit_reboot_clears_a_shutdown_and_the_bus_can_resume():
+    bus, chain, clock = make_bus()
+    with bus:
+        bus.torque_on()
+        chain.inject(5, "overload")
+        with pytest.raises(ServoHardwareError):
+            cycle(bus, clock)
+        assert bus.hardware_errors()["forearm_pronation"] == ("overload",)
+        bus.reboot(5)  # only ever on request: nothing in the bus reboots by itself
+        clock.advance(0.5)
+        assert not bus.configured and not bus.torque_enabled
+        bus.configure()
+        bus.torque_on()
+        state = cycle(bus, clock)
+        assert state.stale == ()
+        assert bus.hardware_errors()["forearm_pronation"] == ()
