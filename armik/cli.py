@@ -14,7 +14,8 @@ from collections.abc import Callable, Sequence
 from typing import NoReturn, TextIO
 
 from armik import __version__
-from armik.errors import ArmikError, InputError
+from armik.errors import ArmikError, ConfigError, InputError
+from hardware.errors import BusError, RigError, UnknownModelError
 
 logger = logging.getLogger("armik")
 
@@ -106,9 +107,89 @@ def _run_solve(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+# --- armik sim / armik scan ----------------------------------------------------------------------
+
+
+def parse_ids(text: str) -> list[int]:
+    """Servo IDs from ``"1-7"``, ``"1,3,5"`` or ``"1-3,7"``.
+
+    Raises:
+        UsageError: Not a valid ID list (IDs are 0–252).
+    """
+    ids: list[int] = []
+    try:
+        for part in text.split(","):
+            low, _, high = part.partition("-")
+            first, last = int(low), int(high) if high else int(low)
+            ids.extend(range(first, last + 1))
+    except ValueError as err:
+        raise UsageError(f"--ids {text!r}: expected e.g. 1-7 or 1,2,5") from err
+    if not ids or len(set(ids)) != len(ids) or any(not 0 <= i <= 252 for i in ids):
+        raise UsageError(f"--ids {text!r}: IDs must be unique and within 0..252")
+    return ids
+
+
+def _add_sim(commands: argparse._SubParsersAction[_Parser]) -> None:
+    parser = commands.add_parser(
+        "sim",
+        help="serve simulated Dynamixel servos (Protocol 2.0) on a pseudo-terminal",
+        description="Serve simulated servos on a pseudo-terminal that dynamixel-sdk (or any "
+        "Dynamixel program) opens like a USB adapter. Prints the device path on the first line; "
+        "runs until Ctrl-C / SIGTERM.",
+        epilog="example:\n  armik sim --link /tmp/dxl &\n  armik scan --port /tmp/dxl",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--link", metavar="PATH", help="also make PATH a symlink to the device")
+    parser.add_argument("--ids", default="1-7", help="servo IDs (default 1-7)")
+    parser.add_argument("--model", default="xm430-w350", help="servo model (default xm430-w350)")
+    parser.add_argument("--rig", metavar="FILE", help="imitate a rig: its IDs, models, rest pose")
+    parser.add_argument("--baud", type=int, default=1_000_000, help="baud rate for wire timing")
+    parser.add_argument(
+        "--wire-timing", action="store_true", help="delay replies by their time on the wire"
+    )
+    parser.set_defaults(run=_run_sim)
+
+
+def _run_sim(args: argparse.Namespace) -> int:
+    from hardware.rig import load_rig
+    from hardware.sim import PtyServer, make_chain, serve_forever
+    from hardware.sim.rig_chain import chain_from_rig
+
+    if args.rig:
+        chain = chain_from_rig(load_rig(args.rig))
+    else:
+        chain = make_chain(parse_ids(args.ids), args.model)
+    server = PtyServer(chain, link=args.link, wire_timing=args.wire_timing, baud=args.baud)
+    serve_forever(server, on_ready=lambda path: print(path, flush=True))
+    return EXIT_OK
+
+
+def _add_scan(commands: argparse._SubParsersAction[_Parser]) -> None:
+    parser = commands.add_parser(
+        "scan",
+        help="list the servos on a bus: ID, model, firmware",
+        epilog="example:\n  armik scan --port /dev/ttyUSB0 --baud 1000000",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--port", required=True, help="serial device, e.g. /dev/ttyUSB0")
+    parser.add_argument("--baud", type=int, default=1_000_000, help="baud rate (default 1000000)")
+    parser.set_defaults(run=_run_scan)
+
+
+def _run_scan(args: argparse.Namespace) -> int:
+    from hardware.scan import format_scan, scan_port
+
+    print(format_scan(scan_port(args.port, args.baud)))
+    return EXIT_OK
+
+
 # --- the entry point -----------------------------------------------------------------------------
 
-COMMANDS: tuple[Callable[[argparse._SubParsersAction[_Parser]], None], ...] = (_add_solve,)
+COMMANDS: tuple[Callable[[argparse._SubParsersAction[_Parser]], None], ...] = (
+    _add_solve,
+    _add_sim,
+    _add_scan,
+)
 
 
 def build_parser() -> _Parser:
@@ -145,19 +226,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (InputError, UsageError) as err:
         print(f"armik {args.command}: {err}", file=sys.stderr)
         return EXIT_USAGE
-    except ArmikError as err:
+    except (ArmikError, BusError) as err:
         print(f"armik {args.command}: {err}", file=sys.stderr)
-        return EXIT_USAGE if _is_config_error(err) else EXIT_RUNTIME
+        return EXIT_USAGE if isinstance(err, _BAD_INPUT) else EXIT_RUNTIME
     except KeyboardInterrupt:
         return 130
     except BrokenPipeError:
         return EXIT_OK
 
 
-def _is_config_error(err: Exception) -> bool:
-    from armik.errors import ConfigError
-
-    return isinstance(err, ConfigError)
+#: Errors that mean "the user's input or files are wrong" (exit 2) rather than a runtime fault.
+_BAD_INPUT = (ConfigError, RigError, UnknownModelError)
 
 
 if __name__ == "__main__":

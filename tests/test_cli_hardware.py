@@ -1,0 +1,71 @@
+"""`armik sim` and `armik scan` end to end: a simulator process, the real SDK scanning it."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+from armik.cli import main, parse_ids
+
+
+def start_sim(tmp_path, *args):
+    link = tmp_path / "dxl"
+    process = subprocess.Popen(
+        [sys.executable, "-m", "armik.cli", "sim", "--link", str(link), *args],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    first_line = process.stdout.readline().strip()
+    deadline = time.monotonic() + 10
+    while not link.exists() and time.monotonic() < deadline:
+        time.sleep(0.01)
+    return process, link, first_line
+
+
+def stop(process):
+    process.send_signal(signal.SIGTERM)
+    return process.wait(timeout=10)
+
+
+def test_scan_finds_the_simulated_servos(tmp_path, capsys):
+    process, link, first_line = start_sim(tmp_path, "--ids", "1-3,7", "--model", "xl430-w250")
+    try:
+        assert first_line.startswith("/dev/")
+        assert os.path.realpath(link) == first_line
+        assert main(["scan", "--port", str(link)]) == 0
+        table = capsys.readouterr().out.splitlines()
+        assert [line.split()[0] for line in table[1:]] == ["1", "2", "3", "7"]
+        assert all(line.split()[1] == "xl430-w250" for line in table[1:])
+    finally:
+        assert stop(process) == 0
+    assert not link.exists()  # the link is removed on SIGTERM
+
+
+def test_sim_from_the_rig_serves_its_mixed_models(tmp_path, capsys):
+    process, link, _ = start_sim(tmp_path, "--rig", "config/rig.toml")
+    try:
+        assert main(["scan", "--port", str(link)]) == 0
+        models = [line.split()[1] for line in capsys.readouterr().out.splitlines()[1:]]
+        assert models[0] == "xm540-w270" and len(models) == 7
+    finally:
+        stop(process)
+
+
+def test_scan_of_a_missing_port_is_one_line_exit_1(capsys):
+    assert main(["scan", "--port", "/dev/armik-no-such-port"]) == 1
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "could not open" in err
+
+
+def test_bad_sim_arguments_exit_2(capsys):
+    assert main(["sim", "--ids", "1-x"]) == 2
+    assert main(["sim", "--model", "no-such-model"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and "--ids" in err[0] and "unknown Dynamixel model" in err[1]
+
+
+def test_parse_ids():
+    assert parse_ids("1-7") == [1, 2, 3, 4, 5, 6, 7]
+    assert parse_ids("1,3,5-6") == [1, 3, 5, 6]
