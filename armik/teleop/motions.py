@@ -183,7 +183,7 @@ def figure_eight(t_s: float, body: ArmBody = DEFAULT_BODY) -> HandPose:
     )
     position = scale * (np.array(FIGURE8_CENTRE_M) + offset)
     yaw = 0.15 * math.sin(phase)
-    pitch = -0.25 + 0.10 * math.sin(2.0 * phase)
+    pitch = 0.20 + 0.10 * math.sin(2.0 * phase)  # fingers along the forearm, slightly up
     roll = -0.30 * math.sin(phase)
     R_body_hand = rot_z(yaw) @ rot_x(pitch) @ rot_y(roll) @ H_FORWARD  # noqa: N806
     return HandPose(t_s, position, R_body_hand)
@@ -243,3 +243,22 @@ MOTIONS: dict[str, Motion] = {
         ),
     )
 }
+
+
+def with_lead_in(motion: Motion, lead_in_s: float) -> Motion:
+    """The motion held at its first pose for ``lead_in_s`` before it starts.
+
+    The demo uses it so the start-up alignment finishes before the hand begins to move.
+    """
+
+    def pose_fn(t_s: float, body: ArmBody) -> HandPose:
+        pose = motion.pose_at(max(0.0, t_s - lead_in_s), body)
+        return HandPose(t_s, pose.position_m, pose.R_body_hand, pose.enabled)
+
+    return Motion(
+        motion.name,
+        motion.duration_s + lead_in_s,
+        pose_fn,
+        False,
+        motion.description,
+    )

@@ -40,11 +40,13 @@ def test_default_rig_limits_are_human_ranges():
     deg = {s.joint: (math.degrees(s.min_rad), math.degrees(s.max_rad)) for s in rig.servos}
     assert deg["elbow_flexion"] == pytest.approx((0.0, 142.0), abs=0.05)
     assert deg["forearm_pronation"] == pytest.approx((-90.0, 80.0), abs=0.05)
-    assert deg["wrist_flexion"] == pytest.approx((-70.0, 53.0), abs=0.05)
-    assert deg["wrist_abduction"] == pytest.approx((-20.0, 32.0), abs=0.05)
+    # The wrist ellipse's extents (gaps.md §3.1: t_f ∈ [−70.5, 52.9], t_a ∈ [−20.5, 31.7]) in
+    # the rig's signs: wrist_flexion = −t_f (> 0 flexion), wrist_abduction = −t_a (> 0 radial).
+    assert deg["wrist_flexion"] == pytest.approx((-53.0, 70.5), abs=0.05)
+    assert deg["wrist_abduction"] == pytest.approx((-31.7, 20.5), abs=0.05)
     for joint in ("shoulder_flexion", "shoulder_abduction", "shoulder_rotation"):
         lo, hi = deg[joint]
-        assert -180.0 < lo < 0.0 < hi < 180.0
+        assert -180.0 <= lo < 0.0 < hi <= 180.0
     assert rig.torque.policy == "rest_then_off"
     assert set(rig.torque.rest) == set(JOINT_NAMES)
 
@@ -59,10 +61,11 @@ def test_shipped_default_is_found_as_package_data():
 
 
 def test_armik_sections_are_ignored(tmp_path):
-    text = DEFAULT_RIG.read_text(encoding="utf-8") + (
-        "\n[operator]\nscale = 1.0\n[filter]\ncutoff_hz = 5.0\n"
-        "[safety]\nmargin_rad = 0.03\n[teleop]\nrate_hz = 100\n"
-    )
+    # The shipped rig has [teleop], [operator] and [filter]; the servo loader must not care what
+    # they (or a future [safety]) hold, even keys it would reject in its own sections.
+    text = DEFAULT_RIG.read_text(encoding="utf-8")
+    assert "[teleop]" in text and "[operator]" in text and "[filter]" in text
+    text += "\n[safety]\nmargin_rad = 0.03\nnot_a_servo_key = true\n"
     rig = load_rig(write_rig(tmp_path, text))
     assert len(rig.servos) == 7
 

@@ -1,0 +1,457 @@
+"""The real-time teleoperation loop: hand poses in, human-like joint commands out.
+
+Each cycle, at a fixed rate: poll the pose source → map operator to body → filter → clutch →
+limit the target's speed → warm-started behavioural IK from the current posture → one sync write
+of the goals (clamped and rate-limited by the hardware layer) → one sync read of the present
+positions → record → status. States (the same names in logs, status and recordings)::
+
+    IDLE → ALIGNING → ENGAGED ⇄ HOLD → STOPPED / FAULT
+
+* IDLE: torque on, holding where the arm was; waiting for the first usable pose.
+* ALIGNING: a smooth joint move from the measured posture to the first commanded one.
+* ENGAGED: following the operator.
+* HOLD: holding the last good posture — stale input (watchdog), dead-man released, or the IK did
+  not converge; the status says which.
+* STOPPED: end of input, Ctrl-C or SIGTERM. FAULT: a servo fault (the caller applies the torque
+  policy and exits 1 naming the servo).
+"""
+
+from __future__ import annotations
+
+import enum
+import logging
+import math
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+from armik.errors import ConfigError
+from armik.kinematics.body import ArmBody
+from armik.kinematics.limits import JointLimits
+from armik.kinematics.posture import (
+    ArmPosture,
+    forward_kinematics,
+    joints_from_posture,
+    posture_from_joints,
+)
+from armik.kinematics.solver import HandTarget, IKResult, solve
+from armik.kinematics.wang1999 import WangParameters
+from armik.teleop.filters import PoseFilter
+from armik.teleop.operator_map import Clutch, OperatorMap
+from armik.teleop.pose import HandPose, message_from_pose
+from armik.teleop.recording import RecordingWriter
+from armik.teleop.safety import AlignmentMove, TargetLimiter, Watchdog
+from armik.teleop.sources import Clock, PoseSource
+from armik.teleop.stats import CycleStats
+from hardware.errors import ServoFault
+from hardware.servo_bus import ServoBus
+
+logger = logging.getLogger(__name__)
+
+
+class LoopState(enum.Enum):
+    """The loop's states (their names appear in logs, status lines and recordings)."""
+
+    IDLE = "IDLE"
+    ALIGNING = "ALIGNING"
+    ENGAGED = "ENGAGED"
+    HOLD = "HOLD"
+    STOPPED = "STOPPED"
+    FAULT = "FAULT"
+
+
+@dataclass(frozen=True, slots=True)
+class TeleopConfig:
+    """Loop settings (the rig's ``[teleop]`` table); safety features are on by default.
+
+    Attributes:
+        rate_hz: Control rate.
+        stale_timeout_s: No fresh pose for this long → HOLD.
+        max_hand_speed_m_s: Speed limit of the commanded wrist target.
+        max_hand_turn_rad_s: Angular speed limit of the commanded hand frame.
+        align_speed_rad_s: Peak joint speed of the start-up move.
+        align_min_s: Shortest start-up move.
+        max_joint_jump_rad: An IK answer that moves any joint farther than this from the last
+            commanded posture in one cycle is not taken: near a limit the feasible postures can
+            lie elsewhere on the swivel circle, and swinging there is not "following" — hold.
+        method: IK strategy (``optimization``, ``rules`` or ``middle``).
+        side: Which arm the rig is (``right`` or ``left``).
+    """
+
+    rate_hz: float = 100.0
+    stale_timeout_s: float = 0.25
+    max_hand_speed_m_s: float = 1.0
+    max_hand_turn_rad_s: float = 4.0
+    align_speed_rad_s: float = 0.6
+    align_min_s: float = 1.0
+    max_joint_jump_rad: float = 0.3
+    method: str = "optimization"
+    side: str = "right"
+
+    def __post_init__(self) -> None:
+        for name in (
+            "rate_hz",
+            "stale_timeout_s",
+            "max_hand_speed_m_s",
+            "max_hand_turn_rad_s",
+            "align_speed_rad_s",
+            "max_joint_jump_rad",
+        ):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ConfigError(f"[teleop] {name} = {value!r}: must be a positive number")
+        if self.method not in ("optimization", "rules", "middle"):
+            raise ConfigError(f"[teleop] method {self.method!r}: optimization, rules or middle")
+        if self.side not in ("right", "left"):
+            raise ConfigError(f"[teleop] side {self.side!r}: right or left")
+
+    @classmethod
+    def from_table(cls, table: Mapping[str, object]) -> TeleopConfig:
+        """Build from a ``[teleop]`` table; unknown keys are rejected.
+
+        Raises:
+            ConfigError: An unknown key or a bad value.
+        """
+        known = set(cls.__dataclass_fields__)
+        unknown = sorted(set(table) - known)
+        if unknown:
+            raise ConfigError(f"[teleop] unknown key {unknown[0]!r}; known: {sorted(known)}")
+        return cls(**table)  # type: ignore[arg-type]
+
+    @property
+    def period_s(self) -> float:
+        """One cycle, seconds."""
+        return 1.0 / self.rate_hz
+
+
+@dataclass(slots=True)
+class LoopStatus:
+    """What the live status line shows, updated every cycle."""
+
+    state: LoopState
+    reason: str
+    rate_hz: float
+    latency_ms: float
+    clamped: tuple[str, ...]
+    bus_ok: bool
+    cycles: int
+
+
+@dataclass(slots=True)
+class LoopSummary:
+    """What a run did: counts, timings, why it ended."""
+
+    cycles: int = 0
+    duration_s: float = 0.0
+    deadline_misses: int = 0
+    final_state: LoopState = LoopState.IDLE
+    stop_reason: str = ""
+    fault: str | None = None
+    state_cycles: dict[str, int] = field(default_factory=dict)
+    hold_reasons: dict[str, int] = field(default_factory=dict)
+    ik_not_converged: int = 0
+    target_limited: int = 0
+    clamps: dict[str, int] = field(default_factory=dict)
+    stats: CycleStats = field(default_factory=CycleStats)
+    source_received: int = 0
+    source_dropped: int = 0
+
+    @property
+    def rate_hz(self) -> float:
+        """Achieved cycle rate."""
+        return self.cycles / self.duration_s if self.duration_s > 0 else 0.0
+
+
+class TeleopLoop:
+    """One teleoperation session on a connected bus with torque on (see module docstring).
+
+    Args:
+        source: Where operator poses come from.
+        bus: A connected servo bus with torque on (the caller owns its lifetime and policy).
+        body: Segment lengths of the arm model.
+        limits: Human joint limits.
+        config: Loop settings.
+        operator_map: Operator → body mapping (identity by default).
+        pose_filter: Filter on the mapped poses (a pass-through when disabled).
+        clock: Monotonic seconds; ``sleep`` waits (inject both in tests).
+        recorder: Where each cycle is written (optional).
+        on_status: Called with the status every cycle (the CLI throttles its printing).
+    """
+
+    def __init__(
+        self,
+        source: PoseSource,
+        bus: ServoBus,
+        *,
+        body: ArmBody,
+        limits: JointLimits,
+        config: TeleopConfig | None = None,
+        operator_map: OperatorMap | None = None,
+        pose_filter: PoseFilter | None = None,
+        clock: Clock = time.monotonic,
+        sleep: Callable[[float], None] = time.sleep,
+        recorder: RecordingWriter | None = None,
+        on_status: Callable[[LoopStatus], None] | None = None,
+    ) -> None:
+        self.source, self.bus, self.body, self.limits = source, bus, body, limits
+        self.config = config or TeleopConfig()
+        self.operator_map = operator_map or OperatorMap()
+        self.pose_filter = pose_filter or PoseFilter()
+        self.clock, self.sleep = clock, sleep
+        self.recorder, self.on_status = recorder, on_status
+        self.clutch = Clutch()
+        self.limiter = TargetLimiter(
+            self.config.max_hand_speed_m_s, self.config.max_hand_turn_rad_s
+        )
+        self.watchdog = Watchdog(self.config.stale_timeout_s)
+        self.params = replace(WangParameters(), impose_comfort=False)
+        self.state = LoopState.IDLE
+        self.reason = "waiting for the first pose"
+        self.summary = LoopSummary()
+        self._posture: ArmPosture | None = None  # last good commanded posture
+        self._goals: dict[str, float] = {}
+        self._alignment: AlignmentMove | None = None
+        self._align_started_s = 0.0
+        self._body_target: HandPose | None = None
+        self._raw_pose: HandPose | None = None  # the pose polled this cycle, for the recording
+
+    # --- state ------------------------------------------------------------------------------
+
+    def _enter(self, state: LoopState, reason: str) -> None:
+        if state is not self.state or reason != self.reason:
+            if state is LoopState.HOLD:
+                self.summary.hold_reasons[reason] = self.summary.hold_reasons.get(reason, 0) + 1
+            logger.info("%s → %s (%s)", self.state.value, state.value, reason)
+        self.state, self.reason = state, reason
+
+    def _present_posture(self, positions: Mapping[str, float]) -> ArmPosture:
+        joints = {j: v for j, v in positions.items() if math.isfinite(v)}
+        return posture_from_joints(joints)
+
+    def _solve(self, target: HandPose, start: ArmPosture, params: WangParameters) -> IKResult:
+        return solve(
+            HandTarget(target.position_m, target.R_body_hand),
+            start,
+            body=self.body,
+            limits=self.limits,
+            method=self.config.method,  # type: ignore[arg-type]
+            side=self.config.side,  # type: ignore[arg-type]
+            params=params,
+        )
+
+    # --- one cycle --------------------------------------------------------------------------
+
+    def _take_input(self, now: float) -> HandPose | None:
+        """Poll, map, filter, clutch; returns the body-frame target when engaged, else None."""
+        pose = self.source.poll()
+        if pose is None:
+            return self._body_target if not self.watchdog.stale(now) else None
+        self.watchdog.feed(now)
+        mapped = self.pose_filter.filter(self.operator_map.apply(pose))
+        self._raw_pose = pose
+        self._body_target = self.clutch.update(mapped)
+        return self._body_target
+
+    def _step(self, now: float, target: HandPose | None) -> IKResult | None:
+        """Advance the state machine one cycle; sets ``self._goals``."""
+        dt = self.config.period_s
+        if self.state is LoopState.IDLE:
+            if target is None:
+                return None
+            result = self._solve(target, self._posture or posture_from_joints({}), WangParameters())
+            if not result.limits.ok:
+                self.reason = "first target unreachable inside the limits"
+                return result
+            present = joints_from_posture(self._posture) if self._posture else {}
+            goal = {
+                j: v for j, v in joints_from_posture(result.posture).items() if j in self._goals
+            }
+            self._alignment = AlignmentMove.plan(
+                {j: present.get(j, 0.0) for j in goal},
+                goal,
+                self.config.align_speed_rad_s,
+                self.config.align_min_s,
+            )
+            self._align_started_s = now
+            self._posture = result.posture
+            points = forward_kinematics(result.posture, self.body)
+            self.limiter.reset(points.wrist, points.R_shoulder_hand)
+            self._enter(LoopState.ALIGNING, "moving to the first pose")
+            return result
+        if self.state is LoopState.ALIGNING:
+            assert self._alignment is not None
+            elapsed = now - self._align_started_s
+            self._goals = self._alignment.at(elapsed)
+            if self._alignment.done(elapsed):
+                self._enter(LoopState.ENGAGED, "following")
+            return None
+        # ENGAGED or HOLD
+        if target is None:
+            why = "dead-man released" if not self.clutch.engaged else "stale input"
+            if self._body_target is None and self.watchdog.stale(now):
+                why = "stale input"
+            self._enter(LoopState.HOLD, why)
+            return None
+        position, R, limited = self.limiter.step(target.position_m, target.R_body_hand, dt)
+        self.summary.target_limited += int(limited)
+        assert self._posture is not None
+        result = self._solve(HandPose(now, position, R), self._posture, self.params)
+        jump = _largest_joint_change(self._posture, result.posture)
+        if result.converged and jump <= self.config.max_joint_jump_rad:
+            self._posture = result.posture
+            self._set_goals_from(result.posture)
+            self._enter(LoopState.ENGAGED, "following")
+        else:
+            self.summary.ik_not_converged += 1
+            why = "IK not converged" if not result.converged else "IK would jump (at a limit)"
+            self._enter(LoopState.HOLD, why)
+            # Hold the last good posture; the limiter restarts from it, so no jump on recovery.
+            points = forward_kinematics(self._posture, self.body)
+            self.limiter.reset(points.wrist, points.R_shoulder_hand)
+        return result
+
+    def _set_goals_from(self, posture: ArmPosture) -> None:
+        joints = joints_from_posture(posture)
+        self._goals = {j: joints[j] for j in self._goals}
+
+    # --- the run ----------------------------------------------------------------------------
+
+    def run(self, duration_s: float | None = None) -> LoopSummary:
+        """Run until the input ends, ``duration_s`` passes, a signal, or a servo fault."""
+        summary = self.summary
+        period = self.config.period_s
+        start = self.clock()
+        present = self.bus.read_present()
+        self._goals = {j: present.positions_rad[j] for j in self.bus.joints}
+        self._posture = self._present_posture(present.positions_rad)
+        next_deadline = start + period
+        try:
+            while True:
+                t0 = self.clock()
+                if duration_s is not None and t0 - start >= duration_s:
+                    summary.stop_reason = f"ran {duration_s:g} s"
+                    break
+                target = self._take_input(t0)
+                result = self._step(t0, target)
+                t1 = self.clock()
+                sent = self.bus.write_goals(self._goals, period)
+                t2 = self.clock()
+                present = self.bus.read_present()
+                t3 = self.clock()
+                clamped = tuple(j for j, r in sent.items() if r.clamps)
+                for joint in clamped:
+                    summary.clamps[joint] = summary.clamps.get(joint, 0) + 1
+                summary.stats.add(t0, ik=t1 - t0, write=t2 - t1, read=t3 - t2)
+                if target is not None and result is not None:
+                    summary.stats.add_latency(t2 - t0)
+                summary.cycles += 1
+                name = self.state.value
+                summary.state_cycles[name] = summary.state_cycles.get(name, 0) + 1
+                self._record(t0 - start, target, result, sent, present, (t0, t1, t2, t3))
+                self._report(summary, clamped, t2 - t0)
+                if self.source.exhausted and self.state is not LoopState.ALIGNING:
+                    summary.stop_reason = "end of input"
+                    break
+                now = self.clock()
+                if now > next_deadline:
+                    summary.deadline_misses += 1
+                    next_deadline = now + period
+                else:
+                    self.sleep(next_deadline - now)
+                    next_deadline += period
+            self._enter(LoopState.STOPPED, summary.stop_reason)
+        except ServoFault as fault:
+            self._enter(LoopState.FAULT, str(fault))
+            summary.fault = str(fault)
+            summary.stop_reason = "servo fault"
+        except (KeyboardInterrupt, SystemExit) as stop:
+            self._enter(LoopState.STOPPED, "interrupted")
+            summary.stop_reason = "SIGTERM" if isinstance(stop, SystemExit) else "Ctrl-C"
+        finally:
+            summary.duration_s = self.clock() - start
+            summary.final_state = self.state
+            stats = self.source.stats()
+            summary.source_received, summary.source_dropped = stats.received, stats.dropped
+        return summary
+
+    def _report(self, summary: LoopSummary, clamped: tuple[str, ...], latency_s: float) -> None:
+        if self.on_status is None:
+            return
+        health = self.bus.health()
+        bus_ok = all(h.timeouts == 0 and not h.hardware_errors for h in health.values())
+        self.on_status(
+            LoopStatus(
+                self.state,
+                self.reason,
+                summary.stats.recent_rate_hz(),
+                latency_s * 1e3,
+                clamped,
+                bus_ok,
+                summary.cycles,
+            )
+        )
+
+    def _record(
+        self,
+        t_s: float,
+        target: HandPose | None,
+        result: IKResult | None,
+        sent: Mapping[str, Any],
+        present: Any,
+        times: tuple[float, float, float, float],
+    ) -> None:
+        if self.recorder is None:
+            return
+        raw = self._raw_pose
+        t0, t1, t2, t3 = times
+        self.recorder.write(
+            {
+                "t": round(t_s, 6),
+                "state": self.state.value,
+                "reason": self.reason,
+                "raw_pose": message_from_pose(raw) if raw is not None else None,
+                "target": None
+                if target is None
+                else {"position": target.position_m, "matrix": target.R_body_hand},
+                "ik": None
+                if result is None
+                else {
+                    "converged": result.converged,
+                    "iterations": result.iterations,
+                    "position_error_mm": result.position_error_m * 1e3,
+                    "orientation_error_deg": math.degrees(result.orientation_error_rad),
+                    "fallback": result.fallback,
+                },
+                "commanded_ticks": {j: r.sent_ticks for j, r in sent.items()},
+                "present_ticks": dict(present.ticks),
+                "timing_ms": {
+                    "ik": (t1 - t0) * 1e3,
+                    "write": (t2 - t1) * 1e3,
+                    "read": (t3 - t2) * 1e3,
+                },
+            }
+        )
+        self._raw_pose = None
+
+
+def _largest_joint_change(before: ArmPosture, after: ArmPosture) -> float:
+    """Largest joint-angle change between two postures, radians (wrap-aware)."""
+    a, b = joints_from_posture(before), joints_from_posture(after)
+    return max(abs(math.remainder(b[name] - a[name], 2.0 * math.pi)) for name in a)
+
+
+def hand_pose_of(posture: ArmPosture, body: ArmBody, t_s: float = 0.0) -> HandPose:
+    """The hand pose a posture holds (wrist centre and hand frame)."""
+    points = forward_kinematics(posture, body)
+    return HandPose(t_s, points.wrist, points.R_shoulder_hand)
+
+
+__all__ = [
+    "LoopState",
+    "LoopStatus",
+    "LoopSummary",
+    "TeleopConfig",
+    "TeleopLoop",
+    "hand_pose_of",
+]

@@ -1,0 +1,149 @@
+"""Composing a teleoperation session: rig file → bus → loop, and the simulated demo.
+
+``run_session`` is what ``armik teleop`` and ``armik replay`` run on a real or simulated bus;
+``run_demo`` starts the simulator on a pseudo-terminal in-process and drives it through the real
+dynamixel-sdk, exactly as a rig on a USB adapter would be driven.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from armik.config import BodyConfig, load_body, read_toml, shipped_config_path
+from armik.errors import ConfigError
+from armik.teleop.filters import PoseFilter, PoseFilterParams
+from armik.teleop.loop import LoopStatus, LoopSummary, TeleopConfig, TeleopLoop
+from armik.teleop.operator_map import OperatorMap
+from armik.teleop.recording import RecordingWriter
+from armik.teleop.sources import Clock, PoseSource
+from hardware.bus import DynamixelBus
+from hardware.errors import BusError
+from hardware.rig import Rig, load_rig
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class SessionSetup:
+    """Everything a session needs from the rig file, parsed and validated."""
+
+    rig: Rig
+    rig_path: Path
+    teleop: TeleopConfig
+    operator_map: OperatorMap
+    filter_params: PoseFilterParams
+    body: BodyConfig
+    raw: dict[str, Any]
+
+
+def load_setup(rig_path: str | Path | None = None, port: str | None = None) -> SessionSetup:
+    """Read a rig file (default: shipped): servos, ``[teleop]``, ``[operator]``, ``[filter]``.
+
+    Raises:
+        ConfigError: A bad armik-side table. (Servo-side problems raise ``RigError``.)
+    """
+    path = Path(rig_path) if rig_path is not None else shipped_config_path("rig.toml")
+    rig = load_rig(path)
+    if port is not None:
+        rig = dataclasses.replace(rig, bus=dataclasses.replace(rig.bus, port=port))
+    raw = read_toml(path)
+    try:
+        teleop = TeleopConfig.from_table(raw.get("teleop", {}))
+        operator_map = OperatorMap.from_table(raw.get("operator", {}))
+        filter_params = PoseFilterParams.from_table(raw.get("filter", {}))
+    except (TypeError, ValueError) as err:
+        raise ConfigError(f"{path}: {err}") from err
+    except ConfigError as err:
+        raise ConfigError(f"{path}: {err}") from err
+    return SessionSetup(rig, path, teleop, operator_map, filter_params, load_body(), raw)
+
+
+def run_session(
+    setup: SessionSetup,
+    source: PoseSource,
+    *,
+    port_handler: Any = None,
+    record: str | Path | None = None,
+    duration_s: float | None = None,
+    clock: Clock = time.monotonic,
+    sleep: Callable[[float], None] = time.sleep,
+    on_status: Callable[[LoopStatus], None] | None = None,
+    teleop: TeleopConfig | None = None,
+) -> LoopSummary:
+    """Connect, torque on without a jump, run the loop, and apply the torque policy on every exit.
+
+    Raises:
+        BusError: The port, the servos or their configuration failed before the loop started.
+    """
+    recorder = None
+    if record is not None:
+        recorder = RecordingWriter(
+            record, rig_name=setup.rig_path.stem, rig_path=str(setup.rig_path), config=setup.raw
+        )
+    summary: LoopSummary | None = None
+    try:
+        with DynamixelBus(setup.rig, port_handler=port_handler, sleep=sleep) as bus:
+            bus.connect()
+            bus.torque_on()
+            loop = TeleopLoop(
+                source,
+                bus,
+                body=setup.body.body,
+                limits=setup.body.limits,
+                config=teleop or setup.teleop,
+                operator_map=setup.operator_map,
+                pose_filter=PoseFilter(setup.filter_params),
+                clock=clock,
+                sleep=sleep,
+                recorder=recorder,
+                on_status=on_status,
+            )
+            summary = loop.run(duration_s)
+    except BusError as err:
+        # After a servo fault the torque policy cannot reach the lost servo; the fault is what
+        # the user must hear about (it names the servo), so keep it and log the rest.
+        if summary is None or summary.fault is None:
+            raise
+        logger.error("torque policy after the fault: %s", err)
+    finally:
+        source.close()
+        if recorder is not None:
+            recorder.close()
+    assert summary is not None  # narrowing: every other path raised
+    return summary
+
+
+def run_demo(
+    source: PoseSource,
+    *,
+    duration_s: float | None,
+    record: str | Path | None,
+    on_status: Callable[[LoopStatus], None] | None = None,
+    rig_path: str | Path | None = None,
+) -> tuple[LoopSummary, SessionSetup, str]:
+    """The main job: the default rig simulated on a pseudo-terminal, driven by a motion.
+
+    Returns:
+        The loop summary, the setup used, and the pty device path the SDK talked to.
+    """
+    from hardware.sim import PtyServer
+    from hardware.sim.rig_chain import chain_from_rig
+
+    setup = load_setup(rig_path)
+    chain = chain_from_rig(setup.rig)
+    with PtyServer(chain, wire_timing=True, baud=setup.rig.bus.baud) as server:
+        device = server.device_path
+        on_pty = dataclasses.replace(
+            setup,
+            rig=dataclasses.replace(setup.rig, bus=dataclasses.replace(setup.rig.bus, port=device)),
+        )
+        summary = run_session(
+            on_pty, source, record=record, duration_s=duration_s, on_status=on_status
+        )
+    return summary, on_pty, device

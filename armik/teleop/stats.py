@@ -1,0 +1,48 @@
+"""Per-stage timing of the loop: live rate for the status line, percentiles for the summary."""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+
+STAGES: tuple[str, ...] = ("ik", "write", "read")
+
+
+@dataclass(slots=True)
+class CycleStats:
+    """Durations of each loop stage (seconds), the input-to-command latency, and cycle starts."""
+
+    durations: dict[str, list[float]] = field(default_factory=lambda: {s: [] for s in STAGES})
+    latencies: list[float] = field(default_factory=list)
+    _starts: deque[float] = field(default_factory=lambda: deque(maxlen=101))
+
+    def add(self, start_s: float, **durations_s: float) -> None:
+        """One cycle: when it started and how long each stage took."""
+        self._starts.append(start_s)
+        for stage, value in durations_s.items():
+            self.durations[stage].append(value)
+
+    def add_latency(self, seconds: float) -> None:
+        """Pose taken in → goals written, for a cycle that acted on a fresh target."""
+        self.latencies.append(seconds)
+
+    def recent_rate_hz(self) -> float:
+        """Cycle rate over the last ~100 cycles."""
+        if len(self._starts) < 2:
+            return 0.0
+        span = self._starts[-1] - self._starts[0]
+        return (len(self._starts) - 1) / span if span > 0 else 0.0
+
+    @staticmethod
+    def percentiles_ms(values: list[float]) -> tuple[float, float, float]:
+        """(p50, p99, max) in milliseconds; zeros when empty."""
+        if not values:
+            return 0.0, 0.0, 0.0
+        array = np.asarray(values) * 1e3
+        return (
+            float(np.percentile(array, 50)),
+            float(np.percentile(array, 99)),
+            float(array.max()),
+        )

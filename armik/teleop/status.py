@@ -1,0 +1,88 @@
+"""What the terminal shows during and after a session: a live status line and a summary table."""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Callable
+from typing import TextIO
+
+from armik.teleop.loop import LoopStatus, LoopSummary
+from armik.teleop.stats import STAGES, CycleStats
+
+
+def status_line(status: LoopStatus) -> str:
+    """One line, e.g. ``ENGAGED  99.8 Hz  in→cmd 1.1 ms  clamp: -  bus OK  (following)``."""
+    clamps = ", ".join(status.clamped) if status.clamped else "-"
+    bus = "bus OK" if status.bus_ok else "bus ERR"
+    return (
+        f"{status.state.value:<8} {status.rate_hz:6.1f} Hz  in→cmd {status.latency_ms:5.1f} ms  "
+        f"clamp: {clamps}  {bus}  ({status.reason})"
+    )
+
+
+class StatusPrinter:
+    """Prints the status line at most ``rate_hz`` times a second (in place on a terminal)."""
+
+    def __init__(
+        self,
+        stream: TextIO = sys.stderr,
+        rate_hz: float = 5.0,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        self.stream, self.period, self.clock = stream, 1.0 / rate_hz, clock
+        self.in_place = stream.isatty()
+        self._last = -float("inf")
+        self._last_state: str | None = None
+
+    def __call__(self, status: LoopStatus) -> None:
+        """Show this status if it is time to (state changes always show)."""
+        now = self.clock()
+        changed = status.state.value != self._last_state
+        if not changed and now - self._last < (self.period if self.in_place else 1.0):
+            return
+        self._last, self._last_state = now, status.state.value
+        line = status_line(status)
+        if self.in_place:
+            self.stream.write("\r\x1b[2K" + line)
+        else:
+            self.stream.write(line + "\n")
+        self.stream.flush()
+
+    def finish(self) -> None:
+        """End the in-place line."""
+        if self.in_place:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def summary_table(summary: LoopSummary) -> str:
+    """The end-of-run table: rate, misses, per-stage timing, states, clamps, input."""
+    misses = f"{summary.deadline_misses} ({_share(summary.deadline_misses, summary.cycles)})"
+    rows = [
+        ("stopped", f"{summary.final_state.value}: {summary.stop_reason}"),
+        ("cycles", f"{summary.cycles} in {summary.duration_s:.1f} s ({summary.rate_hz:.1f} Hz)"),
+        ("deadline misses", misses),
+    ]
+    for stage in STAGES:
+        p50, p99, worst = CycleStats.percentiles_ms(summary.stats.durations[stage])
+        rows.append((f"{stage} (ms)", f"p50 {p50:.2f}  p99 {p99:.2f}  max {worst:.2f}"))
+    p50, p99, worst = CycleStats.percentiles_ms(summary.stats.latencies)
+    rows.append(("pose in → goal written (ms)", f"p50 {p50:.2f}  p99 {p99:.2f}  max {worst:.2f}"))
+    states = ", ".join(f"{k} {v}" for k, v in summary.state_cycles.items()) or "-"
+    rows.append(("cycles per state", states))
+    holds = ", ".join(f"{k} ×{v}" for k, v in summary.hold_reasons.items()) or "none"
+    rows.append(("holds", holds))
+    rows.append(("IK not converged", str(summary.ik_not_converged)))
+    rows.append(("target speed-limited", f"{summary.target_limited} cycles"))
+    clamps = ", ".join(f"{k} {v}" for k, v in sorted(summary.clamps.items())) or "none"
+    rows.append(("joint clamps (cycles)", clamps))
+    rows.append(("input", f"{summary.source_received} poses, {summary.source_dropped} dropped"))
+    if summary.fault:
+        rows.append(("fault", summary.fault))
+    width = max(len(name) for name, _ in rows)
+    return "\n".join(f"{name:<{width}}  {value}" for name, value in rows)
+
+
+def _share(part: int, whole: int) -> str:
+    return f"{100.0 * part / whole:.1f}%" if whole else "-"

@@ -1,0 +1,287 @@
+"""The teleoperation loop end to end: real dynamixel-sdk against the simulated rig.
+
+Most tests run in virtual time (the simulator's ManualClock drives the loop, the bus and the
+pose source, so nothing sleeps); one runs over a pseudo-terminal in real time, one from UDP.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import socket
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from armik.teleop.loop import LoopState, TeleopConfig
+from armik.teleop.motions import MOTIONS
+from armik.teleop.pose import message_from_pose
+from armik.teleop.recording import read_recording
+from armik.teleop.replay import RecordingPoseSource
+from armik.teleop.session import load_setup, run_session
+from armik.teleop.sources import FilePoseSource, MotionSource, UdpPoseSource
+from hardware.mapping import ticks_from_rad
+from hardware.sim import ManualClock, PtyServer, sim_port_handler
+from hardware.sim.rig_chain import chain_from_rig
+
+FIGURE8 = MOTIONS["figure8"]
+
+
+@pytest.fixture
+def setup():
+    return load_setup()
+
+
+@pytest.fixture
+def virtual(setup):
+    """A simulated rig, its port handler and a clock shared by sim, bus, loop and sources."""
+    clock = ManualClock()
+    chain = chain_from_rig(setup.rig, clock=clock)
+    return chain, sim_port_handler(chain), clock
+
+
+def write_poses(path, poses):
+    path.write_text("".join(json.dumps(message_from_pose(p), default=list) + "\n" for p in poses))
+    return path
+
+
+def motion_poses(seconds, rate_hz=100.0, hold_s=0.0, transform=None):
+    poses = []
+    for k in range(int(seconds * rate_hz)):
+        t = k / rate_hz
+        pose = FIGURE8.pose_at(max(0.0, t - hold_s))
+        if transform is not None:
+            pose = transform(t, pose)
+        poses.append(type(pose)(t, pose.position_m, pose.R_body_hand, pose.enabled))
+    return poses
+
+
+def run_virtual(setup, virtual, source, **kwargs):
+    chain, port, clock = virtual
+    return run_session(setup, source, port_handler=port, clock=clock, sleep=clock.advance, **kwargs)
+
+
+def tick_limits(setup):
+    limits = {}
+    for spec in setup.rig.servos:
+        ends = [
+            ticks_from_rad(a, spec.zero_ticks, spec.direction, spec.gear_ratio)
+            for a in (spec.min_rad, spec.max_rad)
+        ]
+        limits[spec.joint] = (min(ends), max(ends), spec)
+    return limits
+
+
+def test_follows_a_pose_file_end_to_end(setup, virtual, tmp_path):
+    poses = write_poses(tmp_path / "poses.jsonl", motion_poses(6.0, hold_s=2.5))
+    record = tmp_path / "run.jsonl"
+    summary = run_virtual(setup, virtual, FilePoseSource(poses, virtual[2]), record=record)
+    assert summary.final_state is LoopState.STOPPED and summary.stop_reason == "end of input"
+    assert summary.state_cycles["ENGAGED"] > 200
+    assert summary.ik_not_converged == 0 and summary.fault is None
+    header, cycles = read_recording(record)
+    cycles = list(cycles)
+    assert header.version == 1 and len(cycles) == summary.cycles
+    limits = tick_limits(setup)
+    for cycle in cycles:
+        for joint, ticks in cycle["commanded_ticks"].items():
+            low, high, _ = limits[joint]
+            assert low - 1 <= ticks <= high + 1, (joint, ticks)
+    # The servos really moved: at the end, present is within a few ticks of commanded.
+    last = cycles[-1]
+    for joint, ticks in last["commanded_ticks"].items():
+        assert abs(last["present_ticks"][joint] - ticks) < 40, joint
+    states = [c["state"] for c in cycles]
+    assert states[0] in ("IDLE", "ALIGNING") and "ENGAGED" in states
+
+
+def test_a_glitch_jump_never_becomes_a_jump_in_servo_commands(setup, virtual, tmp_path):
+    def glitch(t, pose):
+        if 4.0 <= t < 4.3:  # the tracker reports the hand 0.25 m off for 0.3 s
+            return type(pose)(t, pose.position_m + np.array([0.25, 0.0, 0.0]), pose.R_body_hand)
+        return pose
+
+    poses = write_poses(tmp_path / "glitch.jsonl", motion_poses(6.0, hold_s=2.5, transform=glitch))
+    record = tmp_path / "run.jsonl"
+    summary = run_virtual(setup, virtual, FilePoseSource(poses, virtual[2]), record=record)
+    assert summary.target_limited > 0  # the target limiter caught it
+    _, cycles = read_recording(record)
+    cycles = list(cycles)
+    limits = tick_limits(setup)
+    period = setup.teleop.period_s
+    for before, after in zip(cycles, cycles[1:], strict=False):
+        for joint, ticks in after["commanded_ticks"].items():
+            spec = limits[joint][2]
+            per_cycle = spec.max_speed_rad_s * period * 4096 / (2 * math.pi) * spec.gear_ratio
+            assert abs(ticks - before["commanded_ticks"][joint]) <= per_cycle + 1, joint
+
+
+class ScriptedSource:
+    """Poses until ``stop_s``, then silence (not exhausted): a tracker that lost the hand."""
+
+    def __init__(self, clock, poses_until_s, end_s, pose_fn):
+        self.clock, self.until, self.end, self.pose_fn = clock, poses_until_s, end_s, pose_fn
+        self.start = None
+        self.received = 0
+
+    def poll(self):
+        now = self.clock()
+        self.start = now if self.start is None else self.start
+        t = now - self.start
+        if t > self.until:
+            return None
+        self.received += 1
+        return self.pose_fn(t)
+
+    @property
+    def exhausted(self):
+        return self.start is not None and self.clock() - self.start > self.end
+
+    def stats(self):
+        from armik.teleop.sources import SourceStats
+
+        return SourceStats(self.received, 0, 0)
+
+    def close(self):
+        pass
+
+
+def held_goals(record, state, reason):
+    _, cycles = read_recording(record)
+    return [c["commanded_ticks"] for c in cycles if c["state"] == state and c["reason"] == reason]
+
+
+def test_stale_input_holds_the_last_posture(setup, virtual, tmp_path):
+    clock = virtual[2]
+    source = ScriptedSource(clock, 4.0, 6.0, lambda t: FIGURE8.pose_at(max(0.0, t - 2.5)))
+    record = tmp_path / "run.jsonl"
+    summary = run_virtual(setup, virtual, source, record=record)
+    assert summary.hold_reasons.get("stale input") == 1
+    held = held_goals(record, "HOLD", "stale input")
+    assert len(held) > 100
+    assert all(goals == held[0] for goals in held)  # nothing moves while the input is stale
+
+
+def test_unreachable_target_holds_and_says_so(setup, virtual, tmp_path):
+    def pose(t):
+        base = FIGURE8.pose_at(0.0)
+        if t > 3.5:  # the operator reaches 1 m away: no posture holds that
+            return type(base)(t, np.array([0.0, 1.0, 0.0]), base.R_body_hand)
+        return base
+
+    source = ScriptedSource(virtual[2], 6.0, 6.0, pose)
+    record = tmp_path / "run.jsonl"
+    summary = run_virtual(setup, virtual, source, record=record)
+    assert summary.ik_not_converged > 0
+    reasons = {c["reason"] for c in read_recording(record)[1]}
+    assert "IK not converged" in reasons or "IK would jump (at a limit)" in reasons
+    _, cycles = read_recording(record)
+    holding = [c for c in cycles if c["state"] == "HOLD"]
+    assert holding, "the loop never held"
+    assert all(c["commanded_ticks"] == holding[-1]["commanded_ticks"] for c in holding[-20:])
+
+
+def test_a_nan_message_is_dropped_and_the_loop_goes_on(setup, virtual, tmp_path):
+    poses = motion_poses(4.0, hold_s=2.5)
+    path = write_poses(tmp_path / "poses.jsonl", poses)
+    lines = path.read_text().splitlines()
+    lines.insert(
+        300, '{"t": 3.0, "position": [0, NaN, 0], "orientation": {"quat_wxyz": [1,0,0,0]}}'
+    )
+    lines.insert(301, "not json at all")
+    path.write_text("\n".join(lines) + "\n")
+    summary = run_virtual(setup, virtual, FilePoseSource(path, virtual[2]))
+    assert summary.source_dropped == 2
+    assert summary.final_state is LoopState.STOPPED and summary.stop_reason == "end of input"
+
+
+def test_a_lost_servo_faults_naming_it(setup, virtual):
+    chain, _, clock = virtual
+
+    class Saboteur(MotionSource):
+        def poll(self):
+            if clock() > 3.0 and not getattr(self, "done", False):
+                chain.inject(4, "silent")
+                self.done = True
+            return super().poll()
+
+    summary = run_virtual(setup, virtual, Saboteur(FIGURE8, clock, duration_s=6.0))
+    assert summary.final_state is LoopState.FAULT
+    assert "4" in summary.fault and "elbow_flexion" in summary.fault
+
+
+def test_recording_replays_to_the_same_commands(setup, tmp_path):
+    def session(source_factory, record):
+        clock = ManualClock()
+        chain = chain_from_rig(setup.rig, clock=clock)
+        run_session(setup, source_factory(clock), port_handler=sim_port_handler(chain), clock=clock,
+                    sleep=clock.advance, record=record)  # fmt: skip
+        return [c["commanded_ticks"] for c in read_recording(record)[1]]
+
+    poses = write_poses(tmp_path / "poses.jsonl", motion_poses(5.0, hold_s=2.5))
+    first = session(lambda clock: FilePoseSource(poses, clock), tmp_path / "first.jsonl")
+    again = session(
+        lambda clock: RecordingPoseSource(tmp_path / "first.jsonl", clock), tmp_path / "again.jsonl"
+    )
+    assert len(first) > 300
+    assert again[: len(first)] == first[: len(again)]
+    assert abs(len(first) - len(again)) <= 2
+
+
+def test_over_a_pseudo_terminal_in_real_time(setup, tmp_path):
+    chain = chain_from_rig(setup.rig)
+    with PtyServer(chain, wire_timing=True, baud=setup.rig.bus.baud) as server:
+        from dataclasses import replace
+
+        on_pty = replace(
+            setup, rig=replace(setup.rig, bus=replace(setup.rig.bus, port=server.device_path))
+        )
+        fast = replace(setup.teleop, align_min_s=0.3, align_speed_rad_s=3.0)
+        summary = run_session(
+            on_pty, MotionSource(FIGURE8, time.monotonic, duration_s=2.0), teleop=fast
+        )
+    assert summary.final_state is LoopState.STOPPED
+    assert summary.state_cycles.get("ENGAGED", 0) > 20
+    assert summary.rate_hz > 50
+
+
+def test_from_udp_on_loopback(setup, virtual):
+    source = UdpPoseSource("127.0.0.1", 0)
+    host, port = source.address
+    stop = threading.Event()
+
+    def sender():
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as out:
+            start = time.monotonic()
+            while not stop.is_set() and time.monotonic() - start < 20:
+                pose = FIGURE8.pose_at(0.0)
+                out.sendto(json.dumps(message_from_pose(pose), default=list).encode(), (host, port))
+                time.sleep(0.005)
+
+    thread = threading.Thread(target=sender, daemon=True)
+    thread.start()
+    try:
+        chain, port_handler, clock = virtual
+
+        def sleep(seconds):  # virtual time for the bus, a little real time for the sender
+            clock.advance(seconds)
+            time.sleep(seconds / 4)
+
+        summary = run_session(setup, source, port_handler=port_handler, clock=clock, sleep=sleep,
+                              duration_s=3.0)  # fmt: skip
+    finally:
+        stop.set()
+        thread.join(timeout=5)
+    assert summary.source_received > 10
+    assert summary.state_cycles.get("ENGAGED", 0) > 10
+
+
+def test_config_rejects_unknown_keys():
+    from armik.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="unknown key"):
+        TeleopConfig.from_table({"rate": 100})
+    with pytest.raises(ConfigError, match="rate_hz"):
+        TeleopConfig.from_table({"rate_hz": -1})
