@@ -1,0 +1,297 @@
+"""The ``armik check`` and ``armik calibrate`` commands: argument parsing, terminal, files.
+
+This module owns the terminal for both commands (the table, the posture, the prompts, the
+diff); the checks and the calibration themselves live in `armik.bringup.check` and
+`armik.bringup.calibrate` and only log. Exit codes follow DESIGN.md: 0 ready / written, 1 a
+runtime failure or a failed check (each with what to do next), 2 bad usage or a bad rig or
+answers file (one line on stderr).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import tomllib
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from dynamixel_sdk import PortHandler
+
+from armik.bringup.calibrate import CalibrationStep, run_calibration
+from armik.bringup.check import CheckReport, run_check
+from armik.bringup.findings import Finding, format_findings
+from armik.bringup.rigfile import replace_servo_values, unified_diff
+from armik.errors import ArmikError, CalibrationError, ConfigError, InputError
+from hardware.errors import BusError, PortOpenError, RigError
+from hardware.port import open_port
+from hardware.rig import JOINT_NAMES, Rig, load_rig
+from hardware.rig_toml import rig_from_dict
+
+__all__ = [
+    "add_check_command",
+    "add_calibrate_command",
+    "plot_posture",
+    "ScriptedPrompt",
+    "load_answers",
+    "terminal_prompt",
+]
+
+CHECK_EXAMPLE = """example:
+  armik check --rig config/rig.toml --port /dev/ttyUSB0 --plot preflight.png
+"""
+CALIBRATE_EXAMPLE = """example:
+  armik calibrate --rig config/rig.toml --port /dev/ttyUSB0 --out my_rig.toml
+  armik calibrate --rig config/rig.toml --answers steps.toml   # scripted: answers = ["ready", ...]
+"""
+
+
+def _say(text: str = "") -> None:
+    sys.stdout.write(text + "\n")
+    sys.stdout.flush()
+
+
+def _load(path: str) -> Rig:
+    try:
+        return load_rig(path)
+    except RigError as err:
+        raise ConfigError(str(err)) from err
+
+
+def plot_posture(joints_rad: Mapping[str, float], path: str | Path) -> None:
+    """Draw the posture of some joint angles as a small 3-D stick figure (PNG, Agg).
+
+    Args:
+        joints_rad: Joint name -> angle, radians; missing joints are drawn at 0.
+        path: Output file.
+
+    Raises:
+        ArmikError: The file could not be written.
+    """
+    import mpl_toolkits.mplot3d  # noqa: F401 - registers the 3-D projection
+    import numpy as np
+    from matplotlib.figure import Figure
+
+    from armik.config import load_body
+    from armik.kinematics.posture import forward_kinematics, posture_from_joints
+
+    body = load_body().body
+    points = forward_kinematics(posture_from_joints(joints_rad), body)
+    arm = np.array([points.shoulder, points.elbow, points.wrist, points.grip])
+    fig = Figure(figsize=(4.0, 4.0))
+    ax = fig.add_subplot(projection="3d")
+    ax.plot([-0.35, 0.0], [0.0, 0.0], [0.0, 0.0], color="0.6", lw=3)  # shoulder girdle
+    ax.plot(arm[:, 0], arm[:, 1], arm[:, 2], "-o", color="tab:blue", lw=2)
+    reach = body.upper_arm_m + body.forearm_m + body.hand_m
+    ax.set(xlim=(-reach, reach), ylim=(-reach, reach), zlim=(-reach, reach))
+    ticks = (-0.5, 0.0, 0.5)
+    ax.set(xticks=ticks, yticks=ticks, zticks=ticks)
+    ax.set(xlabel="X lateral (m)", ylabel="Y anterior (m)", zlabel="Z up (m)")
+    ax.set_title("present posture", fontsize=9)
+    fig.subplots_adjust(left=0.0, right=0.86, bottom=0.05, top=0.95)
+    try:
+        fig.savefig(path, dpi=100)
+    except OSError as err:
+        raise ArmikError(f"cannot write the plot {path}: {err.strerror}") from err
+
+
+def _print_posture(joints_rad: Mapping[str, float]) -> None:
+    _say("\njoint angles (as the bus will read them):")
+    for name in JOINT_NAMES:
+        value = joints_rad.get(name)
+        shown = "unknown" if value is None else f"{math.degrees(value):7.1f}°"
+        _say(f"  {name:<20} {shown}")
+
+
+def _open(rig: Rig, port: str) -> PortHandler:
+    return open_port(port, rig.bus.baud)
+
+
+def _run_check(args: argparse.Namespace) -> int:
+    rig = _load(args.rig)
+    port_name = args.port or rig.bus.port
+    try:
+        port = _open(rig, port_name)
+    except PortOpenError as err:
+        report = CheckReport((Finding("port", port_name, "FAIL", "does not open", str(err)),))
+    else:
+        try:
+            report = run_check(rig, port)
+        except BusError as err:
+            sys.stderr.write(f"armik check: {err}\n")
+            return 1
+        finally:
+            port.closePort()
+    _say(format_findings(report.findings))
+    if report.joints_rad:
+        _print_posture(report.joints_rad)
+    if args.plot and report.joints_rad:
+        plot_posture(report.joints_rad, args.plot)
+        _say(f"\nposture drawn to {args.plot}")
+    failures = report.failures()
+    _say("\nready" if report.ready else f"\nNOT READY: {len(failures)} check(s) failed (see above)")
+    return 0 if report.ready else 1
+
+
+def add_check_command(commands: argparse._SubParsersAction[Any]) -> None:
+    """Register ``armik check`` on the CLI's subcommands."""
+    parser = commands.add_parser(
+        "check",
+        help="pre-flight a rig without writing to the servos",
+        description="Read-only pre-flight: port, USB latency timer, IDs/models/firmware, the "
+        "settings connect would write, torque, hardware errors, present positions and the "
+        "posture they mean. Exit 0 only when every check passes (warnings allowed).",
+        epilog=CHECK_EXAMPLE,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--rig", required=True, metavar="FILE", help="rig TOML file")
+    parser.add_argument("--port", help="serial device (default: the rig's [bus] port)")
+    parser.add_argument("--plot", metavar="FILE", help="draw the present posture to a PNG")
+    parser.set_defaults(run=_run_check)
+
+
+# --- calibrate -----------------------------------------------------------------------------------
+
+
+def terminal_prompt(step: CalibrationStep) -> str:
+    """Ask the operator on the terminal; Enter means done, ``s`` skips an optional step.
+
+    Raises:
+        CalibrationError: Standard input is closed.
+    """
+    hint = "Enter when done, s + Enter to skip" if step.optional else "press Enter when done"
+    try:
+        answer = input(f"\n{step.instruction}\n  [{hint}] ")
+    except EOFError as err:
+        raise CalibrationError("no answer (stdin closed); script the steps with --answers") from err
+    return "skip" if answer.strip().lower() in ("s", "skip") else "ready"
+
+
+def load_answers(path: str) -> list[tuple[str | None, str]]:
+    """Read an answers script: ``answers = ["ready", {step = "zero", answer = "ready"}, ...]``.
+
+    TOML, or JSON if the file ends in ``.json`` (a list, or an object with ``answers``).
+
+    Returns:
+        (expected step key or None, answer) per step, in order.
+
+    Raises:
+        InputError: The file is missing or malformed (the message names the file and entry).
+    """
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+        data: Any = json.loads(text) if path.endswith(".json") else tomllib.loads(text)
+    except OSError as err:
+        raise InputError(f"cannot read the answers file {path}: {err.strerror}") from err
+    except (ValueError, tomllib.TOMLDecodeError) as err:
+        kind = "JSON" if path.endswith(".json") else "TOML"
+        raise InputError(f"{path}: not valid {kind}: {err}") from err
+    items = data.get("answers") if isinstance(data, dict) else data
+    if not isinstance(items, list):
+        raise InputError(f'{path}: expected a list `answers = ["ready", ...]`')
+    out: list[tuple[str | None, str]] = []
+    for number, item in enumerate(items, start=1):
+        if isinstance(item, str):
+            out.append((None, item))
+        elif isinstance(item, dict) and isinstance(item.get("answer", "ready"), str):
+            step = item.get("step")
+            out.append((str(step) if step is not None else None, str(item.get("answer", "ready"))))
+        else:
+            raise InputError(f"{path}: answer {number}: expected a string or {{step, answer}}")
+    return out
+
+
+class ScriptedPrompt:
+    """A `Prompt` that replays answers; `on_step` (e.g. a test moving simulated servos) runs first.
+
+    Args:
+        answers: (expected step key or None, answer) per step, in order (`load_answers`).
+        on_step: Called with each step before its answer is given: what the operator "does".
+    """
+
+    def __init__(
+        self,
+        answers: Sequence[tuple[str | None, str]],
+        on_step: Callable[[CalibrationStep], None] | None = None,
+    ) -> None:
+        self._answers = list(answers)
+        self._next = 0
+        self._on_step = on_step
+
+    def __call__(self, step: CalibrationStep) -> str:
+        """The next answer, after `on_step` has run.
+
+        Raises:
+            InputError: The script has run out, or names another step.
+        """
+        if self._next >= len(self._answers):
+            raise InputError(f"the answers script ended before step {step.key}")
+        key, answer = self._answers[self._next]
+        self._next += 1
+        if key is not None and key != step.key:
+            raise InputError(
+                f"answer {self._next} is for step {key!r}, but the step is {step.key!r}"
+            )
+        if self._on_step is not None:
+            self._on_step(step)
+        return answer
+
+
+def _default_out(rig_path: str) -> str:
+    path = Path(rig_path)
+    return str(path.with_name(path.stem + ".calibrated.toml"))
+
+
+def _run_calibrate(args: argparse.Namespace) -> int:
+    rig = _load(args.rig)
+    text = Path(args.rig).read_text(encoding="utf-8")
+    prompt = ScriptedPrompt(load_answers(args.answers)) if args.answers else terminal_prompt
+    port_name = args.port or rig.bus.port
+    try:
+        port = _open(rig, port_name)
+        try:
+            result = run_calibration(rig, port, prompt, ranges=not args.no_ranges)
+        finally:
+            port.closePort()
+    except BusError as err:
+        sys.stderr.write(f"armik calibrate: {err}\n")
+        return 1
+    _say(format_findings(result.findings))
+    if not result.ok:
+        _say("\ncalibration FAILED: the rig file was not written (fix the FAIL lines above)")
+        return 1
+    out = args.out or _default_out(args.rig)
+    new_text = replace_servo_values(text, result.edits())
+    try:
+        rig_from_dict(tomllib.loads(new_text), out)
+    except RigError as err:
+        sys.stderr.write(f"armik calibrate: the calibrated rig would be invalid: {err}\n")
+        return 1
+    try:
+        Path(out).write_text(new_text, encoding="utf-8")
+    except OSError as err:
+        raise ArmikError(f"cannot write {out}: {err.strerror}") from err
+    diff = unified_diff(text, new_text, args.rig, out)
+    _say("\n" + (diff or "no change: the rig was already calibrated\n") + f"written: {out}")
+    return 0
+
+
+def add_calibrate_command(commands: argparse._SubParsersAction[Any]) -> None:
+    """Register ``armik calibrate`` on the CLI's subcommands."""
+    parser = commands.add_parser(
+        "calibrate",
+        help="record zero ticks and directions with the arm moved by hand (torque off)",
+        description="Guided calibration with torque off (never switched): zero posture, one "
+        "positive move per joint, optionally both ends of travel. Writes a new rig file with the "
+        "new zero_ticks and direction, every comment kept, and prints the diff.",
+        epilog=CALIBRATE_EXAMPLE,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--rig", required=True, metavar="FILE", help="rig TOML file")
+    parser.add_argument("--port", help="serial device (default: the rig's [bus] port)")
+    parser.add_argument("--out", metavar="FILE", help="output rig (default: <rig>.calibrated.toml)")
+    parser.add_argument("--answers", metavar="FILE", help="scripted answers (TOML or JSON)")
+    parser.add_argument("--no-ranges", action="store_true", help="skip the ends-of-travel steps")
+    parser.set_defaults(run=_run_calibrate)

@@ -1,0 +1,204 @@
+"""armik check: the read-only pre-flight against simulated rigs with injected problems."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from collections.abc import Mapping
+from pathlib import Path
+
+import pytest
+
+from armik.bringup import command
+from armik.bringup.check import CheckReport, Finding, run_check
+from armik.bringup.command import add_check_command
+from armik.bringup.findings import format_findings
+from armik.cli import _Parser
+from armik.errors import ConfigError
+from hardware.mapping import ticks_from_rad
+from hardware.rig import Rig, load_rig
+from hardware.sim import HW_OVERLOAD, ManualClock, SimChain, SimServo, sim_port_handler
+
+RIG_PATH = Path(__file__).resolve().parents[2] / "config" / "rig.toml"
+
+
+@pytest.fixture
+def rig() -> Rig:
+    return load_rig(RIG_PATH)
+
+
+def rig_chain(
+    rig: Rig,
+    initial: Mapping[int, Mapping[str, int]] | None = None,
+    *,
+    models: Mapping[int, str] | None = None,
+    skip: tuple[int, ...] = (),
+) -> SimChain:
+    """Simulated servos of a rig, each at its zero posture unless `initial` says otherwise."""
+    clock = ManualClock()
+    models = models or {}
+    servos = [
+        SimServo(s.id, models.get(s.id, s.model), clock=clock)
+        for s in rig.servos
+        if s.id not in skip
+    ]
+    chain = SimChain(servos, clock)
+    for spec in rig.servos:
+        if spec.id in skip:
+            continue
+        servo = chain.servo(spec.id)
+        values = {"Present_Position": spec.zero_ticks, **(initial or {}).get(spec.id, {})}
+        position = values.pop("Present_Position")
+        for name, value in values.items():
+            servo.write(name, value)
+        servo.write("Present_Position", position)  # last, as make_chain: the goal follows it
+        servo.memory.set("Goal_Position", servo.read("Present_Position"))
+    return chain
+
+
+def find(report: CheckReport, check: str, where: str) -> Finding:
+    hits = [f for f in report.findings if f.check == check and where in f.where]
+    assert len(hits) == 1, report.findings
+    return hits[0]
+
+
+def test_clean_rig_is_ready(rig: Rig) -> None:
+    report = run_check(rig, sim_port_handler(rig_chain(rig)))
+    assert report.ready, format_findings(report.failures())
+    assert set(report.joints_rad) == set(rig.joints)
+    assert all(abs(a) < 1e-9 for a in report.joints_rad.values())
+    assert find(report, "latency", "sim://chain").status == "OK"
+    # Factory Return_Delay_Time etc. are listed as set at connect, without blocking.
+    assert "Return_Delay_Time 250->0" in find(report, "settings", "ID 4 ").detail
+
+
+@pytest.mark.parametrize(
+    ("chain_kwargs", "check", "where", "words"),
+    [
+        ({"models": {7: "xm430-w350"}}, "model", "ID 7 ", "answers as xm430-w350"),
+        ({"skip": (5,)}, "present", "ID 5 ", "no reply to ping"),
+        ({"initial": {4: {"Torque_Enable": 1}}}, "torque", "ID 4 ", "would drop"),
+        ({"initial": {2: {"Hardware_Error_Status": HW_OVERLOAD}}}, "hw error", "ID 2 ", "overload"),
+        ({"initial": {4: {"Present_Position": 1024 - 200}}}, "position", "ID 4 ", "outside"),
+        ({"initial": {6: {"Firmware_Version": 30}}}, "firmware", "ID 6 ", "need >= 38"),
+        ({"initial": {1: {"Status_Return_Level": 0}}}, "reads", "ID 1 ", "not reads"),
+    ],
+    ids=[
+        "wrong-model",
+        "missing-id",
+        "torque-on",
+        "overload",
+        "out-of-range",
+        "old-firmware",
+        "no-reads",
+    ],
+)
+def test_injected_problem_fails(
+    rig: Rig, chain_kwargs: dict[str, object], check: str, where: str, words: str
+) -> None:
+    report = run_check(rig, sim_port_handler(rig_chain(rig, **chain_kwargs)))  # type: ignore[arg-type]
+    finding = find(report, check, where)
+    assert finding.status == "FAIL" and words in finding.detail and finding.action
+    assert not report.ready
+    assert report.failures() == (finding,)
+
+
+def test_out_of_range_says_which_way(rig: Rig) -> None:
+    report = run_check(rig, sim_port_handler(rig_chain(rig, {4: {"Present_Position": 900}})))
+    finding = find(report, "position", "ID 4 ")
+    assert "[0°, 142°]" in finding.detail and "raise it by 11°" in finding.action
+
+
+def test_latency_timer_above_one_ms_warns(rig: Rig, tmp_path: Path) -> None:
+    (tmp_path / "chain").mkdir()  # sim://chain resolves to a tty named "chain"
+    (tmp_path / "chain" / "latency_timer").write_text("16\n")
+    report = run_check(rig, sim_port_handler(rig_chain(rig)), sysfs_root=tmp_path)
+    finding = find(report, "latency", "sim://chain")
+    assert finding.status == "WARN" and "16 ms > 1 ms" in finding.detail
+    assert "latency_timer" in finding.action
+    assert report.ready  # slow, not unsafe
+
+
+def test_out_of_the_box_offsets_are_read_as_the_bus_will(rig: Rig) -> None:
+    # Homing_Offset 100: the servo reads 100 more now; connect resets it to 0.
+    chain = rig_chain(rig, {3: {"Present_Position": 2048 + 100, "Homing_Offset": 100}})
+    report = run_check(rig, sim_port_handler(chain))
+    assert find(report, "settings", "ID 3 ").status == "WARN"
+    assert find(report, "position", "ID 3 ").status == "OK"
+    assert abs(report.joints_rad["shoulder_rotation"]) < 1e-9
+
+
+def test_range_near_the_encoder_seam_warns(rig: Rig) -> None:
+    elbow = rig.servo("elbow_flexion")
+    top = ticks_from_rad(elbow.max_rad, 0, 1, 1.0)
+    moved = dataclasses.replace(elbow, zero_ticks=int(4095 - top - 10))
+    servos = tuple(moved if s.joint == "elbow_flexion" else s for s in rig.servos)
+    near = dataclasses.replace(rig, servos=servos)
+    report = run_check(near, sim_port_handler(rig_chain(near)))
+    finding = find(report, "seam", "ID 4 ")
+    assert finding.status == "WARN" and "encoder seam" in finding.detail
+    assert "reads about" in finding.action
+
+
+def test_nothing_answers(rig: Rig) -> None:
+    report = run_check(rig, sim_port_handler(rig_chain(rig, skip=tuple(range(1, 8)))))
+    assert "no configured servo answered" in find(report, "bus", "sim").detail
+
+
+# --- the command -------------------------------------------------------------------------------
+
+
+def _parse(argv: list[str]) -> argparse.Namespace:
+    parser = _Parser(prog="armik")
+    commands = parser.add_subparsers(dest="command", parser_class=_Parser)
+    add_check_command(commands)
+    return parser.parse_args(argv)
+
+
+def test_command_prints_table_posture_and_plot(
+    rig: Rig, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    chain = rig_chain(rig, {4: {"Present_Position": 2048}})  # elbow at 90°
+    monkeypatch.setattr(command, "_open", lambda rig, port: sim_port_handler(chain))
+    plot = tmp_path / "posture.png"
+    args = _parse(["check", "--rig", str(RIG_PATH), "--plot", str(plot)])
+    assert args.run(args) == 0
+    out = capsys.readouterr().out
+    assert (
+        "STATUS" in out
+        and "elbow_flexion           90.0°" in out
+        and out.rstrip().endswith("ready")
+    )
+    assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_command_exit_1_names_the_fix(
+    rig: Rig, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    chain = rig_chain(rig, {4: {"Torque_Enable": 1}})
+    monkeypatch.setattr(command, "_open", lambda rig, port: sim_port_handler(chain))
+    args = _parse(["check", "--rig", str(RIG_PATH)])
+    assert args.run(args) == 1
+    out = capsys.readouterr().out
+    assert "FAIL" in out and "power-cycle" in out and "NOT READY: 1 check(s) failed" in out
+
+
+def test_command_port_that_does_not_open(capsys: pytest.CaptureFixture[str]) -> None:
+    args = _parse(["check", "--rig", str(RIG_PATH), "--port", "/nonexistent/ttyUSB9"])
+    assert args.run(args) == 1
+    out = capsys.readouterr().out
+    assert "does not open" in out and "no such device" in out
+
+
+def test_command_bad_rig_is_a_config_error(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[servo.elbow_flexion]\nid = 4\n")
+    args = _parse(["check", "--rig", str(bad)])
+    with pytest.raises(ConfigError, match="missing key"):
+        args.run(args)
+
+
+def test_public_names_import() -> None:
+    import armik.bringup as bringup
+
+    assert all(getattr(bringup, name) for name in bringup.__all__)
