@@ -83,16 +83,30 @@ def plot_run(trace: RunTrace, body: ArmBody, out: str | Path, title: str = "armi
         _draw_arm(arm, joints, body, colour)
         grip = forward_kinematics(posture_from_joints(joints), body).grip
         arm.text(*grip, f"{trace.t_s[i]:.1f}s", fontsize=7)
+    wrists = np.array(
+        [
+            forward_kinematics(
+                posture_from_joints({j: float(v[i]) for j, v in trace.commanded_rad.items()}), body
+            ).wrist
+            for i in indices[:: max(1, len(indices) // 300)]
+        ]
+    )
+    arm.plot(*wrists.T, color="grey", lw=0.8, alpha=0.7, label="wrist path")
     arm.scatter([0], [0], [0], color="k", s=30)
+    # A sketch of the trunk: the other shoulder and the spine, for orientation.
+    arm.plot([0.0, -0.36], [0.0, 0.0], [0.0, 0.0], color="k", lw=3, alpha=0.3)
+    arm.plot([-0.18, -0.18], [0.0, 0.0], [0.0, -0.5], color="k", lw=3, alpha=0.3)
     reach = body.upper_arm_m + body.forearm_m + body.hand_m
-    arm.set_xlim(-reach, reach)
-    arm.set_ylim(-reach, reach)
-    arm.set_zlim(-reach, reach)
+    arm.set_xlim(-0.45, reach - 0.2)
+    arm.set_ylim(-0.15, reach)
+    arm.set_zlim(-reach, 0.25)
+    arm.set_box_aspect((reach + 0.25, reach + 0.15, reach + 0.25))
+    arm.legend(loc="upper left", fontsize=7)
     arm.set_xlabel("X lateral (m)")
     arm.set_ylabel("Y anterior (m)")
     arm.set_zlabel("Z up (m)")
     arm.set_title("commanded postures (shoulder at the origin)")
-    arm.view_init(elev=15, azim=-60)
+    arm.view_init(elev=18, azim=-130)
     angles = figure.add_subplot(2, 2, 2)
     for joint in JOINT_NAMES:
         if joint in trace.commanded_rad:
