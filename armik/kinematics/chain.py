@@ -49,9 +49,16 @@ class ChainState:
             posture.wrist_abduction_rad,
         )
 
+    def is_finite(self) -> bool:
+        """True when every value is a finite number (a guard against numerical breakdown)."""
+        return all(math.isfinite(x) for x in self.R_h) and all(
+            math.isfinite(x)
+            for x in (self.elbow, self.pronation, self.wrist_flexion, self.wrist_abduction)
+        )
+
     def to_posture(self) -> ArmPosture:
-        """The public posture of this state."""
-        return ArmPosture(
+        """The public posture of this state (its values must be finite: see ``is_finite``)."""
+        return ArmPosture._trusted(
             array_from_mat(self.R_h),
             self.elbow,
             self.pronation,

@@ -115,10 +115,8 @@ def angle_between_rotations(R_a: FloatArray, R_b: FloatArray) -> float:
     return rotation_angle(R_a.T @ R_b)
 
 
-def orthonormality_error(R: FloatArray) -> float:
-    """Largest deviation of ``R`` from a proper rotation: ``max(|RᵀR − I|, |det R − 1|)``."""
-    a, b, c, d, e, f, g, h, i = (float(x) for x in np.asarray(R, dtype=float).ravel())
-    # Scalar arithmetic: this guards every target, and numpy costs ~30 µs on a 3×3.
+def _orthonormality_error_of(values: list[float]) -> float:
+    a, b, c, d, e, f, g, h, i = values
     gram = (
         abs(a * a + d * d + g * g - 1.0),
         abs(b * b + e * e + h * h - 1.0),
@@ -129,6 +127,12 @@ def orthonormality_error(R: FloatArray) -> float:
     )
     det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
     return max(*gram, abs(det - 1.0))
+
+
+def orthonormality_error(R: FloatArray) -> float:
+    """Largest deviation of ``R`` from a proper rotation: ``max(|RᵀR − I|, |det R − 1|)``."""
+    # Scalar arithmetic: this guards every target, and numpy costs ~30 µs on a 3×3.
+    return _orthonormality_error_of(np.asarray(R, dtype=float).ravel().tolist())
 
 
 def check_rotation_matrix(R: object, what: str = "rotation matrix") -> FloatArray:
@@ -144,9 +148,10 @@ def check_rotation_matrix(R: object, what: str = "rotation matrix") -> FloatArra
         raise InputError(f"{what} must be a 3×3 array of numbers") from err
     if array.shape != (3, 3):
         raise InputError(f"{what} must be 3×3, got shape {array.shape}")
-    if not all(math.isfinite(x) for x in array.ravel().tolist()):
+    values = array.ravel().tolist()
+    if not all(math.isfinite(x) for x in values):
         raise InputError(f"{what} contains NaN or infinity")
-    error = orthonormality_error(array)
+    error = _orthonormality_error_of(values)
     if error > ORTHONORMAL_TOLERANCE:
         raise InputError(
             f"{what} is not a rotation (orthonormality/determinant error {error:.2g} > "

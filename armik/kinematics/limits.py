@@ -276,9 +276,13 @@ class LimitReport:
         )
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, eq=False)
 class JointLimits:
-    """All limits of the arm model; build it with ``armik.config.load_body()``."""
+    """All limits of the arm model; build it with ``armik.config.load_body()``.
+
+    Compared and hashed by identity (``eq=False``): the solver caches its compiled limit test per
+    limits object, and hashing every table on each solve would cost more than the test.
+    """
 
     shoulder_cone: ConeLimit
     axial_rotation: AxialLimit

@@ -98,6 +98,27 @@ class ArmPosture:
                 raise InputError(f"posture {name} is {value}: must be finite")
             object.__setattr__(self, name, value)
 
+    @classmethod
+    def _trusted(
+        cls,
+        R_shoulder_humerus: FloatArray,
+        elbow_flexion_rad: float,
+        forearm_pronation_rad: float,
+        wrist_flexion_rad: float,
+        wrist_abduction_rad: float,
+    ) -> ArmPosture:
+        """A posture from values already known to be finite floats (the solver's own state).
+
+        Skips ``__post_init__``'s checks, which cost more than a streaming solve's iteration.
+        """
+        posture = object.__new__(cls)
+        object.__setattr__(posture, "R_shoulder_humerus", R_shoulder_humerus)
+        object.__setattr__(posture, "elbow_flexion_rad", elbow_flexion_rad)
+        object.__setattr__(posture, "forearm_pronation_rad", forearm_pronation_rad)
+        object.__setattr__(posture, "wrist_flexion_rad", wrist_flexion_rad)
+        object.__setattr__(posture, "wrist_abduction_rad", wrist_abduction_rad)
+        return posture
+
     @property
     def upper_arm_direction(self) -> FloatArray:
         """Unit vector S → E, shape (3,)."""

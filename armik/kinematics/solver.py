@@ -72,6 +72,7 @@ from armik.kinematics.wang1999 import STRATEGIES, WangParameters, run_loop
 Method = Literal["optimization", "rules", "middle"]
 Side = Literal["right", "left"]
 METHODS: tuple[str, ...] = ("optimization", "rules", "middle")
+_PAPER_PARAMETERS = WangParameters()
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -88,7 +89,7 @@ class HandTarget:
 
     def __post_init__(self) -> None:
         position = np.asarray(self.position_m, dtype=float)
-        if position.shape != (3,) or not np.all(np.isfinite(position)):
+        if position.shape != (3,) or not all(math.isfinite(x) for x in position.tolist()):
             raise InputError("target position must be 3 finite numbers (metres)")
         object.__setattr__(self, "position_m", position)
         object.__setattr__(
@@ -182,7 +183,7 @@ def solve(
         raise InputError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
     if side not in ("right", "left"):
         raise InputError(f"unknown side {side!r}; choose right or left")
-    params = params or WangParameters()
+    params = params or _PAPER_PARAMETERS
     right_target = target.mirrored() if side == "left" else target
     start = start or rest_posture()
     if method == "middle":
@@ -201,10 +202,22 @@ def solve(
         STRATEGIES[method],
         record_path=record_path,
     )
-    path = tuple(s.to_posture() for s in outcome.path) if outcome.path is not None else None
-    posture = outcome.state.to_posture()
+    finite = outcome.state.is_finite()
+    path = None
+    if outcome.path is not None:
+        path = tuple(s.to_posture() for s in outcome.path if s.is_finite())
+    active = tuple(sorted(outcome.active_limits))
+    if outcome.converged and finite:
+        # The loop has just measured this state against the target: reuse, don't recompute.
+        posture = outcome.state.to_posture()
+        report = _report(outcome.state, limits)
+        return IKResult(
+            posture, report.ok, method, outcome.iterations, outcome.position_error_m,
+            outcome.orientation_error_rad, report, active, None, side, body, path,
+        )  # fmt: skip
+    posture = outcome.state.to_posture() if finite else start
     fallback = None
-    if not outcome.converged and params.swivel_fallback:
+    if params.swivel_fallback or not finite:
         posture, fallback = _swivel_fallback(right_target, posture, body, limits)
         if path is not None:
             path = (*path, posture)
@@ -217,9 +230,17 @@ def solve(
         outcome.iterations,
         fallback,
         side,
-        tuple(sorted(outcome.active_limits)),
+        active,
         path,
         params,
+    )
+
+
+def _report(state: ChainState, limits: JointLimits) -> LimitReport:
+    """Every limit's verdict on a state (the scalar twin of ``limits.check``)."""
+    values = violations(state, compile_violations(limits))
+    return LimitReport(
+        tuple(LimitCheck(name, value) for name, value in zip(LIMIT_NAMES, values, strict=True))
     )
 
 
@@ -244,14 +265,7 @@ def _result(
     _, orientation_error = rotvec(
         matmul_nt(hand_gaps_from_design(target.R_shoulder_hand), hand_frame(state))
     )
-    report = LimitReport(
-        tuple(
-            LimitCheck(name, value)
-            for name, value in zip(
-                LIMIT_NAMES, violations(state, compile_violations(limits)), strict=True
-            )
-        )
-    )
+    report = _report(state, limits)
     converged = (
         position_error <= params.position_tolerance_m
         and orientation_error <= params.orientation_tolerance_rad

@@ -397,12 +397,13 @@ def run_loop(
     limits_ok = _pivot_violation(violations(state, violation_of)) <= 0.0
     while True:
         wrist, e_p, axis, e_o, H = errors(state, target, H_target, upper_arm_m, forearm_m)
-        if (
-            e_p <= params.position_tolerance_m
-            and e_o <= params.orientation_tolerance_rad
-            and limits_ok
-        ):
+        reached = e_p <= params.position_tolerance_m and e_o <= params.orientation_tolerance_rad
+        if reached and limits_ok:
             return LoopOutcome(state, True, iterations, e_p, e_o, True, active, path)
+        if reached and iterations > 0:
+            # Hand pose held but step 5 is stuck at a local minimum: steps 3–4 will not act
+            # again, so nothing can change — stalled now rather than after stall_iterations.
+            return LoopOutcome(state, False, iterations, e_p, e_o, False, active, path, True)
         progress = e_p / params.position_step_m + e_o / params.orientation_step_rad
         if progress < best_progress - 1e-6:
             best_progress, since_progress = progress, 0
