@@ -11,6 +11,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -18,6 +19,7 @@ import numpy as np
 
 from armik.kinematics.body import ArmBody
 from armik.kinematics.frames import FloatArray, rotation_about
+from armik.kinematics.limits import JointLimits
 
 #: The five cylinder orientations of the paper's experiment, degrees.
 CYLINDER_ORIENTATIONS_DEG: tuple[float, ...] = (0.0, 45.0, 90.0, 135.0, 180.0)
@@ -39,13 +41,58 @@ def cylinder_hand_frame(orientation_rad: float) -> FloatArray:
 
 
 def cylinder_target(
-    orientation_rad: float, body: ArmBody, distance_fraction: float = 0.5
+    orientation_rad: float,
+    body: ArmBody,
+    distance_fraction: float = 0.5,
+    limits: JointLimits | None = None,
 ) -> TaskTarget:
-    """The §3 cylinder grasp: grip centre at ``distance_fraction`` of the upper-limb length."""
-    H = cylinder_hand_frame(orientation_rad)
+    """The §3 cylinder grasp: grip centre at ``distance_fraction`` of the upper-limb length.
+
+    The cylinder's orientation fixes only the thumb direction v (its axis); how far the hand is
+    turned about that axis is the person's choice. Without ``limits`` the fingers point straight
+    ahead (u = +Y). With ``limits``, the turn is the one that leaves the widest feasible swivel
+    range — the most comfortable grasp (``comfortable_grasp_turn``): at 50% of the limb length
+    fingers straight ahead leave almost no feasible posture, which no person would choose.
+    """
+    H0 = cylinder_hand_frame(orientation_rad)
     limb = body.upper_arm_m + body.forearm_m + body.hand_m
     grip = np.array([0.0, distance_fraction * limb, 0.0])
+    turn = 0.0 if limits is None else comfortable_grasp_turn(H0, grip, body, limits)
+    H = rotation_about(H0[:, 1], turn) @ H0
     return TaskTarget(grip - body.hand_m * H[:, 0], H)
+
+
+def comfortable_grasp_turn(
+    H: FloatArray,
+    grip_m: FloatArray,
+    body: ArmBody,
+    limits: JointLimits,
+    *,
+    search_rad: float = math.radians(60.0),
+    step_rad: float = math.radians(5.0),
+) -> float:
+    """The turn of the hand about its thumb axis v (grasp held at ``grip_m``) that leaves the
+    widest feasible swivel range; ties go to the smallest turn.
+    """
+    from armik.kinematics.chain import hand_gaps_from_design
+    from armik.kinematics.smallmath import array_from_mat
+    from armik.kinematics.swivel import feasible_arcs, swivel_circle
+
+    best_turn, best_width = 0.0, -1.0
+    count = int(round(search_rad / step_rad))
+    for k in sorted(range(-count, count + 1), key=abs):
+        turn = k * step_rad
+        turned = rotation_about(H[:, 1], turn) @ H
+        circle = swivel_circle(
+            grip_m - body.hand_m * turned[:, 0], body.upper_arm_m, body.forearm_m
+        )
+        if circle is None:
+            continue
+        arcs = feasible_arcs(circle, array_from_mat(hand_gaps_from_design(turned)), limits)
+        width = sum(arc.width_rad for arc in arcs)
+        if width > best_width + 1e-9:
+            best_turn, best_width = turn, width
+    return best_turn
 
 
 @dataclass(frozen=True, slots=True)
@@ -57,6 +104,8 @@ class SteeringWheel:
             shoulder — a car's wheel as seen from the right shoulder.
         radius_m: Rim radius.
         tilt_rad: Wheel plane tilted back from vertical (the column's rake).
+        hand_turn_rad: The hand turned about its thumb axis (the rim tangent) from "fingers
+            along the wheel axis"; see ``with_comfortable_grip``.
         grip_angle_rad: Where the hand holds the rim at zero turn, measured in the wheel plane
             from "12 o'clock" towards the right (2 o'clock ≈ 60°).
     """
@@ -65,6 +114,15 @@ class SteeringWheel:
     radius_m: float = 0.18
     tilt_rad: float = math.radians(25.0)
     grip_angle_rad: float = math.radians(60.0)
+    hand_turn_rad: float = 0.0
+
+    def with_comfortable_grip(self, body: ArmBody, limits: JointLimits) -> SteeringWheel:
+        """The same wheel held with the hand turned about the rim (its thumb axis) so that the
+        widest feasible swivel range is left at zero turn (``comfortable_grasp_turn``)."""
+        start = self.target(0.0, body)
+        grip = start.position_m + body.hand_m * start.R_shoulder_hand[:, 0]
+        turn = comfortable_grasp_turn(start.R_shoulder_hand, grip, body, limits)
+        return dataclasses.replace(self, hand_turn_rad=self.hand_turn_rad + turn)
 
     def target(self, turn_rad: float, body: ArmBody) -> TaskTarget:
         """Wrist target with the wheel turned by ``turn`` (> 0 clockwise, as seen by the driver)."""
@@ -82,5 +140,5 @@ class SteeringWheel:
         u = -axis
         tangent = -math.sin(angle) * up + math.cos(angle) * right
         v = -tangent
-        H = np.column_stack([u, v, np.cross(u, v)])
-        return TaskTarget(grip - body.hand_m * u, H)
+        H = rotation_about(v, self.hand_turn_rad) @ np.column_stack([u, v, np.cross(u, v)])
+        return TaskTarget(grip - body.hand_m * H[:, 0], H)

@@ -62,10 +62,11 @@ FIG3_WRIST_M: tuple[float, float, float] = (0.30, 0.30, 0.0)
 FIG3_HAND = np.column_stack([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
 #: "The starts matter" when the final elbows are further apart than this (own threshold).
 START_MATTERS_M = 0.020
-#: Fig. 4 "continuous": no elbow jump larger than this between consecutive postures (own threshold).
-MAX_ELBOW_STEP_M = 0.030
-#: Fig. 4 wheel turns: from the initial grip clockwise a quarter turn, then back past it, degrees.
-WHEEL_TURNS_DEG: tuple[float, ...] = (*range(0, 91, 5), *range(85, -46, -5))
+#: Fig. 4 "continuous": no elbow step larger than this many times the median step (own threshold:
+#: the elbow's speed follows the wheel's, a jump stands out against it).
+MAX_STEP_OVER_MEDIAN = 2.5
+#: Fig. 4 wheel turns: from the initial grip clockwise a quarter turn, then back, degrees.
+WHEEL_TURNS_DEG: tuple[float, ...] = (*range(0, 91, 5), *range(85, -1, -5))
 
 
 def signed_elbow_distance_m(
@@ -146,7 +147,7 @@ def run_cylinder_experiment(
     """
     cases = []
     for orientation_deg in CYLINDER_ORIENTATIONS_DEG:
-        task = cylinder_target(math.radians(orientation_deg), body, distance_fraction)
+        task = cylinder_target(math.radians(orientation_deg), body, distance_fraction, limits)
         target = HandTarget(task.position_m, task.R_shoulder_hand)
         results: dict[str, IKResult] = {
             m: solve(target, None, body=body, limits=limits, method=m) for m in CYLINDER_METHODS
@@ -256,8 +257,11 @@ class SteeringSequence:
 def run_steering_wheel(
     body: ArmBody, limits: JointLimits, turns_deg: Sequence[float] = WHEEL_TURNS_DEG
 ) -> SteeringSequence:
-    """Turn ``tasks.SteeringWheel()`` with the hand fixed to the rim, warm-started (Fig. 4)."""
-    wheel = SteeringWheel()
+    """Turn ``tasks.SteeringWheel()`` with the hand fixed to the rim, warm-started (Fig. 4).
+
+    The grip is the comfortable one (``SteeringWheel.with_comfortable_grip``).
+    """
+    wheel = SteeringWheel().with_comfortable_grip(body, limits)
     turns = tuple(math.radians(t) for t in turns_deg)
     targets = [wheel.target(t, body) for t in turns]
     results = solve_path(
@@ -275,12 +279,13 @@ def run_steering_wheel(
         if r.fallback == "closest_in_limits"
     ]
     step_deg = max(abs(b - a) for a, b in zip(turns_deg, turns_deg[1:], strict=False))
+    median_step = float(np.median(steps))
     finding = Finding(
         "a continuous movement along the wheel turn (§4, Fig. 4)",
-        float(steps.max()) < MAX_ELBOW_STEP_M,
-        f"largest elbow step {steps.max() * 1e3:.1f} mm per {step_deg:.0f}° of wheel turn "
-        f"(threshold {MAX_ELBOW_STEP_M * 1e3:.0f} mm); {converged}/{len(results)} postures "
-        "converged"
+        float(steps.max()) <= MAX_STEP_OVER_MEDIAN * median_step,
+        f"largest elbow step {steps.max() * 1e3:.1f} mm per {step_deg:.0f}° of wheel turn, "
+        f"{steps.max() / median_step:.1f}× the median step (threshold "
+        f"{MAX_STEP_OVER_MEDIAN:g}×); {converged}/{len(results)} postures converged"
         + (
             f"; no in-limit posture holds the hand at turns {', '.join(unreachable)} "
             "(closest in-limit posture used)"

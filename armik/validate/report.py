@@ -189,8 +189,10 @@ def cylinder_section(
         "",
         f"Task (`tasks.cylinder_target`): grip centre at {experiment.distance_fraction:.0%} of the "
         "upper-limb length (shoulder to grip centre) straight in front of the shoulder at shoulder "
-        "height, fingers forward (u = +Y), cylinder axis along the thumb v, turned in the frontal "
-        "plane: 0° vertical thumb up, 90° horizontal thumb medial, 180° vertical thumb down. "
+        "height, cylinder axis along the thumb v, turned in the frontal plane: 0° vertical thumb "
+        "up, 90° horizontal thumb medial, 180° vertical thumb down. The hand's turn about the "
+        "cylinder axis (the subject's free choice) is the one leaving the widest feasible swivel "
+        "range (`tasks.comfortable_grasp_turn`): fingers straight ahead leave almost none. "
         "Start: rest (arm hanging). Wang compared predictions with his subjects' measured "
         "elbows; we have none of his data, so the optimisation prediction is the reference "
         "here (measured human elbows are compared in section 5).",
@@ -355,9 +357,10 @@ def steering_section(sequence: SteeringSequence, postures: str, joints: str) -> 
         "",
         f"Wheel (`tasks.SteeringWheel()`): centre {_point_mm(wheel.centre_m)} mm, radius "
         f"{wheel.radius_m * 1e3:.0f} mm, tilted back {_deg(wheel.tilt_rad)}, right hand on the "
-        f"rim at {_deg(wheel.grip_angle_rad)} from 12 o'clock; the hand turns rigidly with the "
-        "rim. The first posture is solved from rest, every next one warm-started from the previous "
-        "(`solve_path`, optimisation). Turn: 0° → +90° (clockwise) → −45°, 5° steps. Every third "
+        f"rim at {_deg(wheel.grip_angle_rad)} from 12 o'clock, turned about the rim for the most "
+        "comfortable grip (`with_comfortable_grip`); the hand turns rigidly with the rim. The "
+        "first posture is solved from rest, every next one warm-started from the previous "
+        "(`solve_path`, optimisation). Turn: 0° → +90° (clockwise) → 0°, 5° steps. Every third "
         "step and every non-converged step:",
         "",
         *_table(["wheel turn", "elbow (mm)", "wrist (mm)", "converged", "fallback"], rows),

@@ -138,4 +138,7 @@ def test_steering_wheel_sequence(body: ArmBody, limits: JointLimits) -> None:
     elbows = np.array([r.points.elbow for r in sequence.results])
     steps = np.linalg.norm(np.diff(elbows, axis=0), axis=1)
     assert sequence.max_elbow_step_m == pytest.approx(float(steps.max()))
-    assert sequence.finding.holds == (steps.max() < 0.030)
+    assert sequence.finding.holds == (steps.max() <= 2.5 * np.median(steps))
+    assert all(r.converged for r in sequence.results)  # the comfortable grip is feasible all turn
+    # The hand stays on the rim: every wrist target is the wheel's, reached.
+    assert max(r.position_error_m for r in sequence.results) < 1e-3

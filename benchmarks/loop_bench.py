@@ -1,0 +1,106 @@
+"""Benchmark of the whole teleoperation loop against the simulated rig.
+
+The simulator runs in its own process (``armik sim --rig … --wire-timing``: replies delayed by
+their bytes on the wire at 1 Mbps plus the return delay), as a real servo chain would be, and the
+loop drives it through the real dynamixel-sdk over the pseudo-terminal with a built-in motion.
+For each target rate: achieved rate, deadline misses, per-stage timing and the pose-in →
+goal-written latency. Target: 200 Hz sustained with < 1 % missed deadlines.
+
+Run: ``python benchmarks/loop_bench.py [--seconds 8] [--rates 100 200 500]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import os
+import platform
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from armik.teleop.motions import MOTIONS
+from armik.teleop.session import load_setup, run_session
+from armik.teleop.sources import MotionSource
+from armik.teleop.stats import CycleStats
+
+
+def start_simulator(rig: Path, link: Path) -> subprocess.Popen[str]:
+    """``armik sim`` in a child process, serving the rig on a pty linked at ``link``."""
+    process = subprocess.Popen(
+        [sys.executable, "-m", "armik.cli", "sim", "--rig", str(rig), "--link", str(link),
+         "--wire-timing"],
+        stdout=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    assert process.stdout is not None
+    process.stdout.readline()  # the device path: the server is up
+    deadline = time.monotonic() + 10
+    while not link.exists() and time.monotonic() < deadline:
+        time.sleep(0.01)
+    return process
+
+
+def run_rate(rate_hz: float, seconds: float, port: str) -> dict[str, float]:
+    """One loop run at ``rate_hz`` for ``seconds`` of engaged motion."""
+    setup = load_setup(port=port)
+    teleop = dataclasses.replace(setup.teleop, rate_hz=rate_hz, align_min_s=0.5)
+    source = MotionSource(MOTIONS["figure8"], time.monotonic, duration_s=seconds)
+    summary = run_session(setup, source, teleop=teleop)
+    stats = summary.stats
+    ik = CycleStats.percentiles_ms(stats.durations["ik"])
+    write = CycleStats.percentiles_ms(stats.durations["write"])
+    read = CycleStats.percentiles_ms(stats.durations["read"])
+    latency = CycleStats.percentiles_ms(stats.latencies)
+    return {
+        "target": rate_hz,
+        "achieved": summary.rate_hz,
+        "misses": summary.deadline_misses,
+        "cycles": summary.cycles,
+        "ik50": ik[0],
+        "write50": write[0],
+        "read50": read[0],
+        "read99": read[1],
+        "lat50": latency[0],
+        "lat99": latency[1],
+        "state": summary.final_state.value,
+    }
+
+
+def main() -> None:
+    """Run every rate and print the table."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=8.0, help="run length per rate")
+    parser.add_argument("--rates", type=float, nargs="+", default=[100.0, 200.0, 500.0])
+    args = parser.parse_args()
+    print(f"armik loop benchmark — {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}")
+    print(f"machine: {os.cpu_count()} CPUs, python {platform.python_version()}; simulator in a "
+          "child process, 1 Mbps wire timing, figure-eight motion")  # fmt: skip
+    rig = load_setup().rig_path
+    with tempfile.TemporaryDirectory() as scratch:
+        link = Path(scratch) / "dxl"
+        simulator = start_simulator(rig, link)
+        try:
+            rows = [run_rate(rate, args.seconds, str(link)) for rate in args.rates]
+        finally:
+            simulator.send_signal(signal.SIGTERM)
+            simulator.wait(timeout=10)
+    header = (
+        f"{'target Hz':>9} {'achieved':>9} {'missed':>8} {'IK p50':>7} {'write p50':>9} "
+        f"{'read p50':>8} {'read p99':>8} {'in→cmd p50':>10} {'p99':>6}  (ms)"
+    )
+    print(header)
+    print("-" * len(header))
+    for row in rows:
+        share = 100.0 * row["misses"] / row["cycles"] if row["cycles"] else 0.0
+        print(
+            f"{row['target']:9.0f} {row['achieved']:9.1f} {share:7.2f}% {row['ik50']:7.2f} "
+            f"{row['write50']:9.2f} {row['read50']:8.2f} {row['read99']:8.2f} "
+            f"{row['lat50']:10.2f} {row['lat99']:6.2f}"
+        )
+
+
+if __name__ == "__main__":
+    main()
