@@ -118,7 +118,8 @@ class SteeringWheel:
 
     def with_comfortable_grip(self, body: ArmBody, limits: JointLimits) -> SteeringWheel:
         """The same wheel held with the hand turned about the rim (its thumb axis) so that the
-        widest feasible swivel range is left at zero turn (``comfortable_grasp_turn``)."""
+        widest feasible swivel range is left at zero turn (``comfortable_grasp_turn``).
+        """
         start = self.target(0.0, body)
         grip = start.position_m + body.hand_m * start.R_shoulder_hand[:, 0]
         turn = comfortable_grasp_turn(start.R_shoulder_hand, grip, body, limits)
