@@ -71,8 +71,9 @@ def comfortable_grasp_turn(
     search_rad: float = math.radians(60.0),
     step_rad: float = math.radians(5.0),
 ) -> float:
-    """The turn of the hand about its thumb axis v (grasp held at ``grip_m``) that leaves the
-    widest feasible swivel range; ties go to the smallest turn.
+    """The hand's turn about its thumb axis v, grip held, leaving the widest swivel range.
+
+    Ties go to the smallest turn; the search covers ±``search_rad`` in ``step_rad`` steps.
     """
     from armik.kinematics.chain import hand_gaps_from_design
     from armik.kinematics.smallmath import array_from_mat
@@ -117,8 +118,10 @@ class SteeringWheel:
     hand_turn_rad: float = 0.0
 
     def with_comfortable_grip(self, body: ArmBody, limits: JointLimits) -> SteeringWheel:
-        """The same wheel held with the hand turned about the rim (its thumb axis) so that the
-        widest feasible swivel range is left at zero turn (``comfortable_grasp_turn``).
+        """The same wheel held with the most comfortable grip at zero turn.
+
+        The hand is turned about the rim (its thumb axis) so that the widest feasible swivel
+        range is left (``comfortable_grasp_turn``).
         """
         start = self.target(0.0, body)
         grip = start.position_m + body.hand_m * start.R_shoulder_hand[:, 0]
