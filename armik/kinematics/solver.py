@@ -261,7 +261,7 @@ def _result(
     # them equal): this runs on every solve, and the numpy versions cost ~100 µs.
     state = ChainState.from_posture(posture)
     wrist = wrist_point(state, body.upper_arm_m, body.forearm_m)
-    position_error = norm(sub(tuple(target.position_m.tolist()), wrist))  # type: ignore[arg-type]
+    position_error = norm(sub(tuple(target.position_m.tolist()), wrist))
     _, orientation_error = rotvec(
         matmul_nt(hand_gaps_from_design(target.R_shoulder_hand), hand_frame(state))
     )
