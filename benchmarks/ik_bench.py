@@ -73,6 +73,7 @@ from armik.kinematics.posture import (
     posture_from_joints,
     rest_posture,
 )
+from armik.kinematics.sampling import random_inlimit_postures
 from armik.kinematics.solver import HandTarget, solve
 from armik.kinematics.wang1999 import WangParameters
 
@@ -128,28 +129,6 @@ class Tally:
 
 
 # --- workloads -----------------------------------------------------------------------------------
-
-
-def random_inlimit_postures(
-    limits: JointLimits, rng: np.random.Generator, count: int
-) -> list[ArmPosture]:
-    """``count`` postures drawn uniformly over a box of anatomical angles, kept if in limits."""
-    rad = math.radians
-    postures: list[ArmPosture] = []
-    while len(postures) < count:
-        angles = AnatomicalAngles(
-            rng.uniform(-math.pi, math.pi),
-            rng.uniform(0.0, rad(170)),
-            rng.uniform(rad(-95), rad(80)),
-            rng.uniform(rad(5), rad(140)),
-            rng.uniform(rad(-90), rad(80)),
-            rng.uniform(rad(-70), rad(53)),
-            rng.uniform(rad(-20), rad(31)),
-        )
-        posture = posture_from_anatomical(angles)
-        if limits.check(posture).ok:
-            postures.append(posture)
-    return postures
 
 
 def pose_of(posture: ArmPosture, body: ArmBody) -> Pose:

@@ -11,13 +11,12 @@ import pytest
 from armik.kinematics.chain import ChainState, hand_frame
 from armik.kinematics.frames import MIRROR_X, angle_between_rotations, mirror_hand_frame
 from armik.kinematics.posture import (
-    AnatomicalAngles,
     forward_kinematics,
     joints_from_posture,
-    posture_from_anatomical,
     posture_from_joints,
     rest_posture,
 )
+from armik.kinematics.sampling import random_inlimit_postures
 from armik.kinematics.smallmath import mat_from_array
 from armik.kinematics.solver import HandTarget, solve, solve_path
 from armik.kinematics.swivel import feasible_arcs, swivel_circle
@@ -30,24 +29,6 @@ from armik.kinematics.wang1999 import (
 )
 
 rad = math.radians
-
-
-def random_inlimit_postures(limits, rng, count):
-    postures = []
-    while len(postures) < count:
-        angles = AnatomicalAngles(
-            rng.uniform(-math.pi, math.pi),
-            rng.uniform(0.0, rad(170)),
-            rng.uniform(rad(-95), rad(80)),
-            rng.uniform(rad(5), rad(140)),
-            rng.uniform(rad(-90), rad(80)),
-            rng.uniform(rad(-70), rad(53)),
-            rng.uniform(rad(-20), rad(31)),
-        )
-        posture = posture_from_anatomical(angles)
-        if limits.check(posture).ok:
-            postures.append(posture)
-    return postures
 
 
 def target_of(posture, body):
@@ -193,6 +174,8 @@ def test_step5_pivots_out_of_a_limit_with_the_hand_held(body, limits):
     from armik.kinematics.wang1999 import avoid_limits
 
     violation_of = compile_violations(limits)
+    from armik.kinematics.chain import violations
+
     state = bent_arm_state()
     assert limits.check(state.to_posture()).ok
     wrist = wrist_point(state, body.upper_arm_m, body.forearm_m)
@@ -200,7 +183,7 @@ def test_step5_pivots_out_of_a_limit_with_the_hand_held(body, limits):
     # Swivel the arm (hand held) until some limit breaks: the hand pose is still reachable
     # inside the limits (the start posture proves it), so step 5 must find its way back.
     degrees = 0
-    while degrees < 180 and max(violation_of(*_anatomy(state))) <= 0:
+    while degrees < 180 and max(violations(state, violation_of)) <= 0:
         pivot(state, axis, rad(1), hold_hand=True)
         degrees += 1
     assert not limits.check(state.to_posture()).ok
@@ -212,21 +195,6 @@ def test_step5_pivots_out_of_a_limit_with_the_hand_held(body, limits):
     assert wrist_point(state, body.upper_arm_m, body.forearm_m) == pytest.approx(wrist, abs=1e-12)
     assert limits.check(state.to_posture()).ok
     assert degrees > 1
-
-
-def _anatomy(state):
-    from armik.kinematics.chain import shoulder_anatomy
-
-    plane, elevation, axial = shoulder_anatomy(state.R_h)
-    return (
-        plane,
-        elevation,
-        axial,
-        state.elbow,
-        state.pronation,
-        -state.wrist_flexion,
-        -state.wrist_abduction,
-    )
 
 
 # --- start-posture dependence (Fig. 3) -----------------------------------------------------------
