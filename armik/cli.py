@@ -239,7 +239,9 @@ def _run_demo(args: argparse.Namespace) -> int:
         printer.finish()
         print(f"simulated bus: {device}")
         print(summary_table(summary))
-        if args.plot:
+        if args.plot and summary.cycles == 0:
+            print("plot: none (no cycle ran)")
+        elif args.plot:
             trace = trace_from_recording(record, setup.rig)
             path = plot_run(trace, setup.body.body, args.plot, f"armik demo: {motion.name}")
             print(f"plot: {path}")

@@ -34,13 +34,24 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import TypeAlias
 
 import numpy as np
 from numpy.typing import NDArray
 
+from armik.config import default_limits, load_body
 from armik.kinematics.body import ArmBody
 from armik.kinematics.frames import rot_x, rot_y, rot_z, rotation_about
+from armik.kinematics.limits import JointLimits
+from armik.kinematics.posture import (
+    JOINT_NAMES,
+    forward_kinematics,
+    joints_from_posture,
+    posture_from_joints,
+)
+from armik.kinematics.solver import HandTarget, solve
+from armik.kinematics.tasks import comfortable_grasp_turn
 from armik.teleop.pose import HandPose
 
 FloatArray = NDArray[np.float64]
@@ -55,22 +66,24 @@ H_FORWARD: FloatArray = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0
 
 CYLINDER_ANGLES_DEG = (0.0, 45.0, 90.0, 135.0, 180.0)
 # One trial: wait at rest, reach, hold the grasp, return.
-_CYL_REST_S, _CYL_REACH_S, _CYL_HOLD_S, _CYL_RETURN_S = 0.5, 2.0, 1.0, 2.0
+_CYL_REST_S, _CYL_REACH_S, _CYL_HOLD_S, _CYL_RETURN_S = 0.5, 2.6, 1.0, 2.6
 _CYL_TRIAL_S = _CYL_REST_S + _CYL_REACH_S + _CYL_HOLD_S + _CYL_RETURN_S
 
 WHEEL_CENTRE_M = (-0.18, 0.32, -0.17)
 WHEEL_RADIUS_M = 0.18
 WHEEL_TILT_RAD = math.radians(25.0)
 #: (time s, wheel angle rad) knots; consecutive equal values are holds.
+#: The right hand at 3 o'clock turns the wheel clockwise (down): a quarter turn, back, an eighth,
+#: back — the direction in which a right arm can hold the rim inside its joint limits.
 _WHEEL_KNOTS = (
     (0.0, 0.0),
     (0.5, 0.0),
-    (2.5, math.pi / 2),
-    (3.0, math.pi / 2),
+    (2.5, -math.pi / 2),
+    (3.0, -math.pi / 2),
     (5.0, 0.0),
     (5.5, 0.0),
-    (7.5, -math.pi / 2),
-    (8.0, -math.pi / 2),
+    (7.5, -math.pi / 4),
+    (8.0, -math.pi / 4),
     (10.0, 0.0),
     (10.5, 0.0),
 )
@@ -111,9 +124,57 @@ def cylinder_orientation(angle_rad: float) -> FloatArray:
     return rot_y(-angle_rad) @ H_FORWARD
 
 
-def cylinder_position_m(body: ArmBody = DEFAULT_BODY) -> FloatArray:
-    """Wrist target of the cylinder grasp, metres, shape (3,)."""
+def cylinder_grip_m(body: ArmBody = DEFAULT_BODY) -> FloatArray:
+    """Grip centre of the cylinder grasp (on its axis), metres.
+
+    Shoulder level, straight in front of the shoulder, at 50% of the upper-limb length.
+    """
     return np.array([0.0, 0.5 * (body.reach_m + body.hand_m), 0.0])
+
+
+@lru_cache(maxsize=8)
+def _comfortable_turns(body: ArmBody) -> tuple[tuple[float, ...], float]:
+    """The comfortable grasp turns about the thumb axis: five cylinder grasps, the wheel grip.
+
+    See ``tasks.comfortable_grasp_turn``; computed once per body with the shipped limits.
+    """
+    limits = default_limits()
+    cylinder = tuple(
+        comfortable_grasp_turn(
+            cylinder_orientation(math.radians(angle)), cylinder_grip_m(body), body, limits
+        )
+        for angle in CYLINDER_ANGLES_DEG
+    )
+    return cylinder, _comfortable_wheel_turn(body, limits)
+
+
+def _comfortable_wheel_turn(body: ArmBody, limits: JointLimits) -> float:
+    """The hand's turn about the rim that the arm can hold over the whole motion.
+
+    It maximises the narrowest feasible swivel range over the wheel angles the motion visits.
+    """
+    from armik.kinematics.chain import hand_gaps_from_design
+    from armik.kinematics.smallmath import array_from_mat
+    from armik.kinematics.swivel import feasible_arcs, swivel_circle
+
+    centre = _scale(body) * np.array(WHEEL_CENTRE_M)
+    angles = np.linspace(min(v for _, v in _WHEEL_KNOTS), max(v for _, v in _WHEEL_KNOTS), 7)
+    best_turn, best_width = 0.0, -1.0
+    for turn_deg in sorted(range(-60, 61, 5), key=abs):
+        H0, grip = _wheel_grip(body, math.radians(turn_deg))  # noqa: N806
+        narrowest = math.inf
+        for angle in angles:
+            R = rotation_about(wheel_axis(), float(angle))  # noqa: N806
+            wrist = centre + R @ (grip - body.hand_m * H0[:, 0] - centre)
+            circle = swivel_circle(wrist, body.upper_arm_m, body.forearm_m)
+            width = 0.0
+            if circle is not None:
+                H = array_from_mat(hand_gaps_from_design(R @ H0))  # noqa: N806
+                width = sum(arc.width_rad for arc in feasible_arcs(circle, H, limits))
+            narrowest = min(narrowest, width)
+        if narrowest > best_width + 1e-9:
+            best_turn, best_width = math.radians(turn_deg), narrowest
+    return best_turn
 
 
 def cylinder_hold_times_s() -> tuple[float, ...]:
@@ -137,13 +198,38 @@ def cylinder_reach(t_s: float, body: ArmBody = DEFAULT_BODY) -> HandPose:
             (_CYL_TRIAL_S, 0.0),
         ),
     )
-    rest = np.array([0.0, 0.0, -body.reach_m])
-    position = rest + s * (cylinder_position_m(body) - rest)
-    # Lift the hand to the forward thumb-up frame (90° about X) while turning it to the cylinder
-    # angle about Y: a composition, so the path never passes an ambiguous 180° slerp.
-    alpha = math.radians(CYLINDER_ANGLES_DEG[trial])
-    R_body_hand = rot_y(-alpha * s) @ rot_x(0.5 * math.pi * s) @ H_REST  # noqa: N806
-    return HandPose(t_s, position, R_body_hand)
+    # The hand follows the arm, not a straight line: joint angles blend from rest (all zero) to
+    # the grasp posture the IK predicts, so every pose on the way is one the arm can take.
+    joints = _cylinder_grasp_joints(body)[trial]
+    posture = posture_from_joints(
+        {name: s * angle for name, angle in zip(JOINT_NAMES, joints, strict=True)}
+    )
+    points = forward_kinematics(posture, body)
+    return HandPose(t_s, points.wrist, points.R_shoulder_hand)
+
+
+def cylinder_grasp_frame(angle_rad: float, body: ArmBody = DEFAULT_BODY) -> FloatArray:
+    """Hand frame of the comfortable grasp at ``angle_rad``.
+
+    ``cylinder_orientation`` turned about the cylinder (thumb) axis by the comfortable turn.
+    """
+    index = [math.radians(a) for a in CYLINDER_ANGLES_DEG].index(angle_rad)
+    frame = cylinder_orientation(angle_rad)
+    return rotation_about(frame[:, 1], _comfortable_turns(body)[0][index]) @ frame
+
+
+@lru_cache(maxsize=8)
+def _cylinder_grasp_joints(body: ArmBody) -> tuple[tuple[float, ...], ...]:
+    """The predicted (optimisation, from rest) grasp posture of each cylinder angle, as joints."""
+    config = load_body()
+    grasps = []
+    for angle in CYLINDER_ANGLES_DEG:
+        H = cylinder_grasp_frame(math.radians(angle), body)  # noqa: N806
+        wrist = cylinder_grip_m(body) - body.hand_m * H[:, 0]
+        result = solve(HandTarget(wrist, H), None, body=body, limits=config.limits)
+        joints = joints_from_posture(result.posture)
+        grasps.append(tuple(joints[name] for name in JOINT_NAMES))
+    return tuple(grasps)
 
 
 def wheel_axis() -> FloatArray:
@@ -156,17 +242,29 @@ def wheel_angle_rad(t_s: float) -> float:
     return _knot_value(t_s, _WHEEL_KNOTS)
 
 
-def steering_wheel(t_s: float, body: ArmBody = DEFAULT_BODY) -> HandPose:
-    """Wang 1999 §4: the hand fixed on a steering-wheel rim, turning ±90° (see module doc)."""
-    scale = _scale(body)
-    centre = scale * np.array(WHEEL_CENTRE_M)
-    axis = wheel_axis()
+def _wheel_grip(body: ArmBody, hand_turn_rad: float) -> tuple[FloatArray, FloatArray]:
+    """Hand frame and grip centre at zero wheel angle (3 o'clock), thumb along the rim.
+
+    The hand is turned by ``hand_turn_rad`` about the thumb (the rim tangent) from "fingers
+    through the wheel".
+    """
+    centre = _scale(body) * np.array(WHEEL_CENTRE_M)
     up_in_plane = np.array([0.0, math.sin(WHEEL_TILT_RAD), math.cos(WHEEL_TILT_RAD)])
-    u = -axis  # fingers through the wheel
+    u = -wheel_axis()  # fingers through the wheel
     H0 = np.column_stack([u, up_in_plane, np.cross(u, up_in_plane)])  # noqa: N806
-    grip = centre + scale * WHEEL_RADIUS_M * np.array([1.0, 0.0, 0.0])
-    wrist = grip - body.hand_m * u
-    turn = rotation_about(axis, wheel_angle_rad(t_s))
+    grip = centre + _scale(body) * WHEEL_RADIUS_M * np.array([1.0, 0.0, 0.0])
+    return rotation_about(up_in_plane, hand_turn_rad) @ H0, grip
+
+
+def steering_wheel(t_s: float, body: ArmBody = DEFAULT_BODY) -> HandPose:
+    """Wang 1999 §4: the hand fixed on a steering-wheel rim, turning it (see module doc).
+
+    The grip is the most comfortable turn of the hand about the rim at 3 o'clock.
+    """
+    centre = _scale(body) * np.array(WHEEL_CENTRE_M)
+    H0, grip = _wheel_grip(body, _comfortable_turns(body)[1])  # noqa: N806
+    wrist = grip - body.hand_m * H0[:, 0]
+    turn = rotation_about(wheel_axis(), wheel_angle_rad(t_s))
     return HandPose(t_s, centre + turn @ (wrist - centre), turn @ H0)
 
 

@@ -310,6 +310,9 @@ class MotionSource(_CountingSource):
     ) -> None:
         self.motion, self.body = motion, body
         self.duration_s = motion.duration_s if duration_s is None else duration_s
+        # Evaluate once now: a motion may prepare itself on first use (solving its grasps), and
+        # that must not happen inside the control loop, where the servos' watchdog is running.
+        motion.pose_at(0.0, body)
         super().__init__(f"motion:{motion.name}")
         self._clock = clock
         self._start_s: float | None = None

@@ -40,7 +40,9 @@ def test_targets_are_reachable_and_never_straight_up(name: str) -> None:
         p = pose.position_m
         r = float(np.linalg.norm(p))
         assert r <= BODY.reach_m + 1e-12
-        if np.linalg.norm(p - rest) > 0.1:  # only the rest pose itself is at full reach
+        # Only the rest pose is at full reach; the cylinder reach leaves it in joint space (the
+        # arm unfolds from hanging), so its first and last centimetres are near full reach too.
+        if np.linalg.norm(p - rest) > 0.1 and name != "cylinder_reach":
             assert r <= 0.5
         assert p[2] / r < math.cos(math.radians(30.0)), "no target within 30° of straight up"
 
@@ -107,20 +109,25 @@ def test_cylinder_hold_orientations_match_hand_built_frames() -> None:
         pose = motion.pose_at(t)
         expected = CYLINDER_FRAMES[angle_deg]
         np.testing.assert_allclose(expected[:, 2], np.cross(expected[:, 0], expected[:, 1]))
-        np.testing.assert_allclose(pose.R_body_hand, expected, atol=1e-12)
         np.testing.assert_allclose(
             cylinder_orientation(math.radians(angle_deg)), expected, atol=1e-12
         )
-        # Shoulder level, in front of the shoulder, at 50 % of the upper-limb length.
-        np.testing.assert_allclose(pose.position_m, [0.0, 0.5 * (0.30 + 0.27 + 0.08), 0.0])
+        # The grasp may turn about the cylinder axis (the person's choice), but the thumb lies
+        # along the cylinder axis (the IK holds it to its 0.5° tolerance).
+        assert pose.R_body_hand[:, 1] @ expected[:, 1] > math.cos(math.radians(0.5))
+        # Grip centre on the cylinder axis: shoulder level, in front of the shoulder, at 50 %
+        # of the upper-limb length (to its 1 mm tolerance).
+        grip = pose.position_m + BODY.hand_m * pose.R_body_hand[:, 0]
+        np.testing.assert_allclose(grip, [0.0, 0.5 * (0.30 + 0.27 + 0.08), 0.0], atol=1e-3)
         # A hold is a hold.
-        np.testing.assert_allclose(motion.pose_at(t + 0.3).R_body_hand, expected, atol=1e-12)
+        np.testing.assert_allclose(motion.pose_at(t + 0.3).R_body_hand, pose.R_body_hand)
 
 
 def test_cylinder_scales_with_the_arm() -> None:
     body = ArmBody(upper_arm_m=0.25, forearm_m=0.22, hand_m=0.07)
     pose = MOTIONS["cylinder_reach"].pose_at(cylinder_hold_times_s()[0], body)
-    np.testing.assert_allclose(pose.position_m, [0.0, 0.27, 0.0])
+    grip = pose.position_m + body.hand_m * pose.R_body_hand[:, 0]
+    np.testing.assert_allclose(grip, [0.0, 0.27, 0.0], atol=1e-3)
     np.testing.assert_allclose(
         MOTIONS["cylinder_reach"].pose_at(0.0, body).position_m, [0, 0, -0.47]
     )
@@ -132,7 +139,7 @@ def test_steering_hand_follows_the_rim_rigidly() -> None:
     axis = wheel_axis()
     start = poses[0]
     angles = [wheel_angle_rad(float(t)) for t in times]
-    assert max(angles) == pytest.approx(math.pi / 2) and min(angles) == pytest.approx(-math.pi / 2)
+    assert max(angles) == pytest.approx(0.0) and min(angles) == pytest.approx(-math.pi / 2)
     for t, pose in zip(times, poses, strict=True):
         phi = wheel_angle_rad(float(t))
         # Relative rotation since the start is a rotation by phi about the wheel axis.
@@ -154,14 +161,16 @@ def test_steering_hand_follows_the_rim_rigidly() -> None:
 def test_steering_starts_at_three_oclock_thumb_along_the_rim() -> None:
     pose = MOTIONS["steering_wheel"].pose_at(0.0)
     grip = pose.position_m + BODY.hand_m * pose.R_body_hand[:, 0]
-    np.testing.assert_allclose(grip, np.array(WHEEL_CENTRE_M) + [WHEEL_RADIUS_M, 0, 0])
+    np.testing.assert_allclose(grip, np.array(WHEEL_CENTRE_M) + [WHEEL_RADIUS_M, 0, 0], atol=1e-12)
     tilt = math.radians(25.0)
-    np.testing.assert_allclose(pose.R_body_hand[:, 1], [0, math.sin(tilt), math.cos(tilt)])
-    top = MOTIONS["steering_wheel"].pose_at(2.75)  # held at +90°: grip at 12 o'clock
-    grip_top = top.position_m + BODY.hand_m * top.R_body_hand[:, 0]
     np.testing.assert_allclose(
-        grip_top,
-        np.array(WHEEL_CENTRE_M) + WHEEL_RADIUS_M * np.array([0, math.sin(tilt), math.cos(tilt)]),
+        pose.R_body_hand[:, 1], [0, math.sin(tilt), math.cos(tilt)], atol=1e-12
+    )
+    bottom = MOTIONS["steering_wheel"].pose_at(2.75)  # held at −90° (clockwise): 6 o'clock
+    grip_bottom = bottom.position_m + BODY.hand_m * bottom.R_body_hand[:, 0]
+    np.testing.assert_allclose(
+        grip_bottom,
+        np.array(WHEEL_CENTRE_M) - WHEEL_RADIUS_M * np.array([0, math.sin(tilt), math.cos(tilt)]),
         atol=1e-12,
     )
 
