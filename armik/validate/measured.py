@@ -10,7 +10,14 @@ which is compared with the measured elbow. Per row:
   frame cannot be built, the rest posture (``MeasuredPrediction.start_from_rest``);
 * target: the measured wrist centre and hand frame (``hand_frame_from_landmarks``). It is measured,
   so it can lie outside the model's joint limits: the solver then returns a fallback posture, and
-  ``converged`` says so.
+  ``converged`` says so;
+* hand-frame deviation offset (``wrist_deviation_offsets``): the data set's hand landmark FB is
+  not on the hand's midline, and where it sits differs per arm — with the hands resting on the
+  table at the start, the frames read −34° to +10° of wrist deviation from arm to arm, with a
+  spread of only 1–4° within an arm, and radial deviation beyond ~20° is anatomically impossible.
+  Each arm's start-frame median is taken as its neutral and removed from its start and final hand
+  frames (a turn about the hand's dorsal axis w). Only start frames enter it, never a final pose
+  or a measured elbow, so nothing is fitted to the scores.
 
 Methods (``PREDICTORS``): the solver's ``optimization``, ``rules`` and ``middle`` (middle of the
 feasible swivel arc), the ``lowest`` elbow of the swivel circle (ψ = 0, no limits, no behaviour)
@@ -145,10 +152,38 @@ class MeasuredComparison:
         )
 
 
-def measured_start(row: MeasuredReach) -> tuple[ArmPosture, bool]:
+def wrist_deviation_offsets(rows: Iterable[MeasuredReach]) -> dict[tuple[str, str], float]:
+    """Per arm (participant, side): the median wrist adduction of its start frames, radians.
+
+    Rows whose start hand frame cannot be built are skipped; an arm with none gets no entry.
+    """
+    values: dict[tuple[str, str], list[float]] = {}
+    for row in rows:
+        try:
+            hand = hand_frame_from_landmarks(row.start)
+        except InputError:
+            continue
+        posture = posture_from_points(row.start.elbow_m, row.start.wrist_m, hand)
+        values.setdefault((row.participant, row.side), []).append(-posture.wrist_abduction_rad)
+    return {arm: float(np.median(v)) for arm, v in values.items()}
+
+
+def corrected_hand_frame(hand: np.ndarray, deviation_offset_rad: float) -> np.ndarray:
+    """The hand frame turned about its dorsal axis w, removing an arm's landmark offset.
+
+    After the turn, ``deviation_offset_rad`` of wrist adduction reads as neutral.
+    """
+    c, s = math.cos(deviation_offset_rad), math.sin(deviation_offset_rad)
+    turn = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return np.asarray(hand @ turn)
+
+
+def measured_start(
+    row: MeasuredReach, deviation_offset_rad: float = 0.0
+) -> tuple[ArmPosture, bool]:
     """The row's measured start posture, or (rest, True) if its hand frame cannot be built."""
     try:
-        hand = hand_frame_from_landmarks(row.start)
+        hand = corrected_hand_frame(hand_frame_from_landmarks(row.start), deviation_offset_rad)
         return posture_from_points(row.start.elbow_m, row.start.wrist_m, hand), False
     except InputError as err:
         logger.info("%s trial %d: start posture from rest (%s)", row.source_file, row.trial, err)
@@ -166,17 +201,19 @@ def predict_elbow(
     method: str,
     limits: JointLimits,
     params: WangParameters | None = None,
+    deviation_offset_rad: float = 0.0,
 ) -> tuple[np.ndarray, bool, str | None, bool]:
     """(predicted elbow (3,), converged, fallback, start_from_rest) of one predictor for a row.
 
     ``params`` are the solver's (default: the paper's); they do not affect ``lowest`` and ``dls``.
+    ``deviation_offset_rad`` is the row's arm offset (``wrist_deviation_offsets``).
 
     Raises:
         InputError: Unknown method, or the key-frame hand frame cannot be built.
     """
     body = measured_body(row)
     wrist = row.key.wrist_m
-    hand = hand_frame_from_landmarks(row.key)
+    hand = corrected_hand_frame(hand_frame_from_landmarks(row.key), deviation_offset_rad)
     if method == "lowest":
         circle = swivel_circle(wrist, body.upper_arm_m, body.forearm_m)
         if circle is None:
@@ -187,7 +224,7 @@ def predict_elbow(
         return forward_kinematics(outcome.posture, body).elbow, outcome.converged, None, False
     if method not in _SOLVER_METHODS:
         raise InputError(f"unknown predictor {method!r}; choose from {', '.join(PREDICTORS)}")
-    start, from_rest = measured_start(row)
+    start, from_rest = measured_start(row, deviation_offset_rad)
     solver_method = cast(Method, method)  # checked against _SOLVER_METHODS above
     target = HandTarget(wrist, hand)
     result = solve(target, start, body=body, limits=limits, method=solver_method, params=params)
@@ -217,10 +254,14 @@ def compare_measured(
     methods = tuple(methods)
     predictions = []
     from_rest_rows = set()
+    offsets = wrist_deviation_offsets(rows)
     for index, row in enumerate(rows):
         measured_out = swivel_out_rad(row.key.shoulder_m, row.key.elbow_m, row.key.wrist_m)
+        offset = offsets.get((row.participant, row.side), 0.0)
         for method in methods:
-            elbow, converged, fallback, from_rest = predict_elbow(row, method, limits, params)
+            elbow, converged, fallback, from_rest = predict_elbow(
+                row, method, limits, params, offset
+            )
             if from_rest:
                 from_rest_rows.add(index)
             predicted_out = swivel_out_rad(row.key.shoulder_m, elbow, row.key.wrist_m)

@@ -157,3 +157,21 @@ def test_fit_weights_trains_and_scores_on_different_people() -> None:
     assert fit.at_grid_edge == ("k_wa",)
     with pytest.raises(InputError, match="both must be non-empty"):
         fit_weights(rows, load_body().limits, {"ADL001", "ADL005"}, grid)
+
+
+def test_deviation_offset_makes_the_start_wrist_neutral() -> None:
+    from armik.kinematics.posture import posture_from_points
+    from armik.validate.measured import corrected_hand_frame, wrist_deviation_offsets
+    from armik.validate.reference_data import hand_frame_from_landmarks, load_adl_endpoints
+
+    row = load_adl_endpoints()[0]
+    offsets = wrist_deviation_offsets([row])  # one row: its own start deviation
+    offset = offsets[(row.participant, row.side)]
+    assert abs(offset) > 0.01  # the landmark offset is real on this row
+    hand = corrected_hand_frame(hand_frame_from_landmarks(row.start), offset)
+    np.testing.assert_allclose(hand.T @ hand, np.eye(3), atol=1e-12)
+    posture = posture_from_points(row.start.elbow_m, row.start.wrist_m, hand)
+    assert posture.wrist_abduction_rad == pytest.approx(0.0, abs=1e-9)
+    # Only the deviation changes: the long axis stays in the plane it was in, flexion is kept.
+    raw = posture_from_points(row.start.elbow_m, row.start.wrist_m, hand_frame_from_landmarks(row.start))
+    assert posture.wrist_flexion_rad == pytest.approx(raw.wrist_flexion_rad, abs=1e-9)
