@@ -173,5 +173,7 @@ def test_deviation_offset_makes_the_start_wrist_neutral() -> None:
     posture = posture_from_points(row.start.elbow_m, row.start.wrist_m, hand)
     assert posture.wrist_abduction_rad == pytest.approx(0.0, abs=1e-9)
     # Only the deviation changes: the long axis stays in the plane it was in, flexion is kept.
-    raw = posture_from_points(row.start.elbow_m, row.start.wrist_m, hand_frame_from_landmarks(row.start))
+    raw = posture_from_points(
+        row.start.elbow_m, row.start.wrist_m, hand_frame_from_landmarks(row.start)
+    )
     assert posture.wrist_flexion_rad == pytest.approx(raw.wrist_flexion_rad, abs=1e-9)
