@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 
@@ -23,3 +25,16 @@ def limits() -> JointLimits:
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(0)
+
+
+def pytest_addoption(parser: pytest.Parser) -> None:
+    # The real-chain tests are opt-in: `pytest -m hardware --port /dev/ttyUSB0 [--rig my.toml]`.
+    parser.addoption("--port", help="serial port of a real Dynamixel chain (runs -m hardware)")
+    parser.addoption("--rig", help="rig file for the real-chain tests (default: the shipped one)")
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    if config.getoption("--port"):
+        os.environ["ARMIK_DXL_PORT"] = config.getoption("--port")
+    if config.getoption("--rig"):
+        os.environ["ARMIK_RIG"] = config.getoption("--rig")

@@ -81,3 +81,29 @@ def test_a_bad_source_is_exit_2():
     process = teleop("/dev/null", "--source", "tcp://nowhere:1")
     out, err = process.communicate(timeout=60)
     assert process.returncode == 2 and "unsupported scheme" in err
+
+
+def test_teleop_from_a_pose_file_with_a_recording(simulated_rig, tmp_path):
+    import json
+
+    from armik.teleop.motions import MOTIONS
+    from armik.teleop.pose import message_from_pose
+    from armik.teleop.recording import read_recording
+
+    chain, port = simulated_rig
+    motion = MOTIONS["figure8"]
+    poses = tmp_path / "poses.jsonl"
+    with poses.open("w") as out:
+        for k in range(300):  # 3 s at 100 Hz, the first second held still
+            pose = motion.pose_at(max(0.0, k / 100 - 1.0))
+            message = message_from_pose(type(pose)(k / 100, pose.position_m, pose.R_body_hand))
+            out.write(json.dumps(message, default=list) + "\n")
+    record = tmp_path / "run.jsonl"
+    process = teleop(port, "--source", str(poses), "--record", str(record))
+    out, err = process.communicate(timeout=60)
+    assert process.returncode == 0, err
+    assert "STOPPED: end of input" in out
+    header, cycles = read_recording(record)
+    states = {cycle["state"] for cycle in cycles}
+    assert "ENGAGED" in states or "ALIGNING" in states
+    assert all(servo.read("Torque_Enable") == 0 for servo in chain.servos)  # rest_then_off
