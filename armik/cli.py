@@ -226,6 +226,8 @@ def _run_demo(args: argparse.Namespace) -> int:
 
     if args.seconds is not None and not args.seconds > 0:
         raise UsageError("--seconds must be positive")
+    _check_writable(args.plot, "--plot")
+    _check_writable(args.record, "--record")
     # The hand waits at the motion's first pose while the arm aligns to it, then moves.
     motion = with_lead_in(MOTIONS[args.motion], DEMO_LEAD_IN_S)
     seconds = args.seconds if args.seconds is not None else motion.duration_s
@@ -246,6 +248,41 @@ def _run_demo(args: argparse.Namespace) -> int:
             path = plot_run(trace, setup.body.body, args.plot, f"armik demo: {motion.name}")
             print(f"plot: {path}")
     return _loop_exit_code(summary)
+
+
+def _check_writable(path: str | None, option: str) -> None:
+    """Fail before a run, not after it, when an output file cannot be written.
+
+    Raises:
+        UsageError: The folder is missing or not writable.
+    """
+    import os
+    from pathlib import Path
+
+    if not path:
+        return
+    target = Path(path)
+    existed = target.exists()
+    try:
+        with target.open("a"):
+            pass
+    except OSError as err:
+        raise UsageError(f"{option} {path}: cannot write it ({err.strerror})") from err
+    if not existed:
+        os.unlink(target)
+
+
+def _check_run_options(args: argparse.Namespace) -> None:
+    """--seconds and --rate of teleop and replay.
+
+    Raises:
+        UsageError: A non-positive run length or a rate outside (0, 1000] Hz.
+    """
+    if args.seconds is not None and not args.seconds > 0:
+        raise UsageError("--seconds must be positive")
+    if args.rate is not None and not 0 < args.rate <= 1000:
+        raise UsageError("--rate must be within (0, 1000] Hz")
+    _check_writable(args.record, "--record")
 
 
 def _loop_exit_code(summary: LoopSummary) -> int:
@@ -286,6 +323,7 @@ def _add_teleop(commands: argparse._SubParsersAction[_Parser]) -> None:
 def _run_teleop(args: argparse.Namespace) -> int:
     from armik.teleop.sources import source_from_spec
 
+    _check_run_options(args)
     source = source_from_spec(args.source)
     return _run_rig_session(args, source)
 
@@ -299,8 +337,6 @@ def _run_rig_session(args: argparse.Namespace, source: PoseSource) -> int:
     setup = load_setup(args.rig, args.port)
     teleop = setup.teleop
     if args.rate is not None:
-        if not args.rate > 0:
-            raise UsageError("--rate must be positive")
         teleop = dataclasses.replace(teleop, rate_hz=args.rate)
     printer = StatusPrinter()
     summary = run_session(
@@ -337,6 +373,7 @@ def _run_replay(args: argparse.Namespace) -> int:
 
     from armik.teleop.replay import RecordingPoseSource
 
+    _check_run_options(args)
     return _run_rig_session(args, RecordingPoseSource(args.recording, time.monotonic))
 
 
@@ -410,6 +447,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
     except BrokenPipeError:
         return EXIT_OK
+    except OSError as err:  # a file or device the command needed (a link, a plot, a port)
+        print(f"armik {args.command}: {err}", file=sys.stderr)
+        return EXIT_RUNTIME
     except Exception as err:  # noqa: BLE001 - the last line of defence: never a traceback
         if args.verbose:
             raise

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from armik.errors import InputError
+from armik.errors import ConfigError, InputError
 from armik.kinematics.body import ArmBody
 from armik.kinematics.frames import mirror_hand_frame, mirror_point
 from armik.kinematics.posture import (
@@ -70,10 +70,12 @@ def _parse_start(value: object, side: str) -> ArmPosture:
                 f"start.joints_deg.{unknown[0]}",
                 f"unknown joint (expected {', '.join(JOINT_NAMES)})",
             )
-        radians = {
-            name: math.radians(_finite_number(angle, f"start.joints_deg.{name}"))
-            for name, angle in joints.items()
-        }
+        radians = {}
+        for name, angle in joints.items():
+            degrees = _finite_number(angle, f"start.joints_deg.{name}")
+            if abs(degrees) > 360.0:
+                raise MessageFieldError(f"start.joints_deg.{name}", "must be within ±360°")
+            radians[name] = math.radians(degrees)
         return posture_from_joints(radians)
     missing = [key for key in ("elbow", "wrist", "hand_matrix") if key not in value]
     if missing:
@@ -100,9 +102,12 @@ def _parse_body(value: object, default: ArmBody) -> ArmBody:
         raise MessageFieldError(f"body.{unknown[0]}", f"unknown (expected {', '.join(BODY_KEYS)})")
     lengths = {key: _finite_number(value[key], f"body.{key}") for key in value}
     for key, length in lengths.items():
-        if length <= 0.0:
-            raise MessageFieldError(f"body.{key}", "must be a positive length in metres")
-    return replace(default, **lengths)
+        if not 0.0 < length <= 5.0:
+            raise MessageFieldError(f"body.{key}", "must be a positive length in metres, ≤ 5 m")
+    try:
+        return replace(default, **lengths)
+    except ConfigError as err:
+        raise MessageFieldError("body", str(err)) from err
 
 
 def request_from_message(obj: object, default_body: ArmBody, side: str) -> SolveRequest:

@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 from armik.cli import main, parse_ids
 
@@ -44,7 +45,9 @@ def test_scan_finds_the_simulated_servos(tmp_path, capsys):
 
 
 def test_sim_from_the_rig_serves_its_mixed_models(tmp_path, capsys):
-    process, link, _ = start_sim(tmp_path, "--rig", "config/rig.toml")
+    process, link, _ = start_sim(
+        tmp_path, "--rig", str(Path(__file__).resolve().parents[1] / "config" / "rig.toml")
+    )
     try:
         assert main(["scan", "--port", str(link)]) == 0
         models = [line.split()[1] for line in capsys.readouterr().out.splitlines()[1:]]

@@ -36,8 +36,11 @@ class ArmBody:
     def __post_init__(self) -> None:
         for name in ("upper_arm_m", "forearm_m", "hand_m"):
             value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
-                raise ConfigError(f"body {name} = {value!r}: must be a positive length in metres")
+            plausible = isinstance(value, (int, float)) and math.isfinite(value)
+            if not (plausible and 0.0 < value <= 5.0):
+                raise ConfigError(
+                    f"body {name} = {value!r}: must be a positive length in metres, at most 5 m"
+                )
 
     @classmethod
     def from_stature(cls, stature_m: float) -> ArmBody:

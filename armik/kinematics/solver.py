@@ -73,6 +73,8 @@ Method = Literal["optimization", "rules", "middle"]
 Side = Literal["right", "left"]
 METHODS: tuple[str, ...] = ("optimization", "rules", "middle")
 _PAPER_PARAMETERS = WangParameters()
+#: Farther than this from the shoulder a "hand target" is a unit or frame mistake, not a reach.
+MAX_TARGET_DISTANCE_M = 100.0
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -91,6 +93,11 @@ class HandTarget:
         position = np.asarray(self.position_m, dtype=float)
         if position.shape != (3,) or not all(math.isfinite(x) for x in position.tolist()):
             raise InputError("target position must be 3 finite numbers (metres)")
+        if max(abs(x) for x in position.tolist()) > MAX_TARGET_DISTANCE_M:
+            raise InputError(
+                f"target position {position.tolist()} m: a hand target lies within "
+                f"{MAX_TARGET_DISTANCE_M:g} m of the shoulder (check the units: metres)"
+            )
         object.__setattr__(self, "position_m", position)
         object.__setattr__(
             self, "R_shoulder_hand", check_rotation_matrix(self.R_shoulder_hand, "hand frame")

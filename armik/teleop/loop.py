@@ -31,11 +31,10 @@ from armik.kinematics.body import ArmBody
 from armik.kinematics.limits import JointLimits
 from armik.kinematics.posture import (
     ArmPosture,
-    forward_kinematics,
     joints_from_posture,
     posture_from_joints,
 )
-from armik.kinematics.solver import HandTarget, IKResult, solve
+from armik.kinematics.solver import HandTarget, IKResult, points_for_side, solve
 from armik.kinematics.wang1999 import WangParameters
 from armik.teleop.filters import PoseFilter
 from armik.teleop.operator_map import Clutch, OperatorMap
@@ -151,6 +150,7 @@ class LoopSummary:
     state_cycles: dict[str, int] = field(default_factory=dict)
     hold_reasons: dict[str, int] = field(default_factory=dict)
     ik_not_converged: int = 0
+    ik_refused: int = 0
     target_limited: int = 0
     clamps: dict[str, int] = field(default_factory=dict)
     stats: CycleStats = field(default_factory=CycleStats)
@@ -177,6 +177,8 @@ class TeleopLoop:
         clock: Monotonic seconds; ``sleep`` waits (inject both in tests).
         recorder: Where each cycle is written (optional).
         on_status: Called with the status every cycle (the CLI throttles its printing).
+        joint_ranges: Each rig joint's (min, max), radians: an IK answer outside them is not
+            commanded (the servo clamp would put the hand somewhere else) — the loop holds.
     """
 
     def __init__(
@@ -193,6 +195,7 @@ class TeleopLoop:
         sleep: Callable[[float], None] = time.sleep,
         recorder: RecordingWriter | None = None,
         on_status: Callable[[LoopStatus], None] | None = None,
+        joint_ranges: Mapping[str, tuple[float, float]] | None = None,
     ) -> None:
         self.source, self.bus, self.body, self.limits = source, bus, body, limits
         self.config = config or TeleopConfig()
@@ -215,6 +218,8 @@ class TeleopLoop:
         self._align_started_s = 0.0
         self._body_target: HandPose | None = None
         self._raw_pose: HandPose | None = None  # the pose polled this cycle, for the recording
+        self._released = False  # the last pose had the dead-man switch released
+        self.joint_ranges: dict[str, tuple[float, float]] = dict(joint_ranges or {})
 
     # --- state ------------------------------------------------------------------------------
 
@@ -243,15 +248,51 @@ class TeleopLoop:
     # --- one cycle --------------------------------------------------------------------------
 
     def _take_input(self, now: float) -> HandPose | None:
-        """Poll, map, filter, clutch; returns the body-frame target when engaged, else None."""
+        """Poll, map, filter, clutch; the body-frame target while engaged, else None."""
         pose = self.source.poll()
         if pose is None:
             return self._body_target if not self.watchdog.stale(now) else None
         self.watchdog.feed(now)
-        mapped = self.pose_filter.filter(self.operator_map.apply(pose))
         self._raw_pose = pose
-        self._body_target = self.clutch.update(mapped)
+        mapped = self.operator_map.apply(pose)
+        if pose.enabled:
+            target = self.clutch.update(self.pose_filter.filter(mapped))
+        else:
+            # Released: the clutch holds, and the filter forgets, so poses sent while released
+            # (or the hand's travel during them) never leak into the next engagement.
+            self.pose_filter.reset()
+            target = self.clutch.update(mapped)
+        self._body_target = target if target is not None and target.enabled else None
+        self._released = not pose.enabled
         return self._body_target
+
+    def _hold(self, reason: str) -> None:
+        """HOLD the last good posture; the target limiter restarts from it (no jump later)."""
+        self._enter(LoopState.HOLD, reason)
+        assert self._posture is not None
+        points = points_for_side(self._posture, self.body, self.config.side)
+        self.limiter.reset(points.wrist, points.R_shoulder_hand)
+
+    def _unwrapped_goals(self, posture: ArmPosture) -> dict[str, float]:
+        """The posture's rig joints, each taken in the turn nearest the current goal.
+
+        The split into joint angles returns (−π, π]; a servo does not wrap, so 179° → −179° must
+        be commanded as 179° → 181° (and then checked against the rig's range), never as a
+        358° swing the other way.
+        """
+        joints = joints_from_posture(posture)
+        return {
+            j: previous + math.remainder(joints[j] - previous, 2.0 * math.pi)
+            for j, previous in self._goals.items()
+        }
+
+    def _outside_range(self, goals: Mapping[str, float]) -> str | None:
+        """The first joint whose goal lies outside the rig's range, or None."""
+        for joint, value in goals.items():
+            low, high = self.joint_ranges.get(joint, (-math.inf, math.inf))
+            if not low - 1e-6 <= value <= high + 1e-6:
+                return joint
+        return None
 
     def _step(self, now: float, target: HandPose | None) -> IKResult | None:
         """Advance the state machine one cycle; sets ``self._goals``."""
@@ -260,22 +301,21 @@ class TeleopLoop:
             if target is None:
                 return None
             result = self._solve(target, self._posture or posture_from_joints({}), WangParameters())
-            if not result.limits.ok:
-                self.reason = "first target unreachable inside the limits"
+            goal = self._unwrapped_goals(result.posture)
+            outside = self._outside_range(goal)
+            if not result.converged or outside is not None:
+                self.reason = (
+                    "first pose not reachable: waiting"
+                    if outside is None
+                    else f"first pose needs {outside} outside the rig's range: waiting"
+                )
                 return result
-            present = joints_from_posture(self._posture) if self._posture else {}
-            goal = {
-                j: v for j, v in joints_from_posture(result.posture).items() if j in self._goals
-            }
             self._alignment = AlignmentMove.plan(
-                {j: present.get(j, 0.0) for j in goal},
-                goal,
-                self.config.align_speed_rad_s,
-                self.config.align_min_s,
+                dict(self._goals), goal, self.config.align_speed_rad_s, self.config.align_min_s
             )
             self._align_started_s = now
             self._posture = result.posture
-            points = forward_kinematics(result.posture, self.body)
+            points = points_for_side(result.posture, self.body, self.config.side)
             self.limiter.reset(points.wrist, points.R_shoulder_hand)
             self._enter(LoopState.ALIGNING, "moving to the first pose")
             return result
@@ -288,32 +328,30 @@ class TeleopLoop:
             return None
         # ENGAGED or HOLD
         if target is None:
-            why = "dead-man released" if not self.clutch.engaged else "stale input"
-            if self._body_target is None and self.watchdog.stale(now):
-                why = "stale input"
-            self._enter(LoopState.HOLD, why)
+            stale = self.watchdog.stale(now)
+            self._hold("stale input" if stale or not self._released else "dead-man released")
             return None
         position, R, limited = self.limiter.step(target.position_m, target.R_body_hand, dt)
         self.summary.target_limited += int(limited)
         assert self._posture is not None
         result = self._solve(HandPose(now, position, R), self._posture, self.params)
-        jump = _largest_joint_change(self._posture, result.posture)
-        if result.converged and jump <= self.config.max_joint_jump_rad:
+        goals = self._unwrapped_goals(result.posture)
+        jump = max((abs(goals[j] - self._goals[j]) for j in goals), default=0.0)
+        outside = self._outside_range(goals)
+        if result.converged and jump <= self.config.max_joint_jump_rad and outside is None:
             self._posture = result.posture
-            self._set_goals_from(result.posture)
+            self._goals = goals
             self._enter(LoopState.ENGAGED, "following")
-        else:
+        elif not result.converged:
             self.summary.ik_not_converged += 1
-            why = "IK not converged" if not result.converged else "IK would jump (at a limit)"
-            self._enter(LoopState.HOLD, why)
-            # Hold the last good posture; the limiter restarts from it, so no jump on recovery.
-            points = forward_kinematics(self._posture, self.body)
-            self.limiter.reset(points.wrist, points.R_shoulder_hand)
+            self._hold("IK not converged")
+        elif outside is not None:
+            self.summary.ik_refused += 1
+            self._hold(f"{outside} beyond the rig's range")
+        else:
+            self.summary.ik_refused += 1
+            self._hold("IK would jump (at a limit)")
         return result
-
-    def _set_goals_from(self, posture: ArmPosture) -> None:
-        joints = joints_from_posture(posture)
-        self._goals = {j: joints[j] for j in self._goals}
 
     # --- the run ----------------------------------------------------------------------------
 
@@ -435,15 +473,11 @@ class TeleopLoop:
         self._raw_pose = None
 
 
-def _largest_joint_change(before: ArmPosture, after: ArmPosture) -> float:
-    """Largest joint-angle change between two postures, radians (wrap-aware)."""
-    a, b = joints_from_posture(before), joints_from_posture(after)
-    return max(abs(math.remainder(b[name] - a[name], 2.0 * math.pi)) for name in a)
-
-
-def hand_pose_of(posture: ArmPosture, body: ArmBody, t_s: float = 0.0) -> HandPose:
-    """The hand pose a posture holds (wrist centre and hand frame)."""
-    points = forward_kinematics(posture, body)
+def hand_pose_of(
+    posture: ArmPosture, body: ArmBody, t_s: float = 0.0, side: str = "right"
+) -> HandPose:
+    """The hand pose a posture holds (wrist centre and hand frame) in the side's frame."""
+    points = points_for_side(posture, body, side)
     return HandPose(t_s, points.wrist, points.R_shoulder_hand)
 
 

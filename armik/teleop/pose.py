@@ -200,6 +200,9 @@ def orientation_from_message(value: object, field: str = "orientation") -> Float
     if key == "matrix":
         return matrix_from_rows(value[key], f"{field}.matrix")
     quat = _numbers(value[key], f"{field}.{key}", 4)
+    largest = float(np.abs(quat).max())
+    if largest > 1e6:  # only the direction matters; scale first so the norm cannot overflow
+        quat = quat / largest
     norm = float(np.linalg.norm(quat))
     if norm < MIN_QUATERNION_NORM:
         raise MessageFieldError(f"{field}.{key}", "zero quaternion has no orientation")

@@ -81,6 +81,14 @@ def run_session(
     Raises:
         BusError: The port, the servos or their configuration failed before the loop started.
     """
+    loop_config = teleop or setup.teleop
+    watchdog = setup.rig.bus.watchdog_timeout_s
+    if watchdog > 0 and loop_config.period_s >= watchdog:
+        raise ConfigError(
+            f"control rate {loop_config.rate_hz:g} Hz is too slow for the servos' bus watchdog "
+            f"({watchdog:g} s): run at least {2.0 / watchdog:g} Hz, or raise [bus] "
+            "watchdog_timeout_s in the rig file"
+        )
     recorder = None
     if record is not None:
         recorder = RecordingWriter(
@@ -96,13 +104,14 @@ def run_session(
                 bus,
                 body=setup.body.body,
                 limits=setup.body.limits,
-                config=teleop or setup.teleop,
+                config=loop_config,
                 operator_map=setup.operator_map,
                 pose_filter=PoseFilter(setup.filter_params),
                 clock=clock,
                 sleep=sleep,
                 recorder=recorder,
                 on_status=on_status,
+                joint_ranges={s.joint: (s.min_rad, s.max_rad) for s in setup.rig.servos},
             )
             summary = loop.run(duration_s)
     except BusError as err:

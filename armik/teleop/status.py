@@ -74,6 +74,7 @@ def summary_table(summary: LoopSummary) -> str:
     holds = ", ".join(f"{k} ×{v}" for k, v in summary.hold_reasons.items()) or "none"
     rows.append(("holds", holds))
     rows.append(("IK not converged", str(summary.ik_not_converged)))
+    rows.append(("IK answers refused", f"{summary.ik_refused} (joint jump or beyond the rig)"))
     rows.append(("target speed-limited", f"{summary.target_limited} cycles"))
     clamps = ", ".join(f"{k} {v}" for k, v in sorted(summary.clamps.items())) or "none"
     rows.append(("joint clamps (cycles)", clamps))

@@ -285,3 +285,106 @@ def test_config_rejects_unknown_keys():
         TeleopConfig.from_table({"rate": 100})
     with pytest.raises(ConfigError, match="rate_hz"):
         TeleopConfig.from_table({"rate_hz": -1})
+
+
+def test_joint_goals_are_unwrapped_and_checked_against_the_rig(setup, virtual):
+    """179° → −179° is 2° more flexion, not a 358° swing; past the rig's range it is refused."""
+    from armik.kinematics.posture import posture_from_joints
+    from armik.teleop.loop import TeleopLoop
+
+    loop = TeleopLoop(
+        MotionSource(FIGURE8, virtual[2]), None, body=setup.body.body, limits=setup.body.limits,
+        joint_ranges={s.joint: (s.min_rad, s.max_rad) for s in setup.rig.servos},
+    )  # fmt: skip
+    loop._goals = {"shoulder_flexion": math.radians(179.0), "elbow_flexion": 0.5}
+    goals = loop._unwrapped_goals(
+        posture_from_joints({"shoulder_flexion": math.radians(-179.0), "elbow_flexion": 0.5})
+    )
+    assert math.degrees(goals["shoulder_flexion"]) == pytest.approx(181.0)
+    assert loop._outside_range(goals) == "shoulder_flexion"  # the rig stops at 180°
+    goals = loop._unwrapped_goals(
+        posture_from_joints({"shoulder_flexion": math.radians(178.0), "elbow_flexion": 0.5})
+    )
+    assert math.degrees(goals["shoulder_flexion"]) == pytest.approx(178.0)
+    assert loop._outside_range(goals) is None
+
+
+def test_releasing_the_dead_man_holds_still(setup, virtual, tmp_path):
+    def release(t, pose):
+        if 4.0 <= t < 5.5:  # released while the hand keeps moving 10 cm
+            moved = pose.position_m + np.array([0.1, 0.0, 0.0]) * (t - 4.0) / 1.5
+            return type(pose)(t, moved, pose.R_body_hand, False)
+        return pose
+
+    poses = write_poses(
+        tmp_path / "deadman.jsonl", motion_poses(7.0, hold_s=2.5, transform=release)
+    )
+    record = tmp_path / "run.jsonl"
+    summary = run_virtual(setup, virtual, FilePoseSource(poses, virtual[2]), record=record)
+    assert summary.hold_reasons.get("dead-man released") == 1
+    held = held_goals(record, "HOLD", "dead-man released")
+    assert len(held) > 100 and all(goals == held[0] for goals in held)
+    assert summary.state_cycles["ENGAGED"] > 200  # re-engaged after the release
+
+
+def test_a_left_rig_follows_a_still_operator(setup, virtual, tmp_path):
+    from dataclasses import replace
+
+    from armik.kinematics.frames import mirror_hand_frame, mirror_point
+
+    left = replace(setup, teleop=replace(setup.teleop, side="left"))
+    base = FIGURE8.pose_at(0.0)
+    still = [
+        type(base)(k / 100, mirror_point(base.position_m), mirror_hand_frame(base.R_body_hand))
+        for k in range(500)
+    ]
+    record = tmp_path / "run.jsonl"
+    summary = run_virtual(
+        left,
+        virtual,
+        FilePoseSource(write_poses(tmp_path / "left.jsonl", still), virtual[2]),
+        record=record,
+    )
+    assert summary.hold_reasons == {}
+    assert summary.state_cycles["ENGAGED"] > 100 and summary.ik_refused == 0
+
+
+def test_poses_sent_while_released_do_not_leak_into_the_start(setup, virtual, tmp_path):
+    base = FIGURE8.pose_at(0.0)
+    away = type(base)(0.0, base.position_m + np.array([0.0, 0.0, 0.25]), base.R_body_hand, False)
+    poses = [type(base)(k / 100, away.position_m, away.R_body_hand, False) for k in range(100)]
+    poses += [type(base)(1.0 + k / 100, base.position_m, base.R_body_hand) for k in range(300)]
+    record = tmp_path / "run.jsonl"
+    run_virtual(
+        setup,
+        virtual,
+        FilePoseSource(write_poses(tmp_path / "p.jsonl", poses), virtual[2]),
+        record=record,
+    )
+    _, cycles = read_recording(record)
+    first = next(c for c in cycles if c["target"] is not None)
+    np.testing.assert_allclose(first["target"]["position"], base.position_m, atol=1e-9)
+
+
+def test_a_rate_slower_than_the_servo_watchdog_is_refused(setup, virtual):
+    from dataclasses import replace
+
+    from armik.errors import ConfigError
+
+    slow = replace(setup.teleop, rate_hz=5.0)
+    with pytest.raises(ConfigError, match="watchdog"):
+        run_virtual(setup, virtual, MotionSource(FIGURE8, virtual[2]), teleop=slow)
+
+
+def test_an_unreachable_first_pose_is_not_moved_to(setup, virtual, tmp_path):
+    base = FIGURE8.pose_at(0.0)
+    source = ScriptedSource(
+        virtual[2], 2.0, 2.0, lambda t: type(base)(t, np.array([0.0, 1.0, 0.0]), base.R_body_hand)
+    )
+    record = tmp_path / "run.jsonl"
+    summary = run_virtual(setup, virtual, source, record=record)
+    assert set(summary.state_cycles) == {"IDLE"}
+    _, cycles = read_recording(record)
+    cycles = list(cycles)
+    assert all(c["commanded_ticks"] == cycles[0]["commanded_ticks"] for c in cycles)
+    assert "waiting" in cycles[-1]["reason"]

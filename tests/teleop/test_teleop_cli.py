@@ -6,6 +6,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -13,7 +14,7 @@ from hardware.rig import load_rig
 from hardware.sim import PtyServer
 from hardware.sim.rig_chain import chain_from_rig
 
-RIG = "config/rig.toml"
+RIG = str(Path(__file__).resolve().parents[2] / "config" / "rig.toml")
 
 
 @pytest.fixture
