@@ -33,6 +33,16 @@ from armik.kinematics.chain import (
     violations,
     wrist_point,
 )
+from armik.kinematics.fallback import (
+    clamp_into_limits as clamp_into_limits,
+)
+from armik.kinematics.fallback import (
+    closest_in_limits,
+    hand_gaps,
+    reachable_circle,
+    swivel_fallback,
+)
+from armik.kinematics.fallback import posture_on_circle as posture_on_circle
 from armik.kinematics.frames import (
     FloatArray,
     check_rotation_matrix,
@@ -47,25 +57,15 @@ from armik.kinematics.limits import (
     compile_violations,
 )
 from armik.kinematics.posture import (
-    AnatomicalAngles,
     ArmPoints,
     ArmPosture,
-    anatomical_from_posture,
-    distal_angles,
     forward_kinematics,
-    posture_from_anatomical,
     rest_posture,
 )
-from armik.kinematics.smallmath import Vec, array_from_mat, matmul_nt, norm, rotvec, sub
+from armik.kinematics.smallmath import Vec, matmul_nt, norm, rotvec, sub
 from armik.kinematics.swivel import (
-    SwivelCircle,
     choose_arc,
-    closest_feasible,
     feasible_arcs,
-    frames_at,
-    reach_range,
-    swivel_circle,
-    violations_at,
 )
 from armik.kinematics.wang1999 import STRATEGIES, WangParameters, run_loop
 
@@ -225,7 +225,7 @@ def solve(
     posture = outcome.state.to_posture() if finite else start
     fallback = None
     if params.swivel_fallback or not finite:
-        posture, fallback = _swivel_fallback(right_target, posture, body, limits)
+        posture, fallback = swivel_fallback(right_target, posture, body, limits)
         if path is not None:
             path = (*path, posture)
     return _result(
@@ -296,103 +296,6 @@ def _result(
     )
 
 
-def posture_on_circle(circle: SwivelCircle, H_design: FloatArray, psi: float) -> ArmPosture:
-    """The posture with elbow at swivel angle ψ that holds the hand frame ``H_design``."""
-    R_h = frames_at(circle, np.array([psi]))[0]
-    flexion = circle.elbow_flexion_rad
-    return ArmPosture(R_h, flexion, *distal_angles(R_h, flexion, H_design))
-
-
-def _reachable_circle(
-    target: HandTarget, body: ArmBody, limits: JointLimits
-) -> tuple[SwivelCircle, bool]:
-    """The swivel circle of the target, or of its projection onto the reachable shell."""
-    near, far = reach_range(body.upper_arm_m, body.forearm_m, limits)
-    W = target.position_m
-    distance = float(np.linalg.norm(W))
-    reachable = near <= distance <= far
-    if not reachable:
-        direction = W / distance if distance > 1e-9 else np.array([0.0, 1.0, 0.0])
-        W = direction * min(max(distance, near), far)
-    circle = swivel_circle(W, body.upper_arm_m, body.forearm_m)
-    if circle is None:  # only at the exact shell edge with rounding: pull in by a hair
-        circle = swivel_circle(W * (1.0 - 1e-9), body.upper_arm_m, body.forearm_m)
-    assert circle is not None  # narrowing: the shell projection is reachable by construction
-    return circle, reachable
-
-
-def _swivel_fallback(
-    target: HandTarget, reached: ArmPosture, body: ArmBody, limits: JointLimits
-) -> tuple[ArmPosture, str]:
-    """The feasible posture for the target nearest to ``reached``, or the closest in-limit one."""
-    circle, reachable = _reachable_circle(target, body, limits)
-    H_gaps = _gaps(target.R_shoulder_hand)
-    psi_reached = circle.psi_of(forward_kinematics(reached, body).elbow)
-    arcs = feasible_arcs(circle, H_gaps, limits)
-    psi = closest_feasible(arcs, psi_reached)
-    if psi is not None and reachable:
-        return posture_on_circle(circle, target.R_shoulder_hand, psi), "swivel"
-    return _closest_in_limits(circle, target, limits, psi, psi_reached), "closest_in_limits"
-
-
-def _gaps(R_shoulder_hand: FloatArray) -> FloatArray:
-    """The target hand frame in the solver's column order, as an array."""
-    return array_from_mat(hand_gaps_from_design(R_shoulder_hand))
-
-
-def _closest_in_limits(
-    circle: SwivelCircle,
-    target: HandTarget,
-    limits: JointLimits,
-    psi: float | None,
-    psi_reached: float,
-) -> ArmPosture:
-    """An in-limit posture near the target: the least-violating ψ, clamped into every limit."""
-    if psi is None:
-        grid = np.linspace(-math.pi, math.pi, 720, endpoint=False)
-        excess = np.clip(
-            violations_at(circle, _gaps(target.R_shoulder_hand), grid, limits), 0, None
-        )
-        total = excess.sum(axis=1)
-        # Prefer the least violation; among equals, the ψ nearest to where the loop got.
-        distance = np.abs(np.angle(np.exp(1j * (grid - psi_reached))))
-        psi = float(grid[np.lexsort((distance, total))[0]])
-    return clamp_into_limits(posture_on_circle(circle, target.R_shoulder_hand, psi), limits)
-
-
-def clamp_into_limits(posture: ArmPosture, limits: JointLimits) -> ArmPosture:
-    """The posture with every anatomical angle pulled inside its limit (a no-op inside).
-
-    Elevation is lowered into the cone, axial rotation, elbow and pronation clamped, and the
-    wrist pulled radially onto the ellipse.
-    """
-    if limits.check(posture).ok:
-        return posture
-    a = anatomical_from_posture(posture)
-    shrink = 1.0 - 1e-9
-    elevation = min(a.elevation_rad, limits.shoulder_cone.max_elevation(a.plane_of_elevation_rad))
-    low, high = limits.axial_rotation.bounds(a.plane_of_elevation_rad, elevation)
-    axial = min(high, max(low, a.axial_rotation_rad))
-    adduction, extension = a.wrist_adduction_rad, a.wrist_extension_rad
-    w = limits.wrist
-    value = w.value(adduction, extension)
-    if value > 1.0:
-        factor = shrink / math.sqrt(value)
-        adduction = w.adduction_centre_rad + (adduction - w.adduction_centre_rad) * factor
-        extension = w.extension_centre_rad + (extension - w.extension_centre_rad) * factor
-    return posture_from_anatomical(
-        AnatomicalAngles(
-            a.plane_of_elevation_rad,
-            elevation,
-            axial,
-            limits.elbow_flexion.clamp(a.elbow_flexion_rad),
-            limits.forearm_pronation.clamp(a.pronation_rad),
-            extension,
-            adduction,
-        )
-    )
-
-
 def _solve_middle(
     target: HandTarget,
     start: ArmPosture,
@@ -402,15 +305,15 @@ def _solve_middle(
     side: str,
 ) -> IKResult:
     """The middle of the feasible swivel arc (gaps.md §4), continuity with ``start``'s elbow."""
-    circle, reachable = _reachable_circle(target, body, limits)
+    circle, reachable = reachable_circle(target, body, limits)
     psi_start = circle.psi_of(forward_kinematics(start, body).elbow)
-    arcs = feasible_arcs(circle, _gaps(target.R_shoulder_hand), limits)
+    arcs = feasible_arcs(circle, hand_gaps(target.R_shoulder_hand), limits)
     arc = choose_arc(arcs, psi_start)
     if arc is not None and reachable:
         posture = posture_on_circle(circle, target.R_shoulder_hand, arc.middle_rad)
         fallback = None
     else:
-        posture = _closest_in_limits(circle, target, limits, None, psi_start)
+        posture = closest_in_limits(circle, target, limits, None, psi_start)
         fallback = "closest_in_limits"
     return _result(posture, target, body, limits, "middle", 0, fallback, side, (), None, params)
 
