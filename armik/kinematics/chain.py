@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass
 
 from armik.kinematics.frames import FloatArray
-from armik.kinematics.limits import ViolationFunction
+from armik.kinematics.limit_check import ViolationFunction
 from armik.kinematics.posture import HAND_FROM_GAPS, ArmPosture
 from armik.kinematics.smallmath import (
     Mat,
@@ -159,7 +159,7 @@ def violations(
 ) -> tuple[float, float, float, float, float]:
     """Signed violations (``LIMIT_NAMES`` order, radians, negative inside) of a state.
 
-    ``violation_of`` is ``limits.compile_violations(limits)``, compiled once per solve.
+    ``violation_of`` is ``limit_check.compile_violations(limits)``, compiled once per solve.
     """
     plane, elevation, axial = shoulder_anatomy(state.R_h)
     return violation_of(

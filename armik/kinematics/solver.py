@@ -49,12 +49,12 @@ from armik.kinematics.frames import (
     mirror_hand_frame,
     mirror_point,
 )
+from armik.kinematics.limit_check import compile_violations
 from armik.kinematics.limits import (
     LIMIT_NAMES,
     JointLimits,
     LimitCheck,
     LimitReport,
-    compile_violations,
 )
 from armik.kinematics.posture import (
     ArmPoints,

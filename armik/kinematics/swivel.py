@@ -18,7 +18,8 @@ from numpy.typing import NDArray
 
 from armik.kinematics.chain import ChainState, set_distal_for_hand, violations
 from armik.kinematics.frames import FloatArray
-from armik.kinematics.limits import JointLimits, ViolationFunction, compile_violations
+from armik.kinematics.limit_check import ViolationFunction, compile_violations
+from armik.kinematics.limits import JointLimits
 from armik.kinematics.smallmath import Mat, cross, mat_from_array
 
 _TWO_PI = 2.0 * math.pi

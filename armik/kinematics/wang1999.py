@@ -43,7 +43,8 @@ from armik.kinematics.chain import (
     violations,
     wrist_point,
 )
-from armik.kinematics.limits import LIMIT_NAMES, JointLimits, ViolationFunction, compile_violations
+from armik.kinematics.limit_check import ViolationFunction, compile_violations
+from armik.kinematics.limits import LIMIT_NAMES, JointLimits
 from armik.kinematics.smallmath import (
     Mat,
     Vec,

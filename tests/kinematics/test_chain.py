@@ -15,7 +15,7 @@ from armik.kinematics.chain import (
     shoulder_anatomy,
     wrist_point,
 )
-from armik.kinematics.limits import compile_violations
+from armik.kinematics.limit_check import compile_violations
 from armik.kinematics.posture import (
     JOINT_NAMES,
     anatomical_from_posture,

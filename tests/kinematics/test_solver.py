@@ -170,7 +170,7 @@ def test_far_phase_of_a_whole_solve_keeps_the_comfort_wrist(body, limits):
 
 def test_step5_pivots_out_of_a_limit_with_the_hand_held(body, limits):
     from armik.kinematics.chain import pivot, wrist_point
-    from armik.kinematics.limits import compile_violations
+    from armik.kinematics.limit_check import compile_violations
     from armik.kinematics.wang1999 import avoid_limits
 
     violation_of = compile_violations(limits)
