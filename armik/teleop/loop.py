@@ -18,15 +18,13 @@ positions → record → status. States (the same names in logs, status and reco
 
 from __future__ import annotations
 
-import enum
 import logging
 import math
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from typing import Any
 
-from armik.errors import ConfigError
 from armik.kinematics.body import ArmBody
 from armik.kinematics.limits import JointLimits
 from armik.kinematics.posture import (
@@ -42,125 +40,14 @@ from armik.teleop.pose import HandPose, message_from_pose
 from armik.teleop.recording import RecordingWriter
 from armik.teleop.safety import AlignmentMove, TargetLimiter, Watchdog
 from armik.teleop.sources import Clock, PoseSource
-from armik.teleop.stats import CycleStats
+from armik.teleop.states import LoopState as LoopState
+from armik.teleop.states import LoopStatus as LoopStatus
+from armik.teleop.states import LoopSummary as LoopSummary
+from armik.teleop.states import TeleopConfig as TeleopConfig
 from hardware.errors import ServoFault
 from hardware.servo_bus import ServoBus
 
 logger = logging.getLogger(__name__)
-
-
-class LoopState(enum.Enum):
-    """The loop's states (their names appear in logs, status lines and recordings)."""
-
-    IDLE = "IDLE"
-    ALIGNING = "ALIGNING"
-    ENGAGED = "ENGAGED"
-    HOLD = "HOLD"
-    STOPPED = "STOPPED"
-    FAULT = "FAULT"
-
-
-@dataclass(frozen=True, slots=True)
-class TeleopConfig:
-    """Loop settings (the rig's ``[teleop]`` table); safety features are on by default.
-
-    Attributes:
-        rate_hz: Control rate.
-        stale_timeout_s: No fresh pose for this long → HOLD.
-        max_hand_speed_m_s: Speed limit of the commanded wrist target.
-        max_hand_turn_rad_s: Angular speed limit of the commanded hand frame.
-        align_speed_rad_s: Peak joint speed of the start-up move.
-        align_min_s: Shortest start-up move.
-        max_joint_jump_rad: An IK answer that moves any joint farther than this from the last
-            commanded posture in one cycle is not taken: near a limit the feasible postures can
-            lie elsewhere on the swivel circle, and swinging there is not "following" — hold.
-        method: IK strategy (``optimization``, ``rules`` or ``middle``).
-        side: Which arm the rig is (``right`` or ``left``).
-    """
-
-    rate_hz: float = 100.0
-    stale_timeout_s: float = 0.25
-    max_hand_speed_m_s: float = 1.0
-    max_hand_turn_rad_s: float = 4.0
-    align_speed_rad_s: float = 0.6
-    align_min_s: float = 1.0
-    max_joint_jump_rad: float = 0.3
-    method: str = "optimization"
-    side: str = "right"
-
-    def __post_init__(self) -> None:
-        for name in (
-            "rate_hz",
-            "stale_timeout_s",
-            "max_hand_speed_m_s",
-            "max_hand_turn_rad_s",
-            "align_speed_rad_s",
-            "max_joint_jump_rad",
-        ):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ConfigError(f"[teleop] {name} = {value!r}: must be a positive number")
-        if self.method not in ("optimization", "rules", "middle"):
-            raise ConfigError(f"[teleop] method {self.method!r}: optimization, rules or middle")
-        if self.side not in ("right", "left"):
-            raise ConfigError(f"[teleop] side {self.side!r}: right or left")
-
-    @classmethod
-    def from_table(cls, table: Mapping[str, object]) -> TeleopConfig:
-        """Build from a ``[teleop]`` table; unknown keys are rejected.
-
-        Raises:
-            ConfigError: An unknown key or a bad value.
-        """
-        known = set(cls.__dataclass_fields__)
-        unknown = sorted(set(table) - known)
-        if unknown:
-            raise ConfigError(f"[teleop] unknown key {unknown[0]!r}; known: {sorted(known)}")
-        return cls(**table)  # type: ignore[arg-type]
-
-    @property
-    def period_s(self) -> float:
-        """One cycle, seconds."""
-        return 1.0 / self.rate_hz
-
-
-@dataclass(slots=True)
-class LoopStatus:
-    """What the live status line shows, updated every cycle."""
-
-    state: LoopState
-    reason: str
-    rate_hz: float
-    latency_ms: float
-    clamped: tuple[str, ...]
-    bus_ok: bool
-    cycles: int
-
-
-@dataclass(slots=True)
-class LoopSummary:
-    """What a run did: counts, timings, why it ended."""
-
-    cycles: int = 0
-    duration_s: float = 0.0
-    deadline_misses: int = 0
-    final_state: LoopState = LoopState.IDLE
-    stop_reason: str = ""
-    fault: str | None = None
-    state_cycles: dict[str, int] = field(default_factory=dict)
-    hold_reasons: dict[str, int] = field(default_factory=dict)
-    ik_not_converged: int = 0
-    ik_refused: int = 0
-    target_limited: int = 0
-    clamps: dict[str, int] = field(default_factory=dict)
-    stats: CycleStats = field(default_factory=CycleStats)
-    source_received: int = 0
-    source_dropped: int = 0
-
-    @property
-    def rate_hz(self) -> float:
-        """Achieved cycle rate."""
-        return self.cycles / self.duration_s if self.duration_s > 0 else 0.0
 
 
 class TeleopLoop:
