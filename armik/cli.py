@@ -11,15 +11,11 @@ import json
 import logging
 import sys
 from collections.abc import Callable, Sequence
-from typing import TYPE_CHECKING, NoReturn, TextIO
+from typing import NoReturn, TextIO
 
 from armik import __version__
 from armik.errors import ArmikError, ConfigError, InputError
 from hardware.errors import BusError, RigError, UnknownModelError
-
-if TYPE_CHECKING:  # the commands import their modules lazily, to keep `armik --help` fast
-    from armik.teleop.loop import LoopSummary
-    from armik.teleop.sources import PoseSource
 
 logger = logging.getLogger("armik")
 
@@ -187,197 +183,15 @@ def _run_scan(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-# --- armik demo / teleop / replay ---------------------------------------------------------------
-
-
-def _add_demo(commands: argparse._SubParsersAction[_Parser]) -> None:
-    from armik.teleop.motions import MOTIONS
-
-    parser = commands.add_parser(
-        "demo",
-        help="the whole bridge on a simulated rig: a built-in motion → IK → servos (no hardware)",
-        description="Start the simulated 7-servo rig on a pseudo-terminal, drive it through the "
-        "real dynamixel-sdk with a built-in hand motion, show the live status and a summary, and "
-        "write a plot. Motions: "
-        + "; ".join(f"{name}: {m.description}" for name, m in MOTIONS.items()),
-        epilog="example:\n  armik demo --motion steering_wheel --seconds 12 --plot wheel.png",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    parser.add_argument("--seconds", type=float, help="run length (default: the motion's)")
-    parser.add_argument("--motion", choices=sorted(MOTIONS), default="figure8")
-    parser.add_argument("--plot", default="armik-demo.png", help="PNG (default %(default)s)")
-    parser.add_argument("--record", metavar="FILE.jsonl", help="also keep the recording")
-    parser.set_defaults(run=_run_demo)
-
-
-#: Seconds the demo's hand waits at the motion's start (the start-up alignment takes ~2–3 s).
-DEMO_LEAD_IN_S = 3.0
-
-
-def _run_demo(args: argparse.Namespace) -> int:
-    import tempfile
-    import time
-
-    from armik.teleop.motions import MOTIONS, with_lead_in
-    from armik.teleop.plot import plot_run, trace_from_recording
-    from armik.teleop.session import run_demo
-    from armik.teleop.sources import MotionSource
-    from armik.teleop.status import StatusPrinter, summary_table
-
-    if args.seconds is not None and not args.seconds > 0:
-        raise UsageError("--seconds must be positive")
-    _check_writable(args.plot, "--plot")
-    _check_writable(args.record, "--record")
-    # The hand waits at the motion's first pose while the arm aligns to it, then moves.
-    motion = with_lead_in(MOTIONS[args.motion], DEMO_LEAD_IN_S)
-    seconds = args.seconds if args.seconds is not None else motion.duration_s
-    source = MotionSource(motion, time.monotonic, duration_s=seconds)
-    printer = StatusPrinter()
-    with tempfile.TemporaryDirectory() as scratch:
-        record = args.record or f"{scratch}/demo.jsonl"
-        print(f"armik demo: {motion.name} for {seconds:g} s on a simulated rig (dynamixel-sdk "
-              "over a pseudo-terminal, 1 Mbps wire timing)", flush=True)  # fmt: skip
-        summary, setup, device = run_demo(source, duration_s=None, record=record, on_status=printer)
-        printer.finish()
-        print(f"simulated bus: {device}")
-        print(summary_table(summary))
-        if args.plot and summary.cycles == 0:
-            print("plot: none (no cycle ran)")
-        elif args.plot:
-            trace = trace_from_recording(record, setup.rig)
-            path = plot_run(trace, setup.body.body, args.plot, f"armik demo: {motion.name}")
-            print(f"plot: {path}")
-    return _loop_exit_code(summary)
-
-
-def _check_writable(path: str | None, option: str) -> None:
-    """Fail before a run, not after it, when an output file cannot be written.
-
-    Raises:
-        UsageError: The folder is missing or not writable.
-    """
-    import os
-    from pathlib import Path
-
-    if not path:
-        return
-    target = Path(path)
-    existed = target.exists()
-    try:
-        with target.open("a"):
-            pass
-    except OSError as err:
-        raise UsageError(f"{option} {path}: cannot write it ({err.strerror})") from err
-    if not existed:
-        os.unlink(target)
-
-
-def _check_run_options(args: argparse.Namespace) -> None:
-    """--seconds and --rate of teleop and replay.
-
-    Raises:
-        UsageError: A non-positive run length or a rate outside (0, 1000] Hz.
-    """
-    if args.seconds is not None and not args.seconds > 0:
-        raise UsageError("--seconds must be positive")
-    if args.rate is not None and not 0 < args.rate <= 1000:
-        raise UsageError("--rate must be within (0, 1000] Hz")
-    _check_writable(args.record, "--record")
-
-
-def _loop_exit_code(summary: LoopSummary) -> int:
-    from armik.teleop.loop import LoopState
-
-    if summary.final_state is LoopState.FAULT:
-        print(f"armik: {summary.fault}", file=sys.stderr)
-        return EXIT_RUNTIME
-    return EXIT_OK
-
-
-TELEOP_EXAMPLE = """examples:
-  armik sim --rig config/rig.toml --link /tmp/dxl &     # or a real rig on /dev/ttyUSB0
-  armik teleop --rig config/rig.toml --port /tmp/dxl --source motion:figure8
-  armik teleop --rig myrig.toml --source udp://127.0.0.1:9870 --record run.jsonl
-  armik teleop --rig myrig.toml --source poses.jsonl --rate 200
-"""
-
-
-def _add_teleop(commands: argparse._SubParsersAction[_Parser]) -> None:
-    parser = commands.add_parser(
-        "teleop",
-        help="drive a rig from a pose stream (UDP, a JSON Lines file or a built-in motion)",
-        epilog=TELEOP_EXAMPLE,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    parser.add_argument("--rig", required=True, metavar="FILE", help="rig file (TOML)")
-    parser.add_argument("--port", help="serial device (default: the rig's [bus] port)")
-    parser.add_argument(
-        "--source", required=True, help="udp://127.0.0.1:9870, FILE.jsonl or motion:NAME"
-    )
-    parser.add_argument("--rate", type=float, metavar="HZ", help="control rate (default: rig)")
-    parser.add_argument("--seconds", type=float, help="stop after this long")
-    parser.add_argument("--record", metavar="FILE.jsonl", help="record every cycle")
-    parser.set_defaults(run=_run_teleop)
-
-
-def _run_teleop(args: argparse.Namespace) -> int:
-    from armik.teleop.sources import source_from_spec
-
-    _check_run_options(args)
-    source = source_from_spec(args.source)
-    return _run_rig_session(args, source)
-
-
-def _run_rig_session(args: argparse.Namespace, source: PoseSource) -> int:
-    import dataclasses
-
-    from armik.teleop.session import load_setup, run_session
-    from armik.teleop.status import StatusPrinter, summary_table
-
-    setup = load_setup(args.rig, args.port)
-    teleop = setup.teleop
-    if args.rate is not None:
-        teleop = dataclasses.replace(teleop, rate_hz=args.rate)
-    printer = StatusPrinter()
-    summary = run_session(
-        setup,
-        source,
-        record=args.record,
-        duration_s=args.seconds,
-        on_status=printer,
-        teleop=teleop,
-    )
-    printer.finish()
-    print(summary_table(summary))
-    return _loop_exit_code(summary)
-
-
-def _add_replay(commands: argparse._SubParsersAction[_Parser]) -> None:
-    parser = commands.add_parser(
-        "replay",
-        help="play a recording's hand poses back into a rig",
-        epilog="example:\n  armik replay run.jsonl --rig config/rig.toml --port /tmp/dxl",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    parser.add_argument("recording", help="a file written by --record")
-    parser.add_argument("--rig", required=True, metavar="FILE", help="rig file (TOML)")
-    parser.add_argument("--port", help="serial device (default: the rig's [bus] port)")
-    parser.add_argument("--rate", type=float, metavar="HZ", help="control rate (default: rig)")
-    parser.add_argument("--seconds", type=float, help="stop after this long")
-    parser.add_argument("--record", metavar="FILE.jsonl", help="record the replay too")
-    parser.set_defaults(run=_run_replay)
-
-
-def _run_replay(args: argparse.Namespace) -> int:
-    import time
-
-    from armik.teleop.replay import RecordingPoseSource
-
-    _check_run_options(args)
-    return _run_rig_session(args, RecordingPoseSource(args.recording, time.monotonic))
-
-
 # --- the entry point -----------------------------------------------------------------------------
+
+
+def _add_teleop_commands(commands: argparse._SubParsersAction[_Parser]) -> None:
+    from armik.teleop.command import add_demo_command, add_replay_command, add_teleop_command
+
+    add_demo_command(commands)
+    add_teleop_command(commands)
+    add_replay_command(commands)
 
 
 def _add_validate(commands: argparse._SubParsersAction[_Parser]) -> None:
@@ -396,9 +210,7 @@ def _add_bringup(commands: argparse._SubParsersAction[_Parser]) -> None:
 
 COMMANDS: tuple[Callable[[argparse._SubParsersAction[_Parser]], None], ...] = (
     _add_solve,
-    _add_demo,
-    _add_teleop,
-    _add_replay,
+    _add_teleop_commands,
     _add_sim,
     _add_scan,
     _add_bringup,
