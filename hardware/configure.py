@@ -123,6 +123,11 @@ def configure_servo(io: ServoIO, spec: ServoSpec, table: ModelTable) -> list[str
     return problems
 
 
+#: Pings per servo before it counts as missing: one lost status packet (noise, a busy adapter or
+#: host) must not fail a connect, a servo that is really absent costs only a few timeouts more.
+PING_ATTEMPTS = 3
+
+
 def check_models(io: ServoIO, servos: Iterable[ServoSpec]) -> list[str]:
     """Ping every servo of the rig and compare its model number with the rig's.
 
@@ -132,7 +137,10 @@ def check_models(io: ServoIO, servos: Iterable[ServoSpec]) -> list[str]:
     problems = []
     for spec in servos:
         want = model_number_from_name(spec.model)
-        got, result = io.ping(spec.id)
+        for _ in range(PING_ATTEMPTS):
+            got, result = io.ping(spec.id)
+            if got is not None:
+                break
         if got is None:
             text = io.result_text(result)
             problems.append(f"ID {spec.id} ({spec.joint}): no reply to ping ({text})")
