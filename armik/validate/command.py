@@ -86,7 +86,7 @@ def add_fit_weights_command(commands: argparse._SubParsersAction[Any]) -> None:
 def run_fit_weights_command(args: argparse.Namespace) -> int:
     """Handler of ``armik fit-weights``: print the fitted weights and the held-out errors."""
     from armik.config import load_body
-    from armik.validate.measured import fit_weights
+    from armik.validate.fit import fit_weights
     from armik.validate.reference_data import load_adl_endpoints
 
     train = {name.strip() for name in str(args.train).split(",") if name.strip()}

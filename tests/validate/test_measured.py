@@ -13,11 +13,11 @@ from armik.config import load_body
 from armik.errors import InputError
 from armik.kinematics.body import ArmBody
 from armik.kinematics.posture import forward_kinematics, rest_posture
+from armik.validate.fit import fit_weights
 from armik.validate.measured import (
     PREDICTORS,
     MeasuredComparison,
     compare_measured,
-    fit_weights,
     measured_body,
     measured_start,
     predict_elbow,
