@@ -69,23 +69,6 @@ def unit(vector: FloatArray) -> FloatArray:
     return vector / norm if norm > 0.0 else vector * 0.0
 
 
-def minimal_rotation(source: FloatArray, target: FloatArray) -> FloatArray:
-    """The smallest rotation taking direction ``source`` onto direction ``target``, shape (3, 3).
-
-    For opposite directions the axis is any perpendicular of ``source`` (chosen deterministically).
-    """
-    a, b = unit(source), unit(target)
-    axis = np.cross(a, b)
-    sin_angle = math.sqrt(float(axis @ axis))
-    cos_angle = float(a @ b)
-    if sin_angle < 1e-12:
-        if cos_angle > 0.0:
-            return np.eye(3)
-        helper = np.array([1.0, 0.0, 0.0]) if abs(a[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-        return rotation_about(unit(np.cross(a, helper)), math.pi)
-    return rotation_about(axis / sin_angle, math.atan2(sin_angle, cos_angle))
-
-
 def rotvec_from_matrix(R: FloatArray) -> FloatArray:
     """Axis × angle of a rotation matrix (the log map), shape (3,), robust up to 180°."""
     cos_angle = max(-1.0, min(1.0, (float(np.trace(R)) - 1.0) / 2.0))

@@ -146,18 +146,6 @@ class ArmPosture:
             @ HAND_FROM_GAPS
         )
 
-    def with_distal(
-        self, forearm_pronation_rad: float, wrist_flexion_rad: float, wrist_abduction_rad: float
-    ) -> ArmPosture:
-        """The same upper arm and elbow with new forearm and wrist angles."""
-        return ArmPosture(
-            self.R_shoulder_humerus,
-            self.elbow_flexion_rad,
-            forearm_pronation_rad,
-            wrist_flexion_rad,
-            wrist_abduction_rad,
-        )
-
 
 @dataclass(frozen=True, slots=True, eq=False)
 class ArmPoints:

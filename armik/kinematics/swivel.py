@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from armik.kinematics.chain import ChainState, set_distal_for_hand, violations
-from armik.kinematics.frames import FloatArray
+from armik.kinematics.frames import FloatArray, wrap_angle
 from armik.kinematics.limit_check import ViolationFunction, compile_violations
 from armik.kinematics.limits import JointLimits
 from armik.kinematics.smallmath import Mat, cross, mat_from_array
@@ -166,7 +166,7 @@ class SwivelArc:
     @property
     def middle_rad(self) -> float:
         """The middle of the arc, wrapped to [−π, π) (gaps.md §4 step 8)."""
-        return _wrap(self.start_rad + 0.5 * self.width_rad)
+        return wrap_angle(self.start_rad + 0.5 * self.width_rad)
 
     def contains(self, psi: float) -> bool:
         """True if ψ lies on the arc."""
@@ -176,19 +176,15 @@ class SwivelArc:
         """Circular distance from ψ to the arc (0 on it)."""
         if self.contains(psi):
             return 0.0
-        return min(abs(_wrap(psi - self.start_rad)), abs(_wrap(psi - self.end_rad)))
+        return min(abs(wrap_angle(psi - self.start_rad)), abs(wrap_angle(psi - self.end_rad)))
 
     def clamp(self, psi: float) -> float:
         """ψ if on the arc, else the nearer end."""
         if self.contains(psi):
             return psi
-        to_start = abs(_wrap(psi - self.start_rad))
-        to_end = abs(_wrap(psi - self.end_rad))
-        return _wrap(self.start_rad if to_start <= to_end else self.end_rad)
-
-
-def _wrap(angle: float) -> float:
-    return (angle + math.pi) % _TWO_PI - math.pi
+        to_start = abs(wrap_angle(psi - self.start_rad))
+        to_end = abs(wrap_angle(psi - self.end_rad))
+        return wrap_angle(self.start_rad if to_start <= to_end else self.end_rad)
 
 
 def _feasible(
@@ -276,7 +272,7 @@ def feasible_arcs(
         following = np.flatnonzero(ends >= starts[index])
         j = int(following[0]) if following.size else 0
         width = (arc_ends[j] - start) % _TWO_PI
-        arcs.append(SwivelArc(_wrap(float(start)), float(width)))
+        arcs.append(SwivelArc(wrap_angle(float(start)), float(width)))
     return arcs
 
 

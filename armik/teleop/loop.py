@@ -360,19 +360,10 @@ class TeleopLoop:
         self._raw_pose = None
 
 
-def hand_pose_of(
-    posture: ArmPosture, body: ArmBody, t_s: float = 0.0, side: str = "right"
-) -> HandPose:
-    """The hand pose a posture holds (wrist centre and hand frame) in the side's frame."""
-    points = points_for_side(posture, body, side)
-    return HandPose(t_s, points.wrist, points.R_shoulder_hand)
-
-
 __all__ = [
     "LoopState",
     "LoopStatus",
     "LoopSummary",
     "TeleopConfig",
     "TeleopLoop",
-    "hand_pose_of",
 ]

@@ -42,6 +42,7 @@ import numpy as np
 from armik.errors import InputError
 from armik.kinematics.body import ArmBody
 from armik.kinematics.dls import solve_dls
+from armik.kinematics.frames import wrap_angle
 from armik.kinematics.limits import JointLimits
 from armik.kinematics.posture import (
     ArmPosture,
@@ -272,7 +273,7 @@ def compare_measured(
                     task=row.task,
                     method=method,
                     elbow_error_m=float(np.linalg.norm(elbow - row.key.elbow_m)),
-                    swivel_error_rad=_wrap(predicted_out - measured_out),
+                    swivel_error_rad=wrap_angle(predicted_out - measured_out),
                     converged=converged,
                     fallback=fallback,
                     start_from_rest=from_rest,
@@ -329,7 +330,3 @@ def summarise(
         converged=sum(p.converged for p in group),
         fallbacks=sum(p.fallback is not None for p in group),
     )
-
-
-def _wrap(angle: float) -> float:
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
