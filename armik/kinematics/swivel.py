@@ -16,11 +16,16 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from armik.kinematics.chain import ChainState, set_distal_for_hand, violations
+from armik.kinematics.chain import (
+    ChainState,
+    hand_gaps_from_design,
+    set_distal_for_hand,
+    violations,
+)
 from armik.kinematics.frames import FloatArray, wrap_angle
 from armik.kinematics.limit_check import ViolationFunction, compile_violations
 from armik.kinematics.limits import JointLimits
-from armik.kinematics.smallmath import Mat, cross, mat_from_array
+from armik.kinematics.smallmath import Mat, array_from_mat, cross, mat_from_array
 
 _TWO_PI = 2.0 * math.pi
 
@@ -274,6 +279,24 @@ def feasible_arcs(
         width = (arc_ends[j] - start) % _TWO_PI
         arcs.append(SwivelArc(wrap_angle(float(start)), float(width)))
     return arcs
+
+
+def feasible_width(
+    wrist_m: FloatArray,
+    R_shoulder_hand: FloatArray,
+    upper_arm_m: float,
+    forearm_m: float,
+    limits: JointLimits,
+) -> float:
+    """Total width of the feasible swivel arcs of a hand pose, radians (0 if out of reach).
+
+    A measure of how comfortable the pose is: how much room the limits leave the elbow.
+    """
+    circle = swivel_circle(wrist_m, upper_arm_m, forearm_m)
+    if circle is None:
+        return 0.0
+    H = array_from_mat(hand_gaps_from_design(R_shoulder_hand))
+    return sum(arc.width_rad for arc in feasible_arcs(circle, H, limits))
 
 
 def choose_arc(arcs: list[SwivelArc], psi_now: float | None) -> SwivelArc | None:

@@ -75,22 +75,15 @@ def comfortable_grasp_turn(
 
     Ties go to the smallest turn; the search covers ±``search_rad`` in ``step_rad`` steps.
     """
-    from armik.kinematics.chain import hand_gaps_from_design
-    from armik.kinematics.smallmath import array_from_mat
-    from armik.kinematics.swivel import feasible_arcs, swivel_circle
+    from armik.kinematics.swivel import feasible_width
 
     best_turn, best_width = 0.0, -1.0
     count = int(round(search_rad / step_rad))
     for k in sorted(range(-count, count + 1), key=abs):
         turn = k * step_rad
         turned = rotation_about(H[:, 1], turn) @ H
-        circle = swivel_circle(
-            grip_m - body.hand_m * turned[:, 0], body.upper_arm_m, body.forearm_m
-        )
-        if circle is None:
-            continue
-        arcs = feasible_arcs(circle, array_from_mat(hand_gaps_from_design(turned)), limits)
-        width = sum(arc.width_rad for arc in arcs)
+        wrist = grip_m - body.hand_m * turned[:, 0]
+        width = feasible_width(wrist, turned, body.upper_arm_m, body.forearm_m, limits)
         if width > best_width + 1e-9:
             best_turn, best_width = turn, width
     return best_turn

@@ -40,10 +40,9 @@ from typing import TypeAlias
 import numpy as np
 from numpy.typing import NDArray
 
-from armik.config import default_limits, load_body
+from armik.config import default_limits
 from armik.kinematics.body import ArmBody
 from armik.kinematics.frames import rot_x, rot_y, rot_z, rotation_about
-from armik.kinematics.limits import JointLimits
 from armik.kinematics.posture import (
     JOINT_NAMES,
     forward_kinematics,
@@ -51,7 +50,8 @@ from armik.kinematics.posture import (
     posture_from_joints,
 )
 from armik.kinematics.solver import HandTarget, solve
-from armik.kinematics.tasks import comfortable_grasp_turn
+from armik.kinematics.swivel import feasible_width
+from armik.kinematics.tasks import cylinder_hand_frame, cylinder_target
 from armik.teleop.pose import HandPose
 
 FloatArray = NDArray[np.float64]
@@ -120,43 +120,18 @@ def rest_pose(body: ArmBody = DEFAULT_BODY, t_s: float = 0.0) -> HandPose:
 
 
 def cylinder_orientation(angle_rad: float) -> FloatArray:
-    """Hand frame grasping the cylinder at ``angle_rad`` in the frontal plane, shape (3, 3)."""
-    return rot_y(-angle_rad) @ H_FORWARD
-
-
-def cylinder_grip_m(body: ArmBody = DEFAULT_BODY) -> FloatArray:
-    """Grip centre of the cylinder grasp (on its axis), metres.
-
-    Shoulder level, straight in front of the shoulder, at 50% of the upper-limb length.
-    """
-    return np.array([0.0, 0.5 * (body.reach_m + body.hand_m), 0.0])
+    """Hand frame grasping the cylinder at ``angle_rad`` (fingers ahead), shape (3, 3)."""
+    return cylinder_hand_frame(angle_rad)
 
 
 @lru_cache(maxsize=8)
-def _comfortable_turns(body: ArmBody) -> tuple[tuple[float, ...], float]:
-    """The comfortable grasp turns about the thumb axis: five cylinder grasps, the wheel grip.
-
-    See ``tasks.comfortable_grasp_turn``; computed once per body with the shipped limits.
-    """
-    limits = default_limits()
-    cylinder = tuple(
-        comfortable_grasp_turn(
-            cylinder_orientation(math.radians(angle)), cylinder_grip_m(body), body, limits
-        )
-        for angle in CYLINDER_ANGLES_DEG
-    )
-    return cylinder, _comfortable_wheel_turn(body, limits)
-
-
-def _comfortable_wheel_turn(body: ArmBody, limits: JointLimits) -> float:
+def _comfortable_wheel_turn(body: ArmBody) -> float:
     """The hand's turn about the rim that the arm can hold over the whole motion.
 
-    It maximises the narrowest feasible swivel range over the wheel angles the motion visits.
+    It maximises the narrowest feasible swivel range over the wheel angles the motion visits
+    (shipped limits; computed once per body).
     """
-    from armik.kinematics.chain import hand_gaps_from_design
-    from armik.kinematics.smallmath import array_from_mat
-    from armik.kinematics.swivel import feasible_arcs, swivel_circle
-
+    limits = default_limits()
     centre = _scale(body) * np.array(WHEEL_CENTRE_M)
     angles = np.linspace(min(v for _, v in _WHEEL_KNOTS), max(v for _, v in _WHEEL_KNOTS), 7)
     best_turn, best_width = 0.0, -1.0
@@ -166,11 +141,7 @@ def _comfortable_wheel_turn(body: ArmBody, limits: JointLimits) -> float:
         for angle in angles:
             R = rotation_about(wheel_axis(), float(angle))  # noqa: N806
             wrist = centre + R @ (grip - body.hand_m * H0[:, 0] - centre)
-            circle = swivel_circle(wrist, body.upper_arm_m, body.forearm_m)
-            width = 0.0
-            if circle is not None:
-                H = array_from_mat(hand_gaps_from_design(R @ H0))  # noqa: N806
-                width = sum(arc.width_rad for arc in feasible_arcs(circle, H, limits))
+            width = feasible_width(wrist, R @ H0, body.upper_arm_m, body.forearm_m, limits)
             narrowest = min(narrowest, width)
         if narrowest > best_width + 1e-9:
             best_turn, best_width = math.radians(turn_deg), narrowest
@@ -208,25 +179,15 @@ def cylinder_reach(t_s: float, body: ArmBody = DEFAULT_BODY) -> HandPose:
     return HandPose(t_s, points.wrist, points.R_shoulder_hand)
 
 
-def cylinder_grasp_frame(angle_rad: float, body: ArmBody = DEFAULT_BODY) -> FloatArray:
-    """Hand frame of the comfortable grasp at ``angle_rad``.
-
-    ``cylinder_orientation`` turned about the cylinder (thumb) axis by the comfortable turn.
-    """
-    index = [math.radians(a) for a in CYLINDER_ANGLES_DEG].index(angle_rad)
-    frame = cylinder_orientation(angle_rad)
-    return rotation_about(frame[:, 1], _comfortable_turns(body)[0][index]) @ frame
-
-
 @lru_cache(maxsize=8)
 def _cylinder_grasp_joints(body: ArmBody) -> tuple[tuple[float, ...], ...]:
     """The predicted (optimisation, from rest) grasp posture of each cylinder angle, as joints."""
-    config = load_body()
+    limits = default_limits()
     grasps = []
     for angle in CYLINDER_ANGLES_DEG:
-        H = cylinder_grasp_frame(math.radians(angle), body)  # noqa: N806
-        wrist = cylinder_grip_m(body) - body.hand_m * H[:, 0]
-        result = solve(HandTarget(wrist, H), None, body=body, limits=config.limits)
+        grasp = cylinder_target(math.radians(angle), body, limits=limits)  # comfortable turn
+        target = HandTarget(grasp.position_m, grasp.R_shoulder_hand)
+        result = solve(target, None, body=body, limits=limits)
         joints = joints_from_posture(result.posture)
         grasps.append(tuple(joints[name] for name in JOINT_NAMES))
     return tuple(grasps)
@@ -262,7 +223,7 @@ def steering_wheel(t_s: float, body: ArmBody = DEFAULT_BODY) -> HandPose:
     The grip is the most comfortable turn of the hand about the rim at 3 o'clock.
     """
     centre = _scale(body) * np.array(WHEEL_CENTRE_M)
-    H0, grip = _wheel_grip(body, _comfortable_turns(body)[1])  # noqa: N806
+    H0, grip = _wheel_grip(body, _comfortable_wheel_turn(body))  # noqa: N806
     wrist = grip - body.hand_m * H0[:, 0]
     turn = rotation_about(wheel_axis(), wheel_angle_rad(t_s))
     return HandPose(t_s, centre + turn @ (wrist - centre), turn @ H0)
