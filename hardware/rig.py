@@ -13,7 +13,7 @@ import importlib.resources
 import math
 import os
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Literal, TypeAlias
 
 from hardware.control_table import model_number_from_name
@@ -278,6 +278,10 @@ class Rig:
     def joints(self) -> tuple[str, ...]:
         """Joint names driven by this rig, in `JOINT_NAMES` order."""
         return tuple(s.joint for s in self.servos)
+
+    def on_port(self, port: str) -> Rig:
+        """The same rig reached through another serial device (``--port``, a simulator's pty)."""
+        return replace(self, bus=replace(self.bus, port=port))
 
     def servo(self, joint: str) -> ServoSpec:
         """The servo driving a joint.

@@ -51,7 +51,7 @@ def load_setup(rig_path: str | Path | None = None, port: str | None = None) -> S
     path = Path(rig_path) if rig_path is not None else shipped_config_path("rig.toml")
     rig = load_rig(path)
     if port is not None:
-        rig = dataclasses.replace(rig, bus=dataclasses.replace(rig.bus, port=port))
+        rig = rig.on_port(port)
     raw = read_toml(path)
     try:
         teleop = TeleopConfig.from_table(raw.get("teleop", {}))
@@ -150,7 +150,7 @@ def run_demo(
         device = server.device_path
         on_pty = dataclasses.replace(
             setup,
-            rig=dataclasses.replace(setup.rig, bus=dataclasses.replace(setup.rig.bus, port=device)),
+            rig=setup.rig.on_port(device),
         )
         summary = run_session(
             on_pty, source, record=record, duration_s=duration_s, on_status=on_status

@@ -343,7 +343,7 @@ def test_real_chain_scan_connect_and_read():
 
     port = os.environ["ARMIK_DXL_PORT"]
     rig = load_rig(os.environ.get("ARMIK_RIG"))
-    rig = replace(rig, bus=replace(rig.bus, port=port))
+    rig = rig.on_port(port)
     found = {r.id for r in scan_port(port, rig.bus.baud)}
     assert {s.id for s in rig.servos} <= found
     with DynamixelBus(replace(rig, torque=TorquePolicy("off"))) as bus:

@@ -235,9 +235,7 @@ def test_over_a_pseudo_terminal_in_real_time(setup, tmp_path):
     with PtyServer(chain, wire_timing=True, baud=setup.rig.bus.baud) as server:
         from dataclasses import replace
 
-        on_pty = replace(
-            setup, rig=replace(setup.rig, bus=replace(setup.rig.bus, port=server.device_path))
-        )
+        on_pty = replace(setup, rig=setup.rig.on_port(server.device_path))
         fast = replace(setup.teleop, align_min_s=0.3, align_speed_rad_s=3.0)
         summary = run_session(
             on_pty, MotionSource(FIGURE8, time.monotonic, duration_s=2.0), teleop=fast
