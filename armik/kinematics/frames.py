@@ -71,21 +71,12 @@ def unit(vector: FloatArray) -> FloatArray:
 
 def rotvec_from_matrix(R: FloatArray) -> FloatArray:
     """Axis × angle of a rotation matrix (the log map), shape (3,), robust up to 180°."""
-    cos_angle = max(-1.0, min(1.0, (float(np.trace(R)) - 1.0) / 2.0))
-    angle = math.acos(cos_angle)
-    axis_sin = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]) / 2.0
-    if angle < 1e-6:
-        return axis_sin  # sin(angle) ≈ angle
-    if angle < math.pi - 1e-4:
-        return axis_sin * (angle / math.sin(angle))
-    # Near 180° the antisymmetric part vanishes: take the axis from the symmetric part.
-    B = (R + np.eye(3)) / 2.0
-    column = int(np.argmax(np.diag(B)))
-    axis = unit(B[:, column])
-    # Fix the sign with the (small) antisymmetric part where it is still informative.
-    if float(axis @ axis_sin) < 0.0:
-        axis = -axis
-    return axis * angle
+    # One log map for the whole project: the solver's scalar one (smallmath imports this module,
+    # hence the import here).
+    from armik.kinematics.smallmath import mat_from_array, rotvec
+
+    axis, angle = rotvec(mat_from_array(np.asarray(R, dtype=float)))
+    return np.array(axis) * angle
 
 
 def rotation_angle(R: FloatArray) -> float:

@@ -196,10 +196,15 @@ def rotvec(m: Mat) -> tuple[Vec, float]:
         return scale(anti, 1.0 / sin_angle), angle
     if sin_angle <= 1e-15 and cos_angle > 0.0:
         return (1.0, 0.0, 0.0), 0.0
-    # Near 180°: the axis is the dominant column of (R + I) / 2 = n nᵀ (for angle = π).
+    # Near 180° the antisymmetric part vanishes; the symmetric part is exact at any angle:
+    # (R + Rᵀ)/2 − cos·I = (1 − cos) n nᵀ, so its dominant column is n up to sign.
     diag = (m[0], m[4], m[8])
     j = 0 if diag[0] >= diag[1] and diag[0] >= diag[2] else (1 if diag[1] >= diag[2] else 2)
-    col = ((m[j] + (j == 0)) * 0.5, (m[3 + j] + (j == 1)) * 0.5, (m[6 + j] + (j == 2)) * 0.5)
+    col = (
+        (m[j] + m[3 * j]) * 0.5 - cos_angle * (j == 0),
+        (m[3 + j] + m[3 * j + 1]) * 0.5 - cos_angle * (j == 1),
+        (m[6 + j] + m[3 * j + 2]) * 0.5 - cos_angle * (j == 2),
+    )
     axis = scale(col, 1.0 / norm(col))
     if dot(axis, anti) < 0.0:
         axis = scale(axis, -1.0)

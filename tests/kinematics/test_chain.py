@@ -88,3 +88,14 @@ def test_rotvec_is_robust_near_zero_and_half_turn():
         assert found_angle == pytest.approx(angle, abs=1e-9)
         if angle > 1e-6:
             np.testing.assert_allclose(found_axis, axis, atol=1e-6)
+
+
+def test_rotvec_is_exact_on_the_way_to_half_a_turn(rng):
+    from armik.kinematics.frames import rotation_about, rotvec_from_matrix
+
+    for k in range(2000):
+        axis = rng.normal(size=3)
+        axis /= np.linalg.norm(axis)
+        angle = math.pi - 10 ** rng.uniform(-9, -1) if k % 2 else rng.uniform(0.0, math.pi)
+        R = rotation_about(axis, angle)
+        np.testing.assert_allclose(rotvec_from_matrix(R), axis * angle, atol=1e-9)
