@@ -3,6 +3,9 @@
 Same conventions as ``posture.py`` (gaps.md §0), but the hand frame is kept in the gaps.md column
 order ``H' = [dorsal, radial, proximal]`` (``H' = H · HAND_FROM_GAPSᵀ``), which saves a product per
 step, and matrices are row-major 9-tuples (``smallmath``). The public API converts at its edges.
+
+The ``*_of`` functions take the chain's numbers and are ``@jitable`` (the numba loop of
+``wang1999`` calls them); the functions on a ``ChainState`` are the same for Python callers.
 """
 
 from __future__ import annotations
@@ -11,7 +14,13 @@ import math
 from dataclasses import dataclass
 
 from armik.kinematics.frames import FloatArray
-from armik.kinematics.limit_check import ViolationFunction
+from armik.kinematics.jit import jitable
+from armik.kinematics.limit_check import (
+    LimitTables,
+    ViolationFunction,
+    Violations,
+    violations_from_tables,
+)
 from armik.kinematics.posture import HAND_FROM_GAPS, ArmPosture
 from armik.kinematics.smallmath import (
     Mat,
@@ -51,9 +60,9 @@ class ChainState:
 
     def is_finite(self) -> bool:
         """True when every value is a finite number (a guard against numerical breakdown)."""
-        return all(math.isfinite(x) for x in self.R_h) and all(
-            math.isfinite(x)
-            for x in (self.elbow, self.pronation, self.wrist_flexion, self.wrist_abduction)
+        # A sum of bounded numbers is finite exactly when each is (NaN and ±inf propagate).
+        return math.isfinite(
+            sum(self.R_h) + self.elbow + self.pronation + self.wrist_flexion + self.wrist_abduction
         )
 
     def to_posture(self) -> ArmPosture:
@@ -83,15 +92,32 @@ def hand_design_from_gaps(H: Mat) -> FloatArray:
     return array_from_mat(matmul(H, _HAND_FROM_GAPS))
 
 
-def elbow_frame(state: ChainState) -> Mat:
+@jitable
+def elbow_frame_of(R_h: Mat, elbow: float) -> Mat:
     """``R_h · Rx(φ_ef)``: the forearm frame before pronation."""
-    return post_rotate(state.R_h, 0, state.elbow)
+    return post_rotate(R_h, 0, elbow)
 
 
-def wrist_point(state: ChainState, upper_arm_m: float, forearm_m: float) -> Vec:
+@jitable
+def forearm_frame_of(R_h: Mat, elbow: float, pronation: float) -> Mat:
+    """``R_h Rx(φ_ef) Rz(ρ)``: columns dorsal, radial, proximal (``a_ep`` = third column)."""
+    return post_rotate(post_rotate(R_h, 0, elbow), 2, pronation)
+
+
+@jitable
+def hand_frame_of(
+    R_h: Mat, elbow: float, pronation: float, wrist_flexion: float, wrist_abduction: float
+) -> Mat:
+    """The solver's hand frame ``H'`` (gaps.md column order)."""
+    F = forearm_frame_of(R_h, elbow, pronation)
+    return post_rotate(post_rotate(F, 1, wrist_flexion), 0, wrist_abduction)
+
+
+@jitable
+def wrist_of(R_h: Mat, elbow: float, upper_arm_m: float, forearm_m: float) -> Vec:
     """Wrist centre W, body frame, metres."""
-    R = state.R_h
-    c, s = math.cos(state.elbow), math.sin(state.elbow)
+    R = R_h
+    c, s = math.cos(elbow), math.sin(elbow)
     # −(R_h Rx(φ)) e_z = s · R_h[:,1] − c · R_h[:,2] is the forearm direction.
     return (
         -upper_arm_m * R[2] + forearm_m * (s * R[1] - c * R[2]),
@@ -100,45 +126,19 @@ def wrist_point(state: ChainState, upper_arm_m: float, forearm_m: float) -> Vec:
     )
 
 
-def elbow_point(state: ChainState, upper_arm_m: float) -> Vec:
-    """Elbow centre E, body frame, metres."""
-    R = state.R_h
-    return (-upper_arm_m * R[2], -upper_arm_m * R[5], -upper_arm_m * R[8])
-
-
-def forearm_frame(state: ChainState) -> Mat:
-    """``R_h Rx(φ_ef) Rz(ρ)``: columns dorsal, radial, proximal (``a_ep`` = third column)."""
-    return post_rotate(elbow_frame(state), 2, state.pronation)
-
-
-def hand_frame(state: ChainState) -> Mat:
-    """The solver's hand frame ``H'`` (gaps.md column order)."""
-    return post_rotate(
-        post_rotate(forearm_frame(state), 1, state.wrist_flexion), 0, state.wrist_abduction
+@jitable
+def distal_for_hand(R_h: Mat, elbow: float, H: Mat) -> tuple[float, float, float]:
+    """(pronation, wrist flexion, wrist abduction) that make the hand frame ``H`` (§0 inverse)."""
+    M = matmul_tn(elbow_frame_of(R_h, elbow), H)
+    s = -M[6]
+    return (
+        math.atan2(M[3], M[0]),
+        math.asin(-1.0 if s < -1.0 else (1.0 if s > 1.0 else s)),
+        math.atan2(M[7], M[8]),
     )
 
 
-def set_distal_for_hand(state: ChainState, H: Mat) -> None:
-    """Set pronation and wrist angles so that the hand frame becomes ``H`` (gaps.md §0 inverse)."""
-    M = matmul_tn(elbow_frame(state), H)
-    state.pronation = math.atan2(M[3], M[0])
-    s = -M[6]
-    state.wrist_flexion = math.asin(-1.0 if s < -1.0 else (1.0 if s > 1.0 else s))
-    state.wrist_abduction = math.atan2(M[7], M[8])
-
-
-def pivot(state: ChainState, axis: Vec, angle: float, *, hold_hand: bool) -> None:
-    """Rotate the arm about the shoulder–wrist axis (Wang's a_sw), which keeps the wrist.
-
-    With ``hold_hand`` the hand frame stays fixed and the distal angles absorb the motion (the
-    self-motion of step 5); without it the hand is carried (the pivot of step 4).
-    """
-    H = hand_frame(state) if hold_hand else None
-    state.R_h = matmul(rotation_about(axis, angle), state.R_h)
-    if H is not None:
-        set_distal_for_hand(state, H)
-
-
+@jitable
 def shoulder_anatomy(R_h: Mat) -> tuple[float, float, float]:
     """(plane of elevation, elevation, axial rotation) of a humerus frame (``posture`` §0)."""
     ex, ey = -R_h[2], -R_h[5]
@@ -154,9 +154,73 @@ def shoulder_anatomy(R_h: Mat) -> tuple[float, float, float]:
     return plane, elevation, math.atan2(t10, t00)
 
 
-def violations(
-    state: ChainState, violation_of: ViolationFunction
-) -> tuple[float, float, float, float, float]:
+@jitable
+def violations_of_angles(
+    tables: LimitTables,
+    R_h: Mat,
+    elbow: float,
+    pronation: float,
+    wrist_flexion: float,
+    wrist_abduction: float,
+) -> Violations:
+    """Signed violations (``LIMIT_NAMES`` order, radians, negative inside) of a chain posture."""
+    plane, elevation, axial = shoulder_anatomy(R_h)
+    return violations_from_tables(
+        tables, plane, elevation, axial, elbow, pronation, -wrist_flexion, -wrist_abduction
+    )
+
+
+# --- the same on a ChainState, for Python callers ------------------------------------------------
+
+
+def elbow_frame(state: ChainState) -> Mat:
+    """``R_h · Rx(φ_ef)``: the forearm frame before pronation."""
+    return elbow_frame_of(state.R_h, state.elbow)
+
+
+def wrist_point(state: ChainState, upper_arm_m: float, forearm_m: float) -> Vec:
+    """Wrist centre W, body frame, metres."""
+    return wrist_of(state.R_h, state.elbow, upper_arm_m, forearm_m)
+
+
+def elbow_point(state: ChainState, upper_arm_m: float) -> Vec:
+    """Elbow centre E, body frame, metres."""
+    R = state.R_h
+    return (-upper_arm_m * R[2], -upper_arm_m * R[5], -upper_arm_m * R[8])
+
+
+def forearm_frame(state: ChainState) -> Mat:
+    """``R_h Rx(φ_ef) Rz(ρ)``: columns dorsal, radial, proximal (``a_ep`` = third column)."""
+    return forearm_frame_of(state.R_h, state.elbow, state.pronation)
+
+
+def hand_frame(state: ChainState) -> Mat:
+    """The solver's hand frame ``H'`` (gaps.md column order)."""
+    return hand_frame_of(
+        state.R_h, state.elbow, state.pronation, state.wrist_flexion, state.wrist_abduction
+    )
+
+
+def set_distal_for_hand(state: ChainState, H: Mat) -> None:
+    """Set pronation and wrist angles so that the hand frame becomes ``H`` (gaps.md §0 inverse)."""
+    state.pronation, state.wrist_flexion, state.wrist_abduction = distal_for_hand(
+        state.R_h, state.elbow, H
+    )
+
+
+def pivot(state: ChainState, axis: Vec, angle: float, *, hold_hand: bool) -> None:
+    """Rotate the arm about the shoulder–wrist axis (Wang's a_sw), which keeps the wrist.
+
+    With ``hold_hand`` the hand frame stays fixed and the distal angles absorb the motion (the
+    self-motion of step 5); without it the hand is carried (the pivot of step 4).
+    """
+    H = hand_frame(state) if hold_hand else None
+    state.R_h = matmul(rotation_about(axis, angle), state.R_h)
+    if H is not None:
+        set_distal_for_hand(state, H)
+
+
+def violations(state: ChainState, violation_of: ViolationFunction) -> Violations:
     """Signed violations (``LIMIT_NAMES`` order, radians, negative inside) of a state.
 
     ``violation_of`` is ``limit_check.compile_violations(limits)``, compiled once per solve.

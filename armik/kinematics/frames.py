@@ -123,7 +123,7 @@ def check_rotation_matrix(R: object, what: str = "rotation matrix") -> FloatArra
     if array.shape != (3, 3):
         raise InputError(f"{what} must be 3×3, got shape {array.shape}")
     values = array.ravel().tolist()
-    if not all(math.isfinite(x) for x in values):
+    if not all(map(math.isfinite, values)):
         raise InputError(f"{what} contains NaN or infinity")
     error = _orthonormality_error_of(values)
     if error > ORTHONORMAL_TOLERANCE:

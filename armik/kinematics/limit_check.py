@@ -1,50 +1,172 @@
-"""The joint-limit test compiled for the solver's inner loop.
+"""The joint-limit test of the solver's inner loop, on plain numbers.
 
 ``JointLimits.violations_of`` is clear but slow (attribute look-ups, table objects, a tuple of
-method calls); the Wang loop evaluates it hundreds of times per solve. ``compile_violations``
-returns the same test as a closure over plain local floats (equal answers are tested).
+method calls), and the Wang loop evaluates it hundreds of times per solve. ``limit_tables`` takes
+the numbers out of a ``JointLimits`` once; ``violations_from_tables`` is the same test on them
+(equal answers are tested), written so that numba can compile it into the loop (``jit``).
 """
 
 from __future__ import annotations
 
-import bisect
 import math
 from collections.abc import Callable
 from functools import lru_cache
+from typing import NamedTuple
 
-from armik.kinematics.limits import AxialRotationRange, JointLimits, ShoulderCone
+import numpy as np
+from numpy.typing import NDArray
+
+from armik.kinematics.jit import jitable
+from armik.kinematics.limits import JointLimits
 
 _TWO_PI = 2.0 * math.pi
 
+Violations = tuple[float, float, float, float, float]
+#: A breakpoint table: floats for Python callers, an array for the compiled loop.
+Table = tuple[float, ...] | NDArray[np.float64]
+ViolationFunction = Callable[[float, float, float, float, float, float, float], Violations]
 
-ViolationFunction = Callable[
-    [float, float, float, float, float, float, float], tuple[float, float, float, float, float]
-]
+
+class LimitTables(NamedTuple):
+    """The numbers of a ``JointLimits``, which the compiled loop can read.
+
+    Breakpoint tables (tuples, or arrays for numba) and the constants of the range and ellipse
+    tests.
+    """
+
+    cone_plane: Table
+    cone_max_elevation: Table
+    axial_elevation: Table
+    axial_internal: Table
+    axial_external: Table
+    elbow_low: float
+    elbow_high: float
+    pronation_low: float
+    pronation_high: float
+    wrist_cos_alpha: float
+    wrist_sin_alpha: float
+    wrist_adduction_centre: float
+    wrist_extension_centre: float
+    wrist_inverse_a: float
+    wrist_inverse_b: float
+    wrist_inside: float
+
+
+@lru_cache(maxsize=32)
+def limit_tables(limits: JointLimits) -> LimitTables:
+    """The numbers of ``limits`` as plain floats (cached per limits object)."""
+    cone, axial, wrist = limits.shoulder_cone, limits.axial_rotation, limits.wrist
+    return LimitTables(
+        tuple(cone.plane_rad),
+        tuple(cone.max_elevation_rad),
+        tuple(axial.elevation_rad),
+        tuple(axial.internal_rad),
+        tuple(axial.external_rad),
+        limits.elbow_flexion.low_rad,
+        limits.elbow_flexion.high_rad,
+        limits.forearm_pronation.low_rad,
+        limits.forearm_pronation.high_rad,
+        math.cos(wrist.alpha_rad),
+        math.sin(wrist.alpha_rad),
+        wrist.adduction_centre_rad,
+        wrist.extension_centre_rad,
+        1.0 / wrist.a_rad,
+        1.0 / wrist.b_rad,
+        -min(wrist.a_rad, wrist.b_rad),
+    )
+
+
+@lru_cache(maxsize=32)
+def limit_arrays(limits: JointLimits) -> LimitTables:
+    """``limit_tables`` with numpy arrays for the breakpoints: what the compiled loop takes.
+
+    An array crosses into numba in one step; a long tuple is unpacked value by value.
+    """
+    tables = limit_tables(limits)
+    return tables._replace(
+        cone_plane=np.array(tables.cone_plane),
+        cone_max_elevation=np.array(tables.cone_max_elevation),
+        axial_elevation=np.array(tables.axial_elevation),
+        axial_internal=np.array(tables.axial_internal),
+        axial_external=np.array(tables.axial_external),
+    )
+
+
+@jitable
+def _segment(xs: Table, x: float) -> int:
+    """Index i with xs[i] ≤ x < xs[i + 1] for xs[0] ≤ x < xs[-1] (bisection; xs increasing)."""
+    low, high = 0, len(xs) - 1
+    while high - low > 1:
+        middle = (low + high) // 2
+        if xs[middle] <= x:
+            low = middle
+        else:
+            high = middle
+    return low
+
+
+@jitable
+def violations_from_tables(
+    t: LimitTables,
+    plane: float,
+    elevation: float,
+    axial_rotation: float,
+    elbow: float,
+    pronation: float,
+    extension: float,
+    adduction: float,
+) -> Violations:
+    """Signed violations (``LIMIT_NAMES`` order, radians, negative inside) of anatomical angles.
+
+    The same numbers as ``JointLimits.violations_of``.
+    """
+    xs, ys = t.cone_plane, t.cone_max_elevation
+    first, last = xs[0], xs[len(xs) - 1]
+    phi = (plane - first) % _TWO_PI + first
+    if phi < last:
+        i = _segment(xs, phi)
+        theta_max = ys[i] + (phi - xs[i]) / (xs[i + 1] - xs[i]) * (ys[i + 1] - ys[i])
+    elif phi == last:
+        theta_max = ys[len(ys) - 1]
+    else:
+        gap = first + _TWO_PI - last
+        theta_max = ys[len(ys) - 1] + (phi - last) / gap * (ys[0] - ys[len(ys) - 1])
+    ex, ir, er = t.axial_elevation, t.axial_internal, t.axial_external
+    n = len(ex)
+    if elevation <= ex[0]:
+        internal, external = ir[0], er[0]
+    elif elevation >= ex[n - 1]:
+        internal, external = ir[n - 1], er[n - 1]
+    else:
+        j = _segment(ex, elevation)
+        s = (elevation - ex[j]) / (ex[j + 1] - ex[j])
+        internal = ir[j] + s * (ir[j + 1] - ir[j])
+        external = er[j] + s * (er[j + 1] - er[j])
+    dx, dy = adduction - t.wrist_adduction_centre, extension - t.wrist_extension_centre
+    c, sn = t.wrist_cos_alpha, t.wrist_sin_alpha
+    p, q = dx * c + dy * sn, dy * c - dx * sn
+    radius = math.sqrt(p * p + q * q)
+    if radius < 1e-12:
+        wrist = t.wrist_inside
+    else:
+        pa, qb = p * t.wrist_inverse_a, q * t.wrist_inverse_b
+        wrist = radius * (1.0 - 1.0 / math.sqrt(pa * pa + qb * qb))
+    a1, a2 = axial_rotation - internal, -external - axial_rotation
+    e1, e2 = t.elbow_low - elbow, elbow - t.elbow_high
+    r1, r2 = t.pronation_low - pronation, pronation - t.pronation_high
+    return (
+        elevation - theta_max,
+        a1 if a1 > a2 else a2,
+        e1 if e1 > e2 else e2,
+        r1 if r1 > r2 else r2,
+        wrist,
+    )
 
 
 @lru_cache(maxsize=32)
 def compile_violations(limits: JointLimits) -> ViolationFunction:
-    """``limits.violations_of`` as a closure over plain locals, for the solver's inner loop.
-
-    Same answers as ``violations_of`` (tested); table types other than the shipped ones fall back
-    to their own methods.
-    """
-    cone, axial = limits.shoulder_cone, limits.axial_rotation
-    if not (isinstance(cone, ShoulderCone) and isinstance(axial, AxialRotationRange)):
-        return limits.violations_of
-    cone_x, cone_y = cone.plane_rad, cone.max_elevation_rad
-    cone_first, cone_last = cone_x[0], cone_x[-1]
-    cone_gap = cone_first + _TWO_PI - cone_last
-    ax_x, ax_in, ax_ex = axial.elevation_rad, axial.internal_rad, axial.external_rad
-    ax_first, ax_last = ax_x[0], ax_x[-1]
-    elbow_lo, elbow_hi = limits.elbow_flexion.low_rad, limits.elbow_flexion.high_rad
-    pro_lo, pro_hi = limits.forearm_pronation.low_rad, limits.forearm_pronation.high_rad
-    w = limits.wrist
-    w_c, w_s = math.cos(w.alpha_rad), math.sin(w.alpha_rad)
-    w_x0, w_y0 = w.adduction_centre_rad, w.extension_centre_rad
-    w_ia, w_ib = 1.0 / w.a_rad, 1.0 / w.b_rad
-    w_inside = -min(w.a_rad, w.b_rad)
-    search = bisect.bisect_right
+    """``limits.violations_of`` on the plain-number tables, for Python callers in hot loops."""
+    tables = limit_tables(limits)
 
     def violations(
         plane: float,
@@ -54,43 +176,9 @@ def compile_violations(limits: JointLimits) -> ViolationFunction:
         pronation: float,
         extension: float,
         adduction: float,
-    ) -> tuple[float, float, float, float, float]:
-        phi = (plane - cone_first) % _TWO_PI + cone_first
-        if phi <= cone_last:
-            i = search(cone_x, phi) - 1
-            if i >= len(cone_x) - 1:
-                theta_max = cone_y[-1]
-            else:
-                t = (phi - cone_x[i]) / (cone_x[i + 1] - cone_x[i])
-                theta_max = cone_y[i] + t * (cone_y[i + 1] - cone_y[i])
-        else:
-            theta_max = cone_y[-1] + (phi - cone_last) / cone_gap * (cone_y[0] - cone_y[-1])
-        if elevation <= ax_first:
-            internal, external = ax_in[0], ax_ex[0]
-        elif elevation >= ax_last:
-            internal, external = ax_in[-1], ax_ex[-1]
-        else:
-            j = search(ax_x, elevation) - 1
-            t = (elevation - ax_x[j]) / (ax_x[j + 1] - ax_x[j])
-            internal = ax_in[j] + t * (ax_in[j + 1] - ax_in[j])
-            external = ax_ex[j] + t * (ax_ex[j + 1] - ax_ex[j])
-        dx, dy = adduction - w_x0, extension - w_y0
-        p, q = dx * w_c + dy * w_s, dy * w_c - dx * w_s
-        radius = math.sqrt(p * p + q * q)
-        if radius < 1e-12:
-            wrist = w_inside
-        else:
-            pa, qb = p * w_ia, q * w_ib
-            wrist = radius * (1.0 - 1.0 / math.sqrt(pa * pa + qb * qb))
-        a1, a2 = axial_rotation - internal, -external - axial_rotation
-        e1, e2 = elbow_lo - elbow, elbow - elbow_hi
-        r1, r2 = pro_lo - pronation, pronation - pro_hi
-        return (
-            elevation - theta_max,
-            a1 if a1 > a2 else a2,
-            e1 if e1 > e2 else e2,
-            r1 if r1 > r2 else r2,
-            wrist,
+    ) -> Violations:
+        return violations_from_tables(
+            tables, plane, elevation, axial_rotation, elbow, pronation, extension, adduction
         )
 
     return violations

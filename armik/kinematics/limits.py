@@ -11,8 +11,8 @@ radians), so step 5 of the solver can compare postures and reports can say "by h
   coordinate t_a (adduction, > 0 ulnar), second t_f (extension); its violation is the signed
   distance to the boundary along the ray from the ellipse centre.
 
-The tables are plain data classes built from config (``armik.config``); any object with the same
-methods can replace them (``ConeLimit``/``AxialLimit`` protocols).
+The tables are plain data classes built from config (``armik.config``); the solver's loop reads
+their numbers directly (``limit_check.LimitTables``), so new limit shapes go in here and there.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from __future__ import annotations
 import bisect
 import math
 from dataclasses import dataclass
-from typing import Protocol
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -60,22 +60,6 @@ def _interpolate(xs: tuple[float, ...], ys: tuple[float, ...], x: float) -> floa
     i = bisect.bisect_right(xs, x) - 1
     t = (x - xs[i]) / (xs[i + 1] - xs[i])
     return ys[i] + t * (ys[i + 1] - ys[i])
-
-
-class ConeLimit(Protocol):
-    """Anything that gives the largest elevation allowed in a plane of elevation."""
-
-    def max_elevation(self, plane_of_elevation_rad: float) -> float:
-        """θ_max(φ), radians."""
-        ...
-
-
-class AxialLimit(Protocol):
-    """Anything that gives the humeral axial-rotation range at a humerus direction."""
-
-    def bounds(self, plane_of_elevation_rad: float, elevation_rad: float) -> tuple[float, float]:
-        """(−ER, IR): lowest and highest axial rotation τ allowed, radians."""
-        ...
 
 
 @dataclass(frozen=True, slots=True)
@@ -225,9 +209,8 @@ class WristEllipse:
         return y0 + (-B - root) / (2.0 * A), y0 + (-B + root) / (2.0 * A)
 
 
-@dataclass(frozen=True, slots=True)
-class LimitCheck:
-    """One limit's verdict on a posture."""
+class LimitCheck(NamedTuple):
+    """One limit's verdict on a posture (a named tuple: built on every solve, so cheaply)."""
 
     name: str
     violation_rad: float
@@ -247,7 +230,7 @@ class LimitReport:
     @property
     def ok(self) -> bool:
         """True if no limit is violated."""
-        return all(check.inside for check in self.checks)
+        return max((check.violation_rad for check in self.checks), default=0.0) <= 0.0
 
     @property
     def violated(self) -> tuple[LimitCheck, ...]:
@@ -282,8 +265,8 @@ class JointLimits:
     limits object, and hashing every table on each solve would cost more than the test.
     """
 
-    shoulder_cone: ConeLimit
-    axial_rotation: AxialLimit
+    shoulder_cone: ShoulderCone
+    axial_rotation: AxialRotationRange
     elbow_flexion: RangeLimit
     forearm_pronation: RangeLimit
     wrist: WristEllipse

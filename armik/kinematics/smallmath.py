@@ -2,7 +2,8 @@
 
 numpy spends microseconds per call on 3×3 arrays; the Wang loop makes a few hundred such calls
 per solve, so the inner loop works on plain floats: vectors are 3-tuples and matrices 9-tuples in
-row-major order. Conversions to and from numpy happen only at the solver's edges.
+row-major order. Conversions to and from numpy happen only at the solver's edges. Every function
+here is ``@jitable`` (``jit``): plain Python, and compilable into the numba loop.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from typing import TypeAlias
 import numpy as np
 
 from armik.kinematics.frames import FloatArray
+from armik.kinematics.jit import jitable
 
 Vec: TypeAlias = tuple[float, float, float]
 Mat: TypeAlias = tuple[float, float, float, float, float, float, float, float, float]
@@ -31,41 +33,49 @@ def array_from_mat(m: Mat) -> FloatArray:
     return np.array(m, dtype=float).reshape(3, 3)
 
 
+@jitable
 def dot(a: Vec, b: Vec) -> float:
     """A · b."""
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
+@jitable
 def cross(a: Vec, b: Vec) -> Vec:
     """A × b."""
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
+@jitable
 def norm(a: Vec) -> float:
     """|a|."""
     return math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
 
 
+@jitable
 def scale(a: Vec, s: float) -> Vec:
     """S a."""
     return (a[0] * s, a[1] * s, a[2] * s)
 
 
+@jitable
 def add(a: Vec, b: Vec) -> Vec:
     """A + b."""
     return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
 
 
+@jitable
 def sub(a: Vec, b: Vec) -> Vec:
     """A − b."""
     return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
 
 
+@jitable
 def column(m: Mat, j: int) -> Vec:
     """Column j of m."""
     return (m[j], m[3 + j], m[6 + j])
 
 
+@jitable
 def matmul(a: Mat, b: Mat) -> Mat:
     """A b."""
     a0, a1, a2, a3, a4, a5, a6, a7, a8 = a
@@ -83,6 +93,7 @@ def matmul(a: Mat, b: Mat) -> Mat:
     )
 
 
+@jitable
 def matmul_tn(a: Mat, b: Mat) -> Mat:
     """aᵀ b."""
     a0, a1, a2, a3, a4, a5, a6, a7, a8 = a
@@ -100,6 +111,7 @@ def matmul_tn(a: Mat, b: Mat) -> Mat:
     )
 
 
+@jitable
 def matmul_nt(a: Mat, b: Mat) -> Mat:
     """A bᵀ."""
     a0, a1, a2, a3, a4, a5, a6, a7, a8 = a
@@ -117,6 +129,7 @@ def matmul_nt(a: Mat, b: Mat) -> Mat:
     )
 
 
+@jitable
 def post_rotate(m: Mat, axis: int, angle: float) -> Mat:
     """``m · R_axis(angle)`` for axis 0 (X), 1 (Y) or 2 (Z): two columns mixed, no full product."""
     c, s = math.cos(angle), math.sin(angle)
@@ -140,6 +153,7 @@ def post_rotate(m: Mat, axis: int, angle: float) -> Mat:
     )  # fmt: skip
 
 
+@jitable
 def matvec(m: Mat, v: Vec) -> Vec:
     """M v."""
     return (
@@ -149,6 +163,7 @@ def matvec(m: Mat, v: Vec) -> Vec:
     )
 
 
+@jitable
 def rotation_about(axis: Vec, angle: float) -> Mat:
     """Rotation by ``angle`` about the unit vector ``axis`` (Rodrigues)."""
     x, y, z = axis
@@ -167,24 +182,28 @@ def rotation_about(axis: Vec, angle: float) -> Mat:
     )
 
 
+@jitable
 def rot_x(angle: float) -> Mat:
     """Rotation about X."""
     c, s = math.cos(angle), math.sin(angle)
     return (1.0, 0.0, 0.0, 0.0, c, -s, 0.0, s, c)
 
 
+@jitable
 def rot_y(angle: float) -> Mat:
     """Rotation about Y."""
     c, s = math.cos(angle), math.sin(angle)
     return (c, 0.0, s, 0.0, 1.0, 0.0, -s, 0.0, c)
 
 
+@jitable
 def rot_z(angle: float) -> Mat:
     """Rotation about Z."""
     c, s = math.cos(angle), math.sin(angle)
     return (c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0)
 
 
+@jitable
 def rotvec(m: Mat) -> tuple[Vec, float]:
     """Unit axis and angle (rad, in [0, π]) of a rotation; robust near 0 and 180°."""
     cos_angle = (m[0] + m[4] + m[8] - 1.0) * 0.5
@@ -211,6 +230,7 @@ def rotvec(m: Mat) -> tuple[Vec, float]:
     return axis, angle
 
 
+@jitable
 def minimal_rotation(a: Vec, b: Vec) -> Mat:
     """The smallest rotation taking direction a onto direction b (both nonzero)."""
     axis = cross(a, b)
@@ -225,18 +245,19 @@ def minimal_rotation(a: Vec, b: Vec) -> Mat:
     return rotation_about(scale(axis, 1.0 / s), math.atan2(s, c))
 
 
-def solve3(m: Mat, b: Vec) -> Vec | None:
-    """X with m x = b (Cramer's rule), or None when m is (nearly) singular."""
+@jitable
+def solve3(m: Mat, b: Vec) -> tuple[bool, Vec]:
+    """(True, x) with m x = b (Cramer's rule), or (False, 0) when m is (nearly) singular."""
     m0, m1, m2, m3, m4, m5, m6, m7, m8 = m
     c0 = m4 * m8 - m5 * m7
     c1 = m5 * m6 - m3 * m8
     c2 = m3 * m7 - m4 * m6
     det = m0 * c0 + m1 * c1 + m2 * c2
     if abs(det) < 1e-12:
-        return None
+        return False, (0.0, 0.0, 0.0)
     inv = 1.0 / det
     b0, b1, b2 = b
-    return (
+    return True, (
         (b0 * c0 + b1 * (m2 * m7 - m1 * m8) + b2 * (m1 * m5 - m2 * m4)) * inv,
         (b0 * c1 + b1 * (m0 * m8 - m2 * m6) + b2 * (m2 * m3 - m0 * m5)) * inv,
         (b0 * c2 + b1 * (m1 * m6 - m0 * m7) + b2 * (m0 * m4 - m1 * m3)) * inv,

@@ -67,7 +67,7 @@ from armik.kinematics.swivel import (
     choose_arc,
     feasible_arcs,
 )
-from armik.kinematics.wang1999 import STRATEGIES, WangParameters, run_loop
+from armik.kinematics.wang1999 import WangParameters, run_loop
 
 Method = Literal["optimization", "rules", "middle"]
 Side = Literal["right", "left"]
@@ -91,9 +91,10 @@ class HandTarget:
 
     def __post_init__(self) -> None:
         position = np.asarray(self.position_m, dtype=float)
-        if position.shape != (3,) or not all(math.isfinite(x) for x in position.tolist()):
+        values = position.tolist()
+        if position.shape != (3,) or not all(map(math.isfinite, values)):
             raise InputError("target position must be 3 finite numbers (metres)")
-        if max(abs(x) for x in position.tolist()) > MAX_TARGET_DISTANCE_M:
+        if max(map(abs, values)) > MAX_TARGET_DISTANCE_M:
             raise InputError(
                 f"target position {position.tolist()} m: a hand target lies within "
                 f"{MAX_TARGET_DISTANCE_M:g} m of the shoulder (check the units: metres)"
@@ -206,7 +207,7 @@ def solve(
         body.forearm_m,
         limits,
         params,
-        STRATEGIES[method],
+        method,
         record_path=record_path,
     )
     finite = outcome.state.is_finite()
@@ -217,7 +218,7 @@ def solve(
     if outcome.converged and finite:
         # The loop has just measured this state against the target: reuse, don't recompute.
         posture = outcome.state.to_posture()
-        report = _report(outcome.state, limits)
+        report = _report_of(outcome.violations)
         return IKResult(
             posture, report.ok, method, outcome.iterations, outcome.position_error_m,
             outcome.orientation_error_rad, report, active, None, side, body, path,
@@ -245,10 +246,11 @@ def solve(
 
 def _report(state: ChainState, limits: JointLimits) -> LimitReport:
     """Every limit's verdict on a state (the scalar twin of ``limits.check``)."""
-    values = violations(state, compile_violations(limits))
-    return LimitReport(
-        tuple(LimitCheck(name, value) for name, value in zip(LIMIT_NAMES, values, strict=True))
-    )
+    return _report_of(violations(state, compile_violations(limits)))
+
+
+def _report_of(values: tuple[float, ...]) -> LimitReport:
+    return LimitReport(tuple(map(LimitCheck, LIMIT_NAMES, values)))
 
 
 def _result(
@@ -316,6 +318,16 @@ def _solve_middle(
         posture = closest_in_limits(circle, target, limits, None, psi_start)
         fallback = "closest_in_limits"
     return _result(posture, target, body, limits, "middle", 0, fallback, side, (), None, params)
+
+
+def warm_up(body: ArmBody, limits: JointLimits) -> None:
+    """Load the compiled solver loop now, before time matters (a control loop's first cycle).
+
+    The first solve of a process loads numba's cached machine code (about 0.2 s), or compiles it
+    on the first run after an install (several seconds); without numba this costs nothing.
+    """
+    points = forward_kinematics(rest_posture(), body)
+    solve(HandTarget(points.wrist, points.R_shoulder_hand), body=body, limits=limits)
 
 
 def solve_path(

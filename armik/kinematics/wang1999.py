@@ -25,25 +25,35 @@ forearm frame's third column, −forearm direction); ``a_wf`` wrist flexion axis
 axis; positive ``wrist_flexion`` = −t_f of gaps.md); ``a_wa`` wrist abduction axis (hand dorsal
 axis); ``E_p``/``E_o`` position/orientation errors; ``Δp``/``Δo`` step sizes;
 ``k_sw, k_ep, k_wf, k_wa`` the weights of Eq. (3).
+
+The loop is written once, on plain numbers (a posture is ``R_h, elbow, pronation, wrist_flexion,
+wrist_abduction``), so that numba can compile it (``jit``): ``run_loop`` runs the compiled loop
+when numba is installed and the same Python otherwise (``ARMIK_JIT=0`` forces the Python).
+Tests hold the two to the same answers.
 """
 
 from __future__ import annotations
 
+import logging
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Protocol
+from functools import lru_cache
+from typing import Any, NamedTuple
+
+import numpy as np
 
 from armik.errors import ConfigError
 from armik.kinematics.chain import (
     ChainState,
-    forearm_frame,
-    hand_frame,
-    pivot,
-    set_distal_for_hand,
-    violations,
-    wrist_point,
+    distal_for_hand,
+    forearm_frame_of,
+    hand_frame_of,
+    violations_of_angles,
+    wrist_of,
 )
-from armik.kinematics.limit_check import ViolationFunction, compile_violations
+from armik.kinematics.jit import compiled, jitable
+from armik.kinematics.limit_check import LimitTables, Violations, limit_arrays, limit_tables
 from armik.kinematics.limits import LIMIT_NAMES, JointLimits
 from armik.kinematics.smallmath import (
     Mat,
@@ -62,10 +72,19 @@ from armik.kinematics.smallmath import (
     sub,
 )
 
-#: Limits that step 5 avoids by pivoting (the elbow is held by the position step's clamp).
-PIVOT_LIMITS: tuple[int, ...] = tuple(
-    i for i, name in enumerate(LIMIT_NAMES) if name != "elbow_flexion"
-)
+_log = logging.getLogger(__name__)
+
+#: The one limit step 5 leaves alone: the position step's clamp holds the elbow.
+_ELBOW = LIMIT_NAMES.index("elbow_flexion")
+#: Limits that step 5 avoids by pivoting.
+PIVOT_LIMITS: tuple[str, ...] = tuple(name for name in LIMIT_NAMES if name != "elbow_flexion")
+
+#: Orientation strategies of step 4, by ``--method`` name (codes of ``LoopSettings.strategy``).
+RULES, OPTIMIZATION = 0, 1
+STRATEGIES: dict[str, int] = {"rules": RULES, "optimization": OPTIMIZATION}
+
+#: Values per recorded path row: R_h (9, row-major), elbow, pronation, wrist flexion, abduction.
+PATH_ROW = 13
 
 
 @dataclass(frozen=True, slots=True)
@@ -133,87 +152,71 @@ class WangParameters:
                 raise ConfigError(f"solver parameter {name} must be ≥ 1")
 
 
-class OrientationStep(Protocol):
-    """Step 4: turn the hand by ``angle`` about ``axis`` (global), the way the strategy prefers."""
+class LoopSettings(NamedTuple):
+    """``WangParameters`` plus the strategy, as plain numbers for the (compilable) loop."""
 
-    @property
-    def name(self) -> str:
-        """The strategy's name (``--method``)."""
-        ...
+    k_sw: float
+    k_ep: float
+    k_wf: float
+    k_wa: float
+    position_step_m: float
+    orientation_step_rad: float
+    pivot_step_rad: float
+    far_threshold_m: float
+    position_tolerance_m: float
+    orientation_tolerance_rad: float
+    comfort_pronation_rad: float
+    impose_comfort: bool
+    adaptive_steps: bool
+    max_iterations: int
+    max_pivot_steps: int
+    stall_iterations: int
+    strategy: int
 
-    def __call__(
-        self,
-        state: ChainState,
-        axis: Vec,
-        angle: float,
-        position_error_m: float,
-        wrist: Vec,
-        H: Mat,
-        params: WangParameters,
-    ) -> None:
-        """Apply the orientation step to ``state`` in place (``H`` = its current hand frame)."""
-        ...
+
+@lru_cache(maxsize=64)
+def loop_settings(params: WangParameters, strategy: str) -> LoopSettings:
+    """The loop's settings for ``params`` and a strategy name (``STRATEGIES``).
+
+    Raises:
+        ConfigError: Unknown strategy.
+    """
+    if strategy not in STRATEGIES:
+        raise ConfigError(f"unknown orientation strategy {strategy!r}")
+    return LoopSettings(
+        float(params.k_sw),
+        float(params.k_ep),
+        float(params.k_wf),
+        float(params.k_wa),
+        float(params.position_step_m),
+        float(params.orientation_step_rad),
+        float(params.pivot_step_rad),
+        float(params.far_threshold_m),
+        float(params.position_tolerance_m),
+        float(params.orientation_tolerance_rad),
+        float(params.comfort_pronation_rad),
+        bool(params.impose_comfort),
+        bool(params.adaptive_steps),
+        int(params.max_iterations),
+        int(params.max_pivot_steps),
+        int(params.stall_iterations),
+        STRATEGIES[strategy],
+    )
 
 
-def _shoulder_wrist_axis(wrist: Vec) -> Vec | None:
+# --- steps 3–5 on plain numbers (jitable) --------------------------------------------------------
+
+
+@jitable
+def _shoulder_wrist_axis(wrist: Vec) -> tuple[bool, Vec]:
     length = norm(wrist)
-    return scale(wrist, 1.0 / length) if length > 1e-9 else None
+    if length > 1e-9:
+        return True, scale(wrist, 1.0 / length)
+    return False, wrist
 
 
-@dataclass(frozen=True, slots=True)
-class RulesStep:
-    """Wang's rule-based step 4 (§2.3.1): pivot + pronation far, pronation + wrist near."""
-
-    name: str = "rules"
-
-    def __call__(
-        self,
-        state: ChainState,
-        axis: Vec,
-        angle: float,
-        position_error_m: float,
-        wrist: Vec,
-        H: Mat,
-        params: WangParameters,
-    ) -> None:
-        """Apply the rules' orientation step in place."""
-        if position_error_m > params.far_threshold_m:
-            omega = scale(axis, angle)
-            a_ep = column(forearm_frame(state), 2)
-            state.pronation += dot(omega, a_ep)
-            axis_sw = _shoulder_wrist_axis(wrist)
-            if axis_sw is not None:
-                pivot(state, axis_sw, dot(omega, axis_sw), hold_hand=False)
-        else:
-            set_distal_for_hand(state, matmul(rotation_about(axis, angle), H))
-
-
-@dataclass(frozen=True, slots=True)
-class OptimizationStep:
-    """Wang's optimisation step 4 (§2.3.2): Eq. (4) generalised to non-orthogonal wrist axes."""
-
-    name: str = "optimization"
-
-    def __call__(
-        self,
-        state: ChainState,
-        axis: Vec,
-        angle: float,
-        position_error_m: float,
-        wrist: Vec,
-        H: Mat,
-        params: WangParameters,
-    ) -> None:
-        """Apply the optimisation's orientation step in place."""
-        H_goal = matmul(rotation_about(axis, angle), H)
-        axis_sw = _shoulder_wrist_axis(wrist)
-        if axis_sw is not None:
-            share = pivot_share(forearm_frame(state), H, axis, axis_sw, params)
-            pivot(state, axis_sw, angle * share, hold_hand=False)
-        set_distal_for_hand(state, H_goal)
-
-
-def pivot_share(F: Mat, H: Mat, axis: Vec, axis_sw: Vec, params: WangParameters) -> float:
+@jitable
+def share_of_pivot(F: Mat, H: Mat, axis: Vec, axis_sw: Vec, s: LoopSettings) -> float:
     """Δθ_sw per unit of orientation step (gaps.md §1.4, general form of Eq. (4)).
 
     ``g = A⁻¹ n_o``, ``h = A⁻¹ a_sw`` with ``A = [a_ep a_wf a_wa]``;
@@ -224,127 +227,330 @@ def pivot_share(F: Mat, H: Mat, axis: Vec, axis_sw: Vec, params: WangParameters)
     a_wf = column(F, 1)  # positive wrist_flexion turns the hand about +y_f
     a_wa = column(H, 0)  # positive wrist_abduction turns the hand about the hand's dorsal axis
     A: Mat = (a_ep[0], a_wf[0], a_wa[0], a_ep[1], a_wf[1], a_wa[1], a_ep[2], a_wf[2], a_wa[2])
-    g = solve3(A, axis)
-    h = solve3(A, axis_sw)
-    if g is None or h is None:
+    g_ok, g = solve3(A, axis)
+    h_ok, h = solve3(A, axis_sw)
+    if not (g_ok and h_ok):
         return 0.0
-    k = (params.k_ep, params.k_wf, params.k_wa)
-    numerator = k[0] * g[0] * h[0] + k[1] * g[1] * h[1] + k[2] * g[2] * h[2]
-    denominator = params.k_sw + k[0] * h[0] * h[0] + k[1] * h[1] * h[1] + k[2] * h[2] * h[2]
+    numerator = s.k_ep * g[0] * h[0] + s.k_wf * g[1] * h[1] + s.k_wa * g[2] * h[2]
+    denominator = s.k_sw + s.k_ep * h[0] * h[0] + s.k_wf * h[1] * h[1] + s.k_wa * h[2] * h[2]
     return numerator / denominator
 
 
-STRATEGIES: dict[str, OrientationStep] = {"rules": RulesStep(), "optimization": OptimizationStep()}
+@jitable
+def orientation_step(
+    s: LoopSettings,
+    R_h: Mat,
+    elbow: float,
+    pronation: float,
+    wrist_flexion: float,
+    wrist_abduction: float,
+    axis: Vec,
+    angle: float,
+    position_error_m: float,
+    wrist: Vec,
+    H: Mat,
+) -> tuple[Mat, float, float, float]:
+    """Step 4: turn the hand by ``angle`` about ``axis`` (global) the strategy's way.
+
+    ``H`` is the current hand frame. Returns the new ``(R_h, pronation, wrist_flexion,
+    wrist_abduction)``; the elbow and the wrist centre do not move.
+
+    * rules (§2.3.1): far from the target, pronation and shoulder pivoting only; near it,
+      pronation and the wrist turn the hand exactly, no pivot;
+    * optimisation (§2.3.2): pivot by the Eq. (4) share, then pronation and the wrist realise the
+      rest of the step exactly.
+    """
+    ok, axis_sw = _shoulder_wrist_axis(wrist)
+    if s.strategy == RULES:
+        if position_error_m > s.far_threshold_m:
+            omega = scale(axis, angle)
+            a_ep = column(forearm_frame_of(R_h, elbow, pronation), 2)
+            pronation = pronation + dot(omega, a_ep)
+            if ok:
+                R_h = matmul(rotation_about(axis_sw, dot(omega, axis_sw)), R_h)
+            return R_h, pronation, wrist_flexion, wrist_abduction
+        p, f, a = distal_for_hand(R_h, elbow, matmul(rotation_about(axis, angle), H))
+        return R_h, p, f, a
+    H_goal = matmul(rotation_about(axis, angle), H)
+    if ok:
+        share = share_of_pivot(forearm_frame_of(R_h, elbow, pronation), H, axis, axis_sw, s)
+        R_h = matmul(rotation_about(axis_sw, angle * share), R_h)
+    p, f, a = distal_for_hand(R_h, elbow, H_goal)
+    return R_h, p, f, a
 
 
+@jitable
 def position_step(
-    state: ChainState,
+    R_h: Mat,
+    elbow: float,
     target: Vec,
     step_m: float,
     upper_arm_m: float,
     forearm_m: float,
-    limits: JointLimits,
-) -> None:
-    """Step 3, exact finite variant (gaps.md §1.3): wrist ``step_m`` straight towards ``target``."""
-    wrist = wrist_point(state, upper_arm_m, forearm_m)
+    elbow_low: float,
+    elbow_high: float,
+) -> tuple[Mat, float]:
+    """Step 3, exact finite variant (gaps.md §1.3): the wrist ``step_m`` towards ``target``.
+
+    Returns the new ``(R_h, elbow)``; the hand is carried.
+    """
+    wrist = wrist_of(R_h, elbow, upper_arm_m, forearm_m)
     error = sub(target, wrist)
     distance = norm(error)
     if distance <= 0.0:
-        return
+        return R_h, elbow
     goal = add(wrist, scale(error, min(step_m, distance) / distance))
     l1, l2 = upper_arm_m, forearm_m
     cos_flexion = (dot(goal, goal) - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
     cos_flexion = -1.0 if cos_flexion < -1.0 else (1.0 if cos_flexion > 1.0 else cos_flexion)
-    state.elbow = limits.elbow_flexion.clamp(math.acos(cos_flexion))
-    moved = wrist_point(state, l1, l2)
+    elbow = min(elbow_high, max(elbow_low, math.acos(cos_flexion)))
+    moved = wrist_of(R_h, elbow, l1, l2)
     if norm(goal) > 1e-12 and norm(moved) > 1e-12:
-        state.R_h = matmul(minimal_rotation(moved, goal), state.R_h)
+        R_h = matmul(minimal_rotation(moved, goal), R_h)
+    return R_h, elbow
 
 
-def _pivot_violation(values: tuple[float, float, float, float, float]) -> float:
-    return sum(values[i] for i in PIVOT_LIMITS if values[i] > 0.0)
+@jitable
+def pivot_violation(values: Violations) -> float:
+    """The summed violation of the limits step 5 avoids (0 when all hold)."""
+    total = 0.0
+    for i in range(len(values)):
+        if i != _ELBOW and values[i] > 0.0:
+            total += values[i]
+    return total
 
 
+@jitable
+def _violated_mask(values: Violations) -> int:
+    mask = 0
+    for i in range(len(values)):
+        if i != _ELBOW and values[i] > 0.0:
+            mask |= 1 << i
+    return mask
+
+
+@jitable
 def _self_motion(
-    R_h: Mat, elbow: float, H: Mat, axis: Vec, angle: float, limits: ViolationFunction
-) -> tuple[ChainState, float]:
-    """The state pivoted by ``angle`` about ``axis`` with the hand ``H`` held; its violation."""
-    trial = ChainState(matmul(rotation_about(axis, angle), R_h), elbow, 0.0, 0.0, 0.0)
-    set_distal_for_hand(trial, H)
-    return trial, _pivot_violation(violations(trial, limits))
+    t: LimitTables, R_h: Mat, elbow: float, H: Mat, axis: Vec, angle: float
+) -> tuple[Mat, float, float, float, float]:
+    """The posture pivoted by ``angle`` about ``axis`` with the hand ``H`` held.
+
+    Returns ``(R_h, pronation, wrist_flexion, wrist_abduction, pivot_violation)``.
+    """
+    R = matmul(rotation_about(axis, angle), R_h)
+    p, f, a = distal_for_hand(R, elbow, H)
+    return R, p, f, a, pivot_violation(violations_of_angles(t, R, elbow, p, f, a))
 
 
+@jitable
 def avoid_limits(
-    state: ChainState,
+    t: LimitTables,
+    s: LoopSettings,
+    R_h: Mat,
+    elbow: float,
+    pronation: float,
+    wrist_flexion: float,
+    wrist_abduction: float,
     wrist: Vec,
-    limits: ViolationFunction,
-    params: WangParameters,
-    active: set[str],
-) -> bool:
+) -> tuple[Mat, float, float, float, bool, int]:
     """Step 5: pivot by ±1° steps (hand held) while a shoulder, forearm or wrist limit is violated.
 
     The direction is the one of the two 1° trials that lowers the summed violation more; the arm
     then keeps pivoting that way, one step at a time, while the violation falls and is not yet
     zero. The number of steps is found by doubling and bisection rather than one by one — the same
-    count whenever the violation falls steadily, at a fraction of the evaluations. Returns True
-    when no such limit is violated any more; the names of the limits that made it act are added to
-    ``active``.
+    count whenever the violation falls steadily, at a fraction of the evaluations.
+
+    Returns ``(R_h, pronation, wrist_flexion, wrist_abduction, ok, active)``: ``ok`` when no such
+    limit is violated any more, ``active`` the bit mask (``1 << LIMIT_NAMES`` index) of the limits
+    that made it act.
     """
-    values = violations(state, limits)
-    current = _pivot_violation(values)
+    values = violations_of_angles(t, R_h, elbow, pronation, wrist_flexion, wrist_abduction)
+    current = pivot_violation(values)
     if current <= 0.0:
-        return True
-    active.update(LIMIT_NAMES[i] for i in PIVOT_LIMITS if values[i] > 0.0)
-    axis_sw = _shoulder_wrist_axis(wrist)
-    if axis_sw is None:
-        return False
-    H = hand_frame(state)
-    R_h, elbow, unit_step = state.R_h, state.elbow, params.pivot_step_rad
-    plus = _self_motion(R_h, elbow, H, axis_sw, unit_step, limits)
-    minus = _self_motion(R_h, elbow, H, axis_sw, -unit_step, limits)
-    sign, (best, value) = (1.0, plus) if plus[1] <= minus[1] else (-1.0, minus)
-    if value >= current:
-        return False  # a local minimum: the loop's stall handling takes over
+        return R_h, pronation, wrist_flexion, wrist_abduction, True, 0
+    active = _violated_mask(values)
+    ok, axis_sw = _shoulder_wrist_axis(wrist)
+    if not ok:
+        return R_h, pronation, wrist_flexion, wrist_abduction, False, active
+    H = hand_frame_of(R_h, elbow, pronation, wrist_flexion, wrist_abduction)
+    unit_step = s.pivot_step_rad
+    plus = _self_motion(t, R_h, elbow, H, axis_sw, unit_step)
+    minus = _self_motion(t, R_h, elbow, H, axis_sw, -unit_step)
+    sign, good = (1.0, plus) if plus[4] <= minus[4] else (-1.0, minus)
+    if good[4] >= current:  # a local minimum: the loop's stall handling takes over
+        return R_h, pronation, wrist_flexion, wrist_abduction, False, active
     # Gallop: k = 1, 2, 4, … steps while the violation keeps falling and stays positive.
-    good_k, good, good_value = 1, best, value
+    good_k = 1
     k = 1
     bad_k = 0
-    while good_value > 0.0 and k < params.max_pivot_steps:
-        k = min(2 * k, params.max_pivot_steps)
-        trial, trial_value = _self_motion(R_h, elbow, H, axis_sw, sign * k * unit_step, limits)
-        if trial_value <= 0.0:
+    while good[4] > 0.0 and k < s.max_pivot_steps:
+        k = min(2 * k, s.max_pivot_steps)
+        trial = _self_motion(t, R_h, elbow, H, axis_sw, sign * k * unit_step)
+        if trial[4] <= 0.0:
             bad_k = k  # first count known to clear every limit
-            good_k, good, good_value = k, trial, trial_value
+            good_k, good = k, trial
             break
-        if trial_value >= good_value:
+        if trial[4] >= good[4]:
             bad_k = -k  # the fall stopped somewhere before k
             break
-        good_k, good, good_value = k, trial, trial_value
+        good_k, good = k, trial
     if bad_k > 0:  # bisect for the smallest clearing count in (k/2, k]
         low = good_k // 2 if good_k > 1 else 0
         high = good_k
         while high - low > 1:
             middle = (low + high) // 2
-            trial, trial_value = _self_motion(
-                R_h, elbow, H, axis_sw, sign * middle * unit_step, limits
-            )
-            if trial_value <= 0.0:
-                high, good, good_value = middle, trial, trial_value
+            trial = _self_motion(t, R_h, elbow, H, axis_sw, sign * middle * unit_step)
+            if trial[4] <= 0.0:
+                high, good = middle, trial
             else:
                 low = middle
     elif bad_k < 0:  # walk on one step at a time from the last count that still helped
         for count in range(good_k + 1, -bad_k):
-            trial, trial_value = _self_motion(
-                R_h, elbow, H, axis_sw, sign * count * unit_step, limits
+            trial = _self_motion(t, R_h, elbow, H, axis_sw, sign * count * unit_step)
+            if trial[4] >= good[4]:
+                break
+            good = trial
+            if good[4] <= 0.0:
+                break
+    return good[0], good[1], good[2], good[3], good[4] <= 0.0, active
+
+
+@jitable
+def errors(
+    R_h: Mat,
+    elbow: float,
+    pronation: float,
+    wrist_flexion: float,
+    wrist_abduction: float,
+    target: Vec,
+    H_target: Mat,
+    upper_arm_m: float,
+    forearm_m: float,
+) -> tuple[Vec, float, Vec, float, Mat]:
+    """(wrist, E_p, orientation error axis, E_o, hand frame) of a posture."""
+    wrist = wrist_of(R_h, elbow, upper_arm_m, forearm_m)
+    H = hand_frame_of(R_h, elbow, pronation, wrist_flexion, wrist_abduction)
+    axis, angle = rotvec(matmul_nt(H_target, H))
+    return wrist, norm(sub(target, wrist)), axis, angle, H
+
+
+@jitable
+def grown_steps(e_p: float, e_o: float, step_p: float, step_o: float) -> tuple[float, float]:
+    """Steps that shrink towards the paper's values near the target: large first, small last.
+
+    Both errors are covered in the same number of iterations (a straight hand path in position
+    and orientation), never with steps below the paper's.
+    """
+    count = max(1.0, math.ceil(max(e_p / (4.0 * step_p), e_o / (4.0 * step_o))))
+    return max(step_p, e_p / count), max(step_o, e_o / count)
+
+
+@jitable
+def _record(path: Any, row: int, R: Mat, elbow: float, p: float, f: float, a: float) -> int:
+    if row >= len(path):
+        return row
+    for j in range(9):
+        path[row, j] = R[j]
+    path[row, 9] = elbow
+    path[row, 10] = p
+    path[row, 11] = f
+    path[row, 12] = a
+    return row + 1
+
+
+def behaviour_loop(
+    tables: tuple[Any, ...],
+    settings: tuple[Any, ...],
+    R_h: Mat,
+    elbow: float,
+    pronation: float,
+    wrist_flexion: float,
+    wrist_abduction: float,
+    target: Vec,
+    H_target: Mat,
+    upper_arm_m: float,
+    forearm_m: float,
+    path: Any,
+) -> tuple[
+    Mat, float, float, float, float, bool, int, float, float, bool, int, bool, int, Violations
+]:
+    """Steps 2–6 of Wang (1999) from a posture towards (``target``, ``H_target``).
+
+    ``tables`` and ``settings`` are the fields of a ``LimitTables`` and a ``LoopSettings`` as
+    plain tuples (numba takes a plain tuple several times faster than a named one). ``path`` is
+    an array of ``PATH_ROW`` columns that receives one posture per iteration (the
+    start first) while it has rows; give it none to record nothing. Returns ``(R_h, elbow,
+    pronation, wrist_flexion, wrist_abduction, converged, iterations, E_p, E_o, limits_ok,
+    active, stalled, path_rows, violations)``. Compiled by numba when it is installed
+    (``run_loop``).
+    """
+    t = LimitTables(*tables)
+    s = LoopSettings(*settings)
+    if s.impose_comfort:  # step 2
+        pronation = s.comfort_pronation_rad
+        wrist_flexion = 0.0
+        wrist_abduction = 0.0
+    rows = _record(path, 0, R_h, elbow, pronation, wrist_flexion, wrist_abduction)
+    active = 0
+    best_progress = math.inf
+    since_progress = 0
+    iterations = 0
+    converged = False
+    stalled = False
+    values = violations_of_angles(t, R_h, elbow, pronation, wrist_flexion, wrist_abduction)
+    limits_ok = pivot_violation(values) <= 0.0
+    while True:
+        wrist, e_p, axis, e_o, H = errors(
+            R_h, elbow, pronation, wrist_flexion, wrist_abduction, target, H_target,
+            upper_arm_m, forearm_m,
+        )  # fmt: skip
+        reached = e_p <= s.position_tolerance_m and e_o <= s.orientation_tolerance_rad
+        if reached and limits_ok:
+            converged = True
+            break
+        if reached and iterations > 0:
+            # Hand pose held but step 5 is stuck at a local minimum: steps 3–4 will not act
+            # again, so nothing can change — stalled now rather than after stall_iterations.
+            stalled = True
+            break
+        progress = e_p / s.position_step_m + e_o / s.orientation_step_rad
+        if progress < best_progress - 1e-6:
+            best_progress, since_progress = progress, 0
+        else:
+            since_progress += 1
+        if iterations >= s.max_iterations or since_progress >= s.stall_iterations:
+            stalled = True
+            break
+        iterations += 1
+        step_p, step_o = s.position_step_m, s.orientation_step_rad
+        if s.adaptive_steps:
+            step_p, step_o = grown_steps(e_p, e_o, step_p, step_o)
+        if e_p > s.position_tolerance_m:  # step 3
+            R_h, elbow = position_step(
+                R_h, elbow, target, step_p, upper_arm_m, forearm_m, t.elbow_low, t.elbow_high
             )
-            if trial_value >= good_value:
-                break
-            good, good_value = trial, trial_value
-            if good_value <= 0.0:
-                break
-    state.R_h, state.pronation = good.R_h, good.pronation
-    state.wrist_flexion, state.wrist_abduction = good.wrist_flexion, good.wrist_abduction
-    return good_value <= 0.0
+            wrist, e_p, axis, e_o, H = errors(
+                R_h, elbow, pronation, wrist_flexion, wrist_abduction, target, H_target,
+                upper_arm_m, forearm_m,
+            )  # fmt: skip
+        if e_o > s.orientation_tolerance_rad:  # step 4
+            R_h, pronation, wrist_flexion, wrist_abduction = orientation_step(
+                s, R_h, elbow, pronation, wrist_flexion, wrist_abduction,
+                axis, min(step_o, e_o), e_p, wrist, H,
+            )  # fmt: skip
+        R_h, pronation, wrist_flexion, wrist_abduction, limits_ok, acted = avoid_limits(
+            t, s, R_h, elbow, pronation, wrist_flexion, wrist_abduction, wrist
+        )  # step 5
+        active |= acted
+        rows = _record(path, rows, R_h, elbow, pronation, wrist_flexion, wrist_abduction)
+    values = violations_of_angles(t, R_h, elbow, pronation, wrist_flexion, wrist_abduction)
+    return (
+        R_h, elbow, pronation, wrist_flexion, wrist_abduction, converged, iterations, e_p, e_o,
+        limits_ok, active, stalled, rows, values,
+    )  # fmt: skip
+
+
+# --- the Python face of the loop -----------------------------------------------------------------
 
 
 @dataclass(slots=True)
@@ -360,16 +566,48 @@ class LoopOutcome:
     active_limits: set[str] = field(default_factory=set)
     path: list[ChainState] | None = None
     stalled: bool = False
+    violations: Violations = (0.0, 0.0, 0.0, 0.0, 0.0)
 
 
-def errors(
-    state: ChainState, target: Vec, H_target: Mat, upper_arm_m: float, forearm_m: float
-) -> tuple[Vec, float, Vec, float, Mat]:
-    """(wrist, E_p, orientation error axis, E_o, hand frame) of a state."""
-    wrist = wrist_point(state, upper_arm_m, forearm_m)
-    H = hand_frame(state)
-    axis, angle = rotvec(matmul_nt(H_target, H))
-    return wrist, norm(sub(target, wrist)), axis, angle, H
+_LoopFunction = Callable[..., Any]
+_NO_PATH = np.zeros((0, PATH_ROW))
+_compiled_loop: _LoopFunction | None = None
+_compile_tried = False
+
+
+def compiled_loop() -> _LoopFunction | None:
+    """The numba-compiled ``behaviour_loop`` (built on first use), or None.
+
+    None without numba, with ``ARMIK_JIT=0``, or after a compilation failure (logged once).
+    """
+    global _compiled_loop, _compile_tried
+    if not _compile_tried:
+        _compile_tried = True
+        _compiled_loop = compiled(behaviour_loop)
+    return _compiled_loop
+
+
+def _disable_compiled(error: Exception) -> None:
+    global _compiled_loop
+    _compiled_loop = None
+    _log.warning("compiled IK loop unavailable (%s); using the pure-Python loop", error)
+
+
+@lru_cache(maxsize=64)
+def _plain_settings(params: WangParameters, strategy: str) -> tuple[Any, ...]:
+    return tuple(loop_settings(params, strategy))
+
+
+@lru_cache(maxsize=32)
+def _plain_tables(limits: JointLimits, arrays: bool) -> tuple[Any, ...]:
+    return tuple(limit_arrays(limits) if arrays else limit_tables(limits))
+
+
+def active_names(mask: int) -> set[str]:
+    """The limit names of an ``active`` bit mask."""
+    if not mask:
+        return set()
+    return {name for i, name in enumerate(LIMIT_NAMES) if mask & (1 << i)}
 
 
 def run_loop(
@@ -380,59 +618,83 @@ def run_loop(
     forearm_m: float,
     limits: JointLimits,
     params: WangParameters,
-    strategy: OrientationStep,
+    strategy: str,
     *,
     record_path: bool = False,
+    use_compiled: bool = True,
 ) -> LoopOutcome:
-    """Steps 2–6 of Wang (1999) from ``start`` towards (``target``, ``H_target``)."""
-    state = start.copy()
-    violation_of = compile_violations(limits)
-    if params.impose_comfort:  # step 2
-        state.pronation = params.comfort_pronation_rad
-        state.wrist_flexion = state.wrist_abduction = 0.0
-    path = [state.copy()] if record_path else None
-    active: set[str] = set()
-    best_progress = math.inf
-    since_progress = 0
-    iterations = 0
-    limits_ok = _pivot_violation(violations(state, violation_of)) <= 0.0
-    while True:
-        wrist, e_p, axis, e_o, H = errors(state, target, H_target, upper_arm_m, forearm_m)
-        reached = e_p <= params.position_tolerance_m and e_o <= params.orientation_tolerance_rad
-        if reached and limits_ok:
-            return LoopOutcome(state, True, iterations, e_p, e_o, True, active, path)
-        if reached and iterations > 0:
-            # Hand pose held but step 5 is stuck at a local minimum: steps 3–4 will not act
-            # again, so nothing can change — stalled now rather than after stall_iterations.
-            return LoopOutcome(state, False, iterations, e_p, e_o, False, active, path, True)
-        progress = e_p / params.position_step_m + e_o / params.orientation_step_rad
-        if progress < best_progress - 1e-6:
-            best_progress, since_progress = progress, 0
-        else:
-            since_progress += 1
-        if iterations >= params.max_iterations or since_progress >= params.stall_iterations:
-            return LoopOutcome(
-                state, False, iterations, e_p, e_o, limits_ok, active, path, stalled=True
-            )
-        iterations += 1
-        step_p, step_o = params.position_step_m, params.orientation_step_rad
-        if params.adaptive_steps:
-            step_p, step_o = _adaptive(e_p, e_o, step_p, step_o)
-        if e_p > params.position_tolerance_m:  # step 3
-            position_step(state, target, step_p, upper_arm_m, forearm_m, limits)
-            wrist, e_p, axis, e_o, H = errors(state, target, H_target, upper_arm_m, forearm_m)
-        if e_o > params.orientation_tolerance_rad:  # step 4
-            strategy(state, axis, min(step_o, e_o), e_p, wrist, H, params)
-        limits_ok = avoid_limits(state, wrist, violation_of, params, active)  # step 5
-        if path is not None:
-            path.append(state.copy())
+    """Steps 2–6 of Wang (1999) from ``start`` towards (``target``, ``H_target``).
 
-
-def _adaptive(e_p: float, e_o: float, step_p: float, step_o: float) -> tuple[float, float]:
-    """Steps that shrink towards the paper's values near the target: large first, small last.
-
-    Both errors are covered in the same number of iterations (a straight hand path in position
-    and orientation), never with steps below the paper's.
+    Runs the numba-compiled loop when it is available and ``use_compiled``, the same loop in
+    Python otherwise.
     """
-    count = max(1.0, math.ceil(max(e_p / (4.0 * step_p), e_o / (4.0 * step_o))))
-    return max(step_p, e_p / count), max(step_o, e_o / count)
+    settings = _plain_settings(params, strategy)
+    path_buffer = np.zeros((params.max_iterations + 1, PATH_ROW)) if record_path else _NO_PATH
+    # The solver's own state is floats already; numba would compile a new variant for ints.
+    arguments = (
+        start.R_h, float(start.elbow), float(start.pronation), float(start.wrist_flexion),
+        float(start.wrist_abduction), target, H_target, float(upper_arm_m), float(forearm_m),
+        path_buffer,
+    )  # fmt: skip
+    kernel = compiled_loop() if use_compiled else None
+    out = None
+    if kernel is not None:
+        try:
+            out = kernel(_plain_tables(limits, True), settings, *arguments)
+        except Exception as error:  # a numba typing or compilation failure: fall back, once
+            _disable_compiled(error)
+    if out is None:
+        out = behaviour_loop(_plain_tables(limits, False), settings, *arguments)
+    R_h, elbow, pronation, flexion, abduction = out[0], out[1], out[2], out[3], out[4]
+    state = ChainState(R_h, elbow, pronation, flexion, abduction)
+    path = None
+    if record_path:
+        path = [
+            ChainState(tuple(row[:9].tolist()), *row[9:].tolist())
+            for row in path_buffer[: out[12]]
+        ]
+    return LoopOutcome(
+        state, out[5], out[6], out[7], out[8], out[9], active_names(out[10]), path, out[11],
+        out[13],
+    )  # fmt: skip
+
+
+# --- conveniences on a ChainState (tests, exploration) -------------------------------------------
+
+
+def pivot_share(F: Mat, H: Mat, axis: Vec, axis_sw: Vec, params: WangParameters) -> float:
+    """``share_of_pivot`` with the weights of ``params``."""
+    return share_of_pivot(F, H, axis, axis_sw, loop_settings(params, "optimization"))
+
+
+def apply_orientation_step(
+    state: ChainState,
+    strategy: str,
+    axis: Vec,
+    angle: float,
+    position_error_m: float,
+    wrist: Vec,
+    H: Mat,
+    params: WangParameters,
+) -> None:
+    """``orientation_step`` of a strategy, applied to ``state`` in place."""
+    state.R_h, state.pronation, state.wrist_flexion, state.wrist_abduction = orientation_step(
+        loop_settings(params, strategy), state.R_h, state.elbow, state.pronation,
+        state.wrist_flexion, state.wrist_abduction, axis, angle, position_error_m, wrist, H,
+    )  # fmt: skip
+
+
+def avoid_limits_in_place(
+    state: ChainState, wrist: Vec, limits: JointLimits, params: WangParameters, active: set[str]
+) -> bool:
+    """``avoid_limits`` applied to ``state`` in place; True when step 5's limits all hold.
+
+    The limits that made it act are added to ``active``.
+    """
+    R, p, f, a, ok, mask = avoid_limits(
+        limit_tables(limits), loop_settings(params, "optimization"), state.R_h, state.elbow,
+        state.pronation, state.wrist_flexion, state.wrist_abduction, wrist,
+    )  # fmt: skip
+    state.R_h, state.pronation, state.wrist_flexion, state.wrist_abduction = R, p, f, a
+    active.update(active_names(mask))
+    return ok

@@ -17,6 +17,7 @@ from typing import Any
 
 from armik.config import BodyConfig, load_body, read_toml, shipped_config_path
 from armik.errors import ConfigError
+from armik.kinematics.solver import warm_up
 from armik.teleop.filters import PoseFilter, PoseFilterParams
 from armik.teleop.loop import LoopStatus, LoopSummary, TeleopConfig, TeleopLoop
 from armik.teleop.operator_map import OperatorMap
@@ -95,6 +96,8 @@ def run_session(
             record, rig_name=setup.rig_path.stem, rig_path=str(setup.rig_path), config=setup.raw
         )
     summary: LoopSummary | None = None
+    # Before the servos' watchdog runs: the first solve may compile the IK loop.
+    warm_up(setup.body.body, setup.body.limits)
     try:
         with DynamixelBus(setup.rig, port_handler=port_handler, sleep=sleep) as bus:
             bus.connect()

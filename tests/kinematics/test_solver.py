@@ -22,9 +22,8 @@ from armik.kinematics.solver import HandTarget, solve, solve_path
 from armik.kinematics.swivel import feasible_arcs, swivel_circle
 from armik.kinematics.tasks import CYLINDER_ORIENTATIONS_DEG, SteeringWheel, cylinder_target
 from armik.kinematics.wang1999 import (
-    OptimizationStep,
-    RulesStep,
     WangParameters,
+    apply_orientation_step,
     pivot_share,
 )
 
@@ -81,9 +80,10 @@ def test_rules_far_phase_keeps_the_wrist_and_pivots(body):
     state = bent_arm_state()
     before = state.copy()
     axis = (0.6, 0.0, 0.8)
-    RulesStep()(
-        state, axis, rad(5), 0.2, wrist_of(state, body), hand_frame(state), WangParameters()
-    )
+    apply_orientation_step(
+        state, "rules", axis, rad(5), 0.2, wrist_of(state, body), hand_frame(state),
+        WangParameters(),
+    )  # fmt: skip
     assert state.wrist_flexion == before.wrist_flexion
     assert state.wrist_abduction == before.wrist_abduction
     assert state.pronation != before.pronation
@@ -95,9 +95,10 @@ def test_rules_near_phase_does_not_pivot_and_turns_the_hand_exactly(body):
     state = bent_arm_state()
     before = state.copy()
     axis, angle = (0.6, 0.0, 0.8), rad(5)
-    RulesStep()(
-        state, axis, angle, 0.02, wrist_of(state, body), hand_frame(state), WangParameters()
-    )
+    apply_orientation_step(
+        state, "rules", axis, angle, 0.02, wrist_of(state, body), hand_frame(state),
+        WangParameters(),
+    )  # fmt: skip
     assert state.R_h == before.R_h  # no shoulder motion at all
     turned = np.asarray(hand_frame(state)).reshape(3, 3)
     expected = _rot(axis, angle) @ np.asarray(hand_frame(before)).reshape(3, 3)
@@ -140,7 +141,9 @@ def test_optimization_step_turns_the_hand_exactly_and_keeps_the_wrist(body):
     before_wrist = wrist_of(state, body)
     H = hand_frame(state)
     axis, angle = (0.0, 0.6, 0.8), rad(5)
-    OptimizationStep()(state, axis, angle, 0.2, before_wrist, H, WangParameters())
+    apply_orientation_step(
+        state, "optimization", axis, angle, 0.2, before_wrist, H, WangParameters()
+    )
     expected = _rot(axis, angle) @ np.asarray(H).reshape(3, 3)
     np.testing.assert_allclose(np.asarray(hand_frame(state)).reshape(3, 3), expected, atol=1e-12)
     assert wrist_of(state, body) == pytest.approx(before_wrist, abs=1e-12)
@@ -171,7 +174,7 @@ def test_far_phase_of_a_whole_solve_keeps_the_comfort_wrist(body, limits):
 def test_step5_pivots_out_of_a_limit_with_the_hand_held(body, limits):
     from armik.kinematics.chain import pivot, wrist_point
     from armik.kinematics.limit_check import compile_violations
-    from armik.kinematics.wang1999 import avoid_limits
+    from armik.kinematics.wang1999 import avoid_limits_in_place
 
     violation_of = compile_violations(limits)
     from armik.kinematics.chain import violations
@@ -189,7 +192,7 @@ def test_step5_pivots_out_of_a_limit_with_the_hand_held(body, limits):
     assert not limits.check(state.to_posture()).ok
     H_held = hand_frame(state)
     active: set[str] = set()
-    assert avoid_limits(state, wrist, violation_of, WangParameters(), active)
+    assert avoid_limits_in_place(state, wrist, limits, WangParameters(), active)
     assert active  # it says which limit made it pivot
     np.testing.assert_allclose(hand_frame(state), H_held, atol=1e-12)  # the hand is held
     assert wrist_point(state, body.upper_arm_m, body.forearm_m) == pytest.approx(wrist, abs=1e-12)
