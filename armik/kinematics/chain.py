@@ -33,7 +33,6 @@ from armik.kinematics.smallmath import (
     rotation_about,
 )
 
-_HAND_FROM_GAPS_T: Mat = mat_from_array(HAND_FROM_GAPS.T)
 _HAND_FROM_GAPS: Mat = mat_from_array(HAND_FROM_GAPS)
 
 
@@ -83,8 +82,13 @@ class ChainState:
 
 
 def hand_gaps_from_design(R_shoulder_hand: FloatArray) -> Mat:
-    """A DESIGN.md hand frame ``[u, v, w]`` as the solver's ``H' = [dorsal, radial, proximal]``."""
-    return matmul(mat_from_array(R_shoulder_hand), _HAND_FROM_GAPS_T)
+    """A DESIGN.md hand frame ``[u, v, w]`` as the solver's ``H' = [dorsal, radial, proximal]``.
+
+    ``H' = R · HAND_FROM_GAPSᵀ = [w, v, −u]``: a signed column permutation (tested against the
+    product), taken without one.
+    """
+    r = R_shoulder_hand.ravel().tolist()
+    return (r[2], r[1], -r[0], r[5], r[4], -r[3], r[8], r[7], -r[6])
 
 
 def hand_design_from_gaps(H: Mat) -> FloatArray:

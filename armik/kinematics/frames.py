@@ -91,16 +91,16 @@ def angle_between_rotations(R_a: FloatArray, R_b: FloatArray) -> float:
 
 def _orthonormality_error_of(values: list[float]) -> float:
     a, b, c, d, e, f, g, h, i = values
-    gram = (
+    det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+    return max(
         abs(a * a + d * d + g * g - 1.0),
         abs(b * b + e * e + h * h - 1.0),
         abs(c * c + f * f + i * i - 1.0),
         abs(a * b + d * e + g * h),
         abs(a * c + d * f + g * i),
         abs(b * c + e * f + h * i),
+        abs(det - 1.0),
     )
-    det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
-    return max(*gram, abs(det - 1.0))
 
 
 def orthonormality_error(R: FloatArray) -> float:

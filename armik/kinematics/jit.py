@@ -75,6 +75,37 @@ def compiled(function: F) -> F | None:
     return cast(F, njit(cache=True, nogil=True)(function))
 
 
+class CompiledKernel:
+    """A plain-number function and, on first use, its numba-compiled twin.
+
+    ``get()`` returns the compiled function, or None (no numba, ``ARMIK_JIT=0``, or disabled);
+    a caller whose compiled call raises hands the error to ``disable``, which logs it once and
+    sends every later call to the Python function.
+    """
+
+    def __init__(self, function: Callable[..., Any]) -> None:
+        self.function = function
+        self._compiled: Callable[..., Any] | None = None
+        self._tried = False
+
+    def get(self) -> Callable[..., Any] | None:
+        """The compiled function (built on first use), or None."""
+        if not self._tried:
+            self._tried = True
+            self._compiled = compiled(self.function)
+        return self._compiled
+
+    def disable(self, error: Exception) -> None:
+        """Stop using the compiled function after it failed with ``error``."""
+        if self._compiled is not None:
+            _log.warning(
+                "compiled %s unavailable (%s); using the pure-Python loop",
+                self.function.__name__,
+                error,
+            )
+        self._tried, self._compiled = True, None
+
+
 def _invalidate_stale_cache(function: Callable[..., Any]) -> None:
     """Touch the kernel's file when a helper's file is newer.
 

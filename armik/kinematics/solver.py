@@ -18,7 +18,7 @@ mirrored right arm, which is what a mirror-built left rig needs.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from typing import Literal
 
@@ -62,7 +62,7 @@ from armik.kinematics.posture import (
     forward_kinematics,
     rest_posture,
 )
-from armik.kinematics.smallmath import Vec, matmul_nt, norm, rotvec, sub
+from armik.kinematics.smallmath import Mat, Vec, matmul_nt, norm, rotvec, sub
 from armik.kinematics.swivel import (
     choose_arc,
     feasible_arcs,
@@ -120,7 +120,8 @@ class IKResult:
         iterations: Iterations of the behavioural loop (0 for the middle elbow).
         position_error_m: |W_target − W| at the end.
         orientation_error_rad: Angle between target and final hand frames.
-        limits: Every limit's verdict on the final posture.
+        violations_rad: Every limit's signed violation on the final posture (``LIMIT_NAMES``
+            order, radians, negative inside); ``limits`` is the same as a report.
         active_limits: Limits that made step 5 pivot during the solve.
         fallback: None, ``"swivel"`` or ``"closest_in_limits"`` (module docstring).
         side: ``"right"`` or ``"left"``.
@@ -134,12 +135,17 @@ class IKResult:
     iterations: int
     position_error_m: float
     orientation_error_rad: float
-    limits: LimitReport
+    violations_rad: tuple[float, ...]
     active_limits: tuple[str, ...]
     fallback: str | None
     side: str
     body: ArmBody
     path: tuple[ArmPosture, ...] | None = None
+
+    @property
+    def limits(self) -> LimitReport:
+        """Every limit's verdict on the final posture."""
+        return LimitReport(tuple(map(LimitCheck, LIMIT_NAMES, self.violations_rad)))
 
     @property
     def points(self) -> ArmPoints:
@@ -187,20 +193,60 @@ def solve(
     Raises:
         InputError: Unknown method or side.
     """
-    if method not in METHODS:
-        raise InputError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
-    if side not in ("right", "left"):
-        raise InputError(f"unknown side {side!r}; choose right or left")
+    check_method_and_side(method, side)
     params = params or _PAPER_PARAMETERS
     right_target = target.mirrored() if side == "left" else target
     start = start or rest_posture()
     if method == "middle":
         return _solve_middle(right_target, start, body, limits, params, side)
     x, y, z = right_target.position_m.tolist()
-    W: Vec = (x, y, z)
     H = hand_gaps_from_design(right_target.R_shoulder_hand)
-    outcome = run_loop(
+    result, _ = behavioural_solve(
+        (x, y, z),
+        H,
         ChainState.from_posture(start),
+        lambda: right_target,
+        start,
+        body=body,
+        limits=limits,
+        method=method,
+        side=side,
+        params=params,
+        record_path=record_path,
+    )
+    return result
+
+
+def check_method_and_side(method: str, side: str) -> None:
+    """Raise ``InputError`` for an unknown method or side."""
+    if method not in METHODS:
+        raise InputError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
+    if side not in ("right", "left"):
+        raise InputError(f"unknown side {side!r}; choose right or left")
+
+
+def behavioural_solve(
+    W: Vec,
+    H: Mat,
+    state: ChainState,
+    right_target: Callable[[], HandTarget],
+    start: ArmPosture,
+    *,
+    body: ArmBody,
+    limits: JointLimits,
+    method: str,
+    side: str,
+    params: WangParameters,
+    record_path: bool = False,
+) -> tuple[IKResult, ChainState | None]:
+    """The behavioural loop from ``state`` (= ``start``) to a right-arm target, and its result.
+
+    ``W``/``H`` are the target in the loop's terms (wrist, gaps-order hand frame);
+    ``right_target`` builds the ``HandTarget`` only if the swivel fallback needs it. Also returns
+    the final chain state when the loop converged (a stream's next start, already converted).
+    """
+    outcome = run_loop(
+        state,
         W,
         H,
         body.upper_arm_m,
@@ -214,43 +260,28 @@ def solve(
     path = None
     if outcome.path is not None:
         path = tuple(s.to_posture() for s in outcome.path if s.is_finite())
-    active = tuple(sorted(outcome.active_limits))
+    active = tuple(sorted(outcome.active_limits)) if outcome.active_limits else ()
     if outcome.converged and finite:
         # The loop has just measured this state against the target: reuse, don't recompute.
-        posture = outcome.state.to_posture()
-        report = _report_of(outcome.violations)
-        return IKResult(
-            posture, report.ok, method, outcome.iterations, outcome.position_error_m,
-            outcome.orientation_error_rad, report, active, None, side, body, path,
+        values = outcome.violations
+        result = IKResult(
+            outcome.state.to_posture(), max(values) <= 0.0, method, outcome.iterations,
+            outcome.position_error_m, outcome.orientation_error_rad, values, active,
+            None, side, body, path,
         )  # fmt: skip
+        return result, outcome.state
     posture = outcome.state.to_posture() if finite else start
     fallback = None
+    target = right_target()
     if params.swivel_fallback or not finite:
-        posture, fallback = swivel_fallback(right_target, posture, body, limits)
+        posture, fallback = swivel_fallback(target, posture, body, limits)
         if path is not None:
             path = (*path, posture)
-    return _result(
-        posture,
-        right_target,
-        body,
-        limits,
-        method,
-        outcome.iterations,
-        fallback,
-        side,
-        active,
-        path,
+    result = _result(
+        posture, target, body, limits, method, outcome.iterations, fallback, side, active, path,
         params,
-    )
-
-
-def _report(state: ChainState, limits: JointLimits) -> LimitReport:
-    """Every limit's verdict on a state (the scalar twin of ``limits.check``)."""
-    return _report_of(violations(state, compile_violations(limits)))
-
-
-def _report_of(values: tuple[float, ...]) -> LimitReport:
-    return LimitReport(tuple(map(LimitCheck, LIMIT_NAMES, values)))
+    )  # fmt: skip
+    return result, None
 
 
 def _result(
@@ -274,11 +305,11 @@ def _result(
     _, orientation_error = rotvec(
         matmul_nt(hand_gaps_from_design(target.R_shoulder_hand), hand_frame(state))
     )
-    report = _report(state, limits)
+    values = violations(state, compile_violations(limits))
     converged = (
         position_error <= params.position_tolerance_m
         and orientation_error <= params.orientation_tolerance_rad
-        and report.ok
+        and max(values) <= 0.0
     )
     if fallback == "closest_in_limits":
         converged = False
@@ -289,7 +320,7 @@ def _result(
         iterations,
         position_error,
         orientation_error,
-        report,
+        values,
         active,
         fallback,
         side,

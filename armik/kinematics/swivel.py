@@ -1,31 +1,30 @@
-"""The swivel circle of a hand pose and its feasible arcs (gaps.md §4), vectorised.
+"""The swivel circle of a hand pose and its feasible arcs (gaps.md §4).
 
 For a fixed wrist centre W and hand frame, the elbow can only move on a circle about the
 shoulder–wrist axis ``n``; the swivel angle ψ is a right-handed rotation about ``n`` (the sense of
 Wang's Δθ_sw), zero at the lowest elbow. Every ψ fixes a whole posture; the joint limits cut the
-circle into feasible arcs. This module scans ψ on a grid with numpy, refines each arc end by
-bisection, and answers: the arcs, the middle elbow (middle of the chosen arc, as IKAN's
-``choose_largest_range``), and the feasible ψ closest to a wanted one.
+circle into feasible arcs. This module scans ψ on a grid (compiled by numba when it is installed,
+with numpy otherwise; ``swivel_scan``), refines each arc end by bisection, and answers: the arcs,
+the middle elbow (middle of the chosen arc, as IKAN's ``choose_largest_range``), and the feasible
+ψ closest to a wanted one.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from armik.kinematics.chain import (
-    ChainState,
-    hand_gaps_from_design,
-    set_distal_for_hand,
-    violations,
-)
+from armik.kinematics.chain import ChainState, distal_for_hand, hand_gaps_from_design
 from armik.kinematics.frames import FloatArray, wrap_angle
-from armik.kinematics.limit_check import ViolationFunction, compile_violations
+from armik.kinematics.limit_check import limit_arrays, limit_tables
 from armik.kinematics.limits import JointLimits
-from armik.kinematics.smallmath import Mat, array_from_mat, cross, mat_from_array
+from armik.kinematics.smallmath import Mat, array_from_mat, mat_from_array
+from armik.kinematics.swivel_scan import REFINE, SCAN, CircleNumbers, humerus_at, refine_ends
 
 _TWO_PI = 2.0 * math.pi
 
@@ -198,33 +197,71 @@ def _feasible(
     return np.asarray(violations_at(circle, H_gaps, psi, limits).max(axis=1) <= 0.0, dtype=bool)
 
 
+def circle_numbers(circle: SwivelCircle) -> CircleNumbers:
+    """The circle as the plain numbers of ``swivel_scan``."""
+    c, u, v = circle.centre.tolist(), circle.u.tolist(), circle.v.tolist()
+    return (
+        (c[0], c[1], c[2]),
+        (u[0], u[1], u[2]),
+        (v[0], v[1], v[2]),
+        float(circle.radius_m),
+        float(circle.upper_arm_m),
+        float(circle.elbow_flexion_rad),
+    )
+
+
 def state_at(circle: SwivelCircle, H_gaps: Mat, psi: float) -> ChainState:
     """The solver state at one swivel angle (scalar twin of ``frames_at`` + distal angles)."""
-    c, s = math.cos(psi), math.sin(psi)
-    u, v, centre, r = circle.u, circle.v, circle.centre, circle.radius_m
-    inv = 1.0 / circle.upper_arm_m
-    z = (
-        -(centre[0] + r * (c * u[0] + s * v[0])) * inv,
-        -(centre[1] + r * (c * u[1] + s * v[1])) * inv,
-        -(centre[2] + r * (c * u[2] + s * v[2])) * inv,
-    )
-    a = (s * u[0] - c * v[0], s * u[1] - c * v[1], s * u[2] - c * v[2])
-    y = cross(z, a)
-    state = ChainState(
-        (a[0], y[0], z[0], a[1], y[1], z[1], a[2], y[2], z[2]),
-        circle.elbow_flexion_rad,
-        0.0,
-        0.0,
-        0.0,
-    )
-    set_distal_for_hand(state, H_gaps)
-    return state
+    R_h = humerus_at(circle_numbers(circle), psi)
+    flexion = circle.elbow_flexion_rad
+    return ChainState(R_h, flexion, *distal_for_hand(R_h, flexion, H_gaps))
 
 
-def _feasible_at(
-    circle: SwivelCircle, H_gaps: Mat, psi: float, violation_of: ViolationFunction
-) -> bool:
-    return max(violations(state_at(circle, H_gaps, psi), violation_of)) <= 0.0
+def _scan(
+    limits: JointLimits, circle: SwivelCircle, H_gaps: FloatArray, psi: FloatArray
+) -> NDArray[np.bool_]:
+    """Feasibility at every grid ψ: compiled when numba is there, numpy otherwise."""
+    kernel = SCAN.get()
+    if kernel is not None:
+        try:
+            result: NDArray[np.bool_] = kernel(
+                _tables(limits, True), circle_numbers(circle), mat_from_array(H_gaps), psi
+            )
+            return result
+        except Exception as error:  # a numba typing or compilation failure: fall back, once
+            SCAN.disable(error)
+    return _feasible(circle, H_gaps, psi, limits)
+
+
+def _refine(
+    limits: JointLimits,
+    circle: SwivelCircle,
+    H_gaps: FloatArray,
+    inside: FloatArray,
+    outside: FloatArray,
+    step_rad: float,
+    tolerance_rad: float,
+) -> list[float]:
+    """Arc ends bisected to the tolerance (``swivel_scan.refine_ends``)."""
+    arguments = (circle_numbers(circle), mat_from_array(H_gaps), inside, outside)
+    kernel = REFINE.get()
+    if kernel is not None:
+        try:
+            ends: list[float] = kernel(
+                _tables(limits, True), *arguments, step_rad, tolerance_rad
+            ).tolist()
+            return ends
+        except Exception as error:  # a numba typing or compilation failure: fall back, once
+            REFINE.disable(error)
+    python_ends: list[float] = refine_ends(
+        _tables(limits, False), *arguments, step_rad, tolerance_rad
+    ).tolist()
+    return python_ends
+
+
+@lru_cache(maxsize=32)
+def _tables(limits: JointLimits, arrays: bool) -> tuple[Any, ...]:
+    return tuple(limit_arrays(limits) if arrays else limit_tables(limits))
 
 
 def feasible_arcs(
@@ -242,7 +279,7 @@ def feasible_arcs(
     count = max(8, int(math.ceil(_TWO_PI / grid_rad)))
     step = _TWO_PI / count
     psi: FloatArray = -math.pi + step * np.arange(count, dtype=float)
-    ok = _feasible(circle, H_gaps, psi, limits)
+    ok = _scan(limits, circle, H_gaps, psi)
     if ok.all():
         return [SwivelArc(-math.pi, _TWO_PI)]
     if not ok.any():
@@ -250,26 +287,10 @@ def feasible_arcs(
     # Circular runs of feasible samples: rising edges (False → True) start them.
     starts = np.flatnonzero(ok & ~np.roll(ok, 1))
     ends = np.flatnonzero(ok & ~np.roll(ok, -1))
-    # Bisection on every edge at once: the boundary lies between a feasible and an infeasible
-    # sample, one grid step apart.
-    # Bisection on every edge, in scalar code: a handful of points is cheaper without numpy.
-    H = mat_from_array(H_gaps)
-    violation_of = compile_violations(limits)
-    refined = []
-    for inside, outside in zip(
-        [*psi[starts].tolist(), *psi[ends].tolist()],
-        [*(psi[starts] - step).tolist(), *(psi[ends] + step).tolist()],
-        strict=True,
-    ):
-        width = step
-        while width > tolerance_rad:
-            width *= 0.5
-            middle = 0.5 * (inside + outside)
-            if _feasible_at(circle, H, middle, violation_of):
-                inside = middle
-            else:
-                outside = middle
-        refined.append(inside)
+    # Each boundary lies between a feasible and an infeasible sample, one grid step apart.
+    inside = np.concatenate([psi[starts], psi[ends]])
+    outside = np.concatenate([psi[starts] - step, psi[ends] + step])
+    refined = _refine(limits, circle, H_gaps, inside, outside, step, tolerance_rad)
     arc_starts, arc_ends = refined[: len(starts)], refined[len(starts) :]
     arcs = []
     for index, start in enumerate(arc_starts):

@@ -34,9 +34,7 @@ Tests hold the two to the same answers.
 
 from __future__ import annotations
 
-import logging
 import math
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Any, NamedTuple
@@ -52,7 +50,7 @@ from armik.kinematics.chain import (
     violations_of_angles,
     wrist_of,
 )
-from armik.kinematics.jit import compiled, jitable
+from armik.kinematics.jit import CompiledKernel, jitable
 from armik.kinematics.limit_check import LimitTables, Violations, limit_arrays, limit_tables
 from armik.kinematics.limits import LIMIT_NAMES, JointLimits
 from armik.kinematics.smallmath import (
@@ -71,8 +69,6 @@ from armik.kinematics.smallmath import (
     solve3,
     sub,
 )
-
-_log = logging.getLogger(__name__)
 
 #: The one limit step 5 leaves alone: the position step's clamp holds the elbow.
 _ELBOW = LIMIT_NAMES.index("elbow_flexion")
@@ -569,33 +565,26 @@ class LoopOutcome:
     violations: Violations = (0.0, 0.0, 0.0, 0.0, 0.0)
 
 
-_LoopFunction = Callable[..., Any]
 _NO_PATH = np.zeros((0, PATH_ROW))
-_compiled_loop: _LoopFunction | None = None
-_compile_tried = False
+#: ``behaviour_loop`` and its compiled twin.
+LOOP = CompiledKernel(behaviour_loop)
 
 
-def compiled_loop() -> _LoopFunction | None:
-    """The numba-compiled ``behaviour_loop`` (built on first use), or None.
-
-    None without numba, with ``ARMIK_JIT=0``, or after a compilation failure (logged once).
-    """
-    global _compiled_loop, _compile_tried
-    if not _compile_tried:
-        _compile_tried = True
-        _compiled_loop = compiled(behaviour_loop)
-    return _compiled_loop
+_SETTINGS: dict[tuple[int, str], tuple[WangParameters, tuple[Any, ...]]] = {}
 
 
-def _disable_compiled(error: Exception) -> None:
-    global _compiled_loop
-    _compiled_loop = None
-    _log.warning("compiled IK loop unavailable (%s); using the pure-Python loop", error)
-
-
-@lru_cache(maxsize=64)
 def _plain_settings(params: WangParameters, strategy: str) -> tuple[Any, ...]:
-    return tuple(loop_settings(params, strategy))
+    """``loop_settings`` as a plain tuple, cached by identity.
+
+    Hashing 17 fields on every solve would cost more than a streaming loop's iteration.
+    """
+    key = (id(params), strategy)
+    cached = _SETTINGS.get(key)
+    if cached is None or cached[0] is not params:
+        if len(_SETTINGS) > 64:
+            _SETTINGS.clear()
+        cached = _SETTINGS[key] = (params, tuple(loop_settings(params, strategy)))
+    return cached[1]
 
 
 @lru_cache(maxsize=32)
@@ -636,13 +625,13 @@ def run_loop(
         float(start.wrist_abduction), target, H_target, float(upper_arm_m), float(forearm_m),
         path_buffer,
     )  # fmt: skip
-    kernel = compiled_loop() if use_compiled else None
+    kernel = LOOP.get() if use_compiled else None
     out = None
     if kernel is not None:
         try:
             out = kernel(_plain_tables(limits, True), settings, *arguments)
         except Exception as error:  # a numba typing or compilation failure: fall back, once
-            _disable_compiled(error)
+            LOOP.disable(error)
     if out is None:
         out = behaviour_loop(_plain_tables(limits, False), settings, *arguments)
     R_h, elbow, pronation, flexion, abduction = out[0], out[1], out[2], out[3], out[4]
@@ -650,8 +639,7 @@ def run_loop(
     path = None
     if record_path:
         path = [
-            ChainState(tuple(row[:9].tolist()), *row[9:].tolist())
-            for row in path_buffer[: out[12]]
+            ChainState(tuple(row[:9].tolist()), *row[9:].tolist()) for row in path_buffer[: out[12]]
         ]
     return LoopOutcome(
         state, out[5], out[6], out[7], out[8], out[9], active_names(out[10]), path, out[11],

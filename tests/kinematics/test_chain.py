@@ -99,3 +99,15 @@ def test_rotvec_is_exact_on_the_way_to_half_a_turn(rng):
         angle = math.pi - 10 ** rng.uniform(-9, -1) if k % 2 else rng.uniform(0.0, math.pi)
         R = rotation_about(axis, angle)
         np.testing.assert_allclose(rotvec_from_matrix(R), axis * angle, atol=1e-9)
+
+
+def test_hand_gaps_from_design_is_the_product_with_hand_from_gaps(rng):
+    from scipy.spatial.transform import Rotation
+
+    from armik.kinematics.chain import hand_design_from_gaps, hand_gaps_from_design
+    from armik.kinematics.posture import HAND_FROM_GAPS
+
+    for R in Rotation.random(50, random_state=rng).as_matrix():
+        H = hand_gaps_from_design(R)
+        np.testing.assert_allclose(np.reshape(H, (3, 3)), R @ HAND_FROM_GAPS.T, atol=1e-15)
+        np.testing.assert_allclose(hand_design_from_gaps(H), R, atol=1e-15)

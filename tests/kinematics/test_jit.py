@@ -54,7 +54,7 @@ def assert_same(a: LoopOutcome, b: LoopOutcome) -> None:
 
 @pytest.fixture(scope="module")
 def compiled_available():
-    if wang1999.compiled_loop() is None:
+    if wang1999.LOOP.get() is None:
         pytest.skip("numba compilation is switched off (ARMIK_JIT=0)")
 
 
@@ -139,8 +139,10 @@ def test_a_failing_compiled_loop_falls_back_to_python_with_one_warning(
     def broken(*args):
         raise RuntimeError("no machine code today")
 
-    monkeypatch.setattr(wang1999, "_compile_tried", True)
-    monkeypatch.setattr(wang1999, "_compiled_loop", broken)
+    kernel = jit.CompiledKernel(wang1999.behaviour_loop)
+    monkeypatch.setattr(kernel, "_tried", True)
+    monkeypatch.setattr(kernel, "_compiled", broken)
+    monkeypatch.setattr(wang1999, "LOOP", kernel)
     target, R = next(reachable_targets(body, limits, rng, 1))
     params = WangParameters()
     with caplog.at_level(logging.WARNING, logger="armik.kinematics.wang1999"):
@@ -181,3 +183,33 @@ def test_an_edited_helper_invalidates_the_cached_kernel(tmp_path, monkeypatch):
     monkeypatch.setattr(jit, "_JITABLE", [helpers["helper"]])
     jit._invalidate_stale_cache(namespace["kernel"])  # type: ignore[arg-type]
     assert os.stat(kernel_file).st_mtime > 2_000_000
+
+
+def test_compiled_swivel_scan_finds_the_numpy_arcs(compiled_available, body, limits, rng):
+    from armik.kinematics import swivel, swivel_scan
+    from armik.kinematics.swivel import feasible_arcs, swivel_circle
+
+    if swivel_scan.SCAN.get() is None:
+        pytest.skip("numba compilation is switched off (ARMIK_JIT=0)")
+    python_only = jit.CompiledKernel(swivel_scan.scan_grid)
+    python_only._tried = True  # never compiles: the numpy scan and the Python bisection
+    python_refine = jit.CompiledKernel(swivel_scan.refine_ends)
+    python_refine._tried = True
+    seen_partial = 0
+    poses = [*reachable_targets(body, limits, rng, 60), *arbitrary_targets(body, rng, 60)]
+    for target, R in poses:
+        circle = swivel_circle(target, body.upper_arm_m, body.forearm_m)
+        if circle is None:
+            continue
+        H = np.asarray(hand_gaps_from_design(R)).reshape(3, 3)
+        fast = feasible_arcs(circle, H, limits)
+        with pytest.MonkeyPatch.context() as patch:
+            patch.setattr(swivel, "SCAN", python_only)
+            patch.setattr(swivel, "REFINE", python_refine)
+            slow = feasible_arcs(circle, H, limits)
+        assert len(fast) == len(slow)
+        for a, b in zip(fast, slow, strict=True):
+            assert a.start_rad == pytest.approx(b.start_rad, abs=1e-12)
+            assert a.width_rad == pytest.approx(b.width_rad, abs=1e-12)
+        seen_partial += len(fast) > 0 and fast[0].width_rad < 2 * math.pi
+    assert seen_partial >= 20  # arcs with real ends, so the bisection was compared too

@@ -1,0 +1,107 @@
+"""Solving a stream of hand poses, each from the previous answer: teleoperation and paths.
+
+``solve(target, start)`` sets up everything on every call: the method and side checks, the start
+posture's conversion to the loop's numbers, the parameter lookup. A control loop at 500 Hz asks
+the same question with the same settings thousands of times, each target a step from the last,
+so ``StreamingSolver`` does that setup once and keeps the loop's own state between poses. Its
+answers are ``solve``'s, warm-started from the previous posture (tests compare them).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from armik.kinematics.body import ArmBody
+from armik.kinematics.chain import ChainState, hand_gaps_from_design
+from armik.kinematics.frames import FloatArray
+from armik.kinematics.limits import JointLimits
+from armik.kinematics.posture import ArmPosture, rest_posture
+from armik.kinematics.solver import (
+    HandTarget,
+    IKResult,
+    Method,
+    Side,
+    behavioural_solve,
+    check_method_and_side,
+    solve,
+)
+from armik.kinematics.wang1999 import WangParameters
+
+
+@dataclass(eq=False)
+class StreamingSolver:
+    """Follow a stream of hand targets, each solved warm from the previous answer.
+
+    Attributes:
+        body: Segment lengths.
+        limits: Joint limits.
+        method: ``"optimization"``, ``"rules"`` or ``"middle"``.
+        side: Which arm (targets in that side's body frame, as for ``solve``).
+        params: Solver parameters for every pose; a stream usually wants
+            ``impose_comfort=False`` (the arm is already in a natural posture), as ``solve_path``
+            uses after its first pose.
+        posture: The posture the next pose starts from (the last answer; rest at first).
+    """
+
+    body: ArmBody
+    limits: JointLimits
+    method: Method = "optimization"
+    side: Side = "right"
+    params: WangParameters = field(default_factory=WangParameters)
+    posture: ArmPosture = field(default_factory=rest_posture)
+    _state: ChainState | None = field(default=None, init=False, repr=False)
+    _state_of: ArmPosture | None = field(default=None, init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        check_method_and_side(self.method, self.side)  # fail here, not mid-stream
+
+    def update(self, position_m: FloatArray, R_shoulder_hand: FloatArray) -> IKResult:
+        """Solve the next hand pose from the current posture and make its answer current.
+
+        Raises:
+            InputError: A position or hand frame that ``HandTarget`` rejects.
+        """
+        return self.solve(HandTarget(position_m, R_shoulder_hand))
+
+    def solve(self, target: HandTarget, start: ArmPosture | None = None) -> IKResult:
+        """Solve ``target`` from ``start`` (default: the current posture).
+
+        The answer becomes the current posture.
+        """
+        if start is not None and start is not self.posture:
+            self.posture = start
+        if self.method == "middle" or self.side == "left":
+            result = solve(
+                target,
+                self.posture,
+                body=self.body,
+                limits=self.limits,
+                method=self.method,
+                side=self.side,
+                params=self.params,
+            )
+            self.posture = result.posture
+            return result
+        state = self._state if self._state_of is self.posture else None
+        if state is None:
+            state = ChainState.from_posture(self.posture)
+        x, y, z = target.position_m.tolist()
+        result, final = behavioural_solve(
+            (x, y, z),
+            hand_gaps_from_design(target.R_shoulder_hand),
+            state,
+            lambda: target,
+            self.posture,
+            body=self.body,
+            limits=self.limits,
+            method=self.method,
+            side=self.side,
+            params=self.params,
+        )
+        self.posture, self._state, self._state_of = result.posture, final, result.posture
+        return result
+
+    def reset(self, posture: ArmPosture | None = None) -> None:
+        """Start the next pose from ``posture`` (default: rest), forgetting the stream."""
+        self.posture = posture if posture is not None else rest_posture()
+        self._state = self._state_of = None

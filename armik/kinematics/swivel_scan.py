@@ -1,0 +1,100 @@
+"""The swivel-circle feasibility test on plain numbers, compilable by numba (``jit``).
+
+``swivel.feasible_arcs`` asks one question thousands of times: at swivel angle ψ, with the hand
+held, is every joint limit met? Here that test is written once, on a circle given as plain
+numbers (``CircleNumbers``), with the grid scan and the bisection of arc ends around it. With
+numba installed both run compiled; without it the bisection runs as this same Python and the scan
+as ``swivel``'s numpy version (tests hold the two to the same arcs).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from armik.kinematics.chain import distal_for_hand, violations_of_angles
+from armik.kinematics.jit import CompiledKernel, jitable
+from armik.kinematics.limit_check import LimitTables
+from armik.kinematics.smallmath import Mat, Vec, cross
+
+#: A swivel circle as numbers: centre, u, v (3-tuples), radius, upper-arm length, elbow flexion.
+CircleNumbers = tuple[Vec, Vec, Vec, float, float, float]
+
+
+@jitable
+def humerus_at(circle: CircleNumbers, psi: float) -> Mat:
+    """The humerus frame at swivel angle ψ (row-major; ``swivel.frames_at`` for one ψ)."""
+    centre, u, v, radius, upper_arm_m = circle[0], circle[1], circle[2], circle[3], circle[4]
+    c, s = math.cos(psi), math.sin(psi)
+    inv = 1.0 / upper_arm_m
+    z = (
+        -(centre[0] + radius * (c * u[0] + s * v[0])) * inv,
+        -(centre[1] + radius * (c * u[1] + s * v[1])) * inv,
+        -(centre[2] + radius * (c * u[2] + s * v[2])) * inv,
+    )
+    a = (s * u[0] - c * v[0], s * u[1] - c * v[1], s * u[2] - c * v[2])
+    y = cross(z, a)
+    return (a[0], y[0], z[0], a[1], y[1], z[1], a[2], y[2], z[2])
+
+
+@jitable
+def feasible_at(t: LimitTables, circle: CircleNumbers, H: Mat, psi: float) -> bool:
+    """True when the posture at ψ holding the hand frame ``H`` meets every limit."""
+    R = humerus_at(circle, psi)
+    flexion = circle[5]
+    p, f, a = distal_for_hand(R, flexion, H)
+    values = violations_of_angles(t, R, flexion, p, f, a)
+    worst = values[0]
+    for i in range(1, len(values)):
+        if values[i] > worst:
+            worst = values[i]
+    return worst <= 0.0
+
+
+def scan_grid(
+    tables: tuple[Any, ...], circle: CircleNumbers, H: Mat, psi: NDArray[np.float64]
+) -> NDArray[np.bool_]:
+    """``feasible_at`` at every ψ of a grid (the compiled scan; ``tables`` as a plain tuple)."""
+    t = LimitTables(*tables)
+    ok = np.empty(len(psi), dtype=np.bool_)
+    for i in range(len(psi)):
+        ok[i] = feasible_at(t, circle, H, psi[i])
+    return ok
+
+
+def refine_ends(
+    tables: tuple[Any, ...],
+    circle: CircleNumbers,
+    H: Mat,
+    inside: NDArray[np.float64],
+    outside: NDArray[np.float64],
+    step_rad: float,
+    tolerance_rad: float,
+) -> NDArray[np.float64]:
+    """Arc ends bisected to ``tolerance_rad``, each between a feasible ψ and an infeasible one.
+
+    ``inside[i]`` and ``outside[i]`` are ``step_rad`` apart; returns the feasible side of each
+    bracket.
+    """
+    t = LimitTables(*tables)
+    ends = np.empty(len(inside))
+    for i in range(len(inside)):
+        good, bad = inside[i], outside[i]
+        width = step_rad
+        while width > tolerance_rad:
+            width *= 0.5
+            middle = 0.5 * (good + bad)
+            if feasible_at(t, circle, H, middle):
+                good = middle
+            else:
+                bad = middle
+        ends[i] = good
+    return ends
+
+
+#: The grid scan and the bisection, each with its compiled twin.
+SCAN = CompiledKernel(scan_grid)
+REFINE = CompiledKernel(refine_ends)
