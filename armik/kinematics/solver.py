@@ -376,20 +376,21 @@ def solve_path(
     The first target is solved from ``start`` as ``solve`` does; the comfort posture of step 2 is
     imposed only there, so the arm moves continuously along the path (Wang 1999, Fig. 4).
     """
+    if not targets:
+        return []
     params = params or WangParameters()
-    following = replace(params, impose_comfort=False)
-    results: list[IKResult] = []
-    posture = start
-    for index, target in enumerate(targets):
-        result = solve(
-            target,
-            posture,
-            body=body,
-            limits=limits,
-            method=method,
-            side=side,
-            params=params if index == 0 else following,
-        )
-        results.append(result)
-        posture = result.posture
+    first = solve(
+        targets[0], start, body=body, limits=limits, method=method, side=side, params=params
+    )
+    from armik.kinematics.streaming import StreamingSolver  # it builds on this module
+
+    stream = StreamingSolver(
+        body,
+        limits,
+        method=method,
+        side=side,
+        params=replace(params, impose_comfort=False),
+        posture=first.posture,
+    )
+    results = [first, *(stream.solve(target) for target in targets[1:])]
     return results

@@ -33,6 +33,7 @@ from armik.kinematics.posture import (
     posture_from_joints,
 )
 from armik.kinematics.solver import HandTarget, IKResult, points_for_side, solve
+from armik.kinematics.streaming import StreamingSolver
 from armik.kinematics.wang1999 import WangParameters
 from armik.teleop.filters import PoseFilter
 from armik.teleop.operator_map import Clutch, OperatorMap
@@ -96,6 +97,14 @@ class TeleopLoop:
         )
         self.watchdog = Watchdog(self.config.stale_timeout_s)
         self.params = replace(WangParameters(), impose_comfort=False)
+        # Each cycle's solve starts from the last accepted posture, usually the last answer.
+        self._stream = StreamingSolver(
+            body,
+            limits,
+            method=self.config.method,  # type: ignore[arg-type]
+            side=self.config.side,  # type: ignore[arg-type]
+            params=self.params,
+        )
         self.state = LoopState.IDLE
         self.reason = "waiting for the first pose"
         self.summary = LoopSummary()
@@ -221,7 +230,7 @@ class TeleopLoop:
         position, R, limited = self.limiter.step(target.position_m, target.R_body_hand, dt)
         self.summary.target_limited += int(limited)
         assert self._posture is not None
-        result = self._solve(HandPose(now, position, R), self._posture, self.params)
+        result = self._stream.solve(HandTarget(position, R), self._posture)
         goals = self._unwrapped_goals(result.posture)
         jump = max((abs(goals[j] - self._goals[j]) for j in goals), default=0.0)
         outside = self._outside_range(goals)
