@@ -74,7 +74,8 @@ from armik.kinematics.posture import (
     rest_posture,
 )
 from armik.kinematics.sampling import random_inlimit_postures
-from armik.kinematics.solver import HandTarget, solve
+from armik.kinematics.solver import HandTarget, solve, warm_up
+from armik.kinematics.streaming import StreamingSolver
 from armik.kinematics.wang1999 import WangParameters
 
 FloatArray = NDArray[np.float64]
@@ -214,6 +215,26 @@ def armik_contender(
         run,
         start_from=lambda posture: posture,
         next_start=lambda result: result.posture,
+        posture_of=lambda result: result.posture,
+        iterations_of=lambda result: result.iterations,
+    )
+
+
+def armik_stream_contender(
+    label: str, method: str, params: WangParameters, body: ArmBody, limits: JointLimits
+) -> Contender:
+    """armik's streaming API: one ``StreamingSolver`` per pass, fed raw poses."""
+    current: list[StreamingSolver] = []
+
+    def start_from(posture: ArmPosture) -> StreamingSolver:
+        current[:] = [StreamingSolver(body, limits, method=method, params=params, posture=posture)]
+        return current[0]
+
+    return Contender(
+        label,
+        lambda pose, stream: stream.update(pose.position_m, pose.hand),
+        start_from=start_from,
+        next_start=lambda result: current[0],
         posture_of=lambda result: result.posture,
         iterations_of=lambda result: result.iterations,
     )
@@ -525,6 +546,13 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     cold = contenders_for(cold_params)
     stream = contenders_for(stream_params)
+    stream.insert(
+        1,
+        armik_stream_contender(
+            "armik optimization StreamingSolver", "optimization", stream_params, body, limits
+        ),
+    )
+    warm_up(body, limits)  # numba's machine code loaded before timing, as armik teleop does
     reference = len(cold) - 1 if cold[-1].label.startswith("ikpy") else None
 
     started = dt.datetime.now(dt.UTC)

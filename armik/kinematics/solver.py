@@ -67,6 +67,7 @@ from armik.kinematics.swivel import (
     choose_arc,
     feasible_arcs,
 )
+from armik.kinematics.swivel import warm_up as swivel_warm_up
 from armik.kinematics.wang1999 import WangParameters, run_loop
 
 Method = Literal["optimization", "rules", "middle"]
@@ -358,7 +359,10 @@ def warm_up(body: ArmBody, limits: JointLimits) -> None:
     on the first run after an install (several seconds); without numba this costs nothing.
     """
     points = forward_kinematics(rest_posture(), body)
-    solve(HandTarget(points.wrist, points.R_shoulder_hand), body=body, limits=limits)
+    target = HandTarget(points.wrist, points.R_shoulder_hand)
+    solve(target, body=body, limits=limits)
+    circle, _ = reachable_circle(target, body, limits)
+    swivel_warm_up(circle, hand_gaps(target.R_shoulder_hand), limits)
 
 
 def solve_path(

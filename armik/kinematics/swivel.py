@@ -259,6 +259,13 @@ def _refine(
     return python_ends
 
 
+def warm_up(circle: SwivelCircle, H_gaps: FloatArray, limits: JointLimits) -> None:
+    """Load (or compile) the scan and bisection kernels on a two-point grid and one bracket."""
+    psi = np.array([0.0, 0.1])
+    _scan(limits, circle, H_gaps, psi)
+    _refine(limits, circle, H_gaps, psi[:1], psi[1:], 0.1, 0.05)
+
+
 @lru_cache(maxsize=32)
 def _tables(limits: JointLimits, arrays: bool) -> tuple[Any, ...]:
     return tuple(limit_arrays(limits) if arrays else limit_tables(limits))

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import sys
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -17,6 +19,8 @@ from typing import Any
 
 from armik.config import BodyConfig, load_body, read_toml, shipped_config_path
 from armik.errors import ConfigError
+from armik.kinematics.body import ArmBody
+from armik.kinematics.limits import JointLimits
 from armik.kinematics.solver import warm_up
 from armik.teleop.filters import PoseFilter, PoseFilterParams
 from armik.teleop.loop import LoopStatus, LoopSummary, TeleopConfig, TeleopLoop
@@ -65,6 +69,26 @@ def load_setup(rig_path: str | Path | None = None, port: str | None = None) -> S
     return SessionSetup(rig, path, teleop, operator_map, filter_params, load_body(), raw)
 
 
+def prepare_solver(body: ArmBody, limits: JointLimits, notice_after_s: float = 1.0) -> None:
+    """Load the compiled IK loop now; say so on stderr if that takes a while.
+
+    After an install numba compiles the loop once (about 10 s); later runs load it from its
+    cache in a fraction of a second and print nothing.
+    """
+    notice = threading.Timer(
+        notice_after_s,
+        lambda: sys.stderr.write(
+            "armik: compiling the IK loop with numba (once after an install, about 10 s)\n"
+        ),
+    )
+    notice.daemon = True
+    notice.start()
+    try:
+        warm_up(body, limits)
+    finally:
+        notice.cancel()
+
+
 def run_session(
     setup: SessionSetup,
     source: PoseSource,
@@ -97,7 +121,7 @@ def run_session(
         )
     summary: LoopSummary | None = None
     # Before the servos' watchdog runs: the first solve may compile the IK loop.
-    warm_up(setup.body.body, setup.body.limits)
+    prepare_solver(setup.body.body, setup.body.limits)
     try:
         with DynamixelBus(setup.rig, port_handler=port_handler, sleep=sleep) as bus:
             bus.connect()
