@@ -76,7 +76,7 @@ from armik.kinematics.posture import (
 from armik.kinematics.sampling import random_inlimit_postures
 from armik.kinematics.solver import HandTarget, solve, warm_up
 from armik.kinematics.streaming import StreamingSolver
-from armik.kinematics.wang1999 import WangParameters
+from armik.kinematics.wang1999 import LOOP, WangParameters
 
 FloatArray = NDArray[np.float64]
 
@@ -490,6 +490,15 @@ def code_line() -> str:
     return f"code: armik @ {head}{' + local changes' if dirty else ''}"
 
 
+def loop_line() -> str:
+    """Whether armik's loop runs compiled (numba) or as plain Python (``ARMIK_JIT=0``)."""
+    if LOOP.get() is None:
+        return "armik loop: plain Python (ARMIK_JIT=0 or numba missing)"
+    import numba
+
+    return f"armik loop: compiled by numba {numba.__version__} (ARMIK_JIT=0 measures plain Python)"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--targets", type=int, default=1000, help="cold targets (default 1000)")
@@ -559,6 +568,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"armik IK benchmark — {started:%Y-%m-%d %H:%M} UTC")
     print(machine_line())
     print(code_line())
+    print(loop_line())
     load = os.getloadavg() if hasattr(os, "getloadavg") else (math.nan,) * 3
     print(f"load average at start: {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
     if reference is not None:

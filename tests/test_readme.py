@@ -50,3 +50,14 @@ def test_the_two_setup_commands_are_there():
         assert (
             command and "python3 -m venv" in command.group(1) and "pip install" in command.group(1)
         )
+
+
+def test_the_python_examples_run():
+    section = README.split("### From Python", 1)[1].split("\n## ", 1)[0]
+    blocks = re.findall(r"```python\n(.*?)```", section, flags=re.DOTALL)
+    assert len(blocks) >= 2
+    namespace: dict[str, object] = {}
+    for block in blocks:
+        exec(compile(block, "README.md", "exec"), namespace)  # one session, as a reader would
+    result = namespace["result"]
+    assert result.converged  # type: ignore[attr-defined]

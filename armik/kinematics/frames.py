@@ -89,7 +89,8 @@ def angle_between_rotations(R_a: FloatArray, R_b: FloatArray) -> float:
     return rotation_angle(R_a.T @ R_b)
 
 
-def _orthonormality_error_of(values: list[float]) -> float:
+def orthonormality_error_of(values: list[float]) -> float:
+    """``orthonormality_error`` of a row-major 3×3 given as 9 floats."""
     a, b, c, d, e, f, g, h, i = values
     det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
     return max(
@@ -106,7 +107,7 @@ def _orthonormality_error_of(values: list[float]) -> float:
 def orthonormality_error(R: FloatArray) -> float:
     """Largest deviation of ``R`` from a proper rotation: ``max(|RᵀR − I|, |det R − 1|)``."""
     # Scalar arithmetic: this guards every target, and numpy costs ~30 µs on a 3×3.
-    return _orthonormality_error_of(np.asarray(R, dtype=float).ravel().tolist())
+    return orthonormality_error_of(np.asarray(R, dtype=float).ravel().tolist())
 
 
 def check_rotation_matrix(R: object, what: str = "rotation matrix") -> FloatArray:
@@ -125,7 +126,7 @@ def check_rotation_matrix(R: object, what: str = "rotation matrix") -> FloatArra
     values = array.ravel().tolist()
     if not all(map(math.isfinite, values)):
         raise InputError(f"{what} contains NaN or infinity")
-    error = _orthonormality_error_of(values)
+    error = orthonormality_error_of(values)
     if error > ORTHONORMAL_TOLERANCE:
         raise InputError(
             f"{what} is not a rotation (orthonormality/determinant error {error:.2g} > "

@@ -36,7 +36,11 @@ from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
 from armik.errors import InputError
-from armik.kinematics.frames import ORTHONORMAL_TOLERANCE, orthonormality_error
+from armik.kinematics.frames import (
+    ORTHONORMAL_TOLERANCE,
+    orthonormality_error,
+    orthonormality_error_of,
+)
 
 FloatArray = NDArray[np.float64]
 
@@ -96,11 +100,13 @@ class HandPose:
             raise InputError(
                 f"HandPose: position_m and R_body_hand must be numeric ({err})"
             ) from err
-        if position.shape != (3,) or not np.all(np.isfinite(position)):
+        # Checks on Python floats: four poses a cycle, and numpy costs microseconds per call.
+        if position.shape != (3,) or not all(map(math.isfinite, position.tolist())):
             raise InputError(f"HandPose position_m = {self.position_m!r}: must be 3 finite numbers")
-        if matrix.shape != (3, 3) or not np.all(np.isfinite(matrix)):
+        values = matrix.ravel().tolist()
+        if matrix.shape != (3, 3) or not all(map(math.isfinite, values)):
             raise InputError("HandPose R_body_hand: must be a finite 3×3 matrix")
-        error = orthonormality_error(matrix)
+        error = orthonormality_error_of(values)
         if error > ORTHONORMAL_TOLERANCE:
             raise InputError(
                 f"HandPose R_body_hand is not a rotation (error {error:.2g} > "
