@@ -143,3 +143,36 @@ def test_the_installed_command_runs_without_traceback(tmp_path):
     )  # fmt: skip
     assert missing.returncode == 2 and "cannot read" in missing.stderr
     assert math.isfinite(json.loads(done.stdout)["position_error_mm"])
+
+
+_WITHOUT_NUMBA = """
+import sys
+if sys.argv[1] == "missing":
+    sys.modules["numba"] = None  # import numba -> ImportError
+else:
+    class Broken:  # import numba -> OSError, as when llvmlite's library fails to load
+        def find_spec(self, name, path=None, target=None):
+            if name == "numba" or name.startswith("numba."):
+                raise OSError("libllvmlite.so: cannot open shared object file")
+    sys.meta_path.insert(0, Broken())
+from armik.cli import main
+sys.exit(main(["solve", "-"]))
+"""
+
+
+@pytest.mark.parametrize("numba", ["missing", "broken"])
+def test_solve_without_a_working_numba_answers_in_python(numba):
+    done = subprocess.run(
+        [sys.executable, "-c", _WITHOUT_NUMBA, numba],
+        input=json.dumps(CYLINDER) + "\n",
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 0, done.stderr
+    assert json.loads(done.stdout)["converged"]
+    assert "Traceback" not in done.stderr
+    if numba == "broken":  # said once, in one line; a missing numba is a normal install choice
+        assert done.stderr.count("pure-Python IK loop") == 1 and "libllvmlite" in done.stderr
+    else:
+        assert done.stderr == ""

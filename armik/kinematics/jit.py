@@ -3,19 +3,26 @@
 The behavioural loop is written once, in plain scalar Python (``smallmath`` tuples, ``chain``,
 ``limit_check``, ``wang1999``). Its helpers are marked ``@jitable``: they stay ordinary Python
 functions, and are also registered so that numba can compile them into a caller. ``compiled``
-turns the loop's entry point into a numba function (cached on disk), or returns None when numba
-is not installed or ``ARMIK_JIT=0`` is set; the caller then runs the very same Python. Either way
-the answers are the same (tests compare the two on the same inputs).
+turns a kernel into a numba function (cached on disk), or returns None when numba is missing,
+broken, cannot cache, or ``ARMIK_JIT=0`` is set; ``CompiledKernel.run`` then runs the very same
+Python. Either way the answers are the same (tests compare the two on the same inputs).
 
-numba is imported only when a compiled kernel is first asked for: it costs about 0.4 s, which a
-command that never solves (``armik scan``, ``armik sim``) should not pay.
+numba's disk cache checks only the kernel's own source file, so an edited helper in another
+module would keep serving old machine code. The cache is therefore keyed by a fingerprint of
+every helper's source: the compiled function is a copy of the kernel named with that
+fingerprint, and a change anywhere compiles afresh. Source files are never written.
+
+numba is imported only when a compiled kernel is first asked for (about 0.3 s), which a command
+that never solves (``armik scan``, ``armik sim``) should not pay.
 """
 
 from __future__ import annotations
 
+import hashlib
 import inspect
 import logging
 import os
+import types
 from collections.abc import Callable
 from typing import Any, TypeVar, cast
 
@@ -27,8 +34,10 @@ _log = logging.getLogger(__name__)
 JIT_ENVIRONMENT_VARIABLE = "ARMIK_JIT"
 
 _JITABLE: list[Callable[..., Any]] = []
-_registered = False
-_numba_missing: bool | None = None
+_registered = 0  # how many of _JITABLE numba knows
+_numba_problem: str | None = None
+_numba_checked = False
+_setup_failed = False
 
 
 def jitable(function: F) -> F:
@@ -43,48 +52,96 @@ def jit_requested() -> bool:
 
 
 def numba_available() -> bool:
-    """True when numba imports on this machine (checked once)."""
-    global _numba_missing
-    if _numba_missing is None:
+    """True when numba imports on this machine (checked once; a broken install counts as none)."""
+    global _numba_problem, _numba_checked
+    if not _numba_checked:
+        _numba_checked = True
         try:
             import numba  # noqa: F401
         except ImportError:
-            _numba_missing = True
-        else:
-            _numba_missing = False
-    return not _numba_missing
+            _numba_problem = "numba is not installed"
+        except Exception as error:  # e.g. llvmlite's shared library fails to load
+            _numba_problem = f"numba does not import ({error})"
+            _log.warning("%s; using the pure-Python IK loop", _numba_problem)
+    return _numba_problem is None
+
+
+def numba_errors() -> tuple[type[BaseException], ...]:
+    """The error class numba raises for typing, lowering and compilation; () without numba."""
+    if not numba_available():
+        return ()
+    from numba.core.errors import NumbaError
+
+    return (NumbaError,)
+
+
+def source_fingerprint(functions: list[Callable[..., Any]]) -> str:
+    """A short hash of the source files defining ``functions`` (their current contents)."""
+    digest = hashlib.sha256()
+    for path in sorted({inspect.getsourcefile(f) or "" for f in functions}):
+        digest.update(path.encode())
+        try:
+            with open(path, "rb") as file:
+                digest.update(file.read())
+        except OSError:
+            digest.update(b"?")
+    return digest.hexdigest()[:12]
 
 
 def compiled(function: F) -> F | None:
-    """``function`` compiled by numba (nopython, cached on disk), or None without numba.
+    """``function`` compiled by numba (nopython, cached on disk), or None.
 
-    None also when ``ARMIK_JIT=0`` asks for the pure-Python loop.
+    None without numba, with ``ARMIK_JIT=0``, or when numba cannot set the function up (for
+    instance no writable cache directory: a warning says to set ``NUMBA_CACHE_DIR``).
     """
-    if not (jit_requested() and numba_available()):
+    global _registered, _setup_failed
+    if _setup_failed or not (jit_requested() and numba_available()):
         return None
-    global _registered
-    from numba import njit
-    from numba.extending import register_jitable
+    try:
+        from numba import njit
+        from numba.extending import register_jitable
 
-    if not _registered:
-        for helper in _JITABLE:
+        for helper in _JITABLE[_registered:]:
             register_jitable(helper)
-        _registered = True
-    _invalidate_stale_cache(function)
-    _log.debug("compiling %s with numba", function.__qualname__)
-    return cast(F, njit(cache=True, nogil=True)(function))
+        _registered = len(_JITABLE)
+        kernel = types.FunctionType(
+            function.__code__,
+            function.__globals__,
+            function.__name__,
+            function.__defaults__,
+            function.__closure__,
+        )
+        # The cache file is named after the qualified name: the fingerprint keys it.
+        fingerprint = source_fingerprint([*_JITABLE, function])
+        kernel.__qualname__ = f"{function.__qualname__}_{fingerprint}"
+        kernel.__module__ = function.__module__
+        _log.debug("compiling %s with numba", kernel.__qualname__)
+        return cast(F, njit(cache=True, nogil=True)(kernel))
+    except Exception as error:
+        # Said once: the usual causes (no cache directory, a broken numba) hold for every kernel.
+        _setup_failed = True
+        _log.warning(
+            "cannot compile %s with numba (%s); using the pure-Python IK loop. On a read-only "
+            "install set NUMBA_CACHE_DIR to a writable directory.",
+            function.__name__,
+            error,
+        )
+        return None
 
 
 class CompiledKernel:
     """A plain-number function and, on first use, its numba-compiled twin.
 
-    ``get()`` returns the compiled function, or None (no numba, ``ARMIK_JIT=0``, or disabled);
-    a caller whose compiled call raises hands the error to ``disable``, which logs it once and
-    sends every later call to the Python function.
+    ``run`` calls the compiled function when there is one, else the Python function. A numba
+    error (typing, lowering) switches compilation off for the process, with one warning; any other
+    error on a call sends just that call to Python, which answers or raises its own error (the
+    same inputs give the same answers either way). ``fallbacks`` counts the calls that went to
+    Python although a compiled function existed.
     """
 
     def __init__(self, function: Callable[..., Any]) -> None:
         self.function = function
+        self.fallbacks = 0
         self._compiled: Callable[..., Any] | None = None
         self._tried = False
 
@@ -95,30 +152,35 @@ class CompiledKernel:
             self._compiled = compiled(self.function)
         return self._compiled
 
-    def disable(self, error: Exception) -> None:
+    def run(
+        self,
+        compiled_arguments: tuple[Any, ...],
+        python_arguments: tuple[Any, ...],
+        *,
+        use_compiled: bool = True,
+    ) -> Any:
+        """The function's answer, compiled or in Python.
+
+        ``compiled_arguments`` and ``python_arguments`` hold the same values, each in the
+        containers its side reads fastest (arrays for numba, tuples for Python).
+        """
+        kernel = self.get() if use_compiled else None
+        if kernel is not None:
+            try:
+                return kernel(*compiled_arguments)
+            except numba_errors() as error:
+                self.disable(error)
+            except Exception:  # a bad input: let the Python code answer or say what is wrong
+                pass
+            self.fallbacks += 1
+        return self.function(*python_arguments)
+
+    def disable(self, error: BaseException) -> None:
         """Stop using the compiled function after it failed with ``error``."""
         if self._compiled is not None:
             _log.warning(
-                "compiled %s unavailable (%s); using the pure-Python loop",
+                "compiled %s unavailable (%s); using the pure-Python IK loop",
                 self.function.__name__,
                 error,
             )
         self._tried, self._compiled = True, None
-
-
-def _invalidate_stale_cache(function: Callable[..., Any]) -> None:
-    """Touch the kernel's file when a helper's file is newer.
-
-    numba's disk cache is keyed on the kernel's own source file only: an edited helper in
-    another module would otherwise keep serving the old machine code.
-    """
-    try:
-        kernel_file = inspect.getsourcefile(function)
-        helper_files = {inspect.getsourcefile(helper) for helper in _JITABLE}
-        if kernel_file is None:
-            return
-        newest = max(os.stat(f).st_mtime for f in helper_files if f is not None)
-        if newest > os.stat(kernel_file).st_mtime:
-            os.utime(kernel_file)
-    except (OSError, TypeError, ValueError):
-        pass  # read-only install: its files do not change

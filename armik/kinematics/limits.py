@@ -230,7 +230,7 @@ class LimitReport:
     @property
     def ok(self) -> bool:
         """True if no limit is violated."""
-        return max((check.violation_rad for check in self.checks), default=0.0) <= 0.0
+        return all(check.violation_rad <= 0.0 for check in self.checks)  # NaN is not ok
 
     @property
     def violated(self) -> tuple[LimitCheck, ...]:

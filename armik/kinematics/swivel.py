@@ -24,7 +24,7 @@ from armik.kinematics.frames import FloatArray, wrap_angle
 from armik.kinematics.limit_check import limit_arrays, limit_tables
 from armik.kinematics.limits import JointLimits
 from armik.kinematics.smallmath import Mat, array_from_mat, mat_from_array
-from armik.kinematics.swivel_scan import REFINE, SCAN, CircleNumbers, humerus_at, refine_ends
+from armik.kinematics.swivel_scan import REFINE, SCAN, CircleNumbers, humerus_at
 
 _TWO_PI = 2.0 * math.pi
 
@@ -221,16 +221,13 @@ def _scan(
     limits: JointLimits, circle: SwivelCircle, H_gaps: FloatArray, psi: FloatArray
 ) -> NDArray[np.bool_]:
     """Feasibility at every grid ψ: compiled when numba is there, numpy otherwise."""
-    kernel = SCAN.get()
-    if kernel is not None:
-        try:
-            result: NDArray[np.bool_] = kernel(
-                _tables(limits, True), circle_numbers(circle), mat_from_array(H_gaps), psi
-            )
-            return result
-        except Exception as error:  # a numba typing or compilation failure: fall back, once
-            SCAN.disable(error)
-    return _feasible(circle, H_gaps, psi, limits)
+    if SCAN.get() is None:
+        return _feasible(circle, H_gaps, psi, limits)
+    arguments = (circle_numbers(circle), mat_from_array(H_gaps), psi)
+    ok: NDArray[np.bool_] = SCAN.run(
+        (_tables(limits, True), *arguments), (_tables(limits, False), *arguments)
+    )
+    return ok
 
 
 def _refine(
@@ -244,19 +241,11 @@ def _refine(
 ) -> list[float]:
     """Arc ends bisected to the tolerance (``swivel_scan.refine_ends``)."""
     arguments = (circle_numbers(circle), mat_from_array(H_gaps), inside, outside)
-    kernel = REFINE.get()
-    if kernel is not None:
-        try:
-            ends: list[float] = kernel(
-                _tables(limits, True), *arguments, step_rad, tolerance_rad
-            ).tolist()
-            return ends
-        except Exception as error:  # a numba typing or compilation failure: fall back, once
-            REFINE.disable(error)
-    python_ends: list[float] = refine_ends(
-        _tables(limits, False), *arguments, step_rad, tolerance_rad
+    ends: list[float] = REFINE.run(
+        (_tables(limits, True), *arguments, step_rad, tolerance_rad),
+        (_tables(limits, False), *arguments, step_rad, tolerance_rad),
     ).tolist()
-    return python_ends
+    return ends
 
 
 def warm_up(circle: SwivelCircle, H_gaps: FloatArray, limits: JointLimits) -> None:

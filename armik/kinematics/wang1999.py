@@ -35,6 +35,7 @@ Tests hold the two to the same answers.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Any, NamedTuple
@@ -139,13 +140,34 @@ class WangParameters:
         )
         for name in positive:
             value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0.0):
-                raise ConfigError(f"solver parameter {name} = {value!r}: must be positive")
-        if not math.isfinite(self.far_threshold_m) or self.far_threshold_m < 0.0:
+            if not _is_number(value) or not (math.isfinite(value) and value >= _SMALLEST):
+                raise ConfigError(
+                    f"solver parameter {name} = {value!r}: must be a finite number ≥ {_SMALLEST:g}"
+                )
+        for name in ("far_threshold_m", "comfort_pronation_rad"):
+            value = getattr(self, name)
+            if not _is_number(value) or not math.isfinite(value):
+                raise ConfigError(f"solver parameter {name} = {value!r}: must be a finite number")
+        if self.far_threshold_m < 0.0:
             raise ConfigError("solver parameter far_threshold_m must be ≥ 0")
         for name in ("max_iterations", "max_pivot_steps", "stall_iterations"):
-            if getattr(self, name) < 1:
-                raise ConfigError(f"solver parameter {name} must be ≥ 1")
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+                raise ConfigError(f"solver parameter {name} = {value!r}: must be a whole number")
+            if not 1 <= int(value) <= _MOST_STEPS:
+                raise ConfigError(f"solver parameter {name} must be between 1 and {_MOST_STEPS}")
+        for name in ("impose_comfort", "adaptive_steps", "swivel_fallback"):
+            if not isinstance(getattr(self, name), bool):
+                raise ConfigError(f"solver parameter {name} must be true or false")
+
+
+#: Bounds that keep every parameter meaningful (and the loop's arithmetic finite).
+_SMALLEST = 1e-9
+_MOST_STEPS = 1_000_000
+
+
+def _is_number(value: object) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
 
 
 class LoopSettings(NamedTuple):
@@ -618,22 +640,19 @@ def run_loop(
     Python otherwise.
     """
     settings = _plain_settings(params, strategy)
-    path_buffer = np.zeros((params.max_iterations + 1, PATH_ROW)) if record_path else _NO_PATH
+    rows = LoopSettings(*settings).max_iterations + 1 if record_path else 0
+    path_buffer = np.zeros((rows, PATH_ROW)) if record_path else _NO_PATH
     # The solver's own state is floats already; numba would compile a new variant for ints.
     arguments = (
         start.R_h, float(start.elbow), float(start.pronation), float(start.wrist_flexion),
         float(start.wrist_abduction), target, H_target, float(upper_arm_m), float(forearm_m),
         path_buffer,
     )  # fmt: skip
-    kernel = LOOP.get() if use_compiled else None
-    out = None
-    if kernel is not None:
-        try:
-            out = kernel(_plain_tables(limits, True), settings, *arguments)
-        except Exception as error:  # a numba typing or compilation failure: fall back, once
-            LOOP.disable(error)
-    if out is None:
-        out = behaviour_loop(_plain_tables(limits, False), settings, *arguments)
+    out = LOOP.run(
+        (_plain_tables(limits, True), settings, *arguments),
+        (_plain_tables(limits, False), settings, *arguments),
+        use_compiled=use_compiled,
+    )
     R_h, elbow, pronation, flexion, abduction = out[0], out[1], out[2], out[3], out[4]
     state = ChainState(R_h, elbow, pronation, flexion, abduction)
     path = None

@@ -120,9 +120,9 @@ def run_session(
             record, rig_name=setup.rig_path.stem, rig_path=str(setup.rig_path), config=setup.raw
         )
     summary: LoopSummary | None = None
-    # Before the servos' watchdog runs: the first solve may compile the IK loop.
-    prepare_solver(setup.body.body, setup.body.limits)
     try:
+        # Before the servos' watchdog runs: the first solve may compile the IK loop.
+        prepare_solver(setup.body.body, setup.body.limits)
         with DynamixelBus(setup.rig, port_handler=port_handler, sleep=sleep) as bus:
             bus.connect()
             bus.torque_on()

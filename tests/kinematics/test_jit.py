@@ -5,6 +5,8 @@ from __future__ import annotations
 import logging
 import math
 import os
+import subprocess
+import sys
 from dataclasses import replace
 
 import numpy as np
@@ -21,7 +23,8 @@ pytest.importorskip("numba")
 
 
 def loop(start, target, R_hand, body, limits, params, strategy, *, compiled, path=False):
-    return run_loop(
+    fallbacks = wang1999.LOOP.fallbacks
+    outcome = run_loop(
         ChainState.from_posture(start),
         tuple(float(x) for x in target),
         hand_gaps_from_design(R_hand),
@@ -33,6 +36,9 @@ def loop(start, target, R_hand, body, limits, params, strategy, *, compiled, pat
         record_path=path,
         use_compiled=compiled,
     )
+    # A compiled call that failed and quietly went to Python would make the comparison vacuous.
+    assert wang1999.LOOP.fallbacks == fallbacks
+    return outcome
 
 
 def assert_same(a: LoopOutcome, b: LoopOutcome) -> None:
@@ -133,28 +139,76 @@ def test_compiled_loop_gives_the_python_answers_streaming(compiled_available, bo
         fast_start, slow_start = fast.state.to_posture(), slow.state.to_posture()
 
 
-def test_a_failing_compiled_loop_falls_back_to_python_with_one_warning(
-    body, limits, rng, monkeypatch, caplog
-):
+def broken_loop(monkeypatch, error):
+    """``wang1999.LOOP`` replaced by a kernel whose compiled function raises ``error``."""
+
     def broken(*args):
-        raise RuntimeError("no machine code today")
+        raise error
 
     kernel = jit.CompiledKernel(wang1999.behaviour_loop)
     monkeypatch.setattr(kernel, "_tried", True)
     monkeypatch.setattr(kernel, "_compiled", broken)
     monkeypatch.setattr(wang1999, "LOOP", kernel)
+    return kernel
+
+
+def plain_loop(*args, **kwargs):
+    """``loop`` with the fallback counter left alone (the kernel is meant to fail here)."""
+    return run_loop(
+        ChainState.from_posture(args[0]), tuple(float(x) for x in args[1]),
+        hand_gaps_from_design(args[2]), args[3].upper_arm_m, args[3].forearm_m, args[4],
+        args[5], args[6], **kwargs,
+    )  # fmt: skip
+
+
+def test_a_numba_error_switches_to_python_for_good_with_one_warning(
+    compiled_available, body, limits, rng, monkeypatch, caplog
+):
+    from numba.core.errors import TypingError
+
+    kernel = broken_loop(monkeypatch, TypingError("no machine code today"))
     target, R = next(reachable_targets(body, limits, rng, 1))
     params = WangParameters()
-    with caplog.at_level(logging.WARNING, logger="armik.kinematics.wang1999"):
-        first = loop(rest_posture(), target, R, body, limits, params, "optimization", compiled=True)
-        second = loop(
-            rest_posture(), target, R, body, limits, params, "optimization", compiled=True
-        )
+    with caplog.at_level(logging.WARNING, logger="armik.kinematics.jit"):
+        first = plain_loop(rest_posture(), target, R, body, limits, params, "optimization")
+        second = plain_loop(rest_posture(), target, R, body, limits, params, "optimization")
     expected = loop(rest_posture(), target, R, body, limits, params, "optimization", compiled=False)
     assert_same(first, expected)
     assert_same(second, expected)
-    warnings = [r for r in caplog.records if "pure-Python loop" in r.getMessage()]
+    assert kernel.get() is None and kernel.fallbacks == 1
+    warnings = [r for r in caplog.records if "pure-Python IK loop" in r.getMessage()]
     assert len(warnings) == 1 and "no machine code today" in warnings[0].getMessage()
+
+
+def test_another_error_sends_only_that_call_to_python(body, limits, rng, monkeypatch, caplog):
+    kernel = broken_loop(monkeypatch, OverflowError("int too big to convert"))
+    target, R = next(reachable_targets(body, limits, rng, 1))
+    params = WangParameters()
+    with caplog.at_level(logging.WARNING, logger="armik.kinematics.jit"):
+        answer = plain_loop(rest_posture(), target, R, body, limits, params, "optimization")
+    expected = loop(rest_posture(), target, R, body, limits, params, "optimization", compiled=False)
+    assert_same(answer, expected)
+    assert kernel.get() is not None and kernel.fallbacks == 1  # still compiled for the next call
+    assert not caplog.records
+
+
+def test_numba_that_cannot_set_up_a_kernel_means_python_with_a_warning(monkeypatch, caplog):
+    import numba
+
+    def no_cache(*args, **kwargs):
+        raise RuntimeError("cannot cache function 'kernel': no locator available")
+
+    monkeypatch.setattr(numba, "njit", no_cache)
+    monkeypatch.setattr(jit, "_setup_failed", False)
+
+    def kernel(x: float) -> float:
+        return x + 1.0
+
+    with caplog.at_level(logging.WARNING, logger="armik.kinematics.jit"):
+        assert jit.compiled(kernel) is None
+        assert jit.compiled(kernel) is None  # and the next kernel: no second warning
+    assert "NUMBA_CACHE_DIR" in caplog.text and "no locator" in caplog.text
+    assert len(caplog.records) == 1
 
 
 def test_armik_jit_0_switches_compilation_off(monkeypatch):
@@ -168,21 +222,55 @@ def test_armik_jit_0_switches_compilation_off(monkeypatch):
     assert compiled is not None and compiled(1.0) == 2.0 and compiled is not kernel
 
 
-def test_an_edited_helper_invalidates_the_cached_kernel(tmp_path, monkeypatch):
-    # numba keys its disk cache on the kernel's file alone; a newer helper file must touch it.
-    kernel_file = tmp_path / "kernel_module.py"
-    helper_file = tmp_path / "helper_module.py"
-    kernel_file.write_text("def kernel(x):\n    return x\n")
-    helper_file.write_text("def helper(x):\n    return x\n")
-    os.utime(kernel_file, (1_000_000, 1_000_000))
-    os.utime(helper_file, (2_000_000, 2_000_000))
-    namespace: dict[str, object] = {}
-    exec(compile(kernel_file.read_text(), str(kernel_file), "exec"), namespace)
-    helpers: dict[str, object] = {}
-    exec(compile(helper_file.read_text(), str(helper_file), "exec"), helpers)
-    monkeypatch.setattr(jit, "_JITABLE", [helpers["helper"]])
-    jit._invalidate_stale_cache(namespace["kernel"])  # type: ignore[arg-type]
-    assert os.stat(kernel_file).st_mtime > 2_000_000
+_HELPER = """
+from armik.kinematics.jit import jitable
+
+
+@jitable
+def helper(x):
+    return x + {step}
+"""
+
+_KERNEL = """
+from helper_module import helper
+
+
+def kernel(x):
+    return helper(x)
+"""
+
+_RUN = """
+import sys
+sys.path.insert(0, sys.argv[1])
+import helper_module, kernel_module
+from armik.kinematics.jit import compiled
+print(compiled(kernel_module.kernel)(1.0))
+"""
+
+
+def test_an_edited_helper_is_compiled_afresh_not_served_from_the_cache(tmp_path):
+    # numba keys its disk cache on the kernel's own file: an edit in a helper's file must not
+    # leave the old machine code in use. Each run is a fresh process with the cache on disk.
+    (tmp_path / "kernel_module.py").write_text(_KERNEL)
+    kernel_file_before = (tmp_path / "kernel_module.py").stat().st_mtime_ns
+
+    def run(step: str) -> str:
+        (tmp_path / "helper_module.py").write_text(_HELPER.format(step=step))
+        done = subprocess.run(
+            [sys.executable, "-c", _RUN, str(tmp_path)],
+            capture_output=True,
+            text=True,
+            timeout=120,
+            env={**os.environ, jit.JIT_ENVIRONMENT_VARIABLE: "1"},
+        )
+        assert done.returncode == 0, done.stderr
+        return done.stdout.strip()
+
+    assert run("1.0") == "2.0"
+    assert run("1.0") == "2.0"  # from the cache
+    assert list((tmp_path / "__pycache__").glob("kernel_module.kernel_*.nbi"))
+    assert run("2.0") == "3.0"  # the edited helper, not the cached kernel
+    assert (tmp_path / "kernel_module.py").stat().st_mtime_ns == kernel_file_before
 
 
 def test_compiled_swivel_scan_finds_the_numpy_arcs(compiled_available, body, limits, rng):
@@ -196,6 +284,7 @@ def test_compiled_swivel_scan_finds_the_numpy_arcs(compiled_available, body, lim
     python_refine = jit.CompiledKernel(swivel_scan.refine_ends)
     python_refine._tried = True
     seen_partial = 0
+    fallbacks = (swivel_scan.SCAN.fallbacks, swivel_scan.REFINE.fallbacks)
     poses = [*reachable_targets(body, limits, rng, 60), *arbitrary_targets(body, rng, 60)]
     for target, R in poses:
         circle = swivel_circle(target, body.upper_arm_m, body.forearm_m)
@@ -212,4 +301,5 @@ def test_compiled_swivel_scan_finds_the_numpy_arcs(compiled_available, body, lim
             assert a.start_rad == pytest.approx(b.start_rad, abs=1e-12)
             assert a.width_rad == pytest.approx(b.width_rad, abs=1e-12)
         seen_partial += len(fast) > 0 and fast[0].width_rad < 2 * math.pi
+    assert (swivel_scan.SCAN.fallbacks, swivel_scan.REFINE.fallbacks) == fallbacks
     assert seen_partial >= 20  # arcs with real ends, so the bisection was compared too
