@@ -76,7 +76,8 @@ from armik.kinematics.posture import (
 from armik.kinematics.sampling import random_inlimit_postures
 from armik.kinematics.solver import HandTarget, solve, warm_up
 from armik.kinematics.streaming import StreamingSolver
-from armik.kinematics.wang1999 import LOOP, WangParameters
+from armik.kinematics.wang1999 import WangParameters
+from armik.kinematics.wang_loop import LOOP
 
 FloatArray = NDArray[np.float64]
 

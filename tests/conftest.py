@@ -1,4 +1,8 @@
-"""Shared fixtures: the default body, its limits, a seeded random generator."""
+"""Shared fixtures: the default body, its limits, a seeded random generator.
+
+The compiled IK kernels are loaded (compiled, on a clean checkout) once before the first test, so
+that a real-time test never waits seconds for numba in the middle of its loop.
+"""
 
 from __future__ import annotations
 
@@ -10,6 +14,13 @@ import pytest
 from armik.config import load_body
 from armik.kinematics.body import ArmBody
 from armik.kinematics.limits import JointLimits
+from armik.kinematics.solver import warm_up
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _compiled_kernels_loaded() -> None:
+    config = load_body()
+    warm_up(config.body, config.limits)
 
 
 @pytest.fixture

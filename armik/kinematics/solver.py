@@ -68,7 +68,8 @@ from armik.kinematics.swivel import (
     feasible_arcs,
 )
 from armik.kinematics.swivel import warm_up as swivel_warm_up
-from armik.kinematics.wang1999 import WangParameters, run_loop
+from armik.kinematics.wang1999 import WangParameters
+from armik.kinematics.wang_loop import run_loop
 
 Method = Literal["optimization", "rules", "middle"]
 Side = Literal["right", "left"]

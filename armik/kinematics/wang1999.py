@@ -27,33 +27,26 @@ axis); ``E_p``/``E_o`` position/orientation errors; ``Δp``/``Δo`` step sizes;
 ``k_sw, k_ep, k_wf, k_wa`` the weights of Eq. (3).
 
 The loop is written once, on plain numbers (a posture is ``R_h, elbow, pronation, wrist_flexion,
-wrist_abduction``), so that numba can compile it (``jit``): ``run_loop`` runs the compiled loop
-when numba is installed and the same Python otherwise (``ARMIK_JIT=0`` forces the Python).
-Tests hold the two to the same answers.
+wrist_abduction``), so that numba can compile it (``jit``): ``wang_loop.run_loop`` runs the
+compiled loop when numba is installed and the same Python otherwise (``ARMIK_JIT=0`` forces the
+Python). Tests hold the two to the same answers. The parameters are in ``wang_parameters``.
 """
 
 from __future__ import annotations
 
 import math
-import numbers
-from dataclasses import dataclass, field
-from functools import lru_cache
-from typing import Any, NamedTuple
+from typing import Any
 
-import numpy as np
-
-from armik.errors import ConfigError
 from armik.kinematics.chain import (
-    ChainState,
     distal_for_hand,
     forearm_frame_of,
     hand_frame_of,
     violations_of_angles,
     wrist_of,
 )
-from armik.kinematics.jit import CompiledKernel, jitable
-from armik.kinematics.limit_check import LimitTables, Violations, limit_arrays, limit_tables
-from armik.kinematics.limits import LIMIT_NAMES, JointLimits
+from armik.kinematics.jit import jitable
+from armik.kinematics.limit_check import LimitTables, Violations
+from armik.kinematics.limits import LIMIT_NAMES
 from armik.kinematics.smallmath import (
     Mat,
     Vec,
@@ -70,156 +63,17 @@ from armik.kinematics.smallmath import (
     solve3,
     sub,
 )
+from armik.kinematics.wang_parameters import RULES, LoopSettings
+from armik.kinematics.wang_parameters import STRATEGIES as STRATEGIES
+from armik.kinematics.wang_parameters import WangParameters as WangParameters
 
 #: The one limit step 5 leaves alone: the position step's clamp holds the elbow.
 _ELBOW = LIMIT_NAMES.index("elbow_flexion")
 #: Limits that step 5 avoids by pivoting.
 PIVOT_LIMITS: tuple[str, ...] = tuple(name for name in LIMIT_NAMES if name != "elbow_flexion")
 
-#: Orientation strategies of step 4, by ``--method`` name (codes of ``LoopSettings.strategy``).
-RULES, OPTIMIZATION = 0, 1
-STRATEGIES: dict[str, int] = {"rules": RULES, "optimization": OPTIMIZATION}
-
 #: Values per recorded path row: R_h (9, row-major), elbow, pronation, wrist flexion, abduction.
 PATH_ROW = 13
-
-
-@dataclass(frozen=True, slots=True)
-class WangParameters:
-    """Every tunable of the solver, with the values of Wang (1999) as defaults.
-
-    Attributes:
-        k_sw: Weight of shoulder pivoting in Eq. (3).
-        k_ep: Weight of forearm pronation.
-        k_wf: Weight of wrist flexion–extension.
-        k_wa: Weight of wrist abduction–adduction.
-        position_step_m: Δp, the wrist step per iteration.
-        orientation_step_rad: Δo, the hand rotation step per iteration.
-        pivot_step_rad: Δθ_sw of step 5.
-        far_threshold_m: E_p above which the hand is "far from the object" (rules).
-        position_tolerance_m: Converged when E_p is below this …
-        orientation_tolerance_rad: … and E_o below this, with no limit violated.
-        comfort_pronation_rad: The "semi-pronated" forearm of step 2 (mid-prone by default).
-        impose_comfort: Do step 2 (off when continuing a path: the posture is already natural).
-        adaptive_steps: Grow Δp and Δo with the error (paper §2.3.2's suggestion to save time).
-        max_iterations: Bound on steps 3–5 repetitions.
-        max_pivot_steps: Bound on the ±1° pivots of one step 5.
-        stall_iterations: Iterations without progress after which the loop counts as stalled.
-        swivel_fallback: When the loop stalls, finish with the swivel-range search.
-    """
-
-    k_sw: float = 1.5
-    k_ep: float = 1.0
-    k_wf: float = 2.0
-    k_wa: float = 3.0
-    position_step_m: float = 0.040
-    orientation_step_rad: float = math.radians(5.0)
-    pivot_step_rad: float = math.radians(1.0)
-    far_threshold_m: float = 0.050
-    position_tolerance_m: float = 0.001
-    orientation_tolerance_rad: float = math.radians(0.5)
-    comfort_pronation_rad: float = 0.0
-    impose_comfort: bool = True
-    adaptive_steps: bool = False
-    max_iterations: int = 400
-    max_pivot_steps: int = 180
-    stall_iterations: int = 12
-    swivel_fallback: bool = True
-
-    def __post_init__(self) -> None:
-        positive = (
-            "k_sw",
-            "k_ep",
-            "k_wf",
-            "k_wa",
-            "position_step_m",
-            "orientation_step_rad",
-            "pivot_step_rad",
-            "position_tolerance_m",
-            "orientation_tolerance_rad",
-        )
-        for name in positive:
-            value = getattr(self, name)
-            if not _is_number(value) or not (math.isfinite(value) and value >= _SMALLEST):
-                raise ConfigError(
-                    f"solver parameter {name} = {value!r}: must be a finite number ≥ {_SMALLEST:g}"
-                )
-        for name in ("far_threshold_m", "comfort_pronation_rad"):
-            value = getattr(self, name)
-            if not _is_number(value) or not math.isfinite(value):
-                raise ConfigError(f"solver parameter {name} = {value!r}: must be a finite number")
-        if self.far_threshold_m < 0.0:
-            raise ConfigError("solver parameter far_threshold_m must be ≥ 0")
-        for name in ("max_iterations", "max_pivot_steps", "stall_iterations"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-                raise ConfigError(f"solver parameter {name} = {value!r}: must be a whole number")
-            if not 1 <= int(value) <= _MOST_STEPS:
-                raise ConfigError(f"solver parameter {name} must be between 1 and {_MOST_STEPS}")
-        for name in ("impose_comfort", "adaptive_steps", "swivel_fallback"):
-            if not isinstance(getattr(self, name), bool):
-                raise ConfigError(f"solver parameter {name} must be true or false")
-
-
-#: Bounds that keep every parameter meaningful (and the loop's arithmetic finite).
-_SMALLEST = 1e-9
-_MOST_STEPS = 1_000_000
-
-
-def _is_number(value: object) -> bool:
-    return isinstance(value, numbers.Real) and not isinstance(value, bool)
-
-
-class LoopSettings(NamedTuple):
-    """``WangParameters`` plus the strategy, as plain numbers for the (compilable) loop."""
-
-    k_sw: float
-    k_ep: float
-    k_wf: float
-    k_wa: float
-    position_step_m: float
-    orientation_step_rad: float
-    pivot_step_rad: float
-    far_threshold_m: float
-    position_tolerance_m: float
-    orientation_tolerance_rad: float
-    comfort_pronation_rad: float
-    impose_comfort: bool
-    adaptive_steps: bool
-    max_iterations: int
-    max_pivot_steps: int
-    stall_iterations: int
-    strategy: int
-
-
-@lru_cache(maxsize=64)
-def loop_settings(params: WangParameters, strategy: str) -> LoopSettings:
-    """The loop's settings for ``params`` and a strategy name (``STRATEGIES``).
-
-    Raises:
-        ConfigError: Unknown strategy.
-    """
-    if strategy not in STRATEGIES:
-        raise ConfigError(f"unknown orientation strategy {strategy!r}")
-    return LoopSettings(
-        float(params.k_sw),
-        float(params.k_ep),
-        float(params.k_wf),
-        float(params.k_wa),
-        float(params.position_step_m),
-        float(params.orientation_step_rad),
-        float(params.pivot_step_rad),
-        float(params.far_threshold_m),
-        float(params.position_tolerance_m),
-        float(params.orientation_tolerance_rad),
-        float(params.comfort_pronation_rad),
-        bool(params.impose_comfort),
-        bool(params.adaptive_steps),
-        int(params.max_iterations),
-        int(params.max_pivot_steps),
-        int(params.stall_iterations),
-        STRATEGIES[strategy],
-    )
 
 
 # --- steps 3–5 on plain numbers (jitable) --------------------------------------------------------
@@ -566,142 +420,3 @@ def behaviour_loop(
         R_h, elbow, pronation, wrist_flexion, wrist_abduction, converged, iterations, e_p, e_o,
         limits_ok, active, stalled, rows, values,
     )  # fmt: skip
-
-
-# --- the Python face of the loop -----------------------------------------------------------------
-
-
-@dataclass(slots=True)
-class LoopOutcome:
-    """What the behavioural loop reached (the solver wraps it in the public result)."""
-
-    state: ChainState
-    converged: bool
-    iterations: int
-    position_error_m: float
-    orientation_error_rad: float
-    limits_ok: bool
-    active_limits: set[str] = field(default_factory=set)
-    path: list[ChainState] | None = None
-    stalled: bool = False
-    violations: Violations = (0.0, 0.0, 0.0, 0.0, 0.0)
-
-
-_NO_PATH = np.zeros((0, PATH_ROW))
-#: ``behaviour_loop`` and its compiled twin.
-LOOP = CompiledKernel(behaviour_loop)
-
-
-_SETTINGS: dict[tuple[int, str], tuple[WangParameters, tuple[Any, ...]]] = {}
-
-
-def _plain_settings(params: WangParameters, strategy: str) -> tuple[Any, ...]:
-    """``loop_settings`` as a plain tuple, cached by identity.
-
-    Hashing 17 fields on every solve would cost more than a streaming loop's iteration.
-    """
-    key = (id(params), strategy)
-    cached = _SETTINGS.get(key)
-    if cached is None or cached[0] is not params:
-        if len(_SETTINGS) > 64:
-            _SETTINGS.clear()
-        cached = _SETTINGS[key] = (params, tuple(loop_settings(params, strategy)))
-    return cached[1]
-
-
-@lru_cache(maxsize=32)
-def _plain_tables(limits: JointLimits, arrays: bool) -> tuple[Any, ...]:
-    return tuple(limit_arrays(limits) if arrays else limit_tables(limits))
-
-
-def active_names(mask: int) -> set[str]:
-    """The limit names of an ``active`` bit mask."""
-    if not mask:
-        return set()
-    return {name for i, name in enumerate(LIMIT_NAMES) if mask & (1 << i)}
-
-
-def run_loop(
-    start: ChainState,
-    target: Vec,
-    H_target: Mat,
-    upper_arm_m: float,
-    forearm_m: float,
-    limits: JointLimits,
-    params: WangParameters,
-    strategy: str,
-    *,
-    record_path: bool = False,
-    use_compiled: bool = True,
-) -> LoopOutcome:
-    """Steps 2–6 of Wang (1999) from ``start`` towards (``target``, ``H_target``).
-
-    Runs the numba-compiled loop when it is available and ``use_compiled``, the same loop in
-    Python otherwise.
-    """
-    settings = _plain_settings(params, strategy)
-    rows = LoopSettings(*settings).max_iterations + 1 if record_path else 0
-    path_buffer = np.zeros((rows, PATH_ROW)) if record_path else _NO_PATH
-    # The solver's own state is floats already; numba would compile a new variant for ints.
-    arguments = (
-        start.R_h, float(start.elbow), float(start.pronation), float(start.wrist_flexion),
-        float(start.wrist_abduction), target, H_target, float(upper_arm_m), float(forearm_m),
-        path_buffer,
-    )  # fmt: skip
-    out = LOOP.run(
-        (_plain_tables(limits, True), settings, *arguments),
-        (_plain_tables(limits, False), settings, *arguments),
-        use_compiled=use_compiled,
-    )
-    R_h, elbow, pronation, flexion, abduction = out[0], out[1], out[2], out[3], out[4]
-    state = ChainState(R_h, elbow, pronation, flexion, abduction)
-    path = None
-    if record_path:
-        path = [
-            ChainState(tuple(row[:9].tolist()), *row[9:].tolist()) for row in path_buffer[: out[12]]
-        ]
-    return LoopOutcome(
-        state, out[5], out[6], out[7], out[8], out[9], active_names(out[10]), path, out[11],
-        out[13],
-    )  # fmt: skip
-
-
-# --- conveniences on a ChainState (tests, exploration) -------------------------------------------
-
-
-def pivot_share(F: Mat, H: Mat, axis: Vec, axis_sw: Vec, params: WangParameters) -> float:
-    """``share_of_pivot`` with the weights of ``params``."""
-    return share_of_pivot(F, H, axis, axis_sw, loop_settings(params, "optimization"))
-
-
-def apply_orientation_step(
-    state: ChainState,
-    strategy: str,
-    axis: Vec,
-    angle: float,
-    position_error_m: float,
-    wrist: Vec,
-    H: Mat,
-    params: WangParameters,
-) -> None:
-    """``orientation_step`` of a strategy, applied to ``state`` in place."""
-    state.R_h, state.pronation, state.wrist_flexion, state.wrist_abduction = orientation_step(
-        loop_settings(params, strategy), state.R_h, state.elbow, state.pronation,
-        state.wrist_flexion, state.wrist_abduction, axis, angle, position_error_m, wrist, H,
-    )  # fmt: skip
-
-
-def avoid_limits_in_place(
-    state: ChainState, wrist: Vec, limits: JointLimits, params: WangParameters, active: set[str]
-) -> bool:
-    """``avoid_limits`` applied to ``state`` in place; True when step 5's limits all hold.
-
-    The limits that made it act are added to ``active``.
-    """
-    R, p, f, a, ok, mask = avoid_limits(
-        limit_tables(limits), loop_settings(params, "optimization"), state.R_h, state.elbow,
-        state.pronation, state.wrist_flexion, state.wrist_abduction, wrist,
-    )  # fmt: skip
-    state.R_h, state.pronation, state.wrist_flexion, state.wrist_abduction = R, p, f, a
-    active.update(active_names(mask))
-    return ok

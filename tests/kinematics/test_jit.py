@@ -13,17 +13,18 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from armik.kinematics import jit, wang1999
+from armik.kinematics import jit, wang1999, wang_loop
 from armik.kinematics.chain import ChainState, hand_gaps_from_design
 from armik.kinematics.posture import forward_kinematics, rest_posture
 from armik.kinematics.sampling import random_inlimit_postures
-from armik.kinematics.wang1999 import LoopOutcome, WangParameters, run_loop
+from armik.kinematics.wang1999 import WangParameters
+from armik.kinematics.wang_loop import LoopOutcome, run_loop
 
 pytest.importorskip("numba")
 
 
 def loop(start, target, R_hand, body, limits, params, strategy, *, compiled, path=False):
-    fallbacks = wang1999.LOOP.fallbacks
+    fallbacks = wang_loop.LOOP.fallbacks
     outcome = run_loop(
         ChainState.from_posture(start),
         tuple(float(x) for x in target),
@@ -37,7 +38,7 @@ def loop(start, target, R_hand, body, limits, params, strategy, *, compiled, pat
         use_compiled=compiled,
     )
     # A compiled call that failed and quietly went to Python would make the comparison vacuous.
-    assert wang1999.LOOP.fallbacks == fallbacks
+    assert wang_loop.LOOP.fallbacks == fallbacks
     return outcome
 
 
@@ -60,7 +61,7 @@ def assert_same(a: LoopOutcome, b: LoopOutcome) -> None:
 
 @pytest.fixture(scope="module")
 def compiled_available():
-    if wang1999.LOOP.get() is None:
+    if wang_loop.LOOP.get() is None:
         pytest.skip("numba compilation is switched off (ARMIK_JIT=0)")
 
 
@@ -140,7 +141,7 @@ def test_compiled_loop_gives_the_python_answers_streaming(compiled_available, bo
 
 
 def broken_loop(monkeypatch, error):
-    """``wang1999.LOOP`` replaced by a kernel whose compiled function raises ``error``."""
+    """``wang_loop.LOOP`` replaced by a kernel whose compiled function raises ``error``."""
 
     def broken(*args):
         raise error
@@ -148,7 +149,7 @@ def broken_loop(monkeypatch, error):
     kernel = jit.CompiledKernel(wang1999.behaviour_loop)
     monkeypatch.setattr(kernel, "_tried", True)
     monkeypatch.setattr(kernel, "_compiled", broken)
-    monkeypatch.setattr(wang1999, "LOOP", kernel)
+    monkeypatch.setattr(wang_loop, "LOOP", kernel)
     return kernel
 
 

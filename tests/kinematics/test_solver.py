@@ -21,11 +21,8 @@ from armik.kinematics.smallmath import mat_from_array
 from armik.kinematics.solver import HandTarget, solve, solve_path
 from armik.kinematics.swivel import feasible_arcs, swivel_circle
 from armik.kinematics.tasks import CYLINDER_ORIENTATIONS_DEG, SteeringWheel, cylinder_target
-from armik.kinematics.wang1999 import (
-    WangParameters,
-    apply_orientation_step,
-    pivot_share,
-)
+from armik.kinematics.wang1999 import WangParameters
+from armik.kinematics.wang_loop import apply_orientation_step, pivot_share
 
 rad = math.radians
 
@@ -174,7 +171,7 @@ def test_far_phase_of_a_whole_solve_keeps_the_comfort_wrist(body, limits):
 def test_step5_pivots_out_of_a_limit_with_the_hand_held(body, limits):
     from armik.kinematics.chain import pivot, wrist_point
     from armik.kinematics.limit_check import compile_violations
-    from armik.kinematics.wang1999 import avoid_limits_in_place
+    from armik.kinematics.wang_loop import avoid_limits_in_place
 
     violation_of = compile_violations(limits)
     from armik.kinematics.chain import violations

@@ -1,0 +1,164 @@
+"""The Python face of the Wang loop: run it compiled or in Python, and read its outcome.
+
+``run_loop`` takes a ``ChainState`` and the target, runs ``wang1999.behaviour_loop`` through its
+compiled twin (``LOOP``, when numba is there) or as Python, and returns a ``LoopOutcome``. The
+conveniences at the end apply single steps to a ``ChainState`` (tests, exploration).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+
+from armik.kinematics.chain import ChainState
+from armik.kinematics.jit import CompiledKernel
+from armik.kinematics.limit_check import Violations, limit_arrays, limit_tables
+from armik.kinematics.limits import LIMIT_NAMES, JointLimits
+from armik.kinematics.smallmath import Mat, Vec
+from armik.kinematics.wang1999 import (
+    PATH_ROW,
+    avoid_limits,
+    behaviour_loop,
+    orientation_step,
+    share_of_pivot,
+)
+from armik.kinematics.wang_parameters import LoopSettings, WangParameters, loop_settings
+
+
+@dataclass(slots=True)
+class LoopOutcome:
+    """What the behavioural loop reached (the solver wraps it in the public result)."""
+
+    state: ChainState
+    converged: bool
+    iterations: int
+    position_error_m: float
+    orientation_error_rad: float
+    limits_ok: bool
+    active_limits: set[str] = field(default_factory=set)
+    path: list[ChainState] | None = None
+    stalled: bool = False
+    violations: Violations = (0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+_NO_PATH = np.zeros((0, PATH_ROW))
+#: ``behaviour_loop`` and its compiled twin.
+LOOP = CompiledKernel(behaviour_loop)
+
+
+_SETTINGS: dict[tuple[int, str], tuple[WangParameters, tuple[Any, ...]]] = {}
+
+
+def _plain_settings(params: WangParameters, strategy: str) -> tuple[Any, ...]:
+    """``loop_settings`` as a plain tuple, cached by identity.
+
+    Hashing 17 fields on every solve would cost more than a streaming loop's iteration.
+    """
+    key = (id(params), strategy)
+    cached = _SETTINGS.get(key)
+    if cached is None or cached[0] is not params:
+        if len(_SETTINGS) > 64:
+            _SETTINGS.clear()
+        cached = _SETTINGS[key] = (params, tuple(loop_settings(params, strategy)))
+    return cached[1]
+
+
+@lru_cache(maxsize=32)
+def _plain_tables(limits: JointLimits, arrays: bool) -> tuple[Any, ...]:
+    return tuple(limit_arrays(limits) if arrays else limit_tables(limits))
+
+
+def active_names(mask: int) -> set[str]:
+    """The limit names of an ``active`` bit mask."""
+    if not mask:
+        return set()
+    return {name for i, name in enumerate(LIMIT_NAMES) if mask & (1 << i)}
+
+
+def run_loop(
+    start: ChainState,
+    target: Vec,
+    H_target: Mat,
+    upper_arm_m: float,
+    forearm_m: float,
+    limits: JointLimits,
+    params: WangParameters,
+    strategy: str,
+    *,
+    record_path: bool = False,
+    use_compiled: bool = True,
+) -> LoopOutcome:
+    """Steps 2–6 of Wang (1999) from ``start`` towards (``target``, ``H_target``).
+
+    Runs the numba-compiled loop when it is available and ``use_compiled``, the same loop in
+    Python otherwise.
+    """
+    settings = _plain_settings(params, strategy)
+    rows = LoopSettings(*settings).max_iterations + 1 if record_path else 0
+    path_buffer = np.zeros((rows, PATH_ROW)) if record_path else _NO_PATH
+    # The solver's own state is floats already; numba would compile a new variant for ints.
+    arguments = (
+        start.R_h, float(start.elbow), float(start.pronation), float(start.wrist_flexion),
+        float(start.wrist_abduction), target, H_target, float(upper_arm_m), float(forearm_m),
+        path_buffer,
+    )  # fmt: skip
+    out = LOOP.run(
+        (_plain_tables(limits, True), settings, *arguments),
+        (_plain_tables(limits, False), settings, *arguments),
+        use_compiled=use_compiled,
+    )
+    R_h, elbow, pronation, flexion, abduction = out[0], out[1], out[2], out[3], out[4]
+    state = ChainState(R_h, elbow, pronation, flexion, abduction)
+    path = None
+    if record_path:
+        path = [
+            ChainState(tuple(row[:9].tolist()), *row[9:].tolist()) for row in path_buffer[: out[12]]
+        ]
+    return LoopOutcome(
+        state, out[5], out[6], out[7], out[8], out[9], active_names(out[10]), path, out[11],
+        out[13],
+    )  # fmt: skip
+
+
+# --- conveniences on a ChainState (tests, exploration) -------------------------------------------
+
+
+def pivot_share(F: Mat, H: Mat, axis: Vec, axis_sw: Vec, params: WangParameters) -> float:
+    """``share_of_pivot`` with the weights of ``params``."""
+    return share_of_pivot(F, H, axis, axis_sw, loop_settings(params, "optimization"))
+
+
+def apply_orientation_step(
+    state: ChainState,
+    strategy: str,
+    axis: Vec,
+    angle: float,
+    position_error_m: float,
+    wrist: Vec,
+    H: Mat,
+    params: WangParameters,
+) -> None:
+    """``orientation_step`` of a strategy, applied to ``state`` in place."""
+    state.R_h, state.pronation, state.wrist_flexion, state.wrist_abduction = orientation_step(
+        loop_settings(params, strategy), state.R_h, state.elbow, state.pronation,
+        state.wrist_flexion, state.wrist_abduction, axis, angle, position_error_m, wrist, H,
+    )  # fmt: skip
+
+
+def avoid_limits_in_place(
+    state: ChainState, wrist: Vec, limits: JointLimits, params: WangParameters, active: set[str]
+) -> bool:
+    """``avoid_limits`` applied to ``state`` in place; True when step 5's limits all hold.
+
+    The limits that made it act are added to ``active``.
+    """
+    R, p, f, a, ok, mask = avoid_limits(
+        limit_tables(limits), loop_settings(params, "optimization"), state.R_h, state.elbow,
+        state.pronation, state.wrist_flexion, state.wrist_abduction, wrist,
+    )  # fmt: skip
+    state.R_h, state.pronation, state.wrist_flexion, state.wrist_abduction = R, p, f, a
+    active.update(active_names(mask))
+    return ok
