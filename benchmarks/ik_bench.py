@@ -26,7 +26,8 @@ pushes the full run past 8 minutes. ``--scipy-method trf`` measures it anyway.
 Timing is ``perf_counter_ns`` around one call from raw inputs (position (3,) + hand matrix (3, 3))
 to the contender's answer: for armik that includes building the ``HandTarget`` (its validation),
 for ikpy building the 4×4 frame, for scipy building the residual. The contenders are interleaved
-target by target (the order rotates) so that load from other processes hits all of them alike;
+target by target (a seeded random order per pose) so that load from other processes, and warm
+caches left by the previous contender, fall on all of them alike;
 every pass is repeated (``--cold-repeats``, default 1; ``--stream-repeats``, default 3) and each
 solve's time is the median of its repeats (the answers are deterministic).
 
@@ -47,7 +48,7 @@ import subprocess
 import sys
 import time
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -347,6 +348,17 @@ def judge(posture: ArmPosture, pose: Pose, body: ArmBody) -> bool:
     )
 
 
+def interleaving(count: int, seed: int = 1) -> Iterator[list[int]]:
+    """An endless series of seeded random orders of ``count`` contenders, one per pose.
+
+    Random rather than rotating: in a rotation every contender always follows the same
+    neighbour, and one that follows its own kind (two armik rows) finds the caches warm.
+    """
+    rng = np.random.default_rng(seed)
+    while True:
+        yield rng.permutation(count).tolist()
+
+
 def run_cold(
     contenders: Sequence[Contender],
     poses: Sequence[Pose],
@@ -355,14 +367,14 @@ def run_cold(
     body: ArmBody,
     limits: JointLimits,
 ) -> list[Tally]:
-    """Every pose from ``start``, contenders interleaved per pose (rotating order)."""
+    """Every pose from ``start``, contenders interleaved per pose (``interleaving`` order)."""
     tallies = [Tally([[] for _ in poses], [], [], []) for _ in contenders]
     starts = [c.start_from(start) for c in contenders]
     answers: list[list[Any]] = [[None] * len(poses) for _ in contenders]
+    order = interleaving(len(contenders))
     for _ in range(repeats):
         for i, pose in enumerate(poses):
-            for k in range(len(contenders)):
-                j = (i + k) % len(contenders)
+            for j in next(order):
                 t0 = time.perf_counter_ns()
                 answer = contenders[j].solve(pose, starts[j])
                 tallies[j].times_ns[i].append(time.perf_counter_ns() - t0)
@@ -383,11 +395,11 @@ def run_stream(
     """The poses in order, each contender warm-started from its own previous answer."""
     tallies = [Tally([[] for _ in poses], [], [], []) for _ in contenders]
     answers: list[list[Any]] = [[None] * len(poses) for _ in contenders]
+    order = interleaving(len(contenders))
     for _ in range(repeats):
         starts = [c.start_from(first) for c in contenders]
         for i, pose in enumerate(poses):
-            for k in range(len(contenders)):
-                j = (i + k) % len(contenders)
+            for j in next(order):
                 t0 = time.perf_counter_ns()
                 answer = contenders[j].solve(pose, starts[j])
                 tallies[j].times_ns[i].append(time.perf_counter_ns() - t0)

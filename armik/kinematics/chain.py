@@ -87,7 +87,11 @@ def hand_gaps_from_design(R_shoulder_hand: FloatArray) -> Mat:
     ``H' = R · HAND_FROM_GAPSᵀ = [w, v, −u]``: a signed column permutation (tested against the
     product), taken without one.
     """
-    r = R_shoulder_hand.ravel().tolist()
+    return hand_gaps_from_values(R_shoulder_hand.ravel().tolist())
+
+
+def hand_gaps_from_values(r: list[float]) -> Mat:
+    """``hand_gaps_from_design`` of a hand frame given as 9 row-major floats."""
     return (r[2], r[1], -r[0], r[5], r[4], -r[3], r[8], r[7], -r[6])
 
 

@@ -117,6 +117,15 @@ def check_rotation_matrix(R: object, what: str = "rotation matrix") -> FloatArra
         InputError: ``R`` is not 3×3, not finite, or not orthonormal with determinant +1
             within ``ORTHONORMAL_TOLERANCE``. A bad matrix is never silently "fixed".
     """
+    return checked_rotation(R, what)[0]
+
+
+def checked_rotation(R: object, what: str = "rotation matrix") -> tuple[FloatArray, list[float]]:
+    """``check_rotation_matrix``, also returning the 9 values row-major as Python floats.
+
+    Raises:
+        InputError: As ``check_rotation_matrix``.
+    """
     try:
         array = np.asarray(R, dtype=float)
     except (TypeError, ValueError) as err:
@@ -132,7 +141,7 @@ def check_rotation_matrix(R: object, what: str = "rotation matrix") -> FloatArra
             f"{what} is not a rotation (orthonormality/determinant error {error:.2g} > "
             f"{ORTHONORMAL_TOLERANCE:g}); give orthonormal columns u, v, w = u × v"
         )
-    return array
+    return array, values
 
 
 def mirror_point(point: FloatArray) -> FloatArray:

@@ -132,15 +132,21 @@ def compiled(function: F) -> F | None:
 class CompiledKernel:
     """A plain-number function and, on first use, its numba-compiled twin.
 
-    ``run`` calls the compiled function when there is one, else the Python function. A numba
+    ``python`` (default: ``function`` itself) is what runs without numba: the same computation
+    with inputs in Python's fastest containers (``function`` may be a thin entry point that
+    unpacks arrays for numba). ``run`` calls the compiled function when there is one, else the
+    Python function. A numba
     error (typing, lowering) switches compilation off for the process, with one warning; any other
     error on a call sends just that call to Python, which answers or raises its own error (the
     same inputs give the same answers either way). ``fallbacks`` counts the calls that went to
     Python although a compiled function existed.
     """
 
-    def __init__(self, function: Callable[..., Any]) -> None:
+    def __init__(
+        self, function: Callable[..., Any], python: Callable[..., Any] | None = None
+    ) -> None:
         self.function = function
+        self.python = python or function
         self.fallbacks = 0
         self._compiled: Callable[..., Any] | None = None
         self._tried = False
@@ -173,7 +179,7 @@ class CompiledKernel:
             except Exception:  # a bad input: let the Python code answer or say what is wrong
                 pass
             self.fallbacks += 1
-        return self.function(*python_arguments)
+        return self.python(*python_arguments)
 
     def disable(self, error: BaseException) -> None:
         """Stop using the compiled function after it failed with ``error``."""

@@ -30,8 +30,8 @@ ViolationFunction = Callable[[float, float, float, float, float, float, float], 
 class LimitTables(NamedTuple):
     """The numbers of a ``JointLimits``, which the compiled loop can read.
 
-    Breakpoint tables (tuples, or arrays for numba) and the constants of the range and ellipse
-    tests.
+    Breakpoint tables (tuples in Python, array views in the compiled loop) and the constants of
+    the range and ellipse tests.
     """
 
     cone_plane: Table
@@ -77,19 +77,47 @@ def limit_tables(limits: JointLimits) -> LimitTables:
 
 
 @lru_cache(maxsize=32)
-def limit_arrays(limits: JointLimits) -> LimitTables:
-    """``limit_tables`` with numpy arrays for the breakpoints: what the compiled loop takes.
+def packed_tables(limits: JointLimits) -> NDArray[np.float64]:
+    """``limit_tables`` as one flat read-only array, for the compiled loop.
 
-    An array crosses into numba in one step; a long tuple is unpacked value by value.
+    The two table lengths, the five tables, then the constants: one array crosses into numba in
+    one step, where a tuple of tables is typed value by value. ``unpack_tables`` reads it.
     """
-    tables = limit_tables(limits)
-    return tables._replace(
-        cone_plane=np.array(tables.cone_plane),
-        cone_max_elevation=np.array(tables.cone_max_elevation),
-        axial_elevation=np.array(tables.axial_elevation),
-        axial_internal=np.array(tables.axial_internal),
-        axial_external=np.array(tables.axial_external),
+    t = limit_tables(limits)
+    packed = np.array(
+        [
+            len(t.cone_plane),
+            len(t.axial_elevation),
+            *t.cone_plane,
+            *t.cone_max_elevation,
+            *t.axial_elevation,
+            *t.axial_internal,
+            *t.axial_external,
+            *t[5:],
+        ],
+        dtype=np.float64,
     )
+    packed.flags.writeable = False
+    return packed
+
+
+@jitable
+def unpack_tables(packed: NDArray[np.float64]) -> LimitTables:
+    """The ``LimitTables`` of a ``packed_tables`` array (views into it)."""
+    n_cone, n_axial = int(packed[0]), int(packed[1])
+    i = 2
+    cone_plane = packed[i : i + n_cone]
+    cone_max = packed[i + n_cone : i + 2 * n_cone]
+    i += 2 * n_cone
+    axial_elevation = packed[i : i + n_axial]
+    axial_internal = packed[i + n_axial : i + 2 * n_axial]
+    axial_external = packed[i + 2 * n_axial : i + 3 * n_axial]
+    i += 3 * n_axial
+    return LimitTables(
+        cone_plane, cone_max, axial_elevation, axial_internal, axial_external,
+        packed[i], packed[i + 1], packed[i + 2], packed[i + 3], packed[i + 4], packed[i + 5],
+        packed[i + 6], packed[i + 7], packed[i + 8], packed[i + 9], packed[i + 10],
+    )  # fmt: skip
 
 
 @jitable

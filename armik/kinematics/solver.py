@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
-from typing import Literal
+from typing import Literal, NamedTuple
 
 import numpy as np
 
@@ -92,16 +92,7 @@ class HandTarget:
     R_shoulder_hand: FloatArray
 
     def __post_init__(self) -> None:
-        position = np.asarray(self.position_m, dtype=float)
-        values = position.tolist()
-        if position.shape != (3,) or not all(map(math.isfinite, values)):
-            raise InputError("target position must be 3 finite numbers (metres)")
-        if max(map(abs, values)) > MAX_TARGET_DISTANCE_M:
-            raise InputError(
-                f"target position {position.tolist()} m: a hand target lies within "
-                f"{MAX_TARGET_DISTANCE_M:g} m of the shoulder (check the units: metres)"
-            )
-        object.__setattr__(self, "position_m", position)
+        object.__setattr__(self, "position_m", checked_position(self.position_m)[0])
         object.__setattr__(
             self, "R_shoulder_hand", check_rotation_matrix(self.R_shoulder_hand, "hand frame")
         )
@@ -111,9 +102,32 @@ class HandTarget:
         return HandTarget(mirror_point(self.position_m), mirror_hand_frame(self.R_shoulder_hand))
 
 
-@dataclass(frozen=True, slots=True, eq=False)
-class IKResult:
+def checked_position(position_m: object) -> tuple[FloatArray, list[float]]:
+    """A hand target position as a (3,) float array and as 3 Python floats.
+
+    Raises:
+        InputError: Not 3 finite numbers, or farther than ``MAX_TARGET_DISTANCE_M``.
+    """
+    try:
+        position = np.asarray(position_m, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise InputError("target position must be 3 finite numbers (metres)") from err
+    values = position.tolist()
+    if position.shape != (3,) or not all(map(math.isfinite, values)):
+        raise InputError("target position must be 3 finite numbers (metres)")
+    if max(map(abs, values)) > MAX_TARGET_DISTANCE_M:
+        raise InputError(
+            f"target position {values} m: a hand target lies within "
+            f"{MAX_TARGET_DISTANCE_M:g} m of the shoulder (check the units: metres)"
+        )
+    return position, values
+
+
+class IKResult(NamedTuple):
     """What ``solve`` found.
+
+    A named tuple: one is built per solve, up to 500 times a second in a control loop, and a
+    frozen dataclass costs five times as much to build.
 
     Attributes:
         posture: The final posture (right-arm sense; see the module docstring for a left arm).

@@ -9,13 +9,15 @@ answers are ``solve``'s, warm-started from the previous posture (tests compare t
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from armik.kinematics.body import ArmBody
-from armik.kinematics.chain import ChainState, hand_gaps_from_design
-from armik.kinematics.frames import FloatArray
+from armik.kinematics.chain import ChainState, hand_gaps_from_design, hand_gaps_from_values
+from armik.kinematics.frames import FloatArray, checked_rotation
 from armik.kinematics.limits import JointLimits
 from armik.kinematics.posture import ArmPosture, rest_posture
+from armik.kinematics.smallmath import Mat, Vec
 from armik.kinematics.solver import (
     HandTarget,
     IKResult,
@@ -23,6 +25,7 @@ from armik.kinematics.solver import (
     Side,
     behavioural_solve,
     check_method_and_side,
+    checked_position,
     solve,
 )
 from armik.kinematics.wang1999 import WangParameters
@@ -61,7 +64,14 @@ class StreamingSolver:
         Raises:
             InputError: A position or hand frame that ``HandTarget`` rejects.
         """
-        return self.solve(HandTarget(position_m, R_shoulder_hand))
+        position, W = checked_position(position_m)
+        R, R_values = checked_rotation(R_shoulder_hand, "hand frame")
+        if self.method == "middle" or self.side == "left":
+            return self.solve(HandTarget(position, R))
+        # HandTarget's checks, done above without building one unless the fallback needs it.
+        return self._follow(
+            (W[0], W[1], W[2]), hand_gaps_from_values(R_values), lambda: HandTarget(position, R)
+        )
 
     def solve(self, target: HandTarget, start: ArmPosture | None = None) -> IKResult:
         """Solve ``target`` from ``start`` (default: the current posture).
@@ -82,15 +92,21 @@ class StreamingSolver:
             )
             self.posture = result.posture
             return result
+        x, y, z = target.position_m.tolist()
+        return self._follow(
+            (x, y, z), hand_gaps_from_design(target.R_shoulder_hand), lambda: target
+        )
+
+    def _follow(self, W: Vec, H: Mat, target: Callable[[], HandTarget]) -> IKResult:
+        """The behavioural loop from the current posture (its chain state kept from last time)."""
         state = self._state if self._state_of is self.posture else None
         if state is None:
             state = ChainState.from_posture(self.posture)
-        x, y, z = target.position_m.tolist()
         result, final = behavioural_solve(
-            (x, y, z),
-            hand_gaps_from_design(target.R_shoulder_hand),
+            W,
+            H,
             state,
-            lambda: target,
+            target,
             self.posture,
             body=self.body,
             limits=self.limits,

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -21,7 +20,7 @@ from numpy.typing import NDArray
 
 from armik.kinematics.chain import ChainState, distal_for_hand, hand_gaps_from_design
 from armik.kinematics.frames import FloatArray, wrap_angle
-from armik.kinematics.limit_check import limit_arrays, limit_tables
+from armik.kinematics.limit_check import limit_tables, packed_tables
 from armik.kinematics.limits import JointLimits
 from armik.kinematics.smallmath import Mat, array_from_mat, mat_from_array
 from armik.kinematics.swivel_scan import REFINE, SCAN, CircleNumbers, humerus_at
@@ -255,9 +254,8 @@ def warm_up(circle: SwivelCircle, H_gaps: FloatArray, limits: JointLimits) -> No
     _refine(limits, circle, H_gaps, psi[:1], psi[1:], 0.1, 0.05)
 
 
-@lru_cache(maxsize=32)
-def _tables(limits: JointLimits, arrays: bool) -> tuple[Any, ...]:
-    return tuple(limit_arrays(limits) if arrays else limit_tables(limits))
+def _tables(limits: JointLimits, packed: bool) -> Any:
+    return packed_tables(limits) if packed else limit_tables(limits)
 
 
 def feasible_arcs(

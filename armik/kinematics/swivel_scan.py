@@ -10,14 +10,13 @@ as ``swivel``'s numpy version (tests hold the two to the same arcs).
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from armik.kinematics.chain import distal_for_hand, violations_of_angles
 from armik.kinematics.jit import CompiledKernel, jitable
-from armik.kinematics.limit_check import LimitTables
+from armik.kinematics.limit_check import LimitTables, unpack_tables
 from armik.kinematics.smallmath import Mat, Vec, cross
 
 #: A swivel circle as numbers: centre, u, v (3-tuples), radius, upper-arm length, elbow flexion.
@@ -54,19 +53,20 @@ def feasible_at(t: LimitTables, circle: CircleNumbers, H: Mat, psi: float) -> bo
     return worst <= 0.0
 
 
+@jitable
 def scan_grid(
-    tables: tuple[Any, ...], circle: CircleNumbers, H: Mat, psi: NDArray[np.float64]
+    t: LimitTables, circle: CircleNumbers, H: Mat, psi: NDArray[np.float64]
 ) -> NDArray[np.bool_]:
-    """``feasible_at`` at every ψ of a grid (the compiled scan; ``tables`` as a plain tuple)."""
-    t = LimitTables(*tables)
+    """``feasible_at`` at every ψ of a grid."""
     ok = np.empty(len(psi), dtype=np.bool_)
     for i in range(len(psi)):
         ok[i] = feasible_at(t, circle, H, psi[i])
     return ok
 
 
+@jitable
 def refine_ends(
-    tables: tuple[Any, ...],
+    t: LimitTables,
     circle: CircleNumbers,
     H: Mat,
     inside: NDArray[np.float64],
@@ -79,7 +79,6 @@ def refine_ends(
     ``inside[i]`` and ``outside[i]`` are ``step_rad`` apart; returns the feasible side of each
     bracket.
     """
-    t = LimitTables(*tables)
     ends = np.empty(len(inside))
     for i in range(len(inside)):
         good, bad = inside[i], outside[i]
@@ -95,6 +94,26 @@ def refine_ends(
     return ends
 
 
+def packed_scan(
+    tables: NDArray[np.float64], circle: CircleNumbers, H: Mat, psi: NDArray[np.float64]
+) -> NDArray[np.bool_]:
+    """``scan_grid`` on ``packed_tables``: the entry point numba compiles."""
+    return scan_grid(unpack_tables(tables), circle, H, psi)
+
+
+def packed_refine(
+    tables: NDArray[np.float64],
+    circle: CircleNumbers,
+    H: Mat,
+    inside: NDArray[np.float64],
+    outside: NDArray[np.float64],
+    step_rad: float,
+    tolerance_rad: float,
+) -> NDArray[np.float64]:
+    """``refine_ends`` on ``packed_tables``: the entry point numba compiles."""
+    return refine_ends(unpack_tables(tables), circle, H, inside, outside, step_rad, tolerance_rad)
+
+
 #: The grid scan and the bisection, each with its compiled twin.
-SCAN = CompiledKernel(scan_grid)
-REFINE = CompiledKernel(refine_ends)
+SCAN = CompiledKernel(packed_scan, python=scan_grid)
+REFINE = CompiledKernel(packed_refine, python=refine_ends)

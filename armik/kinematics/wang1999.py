@@ -37,6 +37,9 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import numpy as np
+from numpy.typing import NDArray
+
 from armik.kinematics.chain import (
     distal_for_hand,
     forearm_frame_of,
@@ -45,7 +48,7 @@ from armik.kinematics.chain import (
     wrist_of,
 )
 from armik.kinematics.jit import jitable
-from armik.kinematics.limit_check import LimitTables, Violations
+from armik.kinematics.limit_check import LimitTables, Violations, unpack_tables
 from armik.kinematics.limits import LIMIT_NAMES
 from armik.kinematics.smallmath import (
     Mat,
@@ -63,7 +66,7 @@ from armik.kinematics.smallmath import (
     solve3,
     sub,
 )
-from armik.kinematics.wang_parameters import RULES, LoopSettings
+from armik.kinematics.wang_parameters import RULES, LoopSettings, unpack_settings
 from armik.kinematics.wang_parameters import STRATEGIES as STRATEGIES
 from armik.kinematics.wang_parameters import WangParameters as WangParameters
 
@@ -74,6 +77,11 @@ PIVOT_LIMITS: tuple[str, ...] = tuple(name for name in LIMIT_NAMES if name != "e
 
 #: Values per recorded path row: R_h (9, row-major), elbow, pronation, wrist flexion, abduction.
 PATH_ROW = 13
+
+#: What ``behaviour_loop`` returns (its docstring names the fields).
+LoopResult = tuple[
+    Mat, float, float, float, float, bool, int, float, float, bool, int, bool, int, Violations
+]
 
 
 # --- steps 3–5 on plain numbers (jitable) --------------------------------------------------------
@@ -330,9 +338,10 @@ def _record(path: Any, row: int, R: Mat, elbow: float, p: float, f: float, a: fl
     return row + 1
 
 
+@jitable
 def behaviour_loop(
-    tables: tuple[Any, ...],
-    settings: tuple[Any, ...],
+    t: LimitTables,
+    s: LoopSettings,
     R_h: Mat,
     elbow: float,
     pronation: float,
@@ -343,21 +352,14 @@ def behaviour_loop(
     upper_arm_m: float,
     forearm_m: float,
     path: Any,
-) -> tuple[
-    Mat, float, float, float, float, bool, int, float, float, bool, int, bool, int, Violations
-]:
+) -> LoopResult:
     """Steps 2–6 of Wang (1999) from a posture towards (``target``, ``H_target``).
 
-    ``tables`` and ``settings`` are the fields of a ``LimitTables`` and a ``LoopSettings`` as
-    plain tuples (numba takes a plain tuple several times faster than a named one). ``path`` is
-    an array of ``PATH_ROW`` columns that receives one posture per iteration (the
+    ``path`` is an array of ``PATH_ROW`` columns that receives one posture per iteration (the
     start first) while it has rows; give it none to record nothing. Returns ``(R_h, elbow,
     pronation, wrist_flexion, wrist_abduction, converged, iterations, E_p, E_o, limits_ok,
-    active, stalled, path_rows, violations)``. Compiled by numba when it is installed
-    (``run_loop``).
+    active, stalled, path_rows, violations)``. ``packed_loop`` is its compiled entry point.
     """
-    t = LimitTables(*tables)
-    s = LoopSettings(*settings)
     if s.impose_comfort:  # step 2
         pronation = s.comfort_pronation_rad
         wrist_flexion = 0.0
@@ -419,4 +421,29 @@ def behaviour_loop(
     return (
         R_h, elbow, pronation, wrist_flexion, wrist_abduction, converged, iterations, e_p, e_o,
         limits_ok, active, stalled, rows, values,
+    )  # fmt: skip
+
+
+def packed_loop(
+    tables: NDArray[np.float64],
+    settings: NDArray[np.float64],
+    R_h: Mat,
+    elbow: float,
+    pronation: float,
+    wrist_flexion: float,
+    wrist_abduction: float,
+    target: Vec,
+    H_target: Mat,
+    upper_arm_m: float,
+    forearm_m: float,
+    path: Any,
+) -> LoopResult:
+    """``behaviour_loop`` on ``packed_tables`` and ``packed_settings``: numba's entry point.
+
+    Flat arrays cross into compiled code far faster than named tuples, which numba types field
+    by field on every call.
+    """
+    return behaviour_loop(
+        unpack_tables(tables), unpack_settings(settings), R_h, elbow, pronation, wrist_flexion,
+        wrist_abduction, target, H_target, upper_arm_m, forearm_m, path,
     )  # fmt: skip

@@ -8,14 +8,13 @@ conveniences at the end apply single steps to a ``ChainState`` (tests, explorati
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import lru_cache
-from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from armik.kinematics.chain import ChainState
 from armik.kinematics.jit import CompiledKernel
-from armik.kinematics.limit_check import Violations, limit_arrays, limit_tables
+from armik.kinematics.limit_check import Violations, limit_tables, packed_tables
 from armik.kinematics.limits import LIMIT_NAMES, JointLimits
 from armik.kinematics.smallmath import Mat, Vec
 from armik.kinematics.wang1999 import (
@@ -23,9 +22,15 @@ from armik.kinematics.wang1999 import (
     avoid_limits,
     behaviour_loop,
     orientation_step,
+    packed_loop,
     share_of_pivot,
 )
-from armik.kinematics.wang_parameters import LoopSettings, WangParameters, loop_settings
+from armik.kinematics.wang_parameters import (
+    LoopSettings,
+    WangParameters,
+    loop_settings,
+    packed_settings,
+)
 
 
 @dataclass(slots=True)
@@ -46,14 +51,14 @@ class LoopOutcome:
 
 _NO_PATH = np.zeros((0, PATH_ROW))
 #: ``behaviour_loop`` and its compiled twin.
-LOOP = CompiledKernel(behaviour_loop)
+LOOP = CompiledKernel(packed_loop, python=behaviour_loop)
 
 
-_SETTINGS: dict[tuple[int, str], tuple[WangParameters, tuple[Any, ...]]] = {}
+_SETTINGS: dict[tuple[int, str], tuple[WangParameters, LoopSettings, NDArray[np.float64]]] = {}
 
 
-def _plain_settings(params: WangParameters, strategy: str) -> tuple[Any, ...]:
-    """``loop_settings`` as a plain tuple, cached by identity.
+def _settings(params: WangParameters, strategy: str) -> tuple[LoopSettings, NDArray[np.float64]]:
+    """``loop_settings`` and its packed array, cached by identity.
 
     Hashing 17 fields on every solve would cost more than a streaming loop's iteration.
     """
@@ -62,13 +67,9 @@ def _plain_settings(params: WangParameters, strategy: str) -> tuple[Any, ...]:
     if cached is None or cached[0] is not params:
         if len(_SETTINGS) > 64:
             _SETTINGS.clear()
-        cached = _SETTINGS[key] = (params, tuple(loop_settings(params, strategy)))
-    return cached[1]
-
-
-@lru_cache(maxsize=32)
-def _plain_tables(limits: JointLimits, arrays: bool) -> tuple[Any, ...]:
-    return tuple(limit_arrays(limits) if arrays else limit_tables(limits))
+        settings = loop_settings(params, strategy)
+        cached = _SETTINGS[key] = (params, settings, packed_settings(settings))
+    return cached[1], cached[2]
 
 
 def active_names(mask: int) -> set[str]:
@@ -96,8 +97,8 @@ def run_loop(
     Runs the numba-compiled loop when it is available and ``use_compiled``, the same loop in
     Python otherwise.
     """
-    settings = _plain_settings(params, strategy)
-    rows = LoopSettings(*settings).max_iterations + 1 if record_path else 0
+    settings, packed = _settings(params, strategy)
+    rows = settings.max_iterations + 1 if record_path else 0
     path_buffer = np.zeros((rows, PATH_ROW)) if record_path else _NO_PATH
     # The solver's own state is floats already; numba would compile a new variant for ints.
     arguments = (
@@ -106,8 +107,8 @@ def run_loop(
         path_buffer,
     )  # fmt: skip
     out = LOOP.run(
-        (_plain_tables(limits, True), settings, *arguments),
-        (_plain_tables(limits, False), settings, *arguments),
+        (packed_tables(limits), packed, *arguments),
+        (limit_tables(limits), settings, *arguments),
         use_compiled=use_compiled,
     )
     R_h, elbow, pronation, flexion, abduction = out[0], out[1], out[2], out[3], out[4]

@@ -13,7 +13,11 @@ from dataclasses import dataclass
 from functools import lru_cache
 from typing import NamedTuple
 
+import numpy as np
+from numpy.typing import NDArray
+
 from armik.errors import ConfigError
+from armik.kinematics.jit import jitable
 
 #: Orientation strategies of step 4, by ``--method`` name (codes of ``LoopSettings.strategy``).
 RULES, OPTIMIZATION = 0, 1
@@ -156,3 +160,20 @@ def loop_settings(params: WangParameters, strategy: str) -> LoopSettings:
         int(params.stall_iterations),
         STRATEGIES[strategy],
     )
+
+
+def packed_settings(settings: LoopSettings) -> NDArray[np.float64]:
+    """``settings`` as a flat read-only array, for the compiled loop (``unpack_settings``)."""
+    packed = np.array([float(value) for value in settings], dtype=np.float64)
+    packed.flags.writeable = False
+    return packed
+
+
+@jitable
+def unpack_settings(packed: NDArray[np.float64]) -> LoopSettings:
+    """The ``LoopSettings`` of a ``packed_settings`` array."""
+    return LoopSettings(
+        packed[0], packed[1], packed[2], packed[3], packed[4], packed[5], packed[6], packed[7],
+        packed[8], packed[9], packed[10], packed[11] != 0.0, packed[12] != 0.0, int(packed[13]),
+        int(packed[14]), int(packed[15]), int(packed[16]),
+    )  # fmt: skip

@@ -94,18 +94,15 @@ def test_compiled_loop_gives_the_python_answers_on_reachable_targets(
     assert converged >= 50  # the rest stall at a limit and go to the solver's swivel search
 
 
+@pytest.mark.parametrize("strategy", ["optimization", "rules"])
 def test_compiled_loop_gives_the_python_answers_when_blocked_or_out_of_reach(
-    compiled_available, body, limits, rng
+    compiled_available, strategy, body, limits, rng
 ):
     outcomes = {"converged": 0, "stalled": 0, "step5": 0}
     for params in (WangParameters(), WangParameters(adaptive_steps=True, max_iterations=60)):
-        for target, R in arbitrary_targets(body, rng, 60):
-            fast = loop(
-                rest_posture(), target, R, body, limits, params, "optimization", compiled=True
-            )
-            slow = loop(
-                rest_posture(), target, R, body, limits, params, "optimization", compiled=False
-            )
+        for target, R in arbitrary_targets(body, rng, 50):
+            fast = loop(rest_posture(), target, R, body, limits, params, strategy, compiled=True)
+            slow = loop(rest_posture(), target, R, body, limits, params, strategy, compiled=False)
             assert_same(fast, slow)
             outcomes["converged"] += fast.converged
             outcomes["stalled"] += fast.stalled
