@@ -50,9 +50,13 @@ class SolveRequest:
 def _finite_number(value: object, field: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise MessageFieldError(field, f"expected a number, got {value!r}")
-    if not math.isfinite(value):
+    try:
+        number = float(value)
+    except OverflowError:  # a JSON integer beyond any float
+        raise MessageFieldError(field, "is too large") from None
+    if not math.isfinite(number):
         raise MessageFieldError(field, "must be finite")
-    return float(value)
+    return number
 
 
 def _parse_start(value: object, side: str) -> ArmPosture:

@@ -348,7 +348,7 @@ def judge(posture: ArmPosture, pose: Pose, body: ArmBody) -> bool:
     )
 
 
-def interleaving(count: int, seed: int = 1) -> Iterator[list[int]]:
+def interleaving(count: int, seed: int) -> Iterator[list[int]]:
     """An endless series of seeded random orders of ``count`` contenders, one per pose.
 
     Random rather than rotating: in a rotation every contender always follows the same
@@ -366,12 +366,13 @@ def run_cold(
     repeats: int,
     body: ArmBody,
     limits: JointLimits,
+    seed: int,
 ) -> list[Tally]:
     """Every pose from ``start``, contenders interleaved per pose (``interleaving`` order)."""
     tallies = [Tally([[] for _ in poses], [], [], []) for _ in contenders]
     starts = [c.start_from(start) for c in contenders]
     answers: list[list[Any]] = [[None] * len(poses) for _ in contenders]
-    order = interleaving(len(contenders))
+    order = interleaving(len(contenders), seed)
     for _ in range(repeats):
         for i, pose in enumerate(poses):
             for j in next(order):
@@ -391,11 +392,12 @@ def run_stream(
     repeats: int,
     body: ArmBody,
     limits: JointLimits,
+    seed: int,
 ) -> list[Tally]:
     """The poses in order, each contender warm-started from its own previous answer."""
     tallies = [Tally([[] for _ in poses], [], [], []) for _ in contenders]
     answers: list[list[Any]] = [[None] * len(poses) for _ in contenders]
-    order = interleaving(len(contenders))
+    order = interleaving(len(contenders), seed)
     for _ in range(repeats):
         starts = [c.start_from(first) for c in contenders]
         for i, pose in enumerate(poses):
@@ -599,11 +601,14 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # ikpy warns when a warm start sits on a bound
-        tallies = run_cold(cold, cold_poses, rest_posture(), args.cold_repeats, body, limits)
+        tallies = run_cold(
+            cold, cold_poses, rest_posture(), args.cold_repeats, body, limits, args.seed + 1
+        )
         print_table(f"cold: {n_targets} targets from the rest posture", cold, tallies, reference)
         tallies = run_stream(
-            stream, stream_poses, stream_postures[0], args.stream_repeats, body, limits
-        )
+            stream, stream_poses, stream_postures[0], args.stream_repeats, body, limits,
+            args.seed + 2,
+        )  # fmt: skip
     print_table(
         f"stream: {n_poses} poses {STREAM_DT_S * 1e3:g} ms apart (peak {linear:.2f} m/s, "
         f"{angular:.2f} rad/s), warm start from the previous answer",

@@ -5,6 +5,7 @@ from __future__ import annotations
 import io
 import json
 import math
+import os
 import subprocess
 import sys
 
@@ -114,6 +115,7 @@ BAD_LINES = {
     "zero_quaternion": ('{"position": [0, 0.3, 0], "orientation": {"quat_wxyz": [0, 0, 0, 0]}}', "zero quaternion"),
     "not_orthonormal": ('{"position": [0, 0.3, 0], "orientation": {"matrix": [[1, 0, 0], [0, 1, 0], [0, 0, 2]]}}', "orthonormal"),
     "unknown_joint": ('{"position": [0, 0.3, 0], "orientation": {"quat_wxyz": [1, 0, 0, 0]}, "start": {"joints_deg": {"knee": 3}}}', "knee"),
+    "huge_integer": ('{"position": [1' + "0" * 400 + ', 0.3, 0], "orientation": {"quat_wxyz": [1, 0, 0, 0]}}', "too large"),
     "negative_body": ('{"position": [0, 0.3, 0], "orientation": {"quat_wxyz": [1, 0, 0, 0]}, "body": {"upper_arm_m": -1}}', "body.upper_arm_m"),
 }  # fmt: skip
 
@@ -162,12 +164,14 @@ sys.exit(main(["solve", "-"]))
 
 @pytest.mark.parametrize("numba", ["missing", "broken"])
 def test_solve_without_a_working_numba_answers_in_python(numba):
+    env = {k: v for k, v in os.environ.items() if k != "ARMIK_JIT"}  # numba wanted, not found
     done = subprocess.run(
         [sys.executable, "-c", _WITHOUT_NUMBA, numba],
         input=json.dumps(CYLINDER) + "\n",
         capture_output=True,
         text=True,
         timeout=120,
+        env=env,
     )
     assert done.returncode == 0, done.stderr
     assert json.loads(done.stdout)["converged"]

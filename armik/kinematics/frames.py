@@ -110,6 +110,23 @@ def orthonormality_error(R: FloatArray) -> float:
     return orthonormality_error_of(np.asarray(R, dtype=float).ravel().tolist())
 
 
+def numeric_array(value: object, what: str) -> FloatArray:
+    """``value`` as a float array if it holds plain numbers (ints or floats), else raise.
+
+    Strings, booleans, None and integers beyond any float are refused rather than converted.
+
+    Raises:
+        InputError: Not an array of numbers.
+    """
+    try:
+        raw = np.asarray(value)
+        if raw.dtype.kind not in "iuf":
+            raise TypeError(f"{raw.dtype} values")
+        return raw.astype(float, copy=False)
+    except (TypeError, ValueError, OverflowError) as err:
+        raise InputError(f"{what} must be an array of numbers ({err})") from None
+
+
 def check_rotation_matrix(R: object, what: str = "rotation matrix") -> FloatArray:
     """Return ``R`` as a float (3, 3) array if it is a proper rotation, else raise.
 
@@ -126,10 +143,7 @@ def checked_rotation(R: object, what: str = "rotation matrix") -> tuple[FloatArr
     Raises:
         InputError: As ``check_rotation_matrix``.
     """
-    try:
-        array = np.asarray(R, dtype=float)
-    except (TypeError, ValueError) as err:
-        raise InputError(f"{what} must be a 3×3 array of numbers") from err
+    array = numeric_array(R, what)
     if array.shape != (3, 3):
         raise InputError(f"{what} must be 3×3, got shape {array.shape}")
     values = array.ravel().tolist()

@@ -22,6 +22,7 @@ import hashlib
 import inspect
 import logging
 import os
+import threading
 import types
 from collections.abc import Callable
 from typing import Any, TypeVar, cast
@@ -150,12 +151,18 @@ class CompiledKernel:
         self.fallbacks = 0
         self._compiled: Callable[..., Any] | None = None
         self._tried = False
+        self._lock = threading.Lock()
 
     def get(self) -> Callable[..., Any] | None:
-        """The compiled function (built on first use), or None."""
+        """The compiled function (built on first use), or None.
+
+        A thread asking while another compiles waits for it rather than running Python.
+        """
         if not self._tried:
-            self._tried = True
-            self._compiled = compiled(self.function)
+            with self._lock:
+                if not self._tried:
+                    self._compiled = compiled(self.function)
+                    self._tried = True
         return self._compiled
 
     def run(

@@ -22,8 +22,6 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from typing import Literal, NamedTuple
 
-import numpy as np
-
 from armik.errors import InputError
 from armik.kinematics.body import ArmBody
 from armik.kinematics.chain import (
@@ -48,6 +46,7 @@ from armik.kinematics.frames import (
     check_rotation_matrix,
     mirror_hand_frame,
     mirror_point,
+    numeric_array,
 )
 from armik.kinematics.limit_check import compile_violations
 from armik.kinematics.limits import (
@@ -106,16 +105,15 @@ def checked_position(position_m: object) -> tuple[FloatArray, list[float]]:
     """A hand target position as a (3,) float array and as 3 Python floats.
 
     Raises:
-        InputError: Not 3 finite numbers, or farther than ``MAX_TARGET_DISTANCE_M``.
+        InputError: Not 3 finite numbers, or farther than ``MAX_TARGET_DISTANCE_M`` from the
+            shoulder.
     """
-    try:
-        position = np.asarray(position_m, dtype=float)
-    except (TypeError, ValueError) as err:
-        raise InputError("target position must be 3 finite numbers (metres)") from err
+    position = numeric_array(position_m, "target position")
     values = position.tolist()
     if position.shape != (3,) or not all(map(math.isfinite, values)):
         raise InputError("target position must be 3 finite numbers (metres)")
-    if max(map(abs, values)) > MAX_TARGET_DISTANCE_M:
+    x, y, z = values
+    if math.sqrt(x * x + y * y + z * z) > MAX_TARGET_DISTANCE_M:
         raise InputError(
             f"target position {values} m: a hand target lies within "
             f"{MAX_TARGET_DISTANCE_M:g} m of the shoulder (check the units: metres)"

@@ -129,7 +129,10 @@ def _number(value: object, field: str) -> float:
     """A finite float from a JSON number; bools and strings are rejected."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise MessageFieldError(field, f"expected a number, got {type(value).__name__} {value!r}")
-    number = float(value)
+    try:
+        number = float(value)
+    except OverflowError:  # a JSON integer beyond any float
+        raise MessageFieldError(field, "is too large to be a number of this kind") from None
     if not math.isfinite(number):
         raise MessageFieldError(field, f"{value!r} is not finite")
     return number

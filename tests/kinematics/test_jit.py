@@ -13,12 +13,14 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from armik.config import load_body
 from armik.kinematics import jit, wang1999, wang_loop
 from armik.kinematics.chain import ChainState, hand_gaps_from_design
 from armik.kinematics.posture import forward_kinematics, rest_posture
 from armik.kinematics.sampling import random_inlimit_postures
 from armik.kinematics.wang1999 import WangParameters
 from armik.kinematics.wang_loop import LoopOutcome, run_loop
+from armik.kinematics.wang_parameters import unpack_settings
 
 pytest.importorskip("numba")
 
@@ -198,6 +200,7 @@ def test_numba_that_cannot_set_up_a_kernel_means_python_with_a_warning(monkeypat
 
     monkeypatch.setattr(numba, "njit", no_cache)
     monkeypatch.setattr(jit, "_setup_failed", False)
+    monkeypatch.setenv(jit.JIT_ENVIRONMENT_VARIABLE, "1")  # also when the suite runs ARMIK_JIT=0
 
     def kernel(x: float) -> float:
         return x + 1.0
@@ -301,3 +304,47 @@ def test_compiled_swivel_scan_finds_the_numpy_arcs(compiled_available, body, lim
         seen_partial += len(fast) > 0 and fast[0].width_rad < 2 * math.pi
     assert (swivel_scan.SCAN.fallbacks, swivel_scan.REFINE.fallbacks) == fallbacks
     assert seen_partial >= 20  # arcs with real ends, so the bisection was compared too
+
+
+@pytest.mark.parametrize(("cone_points", "axial_points"), [(2, 2), (3, 10), (20, 30)])
+def test_packed_tables_unpack_to_the_tables_for_any_table_length(cone_points, axial_points):
+    from armik.kinematics.limit_check import limit_tables, packed_tables, unpack_tables
+    from armik.kinematics.limits import AxialRotationRange, JointLimits, ShoulderCone
+
+    shipped = load_body().limits
+    plane = np.linspace(-2.5, 3.0, cone_points)
+    elevation = np.linspace(0.0, 3.0, axial_points)
+    limits = JointLimits(
+        ShoulderCone(tuple(plane), tuple(1.0 + 0.1 * np.sin(plane))),
+        AxialRotationRange(
+            tuple(elevation), tuple(1.0 - 0.2 * elevation), tuple(0.5 + 0.1 * elevation)
+        ),
+        shipped.elbow_flexion,
+        shipped.forearm_pronation,
+        shipped.wrist,
+    )
+    packed = packed_tables(limits)
+    assert len(packed) == 2 + 2 * cone_points + 3 * axial_points + 11
+    unpacked = unpack_tables(packed)
+    for ours, theirs in zip(unpacked, limit_tables(limits), strict=True):
+        np.testing.assert_array_equal(np.asarray(ours), np.asarray(theirs))
+
+
+def _settings_round_trip(packed):
+    return unpack_settings(packed)
+
+
+def test_packed_settings_unpack_to_every_field_with_its_type(compiled_available):
+    from armik.kinematics.wang_parameters import loop_settings, packed_settings
+
+    params = WangParameters(
+        k_sw=2.5, impose_comfort=False, adaptive_steps=True, max_iterations=77,
+        max_pivot_steps=33, stall_iterations=5, comfort_pronation_rad=-0.25,
+    )  # fmt: skip
+    compiled = jit.compiled(_settings_round_trip)  # what the compiled loop reads
+    for strategy in ("rules", "optimization"):
+        settings = loop_settings(params, strategy)
+        for round_trip in (_settings_round_trip, compiled):
+            unpacked = round_trip(packed_settings(settings))
+            assert tuple(unpacked) == tuple(settings)
+        assert [type(v) for v in compiled(packed_settings(settings))] == [type(v) for v in settings]

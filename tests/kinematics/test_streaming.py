@@ -151,3 +151,23 @@ def test_a_bad_pose_in_a_stream_is_an_input_error_and_keeps_the_posture(body, li
     with pytest.raises(InputError):
         stream.update(np.array([0.2, 0.2, -0.2]), 2.0 * np.eye(3))
     assert stream.posture is before
+
+
+@pytest.mark.parametrize(
+    ("position", "R", "message"),
+    [
+        ([10**400, 0.0, 0.0], np.eye(3), "array of numbers"),
+        (["0.1", "0.2", "0.3"], np.eye(3), "array of numbers"),
+        ([None, 0.0, 0.0], np.eye(3), "array of numbers"),
+        ([60.0, 60.0, 60.0], np.eye(3), "within 100 m"),  # each axis under 100 m, not the point
+        ([0.2, 0.2, -0.2], [[10**400, 0, 0], [0, 1, 0], [0, 0, 1]], "array of numbers"),
+        ([0.2, 0.2, -0.2], "eye", "array of numbers"),
+    ],
+)
+def test_a_target_of_non_numbers_or_too_far_is_an_input_error_both_ways(
+    position, R, message, body, limits
+):
+    with pytest.raises(InputError, match=message):
+        HandTarget(position, R)
+    with pytest.raises(InputError, match=message):
+        StreamingSolver(body, limits).update(position, R)

@@ -86,6 +86,7 @@ BAD_MESSAGES = [
     ("t string", message(t="1.0"), "t", "number"),
     ("t bool", message(t=True), "t", "number"),
     ("position short", message(position=[0, 0]), "position", "3 numbers"),
+    ("position huge int", message(position=[10**400, 0, 0]), "position[0]", "too large"),
     ("position not list", message(position="0,0,0"), "position", "array"),
     ("position string item", message(position=[0, "x", 0]), "position[1]", "number"),
     ("position inf", message(position=[0, 0, math.inf]), "position[2]", "not finite"),
