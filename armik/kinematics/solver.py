@@ -96,6 +96,11 @@ class HandTarget:
             self, "R_shoulder_hand", check_rotation_matrix(self.R_shoulder_hand, "hand frame")
         )
 
+    def loop_terms(self) -> tuple[Vec, Mat]:
+        """The target as the solver loop reads it: wrist centre and gaps-order hand frame."""
+        x, y, z = self.position_m.tolist()
+        return (x, y, z), hand_gaps_from_design(self.R_shoulder_hand)
+
     def mirrored(self) -> HandTarget:
         """The same pose seen as the other arm's (sagittal mirror)."""
         return HandTarget(mirror_point(self.position_m), mirror_hand_frame(self.R_shoulder_hand))
@@ -213,11 +218,8 @@ def solve(
     start = start or rest_posture()
     if method == "middle":
         return _solve_middle(right_target, start, body, limits, params, side)
-    x, y, z = right_target.position_m.tolist()
-    H = hand_gaps_from_design(right_target.R_shoulder_hand)
     result, _ = behavioural_solve(
-        (x, y, z),
-        H,
+        *right_target.loop_terms(),
         ChainState.from_posture(start),
         lambda: right_target,
         start,
@@ -315,10 +317,9 @@ def _result(
     # them equal): this runs on every solve, and the numpy versions cost ~100 µs.
     state = ChainState.from_posture(posture)
     wrist = wrist_point(state, body.upper_arm_m, body.forearm_m)
-    position_error = norm(sub(tuple(target.position_m.tolist()), wrist))
-    _, orientation_error = rotvec(
-        matmul_nt(hand_gaps_from_design(target.R_shoulder_hand), hand_frame(state))
-    )
+    W, H = target.loop_terms()
+    position_error = norm(sub(W, wrist))
+    _, orientation_error = rotvec(matmul_nt(H, hand_frame(state)))
     values = violations(state, compile_violations(limits))
     converged = (
         position_error <= params.position_tolerance_m

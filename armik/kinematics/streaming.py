@@ -13,7 +13,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from armik.kinematics.body import ArmBody
-from armik.kinematics.chain import ChainState, hand_gaps_from_design, hand_gaps_from_values
+from armik.kinematics.chain import ChainState, hand_gaps_from_values
 from armik.kinematics.frames import FloatArray, checked_rotation
 from armik.kinematics.limits import JointLimits
 from armik.kinematics.posture import ArmPosture, rest_posture
@@ -80,7 +80,7 @@ class StreamingSolver:
         """
         if start is not None and start is not self.posture:
             self.posture = start
-        if self.method == "middle" or self.side == "left":
+        if self.method == "middle":
             result = solve(
                 target,
                 self.posture,
@@ -92,10 +92,8 @@ class StreamingSolver:
             )
             self.posture = result.posture
             return result
-        x, y, z = target.position_m.tolist()
-        return self._follow(
-            (x, y, z), hand_gaps_from_design(target.R_shoulder_hand), lambda: target
-        )
+        right = target.mirrored() if self.side == "left" else target  # as solve does
+        return self._follow(*right.loop_terms(), lambda: right)
 
     def _follow(self, W: Vec, H: Mat, target: Callable[[], HandTarget]) -> IKResult:
         """The behavioural loop from the current posture (its chain state kept from last time)."""

@@ -72,8 +72,6 @@ from armik.kinematics.wang_parameters import WangParameters as WangParameters
 
 #: The one limit step 5 leaves alone: the position step's clamp holds the elbow.
 _ELBOW = LIMIT_NAMES.index("elbow_flexion")
-#: Limits that step 5 avoids by pivoting.
-PIVOT_LIMITS: tuple[str, ...] = tuple(name for name in LIMIT_NAMES if name != "elbow_flexion")
 
 #: Values per recorded path row: R_h (9, row-major), elbow, pronation, wrist flexion, abduction.
 PATH_ROW = 13
