@@ -30,6 +30,7 @@ from armik.kinematics.solver import HandTarget, IKResult
 from armik.teleop.pose import (
     MessageFieldError,
     matrix_from_rows,
+    number_from_message,
     orientation_from_message,
     position_from_message,
 )
@@ -45,18 +46,6 @@ class SolveRequest:
     target: HandTarget
     start: ArmPosture | None
     body: ArmBody
-
-
-def _finite_number(value: object, field: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise MessageFieldError(field, f"expected a number, got {value!r}")
-    try:
-        number = float(value)
-    except OverflowError:  # a JSON integer beyond any float
-        raise MessageFieldError(field, "is too large") from None
-    if not math.isfinite(number):
-        raise MessageFieldError(field, "must be finite")
-    return number
 
 
 def _parse_start(value: object, side: str) -> ArmPosture:
@@ -76,7 +65,7 @@ def _parse_start(value: object, side: str) -> ArmPosture:
             )
         radians = {}
         for name, angle in joints.items():
-            degrees = _finite_number(angle, f"start.joints_deg.{name}")
+            degrees = number_from_message(angle, f"start.joints_deg.{name}")
             if abs(degrees) > 360.0:
                 raise MessageFieldError(f"start.joints_deg.{name}", "must be within ±360°")
             radians[name] = math.radians(degrees)
@@ -104,7 +93,7 @@ def _parse_body(value: object, default: ArmBody) -> ArmBody:
     unknown = sorted(set(value) - set(BODY_KEYS))
     if unknown:
         raise MessageFieldError(f"body.{unknown[0]}", f"unknown (expected {', '.join(BODY_KEYS)})")
-    lengths = {key: _finite_number(value[key], f"body.{key}") for key in value}
+    lengths = {key: number_from_message(value[key], f"body.{key}") for key in value}
     for key, length in lengths.items():
         if not 0.0 < length <= 5.0:
             raise MessageFieldError(f"body.{key}", "must be a positive length in metres, ≤ 5 m")

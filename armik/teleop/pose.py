@@ -125,7 +125,7 @@ class HandPose:
         return Rotation.from_matrix(self.R_body_hand)
 
 
-def _number(value: object, field: str) -> float:
+def number_from_message(value: object, field: str) -> float:
     """A finite float from a JSON number; bools and strings are rejected."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise MessageFieldError(field, f"expected a number, got {type(value).__name__} {value!r}")
@@ -146,7 +146,7 @@ def _numbers(value: object, field: str, count: int) -> FloatArray:
         )
     if len(value) != count:
         raise MessageFieldError(field, f"expected {count} numbers, got {len(value)}")
-    return np.array([_number(item, f"{field}[{i}]") for i, item in enumerate(value)])
+    return np.array([number_from_message(item, f"{field}[{i}]") for i, item in enumerate(value)])
 
 
 def position_from_message(value: object, field: str = "position") -> FloatArray:
@@ -238,7 +238,7 @@ def pose_from_message(obj: object) -> HandPose:
     if not isinstance(enabled, bool):
         raise MessageFieldError("enabled", f"expected true or false, got {enabled!r}")
     return HandPose(
-        t_s=_number(obj["t"], "t"),
+        t_s=number_from_message(obj["t"], "t"),
         position_m=position_from_message(obj["position"]),
         R_body_hand=orientation_from_message(obj["orientation"]),
         enabled=enabled,
