@@ -30,7 +30,7 @@ from hardware.configure import check_models, configure_servo
 from hardware.control_table import Register, model_table
 from hardware.errors import BusError, CommError, ServoMismatchError
 from hardware.health import ServoHealth, ServoHealthSnapshot
-from hardware.mapping import JointCommandResult, JointMapper, signed32
+from hardware.mapping import JointCommandResult, JointMapper
 from hardware.port import check_latency_timer, open_port
 from hardware.present import PresentReader, shared_register
 from hardware.rig import Rig, ServoSpec
@@ -208,9 +208,8 @@ class DynamixelBus:
             raise ServoMismatchError("servo configuration failed", problems)
         for spec in self.rig.servos:  # fresh mappers (unseeded), in place: the reader shares them
             mapper = JointMapper(spec)
-            lo, _ = self.io.read(spec.id, self._reg(spec, "Min_Position_Limit"))
-            hi, _ = self.io.read(spec.id, self._reg(spec, "Max_Position_Limit"))
-            mapper.set_servo_limits(signed32(lo), signed32(hi))
+            # configure_servo wrote these into Min/Max_Position_Limit and read them back
+            mapper.set_servo_limits(*mapper.joint_limits_ticks)
             self._mappers[spec.joint] = mapper
         self._configured = True
 

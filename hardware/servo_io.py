@@ -117,6 +117,22 @@ class ServoIO:
 
     # -- single transactions -----------------------------------------------------------------
 
+    def _discard_late_replies(self, servo_id: int, owed: int, reply_bytes: int) -> None:
+        """After a retry succeeded, wait out the replies the earlier attempts may still send.
+
+        A reply later than the timeout can answer the retry, and the retry's own reply then
+        arrives after it. Protocol 2.0 status packets carry no sequence number, so a same-sized
+        read sent next would take that packet for its answer (a Max limit read as the Min). This
+        costs up to one timeout, and only after a timed-out attempt of a servo that does answer.
+        """
+        self.port.setPacketTimeoutMillis(self.rx_timeout_ms + self._wire_ms(reply_bytes))
+        for _ in range(owed):
+            packet, result = self.ph.rxPacket(self.port, False)
+            if result != COMM_SUCCESS:
+                break
+            logger.debug("discarded a late status packet from ID %d", packet[4])
+        self.port.is_using = False
+
     def try_read(self, servo_id: int, reg: Register) -> tuple[int | None, int, int]:
         """One read of a register, no retry.
 
@@ -144,9 +160,10 @@ class ServoIO:
             CommError: No good reply after ``1 + retries`` attempts.
         """
         result = COMM_SUCCESS
-        for _ in range(1 + self.retries):
+        for attempt in range(1 + self.retries):
             value, result, error = self.try_read(servo_id, reg)
             if value is not None:
+                self._discard_late_replies(servo_id, attempt, 11 + reg.size)
                 return value, error
         raise CommError(
             f"servo ID {servo_id}: reading {reg.name} failed {1 + self.retries} times "
@@ -169,7 +186,7 @@ class ServoIO:
         """
         payload = _le(value, reg.size)
         result = COMM_SUCCESS
-        for _ in range(1 + self.retries):
+        for attempt in range(1 + self.retries):
             result = int(self.ph.writeTxOnly(self.port, servo_id, reg.address, reg.size, payload))
             error = 0
             if result == COMM_SUCCESS:
@@ -177,6 +194,7 @@ class ServoIO:
                 _, result, error = self._receive(servo_id, 0)
             self._record(servo_id, result, error)
             if result == COMM_SUCCESS:
+                self._discard_late_replies(servo_id, attempt, 11)
                 return int(error)
         raise CommError(
             f"servo ID {servo_id}: writing {reg.name} = {value} failed {1 + self.retries} times "
