@@ -1,8 +1,9 @@
 """Benchmark of the whole teleoperation loop against the simulated rig.
 
-The simulator runs in its own process (``armik sim --rig … --wire-timing``: replies delayed by
-their bytes on the wire at 1 Mbps plus the return delay), as a real servo chain would be, and the
-loop drives it through the real dynamixel-sdk over the pseudo-terminal with a built-in motion.
+The simulator runs in its own process (`hardware.sim.process.SimulatorProcess`, as ``armik demo``
+uses: replies delayed by their bytes on the wire at 1 Mbps plus the return delay), as a real
+servo chain would be, and the loop drives it through the real dynamixel-sdk over the
+pseudo-terminal with a built-in motion.
 For each target rate: achieved rate, deadline misses, per-stage timing and the pose-in →
 goal-written latency. Target: 200 Hz sustained with < 1 % missed deadlines.
 
@@ -15,32 +16,13 @@ import argparse
 import dataclasses
 import os
 import platform
-import signal
-import subprocess
-import sys
-import tempfile
 import time
-from pathlib import Path
 
 from armik.teleop.motions import MOTIONS
 from armik.teleop.session import load_setup, run_session
 from armik.teleop.sources import MotionSource
 from armik.teleop.stats import CycleStats
-
-
-def start_simulator(rig: Path, link: Path) -> subprocess.Popen[str]:
-    """``armik sim`` in a child process, serving the rig on a pty linked at ``link``."""
-    process = subprocess.Popen(
-        [sys.executable, "-m", "armik.cli", "sim", "--rig", str(rig), "--link", str(link),
-         "--wire-timing"],
-        stdout=subprocess.PIPE, text=True,
-    )  # fmt: skip
-    assert process.stdout is not None
-    process.stdout.readline()  # the device path: the server is up
-    deadline = time.monotonic() + 10
-    while not link.exists() and time.monotonic() < deadline:
-        time.sleep(0.01)
-    return process
+from hardware.sim.process import SimulatorProcess
 
 
 def run_rate(rate_hz: float, seconds: float, port: str) -> dict[str, float]:
@@ -79,14 +61,8 @@ def main() -> None:
     print(f"machine: {os.cpu_count()} CPUs, python {platform.python_version()}; simulator in a "
           "child process, 1 Mbps wire timing, figure-eight motion")  # fmt: skip
     rig = load_setup().rig_path
-    with tempfile.TemporaryDirectory() as scratch:
-        link = Path(scratch) / "dxl"
-        simulator = start_simulator(rig, link)
-        try:
-            rows = [run_rate(rate, args.seconds, str(link)) for rate in args.rates]
-        finally:
-            simulator.send_signal(signal.SIGTERM)
-            simulator.wait(timeout=10)
+    with SimulatorProcess(rig) as simulator:
+        rows = [run_rate(rate, args.seconds, simulator.device_path) for rate in args.rates]
     header = (
         f"{'target Hz':>9} {'achieved':>9} {'missed':>8} {'IK p50':>7} {'write p50':>9} "
         f"{'read p50':>8} {'read p99':>8} {'in→cmd p50':>10} {'p99':>6}  (ms)"

@@ -349,6 +349,7 @@ class DynamixelBus:
         """
         try:
             if self._io is not None and self._configured:
+                self._io.release_port()
                 apply_torque_policy(self)
         finally:
             if self._io is not None:

@@ -75,6 +75,17 @@ class ServoIO:
         self.retries = retries
         self.rx_timeout_ms = rx_timeout_s * 1e3
 
+    def release_port(self) -> None:
+        """Make the port usable again after a transaction was interrupted half-way.
+
+        An exception between request and reply (Ctrl-C, SIGTERM) leaves the SDK's port marked
+        busy, and every later instruction would fail with "Port is in use!"; the exit path,
+        which must still reach every servo, calls this first. Bytes of the broken reply are
+        dropped with it.
+        """
+        self.port.is_using = False
+        self.port.clearPort()
+
     def now_s(self) -> float:
         """The bus clock, seconds: the port's own clock if it has one (a simulator), else monotonic.
 

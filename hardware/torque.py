@@ -122,7 +122,7 @@ class TorqueSwitch:
         Raises:
             CommError: Some servo could not be reached (the others are off).
         """
-        self.io.port.is_using = False  # an exception between TX and RX leaves it "busy"
+        self.io.release_port()
         failed = []
         for spec in self.rig.servos:
             try:

@@ -7,6 +7,9 @@ that a real-time test never waits seconds for numba in the middle of its loop.
 from __future__ import annotations
 
 import os
+import time
+from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -49,3 +52,23 @@ def pytest_configure(config: pytest.Config) -> None:
         os.environ["ARMIK_DXL_PORT"] = config.getoption("--port")
     if config.getoption("--rig"):
         os.environ["ARMIK_RIG"] = config.getoption("--rig")
+
+
+def _gone(pid: int, timeout_s: float = 10.0) -> bool:
+    """True once ``pid`` has exited (a zombie waiting for a reaper counts as exited)."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        try:
+            state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+        except (FileNotFoundError, ProcessLookupError):
+            return True
+        if state in ("Z", "X"):
+            return True
+        time.sleep(0.05)
+    return False
+
+
+@pytest.fixture
+def process_gone() -> Callable[[int], bool]:
+    """``process_gone(pid)``: wait (up to 10 s) until a process has exited."""
+    return _gone

@@ -165,16 +165,17 @@ def run_demo(
 ) -> tuple[LoopSummary, SessionSetup, str]:
     """The main job: the default rig simulated on a pseudo-terminal, driven by a motion.
 
+    The simulator runs in a child process, as a real rig's servos run on their own hardware:
+    in this process it would compete with the loop for the GIL and cost deadlines.
+
     Returns:
         The loop summary, the setup used, and the pty device path the SDK talked to.
     """
-    from hardware.sim import PtyServer
-    from hardware.sim.rig_chain import chain_from_rig
+    from hardware.sim.process import SimulatorProcess
 
     setup = load_setup(rig_path)
-    chain = chain_from_rig(setup.rig)
-    with PtyServer(chain, wire_timing=True, baud=setup.rig.bus.baud) as server:
-        device = server.device_path
+    with SimulatorProcess(setup.rig_path, baud=setup.rig.bus.baud) as simulator:
+        device = simulator.device_path
         on_pty = dataclasses.replace(
             setup,
             rig=setup.rig.on_port(device),

@@ -204,6 +204,23 @@ def test_exception_exit_moves_to_rest_then_off():
     assert chain.servo(1).read("Goal_Position") == START[1]  # not in the rest posture: stays
 
 
+def test_ctrl_c_between_request_and_reply_still_moves_to_rest():
+    # A KeyboardInterrupt inside an SDK transaction leaves the port marked busy; the exit path
+    # must still reach every servo (it used to fail with "Port is in use!" and skip the rest move).
+    chain, clock, port = make_sim()
+    rig = make_rig("rest_then_off", [("elbow_flexion", 0.5)])
+    with (
+        pytest.raises(KeyboardInterrupt),
+        DynamixelBus(rig, port_handler=port, sleep=clock.advance) as bus,
+    ):
+        bus.torque_on()
+        port.is_using = True
+        raise KeyboardInterrupt
+    assert regs(chain, "Torque_Enable") == [0] * 7
+    assert chain.servo(4).read("Goal_Position") == 2374
+    assert abs(chain.servo(4).read("Present_Position") - 2374) <= 23
+
+
 def test_sigterm_runs_the_exit_path_and_restores_the_handler():
     chain, clock, port = make_sim()
     before = signal.getsignal(signal.SIGTERM)

@@ -1,0 +1,56 @@
+"""`armik demo`, the README's main command, as a newcomer runs it."""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+
+
+def demo(*args: str, **popen) -> subprocess.Popen[str]:
+    return subprocess.Popen(
+        [sys.executable, "-m", "armik.cli", "demo", *args],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **popen,
+    )  # fmt: skip
+
+
+def test_demo_runs_the_motion_and_writes_the_plot(tmp_path):
+    plot = tmp_path / "demo.png"
+    record = tmp_path / "demo.jsonl"
+    process = demo("--seconds", "3", "--plot", str(plot), "--record", str(record))
+    out, err = process.communicate(timeout=120)
+    assert process.returncode == 0, err
+    assert "Traceback" not in err and "ERROR" not in err
+    assert "STOPPED: end of input" in out
+    assert re.search(r"simulated bus: /dev/pts/\d+", out)
+    cycles = re.search(r"cycles\s+(\d+) in", out)
+    assert cycles and int(cycles.group(1)) > 100
+    assert re.search(r"IK not converged\s+0\b", out)
+    assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert len(record.read_text().splitlines()) > 100
+
+
+def test_ctrl_c_stops_the_demo_cleanly_and_ends_its_simulator(tmp_path, process_gone):
+    # As a terminal does: SIGINT to the demo's whole process group.
+    process = demo("--seconds", "60", "--plot", str(tmp_path / "p.png"), start_new_session=True)
+    try:
+        children: list[int] = []
+        deadline = time.monotonic() + 60
+        while not children and time.monotonic() < deadline:
+            time.sleep(0.2)
+            found = subprocess.run(["pgrep", "-P", str(process.pid)], capture_output=True)
+            children = [int(pid) for pid in found.stdout.split()]
+        assert children, "no simulator child started"
+        time.sleep(4.0)  # connected, torque on, following
+        os.killpg(process.pid, signal.SIGINT)
+        out, err = process.communicate(timeout=60)
+    finally:
+        if process.poll() is None:
+            process.kill()
+    assert process.returncode == 0, err
+    assert "STOPPED: Ctrl-C" in out
+    assert "Traceback" not in err and "ERROR" not in err, err
+    assert all(process_gone(pid) for pid in children)
