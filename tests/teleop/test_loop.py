@@ -23,7 +23,8 @@ from armik.teleop.replay import RecordingPoseSource
 from armik.teleop.session import load_setup, run_session
 from armik.teleop.sources import FilePoseSource, MotionSource, UdpPoseSource
 from hardware.mapping import ticks_from_rad
-from hardware.sim import ManualClock, PtyServer, sim_port_handler
+from hardware.sim import ManualClock, sim_port_handler
+from hardware.sim.process import SimulatorProcess
 from hardware.sim.rig_chain import chain_from_rig
 
 FIGURE8 = MOTIONS["figure8"]
@@ -231,11 +232,10 @@ def test_recording_replays_to_the_same_commands(setup, tmp_path):
 
 
 def test_over_a_pseudo_terminal_in_real_time(setup, tmp_path):
-    chain = chain_from_rig(setup.rig)
-    with PtyServer(chain, wire_timing=True, baud=setup.rig.bus.baud) as server:
+    with SimulatorProcess(setup.rig_path, baud=setup.rig.bus.baud) as simulator:
         from dataclasses import replace
 
-        on_pty = replace(setup, rig=setup.rig.on_port(server.device_path))
+        on_pty = replace(setup, rig=setup.rig.on_port(simulator.device_path))
         fast = replace(setup.teleop, align_min_s=0.3, align_speed_rad_s=3.0)
         summary = run_session(
             on_pty, MotionSource(FIGURE8, time.monotonic, duration_s=2.0), teleop=fast
