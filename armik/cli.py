@@ -10,6 +10,7 @@ import argparse
 import json
 import logging
 import sys
+import time
 from collections.abc import Callable, Sequence
 from typing import NoReturn, TextIO
 
@@ -72,14 +73,23 @@ def _open_input(name: str) -> TextIO:
         raise InputError(f"cannot read {name}: {err.strerror}") from err
 
 
+#: Solve time ``armik solve`` spends in Python before it loads the compiled loop: about what
+#: loading costs (importing numba, reading its cache), so a short job never pays for it and a
+#: long one pays at most twice the best choice made in hindsight.
+SOLVE_PYTHON_BUDGET_S = 0.6
+
+
 def _run_solve(args: argparse.Namespace) -> int:
     from armik.config import load_body
+    from armik.kinematics.jit import defer_loading
     from armik.kinematics.solver import solve
     from armik.solve_io import ergonomics_fields, message_from_result, request_from_message
     from armik.teleop.pose import load_json
 
     config = load_body(args.body)
     stream = _open_input(args.file)
+    python_s = 0.0
+    defer_loading(SOLVE_PYTHON_BUDGET_S > 0)
     try:
         for number, line in enumerate(stream, start=1):
             if not line.strip():
@@ -88,6 +98,7 @@ def _run_solve(args: argparse.Namespace) -> int:
                 request = request_from_message(load_json(line), config.body, args.side)
             except InputError as err:
                 raise InputError(f"{args.file}: line {number}: {err}") from err
+            started = time.perf_counter()
             result = solve(
                 request.target,
                 request.start,
@@ -96,12 +107,16 @@ def _run_solve(args: argparse.Namespace) -> int:
                 method=args.method,
                 side=args.side,
             )
+            python_s += time.perf_counter() - started
+            if python_s > SOLVE_PYTHON_BUDGET_S:
+                defer_loading(False)  # the same answers from here on, compiled
             message = message_from_result(result)
             if args.ergonomics:
                 message.update(ergonomics_fields(result))
             sys.stdout.write(json.dumps(message) + "\n")
             sys.stdout.flush()
     finally:
+        defer_loading(False)
         if stream is not sys.stdin:
             stream.close()
     return EXIT_OK

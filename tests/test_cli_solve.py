@@ -157,8 +157,9 @@ else:
             if name == "numba" or name.startswith("numba."):
                 raise OSError("libllvmlite.so: cannot open shared object file")
     sys.meta_path.insert(0, Broken())
-from armik.cli import main
-sys.exit(main(["solve", "-"]))
+import armik.cli as cli
+cli.SOLVE_PYTHON_BUDGET_S = 0  # load numba from the first line (a short job would not)
+sys.exit(cli.main(["solve", "-"]))
 """
 
 
@@ -180,3 +181,32 @@ def test_solve_without_a_working_numba_answers_in_python(numba):
         assert done.stderr.count("pure-Python IK loop") == 1 and "libllvmlite" in done.stderr
     else:
         assert done.stderr == ""
+
+
+_SOLVE_WITH_BUDGET = """
+import sys
+import armik.cli as cli
+cli.SOLVE_PYTHON_BUDGET_S = float(sys.argv[1])
+code = cli.main(["solve", "-"])
+sys.stderr.write(f"numba loaded: {'numba' in sys.modules}\\n")
+sys.exit(code)
+"""
+
+
+def test_a_short_job_answers_in_python_with_the_compiled_answers():
+    # Loading numba costs more than a few Python solves: armik solve defers it, same answers.
+    lines = "".join(json.dumps({**CYLINDER, "start": {"joints_deg": {"elbow_flexion": e}}}) + "\n"
+                    for e in (10, 40, 70))  # fmt: skip
+    env = {k: v for k, v in os.environ.items() if k != "ARMIK_JIT"}
+    answers = {}
+    for budget in ("60", "0"):
+        done = subprocess.run(
+            [sys.executable, "-c", _SOLVE_WITH_BUDGET, budget],
+            input=lines, capture_output=True, text=True, timeout=120, env=env, check=False,
+        )  # fmt: skip
+        assert done.returncode == 0, done.stderr
+        answers[budget] = done.stdout, done.stderr.strip().splitlines()[-1]
+    assert answers["60"][1] == "numba loaded: False"
+    assert answers["0"][1] == "numba loaded: True"
+    assert answers["60"][0] == answers["0"][0]
+    assert len(answers["0"][0].splitlines()) == 3

@@ -39,6 +39,7 @@ _registered = 0  # how many of _JITABLE numba knows
 _numba_problem: str | None = None
 _numba_checked = False
 _setup_failed = False
+_loading_deferred = False
 
 
 def jitable(function: F) -> F:
@@ -50,6 +51,17 @@ def jitable(function: F) -> F:
 def jit_requested() -> bool:
     """False when the user switched compilation off (``ARMIK_JIT=0``)."""
     return os.environ.get(JIT_ENVIRONMENT_VARIABLE, "1").strip() not in ("0", "false", "no", "off")
+
+
+def defer_loading(deferred: bool) -> None:
+    """While deferred, a kernel not loaded yet runs as Python instead of loading numba.
+
+    Importing numba and loading the cached machine code takes about 0.6 s, the time of some
+    400 Python solves: a short job finishes sooner without it. Kernels already loaded keep
+    running compiled. ``armik solve`` defers until its Python solves have taken that long.
+    """
+    global _loading_deferred
+    _loading_deferred = deferred
 
 
 def numba_available() -> bool:
@@ -157,8 +169,9 @@ class CompiledKernel:
         """The compiled function (built on first use), or None.
 
         A thread asking while another compiles waits for it rather than running Python.
+        While loading is deferred (`defer_loading`), a kernel not loaded yet gives None.
         """
-        if not self._tried:
+        if not self._tried and not _loading_deferred:
             with self._lock:
                 if not self._tried:
                     self._compiled = compiled(self.function)

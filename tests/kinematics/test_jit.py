@@ -223,6 +223,29 @@ def test_armik_jit_0_switches_compilation_off(monkeypatch):
     assert compiled is not None and compiled(1.0) == 2.0 and compiled is not kernel
 
 
+def test_deferred_loading_answers_in_python_until_released(compiled_available):
+    def kernel(x: float) -> float:
+        return x + 1.0
+
+    def python(x: float) -> float:
+        return x - 1.0  # distinguishable here only: real twins give the same answers
+
+    late = jit.CompiledKernel(kernel, python=python)
+    jit.defer_loading(True)
+    try:
+        assert late.run((1.0,), (1.0,)) == 0.0  # not loaded: Python, and numba not asked
+        assert late.fallbacks == 0
+        assert wang_loop.LOOP.get() is not None  # a kernel already loaded stays compiled
+    finally:
+        jit.defer_loading(False)
+    assert late.run((1.0,), (1.0,)) == 2.0
+    jit.defer_loading(True)
+    try:
+        assert late.run((1.0,), (1.0,)) == 2.0  # loaded now: deferring changes nothing
+    finally:
+        jit.defer_loading(False)
+
+
 _HELPER = """
 from armik.kinematics.jit import jitable
 
