@@ -18,13 +18,16 @@ that never solves (``armik scan``, ``armik sim``) should not pay.
 
 from __future__ import annotations
 
+import glob
 import hashlib
 import inspect
 import logging
 import os
+import re
 import threading
 import types
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any, TypeVar, cast
 
 F = TypeVar("F", bound=Callable[..., Any])
@@ -129,7 +132,9 @@ def compiled(function: F) -> F | None:
         kernel.__qualname__ = f"{function.__qualname__}_{fingerprint}"
         kernel.__module__ = function.__module__
         _log.debug("compiling %s with numba", kernel.__qualname__)
-        return cast(F, njit(cache=True, nogil=True)(kernel))
+        dispatcher = njit(cache=True, nogil=True)(kernel)
+        _forget_older_builds(dispatcher, function, fingerprint)
+        return cast(F, dispatcher)
     except Exception as error:
         # Said once: the usual causes (no cache directory, a broken numba) hold for every kernel.
         _setup_failed = True
@@ -140,6 +145,28 @@ def compiled(function: F) -> F | None:
             error,
         )
         return None
+
+
+def _forget_older_builds(dispatcher: Any, function: Callable[..., Any], fingerprint: str) -> None:
+    """Delete the cached machine code of ``function`` built from older sources (best effort).
+
+    Every edit or upgrade keys a new cache entry; without this the old ones pile up beside it.
+    numba keeps one cache folder per source file location, so what is removed here can only be
+    an earlier version of this very file.
+    """
+    try:
+        folder = Path(dispatcher._cache._cache_path)
+        prefix = f"{function.__module__.rpartition('.')[2]}.{function.__qualname__}_"
+        for path in folder.glob(f"{glob.escape(prefix)}*"):
+            tail = path.name[len(prefix) :]
+            if _BUILD_TAIL.fullmatch(tail) and not tail.startswith(f"{fingerprint}-"):
+                path.unlink(missing_ok=True)
+    except Exception as error:  # noqa: BLE001 - tidying up must never stop a solve
+        _log.debug("could not tidy numba's cache for %s: %s", function.__name__, error)
+
+
+#: What follows ``<module>.<kernel>_`` in a cache file's name: fingerprint, line, Python, suffix.
+_BUILD_TAIL = re.compile(r"[0-9a-f]{12}-\d+\.py\d+\.(nbi|\d+\.nbc)")
 
 
 class CompiledKernel:

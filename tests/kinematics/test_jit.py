@@ -7,6 +7,7 @@ import math
 import os
 import subprocess
 import sys
+import types
 from dataclasses import replace
 
 import numpy as np
@@ -295,6 +296,33 @@ def test_an_edited_helper_is_compiled_afresh_not_served_from_the_cache(tmp_path)
     assert list((tmp_path / "__pycache__").glob("kernel_module.kernel_*.nbi"))
     assert run("2.0") == "3.0"  # the edited helper, not the cached kernel
     assert (tmp_path / "kernel_module.py").stat().st_mtime_ns == kernel_file_before
+    # ... and the build of the old helper is gone from the cache, not left to pile up
+    builds = list((tmp_path / "__pycache__").glob("kernel_module.kernel_*"))
+    assert len([b for b in builds if b.suffix == ".nbi"]) == 1, builds
+    assert len([b for b in builds if b.suffix == ".nbc"]) == 1, builds
+
+
+def test_tidying_the_cache_removes_only_older_builds_of_that_kernel(tmp_path):
+    def kern() -> None: ...
+
+    kern.__module__, kern.__qualname__ = "pkg.mod", "kern"
+    current, older = "0123456789ab", "ba9876543210"
+    names = {
+        f"mod.kern_{current}-10.py311.nbi": True,
+        f"mod.kern_{current}-10.py311.1.nbc": True,
+        f"mod.kern_{older}-10.py311.nbi": False,
+        f"mod.kern_{older}-12.py311.2.nbc": False,
+        f"mod.kern_helper_{older}-3.py311.nbi": True,  # another kernel sharing the prefix
+        f"mod.kernel_{older}-10.py311.nbi": True,
+        f"other.kern_{older}-10.py311.nbi": True,
+        f"mod.kern_{older}-10.py311.nbi.lock": True,  # not numba's: left alone
+    }
+    for name in names:
+        (tmp_path / name).write_text("")
+    cache = types.SimpleNamespace(_cache_path=str(tmp_path))
+    jit._forget_older_builds(types.SimpleNamespace(_cache=cache), kern, current)
+    assert {name: (tmp_path / name).exists() for name in names} == names
+    jit._forget_older_builds(object(), kern, current)  # no cache at all: silently nothing
 
 
 def test_compiled_swivel_scan_finds_the_numpy_arcs(compiled_available, body, limits, rng):
