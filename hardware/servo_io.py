@@ -128,16 +128,22 @@ class ServoIO:
 
     # -- single transactions -----------------------------------------------------------------
 
-    def _discard_late_replies(self, servo_id: int, owed: int, reply_bytes: int) -> None:
+    def _discard_late_replies(self, owed: int, first_sent_s: float, reply_bytes: int) -> None:
         """After a retry succeeded, wait out the replies the earlier attempts may still send.
 
         A reply later than the timeout can answer the retry, and the retry's own reply then
         arrives after it. Protocol 2.0 status packets carry no sequence number, so a same-sized
-        read sent next would take that packet for its answer (a Max limit read as the Min). This
-        costs up to one timeout, and only after a timed-out attempt of a servo that does answer.
+        read sent next would take that packet for its answer (a Max limit read as the Min). The
+        answer just taken came at most as late as the time since the first attempt was sent; a
+        servo (or host) slow for a while is as slow with the replies still owed, so each gets
+        that long again plus a timeout. This costs time only after a timed-out attempt of a
+        servo that does answer.
         """
-        self.port.setPacketTimeoutMillis(self.rx_timeout_ms + self._wire_ms(reply_bytes))
+        late_ms = (self.now_s() - first_sent_s) * 1e3
         for _ in range(owed):
+            self.port.setPacketTimeoutMillis(
+                late_ms + self.rx_timeout_ms + self._wire_ms(reply_bytes)
+            )
             packet, result = self.ph.rxPacket(self.port, False)
             if result != COMM_SUCCESS:
                 break
@@ -171,10 +177,11 @@ class ServoIO:
             CommError: No good reply after ``1 + retries`` attempts.
         """
         result = COMM_SUCCESS
+        first_sent_s = self.now_s()
         for attempt in range(1 + self.retries):
             value, result, error = self.try_read(servo_id, reg)
             if value is not None:
-                self._discard_late_replies(servo_id, attempt, 11 + reg.size)
+                self._discard_late_replies(attempt, first_sent_s, 11 + reg.size)
                 return value, error
         raise CommError(
             f"servo ID {servo_id}: reading {reg.name} failed {1 + self.retries} times "
@@ -197,6 +204,7 @@ class ServoIO:
         """
         payload = _le(value, reg.size)
         result = COMM_SUCCESS
+        first_sent_s = self.now_s()
         for attempt in range(1 + self.retries):
             result = int(self.ph.writeTxOnly(self.port, servo_id, reg.address, reg.size, payload))
             error = 0
@@ -205,7 +213,7 @@ class ServoIO:
                 _, result, error = self._receive(servo_id, 0)
             self._record(servo_id, result, error)
             if result == COMM_SUCCESS:
-                self._discard_late_replies(servo_id, attempt, 11)
+                self._discard_late_replies(attempt, first_sent_s, 11)
                 return int(error)
         raise CommError(
             f"servo ID {servo_id}: writing {reg.name} = {value} failed {1 + self.retries} times "

@@ -223,18 +223,21 @@ def test_explicit_reboot_clears_a_shutdown_and_the_bus_can_resume():
         assert bus.hardware_errors()["forearm_pronation"] == ()
 
 
-@pytest.mark.parametrize("latency_s", [0.012, 0.015, 0.019])
-def test_a_reply_that_beats_only_the_retry_leaves_no_stale_answer(latency_s):
+@pytest.mark.parametrize("latency_s", [0.0105, 0.012, 0.015, 0.019, 0.0199])
+@pytest.mark.parametrize("late_replies", [1, 2, 3])
+@pytest.mark.parametrize("retries", [1, 2])
+def test_a_reply_that_beats_only_the_retry_leaves_no_stale_answer(latency_s, late_replies, retries):
     # The first attempt times out, its late reply answers the retry, and the retry's own reply
-    # comes after it: it must not be taken for the answer to the next read of the same size.
-    bus, chain, clock = make_bus(rx_timeout_s=0.01, retries=1)
+    # (late too, when the servo stays slow) comes after it: it must not be taken for the answer
+    # to the next read of the same size.
+    bus, chain, clock = make_bus(rx_timeout_s=0.01, retries=retries)
     with bus:
         limits = bus._tables[3]
         low, high = limits["Min_Position_Limit"], limits["Max_Position_Limit"]
         want_low, want_high = bus.io.read(3, low)[0], bus.io.read(3, high)[0]
         assert want_low != want_high
         for _ in range(3):
-            chain.inject(3, "latency", count=1, latency_s=latency_s)
+            chain.inject(3, "latency", count=late_replies, latency_s=latency_s)
             assert bus.io.read(3, low)[0] == want_low
             assert bus.io.read(3, high)[0] == want_high
             assert bus.io.read(3, low)[0] == want_low
