@@ -89,7 +89,7 @@ def _run_solve(args: argparse.Namespace) -> int:
     config = load_body(args.body)
     stream = _open_input(args.file)
     python_s = 0.0
-    defer_loading(SOLVE_PYTHON_BUDGET_S > 0)
+    deferred_before = defer_loading(SOLVE_PYTHON_BUDGET_S > 0)
     try:
         for number, line in enumerate(stream, start=1):
             if not line.strip():
@@ -116,7 +116,7 @@ def _run_solve(args: argparse.Namespace) -> int:
             sys.stdout.write(json.dumps(message) + "\n")
             sys.stdout.flush()
     finally:
-        defer_loading(False)
+        defer_loading(deferred_before)
         if stream is not sys.stdin:
             stream.close()
     return EXIT_OK
@@ -271,6 +271,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"armik {args.command}: {err}", file=sys.stderr)
         return EXIT_USAGE if isinstance(err, _BAD_INPUT) else EXIT_RUNTIME
     except KeyboardInterrupt:
+        print(f"armik {args.command}: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:
         return EXIT_OK

@@ -60,8 +60,8 @@ def main() -> None:
     print(f"armik loop benchmark — {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}")
     print(f"machine: {os.cpu_count()} CPUs, python {platform.python_version()}; simulator in a "
           "child process, 1 Mbps wire timing, figure-eight motion")  # fmt: skip
-    rig = load_setup().rig_path
-    with SimulatorProcess(rig) as simulator:
+    setup = load_setup()
+    with SimulatorProcess(setup.rig_path, baud=setup.rig.bus.baud) as simulator:
         rows = [run_rate(rate, args.seconds, simulator.device_path) for rate in args.rates]
     header = (
         f"{'target Hz':>9} {'achieved':>9} {'missed':>8} {'IK p50':>7} {'write p50':>9} "

@@ -116,3 +116,20 @@ class ServoWatchdogTripped(ServoFault):
             f"bus watchdog tripped on {who} after {gap_s * 1e3:.0f} ms without goals: the servos "
             "stopped and refuse goals; re-enable with torque_on() once the loop keeps its rate"
         )
+
+
+class PortLost(ServoFault):  # noqa: N818 -- a fault, named like the other ServoFaults
+    """The serial port itself failed mid-session: every servo is out of reach.
+
+    Attributes:
+        port: The device path.
+        reason: The operating system's words (e.g. "Input/output error").
+    """
+
+    def __init__(self, port: str, reason: str) -> None:
+        self.port = port
+        self.reason = reason
+        super().__init__(
+            f"the port {port} failed ({reason}): check that the USB adapter is still plugged in "
+            "and powered, then `armik scan` it"
+        )

@@ -15,20 +15,63 @@ SDK times out on, so a simulator with a virtual clock stays consistent.
 
 from __future__ import annotations
 
+import functools
 import logging
 import time
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
+from typing import ParamSpec, TypeVar
 
 from dynamixel_sdk import COMM_SUCCESS, GroupSyncWrite, PacketHandler, PortHandler
 
 from hardware.control_table import Register
-from hardware.errors import CommError
+from hardware.errors import CommError, PortLost
 from hardware.health import ServoHealth
 
 __all__ = ["SyncReadResult", "ServoIO"]
 
 logger = logging.getLogger(__name__)
+
+try:
+    import termios
+
+    #: What a port that vanished raises inside the SDK (pyserial's SerialException is an OSError;
+    #: ``tcflush`` in ``clearPort`` raises ``termios.error``).
+    _PORT_FAILURES: tuple[type[BaseException], ...] = (OSError, termios.error)
+except ImportError:  # Windows: no termios
+    _PORT_FAILURES = (OSError,)
+
+_T = TypeVar("_T")
+_P = ParamSpec("_P")
+
+
+def _os_words(err: BaseException) -> str:
+    """The OS's words ("Input/output error") for an OSError or a strerror-less termios.error."""
+    strerror = getattr(err, "strerror", None)
+    if strerror:
+        return str(strerror)
+    if len(err.args) == 2 and isinstance(err.args[1], str):
+        return err.args[1]
+    return str(err)
+
+
+def _port_failure_is_a_fault(method: Callable[_P, _T]) -> Callable[_P, _T]:
+    """Turn an OS error from the port (adapter unplugged, simulator gone) into `PortLost`.
+
+    A transaction then ends like any other bus fault (the loop reports it, the exit path still
+    tries the torque policy) instead of escaping as an internal error.
+    """
+
+    @functools.wraps(method)
+    def guarded(*args: _P.args, **kwargs: _P.kwargs) -> _T:
+        try:
+            return method(*args, **kwargs)
+        except _PORT_FAILURES as err:
+            io = args[0]
+            assert isinstance(io, ServoIO)
+            raise PortLost(str(io.port.getPortName()), _os_words(err)) from err
+
+    return guarded
 
 
 def _le(value: int, size: int) -> list[int]:
@@ -84,7 +127,10 @@ class ServoIO:
         dropped with it.
         """
         self.port.is_using = False
-        self.port.clearPort()
+        try:
+            self.port.clearPort()
+        except _PORT_FAILURES as err:  # a lost port: the next transaction says so, as PortLost
+            logger.debug("could not clear the port: %s", err)
 
     def now_s(self) -> float:
         """The bus clock, seconds: the port's own clock if it has one (a simulator), else monotonic.
@@ -150,6 +196,7 @@ class ServoIO:
             logger.debug("discarded a late status packet from ID %d", packet[4])
         self.port.is_using = False
 
+    @_port_failure_is_a_fault
     def try_read(self, servo_id: int, reg: Register) -> tuple[int | None, int, int]:
         """One read of a register, no retry.
 
@@ -167,6 +214,7 @@ class ServoIO:
             return None, result, error
         return int.from_bytes(data, "little"), COMM_SUCCESS, error
 
+    @_port_failure_is_a_fault
     def read(self, servo_id: int, reg: Register) -> tuple[int, int]:
         """Read a register, retrying.
 
@@ -188,6 +236,7 @@ class ServoIO:
             f"({self.result_text(result)})"
         )
 
+    @_port_failure_is_a_fault
     def write(self, servo_id: int, reg: Register, value: int) -> int:
         """Write a register and wait for the servo's status, retrying.
 
@@ -220,6 +269,7 @@ class ServoIO:
             f"({self.result_text(result)})"
         )
 
+    @_port_failure_is_a_fault
     def write_no_reply(self, servo_id: int, reg: Register, value: int) -> None:
         """Write a register that may not be acknowledged (e.g. Status_Return_Level).
 
@@ -232,6 +282,7 @@ class ServoIO:
             self._receive(servo_id, 0)
         self.port.is_using = False
 
+    @_port_failure_is_a_fault
     def ping(self, servo_id: int) -> tuple[int | None, int]:
         """Ping one servo.
 
@@ -244,6 +295,7 @@ class ServoIO:
 
     # -- group transactions ------------------------------------------------------------------
 
+    @_port_failure_is_a_fault
     def sync_write(self, reg: Register, values: Mapping[int, int]) -> None:
         """One Sync Write of a register to several servos (no replies).
 
@@ -257,6 +309,7 @@ class ServoIO:
         if result != COMM_SUCCESS:
             raise CommError(f"sync write of {reg.name} failed: {self.result_text(result)}")
 
+    @_port_failure_is_a_fault
     def sync_read(self, ids: Iterable[int], address: int, length: int) -> SyncReadResult:
         """One Sync Read, keeping every reply's error byte.
 

@@ -7,8 +7,9 @@ that a real-time test never waits seconds for numba in the middle of its loop.
 from __future__ import annotations
 
 import os
+import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import numpy as np
@@ -72,3 +73,20 @@ def _gone(pid: int, timeout_s: float = 10.0) -> bool:
 def process_gone() -> Callable[[int], bool]:
     """``process_gone(pid)``: wait (up to 10 s) until a process has exited."""
     return _gone
+
+
+@pytest.fixture(autouse=True)
+def _quick_thread_handoff() -> Iterator[None]:
+    """Hand the GIL over within 0.1 ms instead of 5 ms while a test runs.
+
+    An in-process `PtyServer` thread must win the GIL from dynamixel-sdk, which polls the port
+    in a busy loop while it waits for the reply; at the default 5 ms interval a few handoffs
+    under load can outlast the SDK's ~34 ms reply timeout. Real servos answer from their own
+    hardware (and ``armik demo`` runs its simulator in a child process).
+    """
+    previous = sys.getswitchinterval()
+    sys.setswitchinterval(1e-4)
+    try:
+        yield
+    finally:
+        sys.setswitchinterval(previous)

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from armik.cli import main
+from armik.kinematics import jit
 
 CYLINDER = {
     "position": [0.0, 0.245, 0.0],
@@ -127,6 +128,7 @@ def test_bad_input_exits_2_with_one_line_naming_the_line(monkeypatch, capsys, li
     assert len(results) == 1  # the good first line was answered before the bad one
     assert len(err.strip().splitlines()) == 1
     assert expected in err and "Traceback" not in err
+    assert jit.defer_loading(False) is False  # the caller's setting is back, even after an error
 
 
 def test_the_installed_command_runs_without_traceback(tmp_path):

@@ -56,15 +56,20 @@ def jit_requested() -> bool:
     return os.environ.get(JIT_ENVIRONMENT_VARIABLE, "1").strip() not in ("0", "false", "no", "off")
 
 
-def defer_loading(deferred: bool) -> None:
+def defer_loading(deferred: bool) -> bool:
     """While deferred, a kernel not loaded yet runs as Python instead of loading numba.
 
     Importing numba and loading the cached machine code takes about 0.6 s, the time of some
     400 Python solves: a short job finishes sooner without it. Kernels already loaded keep
     running compiled. ``armik solve`` defers until its Python solves have taken that long.
+    The setting is process-wide.
+
+    Returns:
+        The previous setting, to restore.
     """
     global _loading_deferred
-    _loading_deferred = deferred
+    previous, _loading_deferred = _loading_deferred, deferred
+    return previous
 
 
 def numba_available() -> bool:

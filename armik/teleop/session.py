@@ -1,8 +1,8 @@
 """Composing a teleoperation session: rig file → bus → loop, and the simulated demo.
 
 ``run_session`` is what ``armik teleop`` and ``armik replay`` run on a real or simulated bus;
-``run_demo`` starts the simulator on a pseudo-terminal in-process and drives it through the real
-dynamixel-sdk, exactly as a rig on a USB adapter would be driven.
+``run_demo`` starts the simulator on a pseudo-terminal in a child process and drives it through
+the real dynamixel-sdk, exactly as a rig on a USB adapter would be driven.
 """
 
 from __future__ import annotations
@@ -180,7 +180,19 @@ def run_demo(
             setup,
             rig=setup.rig.on_port(device),
         )
-        summary = run_session(
-            on_pty, source, record=record, duration_s=duration_s, on_status=on_status
-        )
+        try:
+            summary = run_session(
+                on_pty, source, record=record, duration_s=duration_s, on_status=on_status
+            )
+        except BusError as err:
+            if simulator.exit_code is None:
+                raise
+            raise BusError(f"{_simulator_ended(simulator.exit_code)}; {err}") from err
+        if summary.fault is not None and simulator.exit_code is not None:
+            summary.fault = f"{_simulator_ended(simulator.exit_code)}; {summary.fault}"
     return summary, on_pty, device
+
+
+def _simulator_ended(code: int) -> str:
+    how = f"killed by signal {-code}" if code < 0 else f"exit {code}"
+    return f"the simulated rig stopped ({how})"

@@ -6,11 +6,12 @@ loop misses deadlines (about 4 % at 100 Hz on a 2-core machine, 0 % with the sim
 child process). A real rig answers from its own hardware; a child process is the nearest
 imitation, and `SimulatorProcess` is what ``armik demo`` and the loop benchmark use.
 
-The child serves until its standard input closes, so it ends with its parent even if the
-parent is killed. It runs in a session of its own, so a Ctrl-C at the terminal reaches only the
-parent, whose exit path still needs the bus to take torque off.
+The child serves until its standard input closes (``--exit-with-parent``), so it ends with its
+parent even if the parent is killed. It runs in a session of its own, so a Ctrl-C at the
+terminal reaches only the parent, whose exit path still needs the bus to take torque off.
 
-Run as ``python -m hardware.sim.process --rig FILE`` it prints the device path and serves.
+Run as ``python -m hardware.sim.process --rig FILE`` it prints the device path and serves until
+SIGINT or SIGTERM (``armik sim`` does the same for any chain).
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from types import TracebackType
 
+import hardware
 from hardware.errors import BusError
 
 __all__ = ["SimulatorProcess", "main"]
@@ -69,6 +71,11 @@ class SimulatorProcess:
             raise RuntimeError("SimulatorProcess not started")
         return self._path
 
+    @property
+    def exit_code(self) -> int | None:
+        """The child's exit status once it has ended on its own (negative: killed by a signal)."""
+        return None if self._process is None else self._process.poll()
+
     def start(self, timeout_s: float = START_TIMEOUT_S) -> SimulatorProcess:
         """Start the child and wait until it serves.
 
@@ -76,19 +83,29 @@ class SimulatorProcess:
             BusError: The child exited or stayed silent instead of printing its device path
                 (its own one-line reason is on stderr).
         """
-        command = [sys.executable, "-m", "hardware.sim.process", "--rig", str(self.rig_path)]
-        command += ["--baud", str(self.baud)]
+        if self._process is not None:
+            return self
+        # -P and PYTHONPATH: the child imports this very `hardware`, never one that happens to
+        # sit in the current directory.
+        command = [sys.executable, "-P", "-m", "hardware.sim.process", "--exit-with-parent"]
+        command += ["--rig", str(self.rig_path), "--baud", str(self.baud)]
         if self.wire_timing:
             command.append("--wire-timing")
         if self.link is not None:
             command += ["--link", str(self.link)]
+        here = str(Path(hardware.__file__).resolve().parent.parent)
+        path = os.pathsep.join(p for p in (here, os.environ.get("PYTHONPATH")) if p)
         self._process = process = subprocess.Popen(
             command, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
-            start_new_session=True,
+            start_new_session=True, env={**os.environ, "PYTHONPATH": path},
         )  # fmt: skip
-        assert process.stdout is not None
-        ready, _, _ = select.select([process.stdout], [], [], timeout_s)
-        line = process.stdout.readline().strip() if ready else ""
+        try:
+            assert process.stdout is not None
+            ready, _, _ = select.select([process.stdout], [], [], timeout_s)
+            line = process.stdout.readline().strip() if ready else ""
+        except BaseException:  # Ctrl-C while it starts: it must not outlive us
+            self.stop()
+            raise
         if not line.startswith("/dev/"):
             self.stop()
             status = f"exit {process.returncode}" if ready else f"silent for {timeout_s:g} s"
@@ -149,13 +166,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--baud", type=int, default=1_000_000)
     parser.add_argument("--wire-timing", action="store_true")
     parser.add_argument("--link")
+    parser.add_argument(
+        "--exit-with-parent", action="store_true", help="also stop when stdin closes"
+    )
     args = parser.parse_args(argv)
     try:
         chain = chain_from_rig(load_rig(args.rig))
         server = PtyServer(chain, link=args.link, wire_timing=args.wire_timing, baud=args.baud)
         stop = threading.Event()
-        threading.Thread(target=_stop_when_stdin_closes, args=(stop,), daemon=True).start()
+        if args.exit_with_parent:
+            threading.Thread(target=_stop_when_stdin_closes, args=(stop,), daemon=True).start()
         serve_forever(server, on_ready=_announce, stop=stop)
+    except BrokenPipeError:  # the parent left before reading the device path: nothing to say
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except (BusError, OSError) as err:
         sys.stderr.write(f"armik simulator: {err}\n")
         return 1

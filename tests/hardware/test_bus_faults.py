@@ -8,7 +8,14 @@ import time
 import pytest
 
 from hardware.bus import DynamixelBus
-from hardware.errors import CommError, ServoHardwareError, ServoNotResponding, ServoWatchdogTripped
+from hardware.errors import (
+    CommError,
+    PortLost,
+    ServoFault,
+    ServoHardwareError,
+    ServoNotResponding,
+    ServoWatchdogTripped,
+)
 from hardware.health import hardware_error_words, status_error_text
 from hardware.rig import JOINT_NAMES, BusSpec, Rig, ServoSpec, TorquePolicy
 from hardware.sim import ManualClock, make_chain, sim_port_handler
@@ -242,3 +249,29 @@ def test_a_reply_that_beats_only_the_retry_leaves_no_stale_answer(latency_s, lat
             assert bus.io.read(3, high)[0] == want_high
             assert bus.io.read(3, low)[0] == want_low
         assert bus.health()["shoulder_rotation"].timeouts >= 3
+
+
+def test_a_port_that_vanishes_is_a_fault_naming_it_not_an_os_error(caplog):
+    # An unplugged adapter (or a simulator that died) makes pyserial and termios raise OS errors
+    # inside the SDK; they must end the session like a servo fault, exit path included.
+    import termios
+
+    bus, chain, clock = make_bus()
+    with pytest.raises(PortLost) as info, bus:
+        bus.torque_on()
+        cycle(bus, clock)
+        port = bus.io.port
+
+        def gone(*args):
+            raise termios.error(5, "Input/output error")
+
+        def unplugged(*args):
+            raise OSError(5, "Input/output error")
+
+        port.ser.reset_input_buffer = gone
+        port.ser.write = unplugged
+        port.ser.read = unplugged
+        cycle(bus, clock)
+    assert isinstance(info.value, ServoFault)
+    assert str(info.value).startswith("the port sim://chain failed (Input/output error)")
+    assert "torque policy on exit failed: the port sim://chain failed" in caplog.text

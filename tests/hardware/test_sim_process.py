@@ -65,3 +65,35 @@ def test_the_child_ends_when_its_parent_is_killed(process_gone):
     finally:
         if parent.poll() is None:
             parent.kill()
+        if "child" in locals() and not process_gone(child, 0.0):
+            os.kill(child, signal.SIGKILL)
+
+
+def test_the_child_imports_this_hardware_not_one_in_the_current_directory(tmp_path, monkeypatch):
+    (tmp_path / "hardware.py").write_text("raise SystemExit('the wrong hardware')\n")
+    monkeypatch.chdir(tmp_path)
+    simulator = SimulatorProcess(RIG)
+    with simulator:
+        assert simulator.start() is simulator  # a second start is the same child
+        assert simulator.device_path.startswith("/dev/pts/")
+        assert simulator.exit_code is None
+
+
+def test_ctrl_c_while_the_child_starts_stops_it(monkeypatch, process_gone):
+    import select
+
+    started = []
+    real_popen = subprocess.Popen
+
+    def popen(*args, **kwargs):
+        started.append(real_popen(*args, **kwargs))
+        return started[-1]
+
+    def interrupted(*args):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(subprocess, "Popen", popen)
+    monkeypatch.setattr(select, "select", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        SimulatorProcess(RIG).start()
+    assert started and process_gone(started[0].pid)

@@ -232,7 +232,7 @@ def test_deferred_loading_answers_in_python_until_released(compiled_available):
         return x - 1.0  # distinguishable here only: real twins give the same answers
 
     late = jit.CompiledKernel(kernel, python=python)
-    jit.defer_loading(True)
+    assert jit.defer_loading(True) is False  # the previous setting, to restore
     try:
         assert late.run((1.0,), (1.0,)) == 0.0  # not loaded: Python, and numba not asked
         assert late.fallbacks == 0

@@ -54,3 +54,26 @@ def test_ctrl_c_stops_the_demo_cleanly_and_ends_its_simulator(tmp_path, process_
     assert "STOPPED: Ctrl-C" in out
     assert "Traceback" not in err and "ERROR" not in err, err
     assert all(process_gone(pid) for pid in children)
+
+
+def test_a_simulator_that_dies_is_one_line_naming_it_after_the_summary(tmp_path):
+    process = demo("--seconds", "60", "--plot", str(tmp_path / "p.png"))
+    try:
+        children: list[int] = []
+        deadline = time.monotonic() + 60
+        while not children and time.monotonic() < deadline:
+            time.sleep(0.2)
+            found = subprocess.run(["pgrep", "-P", str(process.pid)], capture_output=True)
+            children = [int(pid) for pid in found.stdout.split()]
+        assert children, "no simulator child started"
+        time.sleep(4.0)
+        os.kill(children[0], signal.SIGKILL)
+        out, err = process.communicate(timeout=60)
+    finally:
+        if process.poll() is None:
+            process.kill()
+    assert process.returncode == 1, err
+    assert "FAULT" in out and "cycles" in out  # the summary is still printed
+    assert "Traceback" not in err and "internal error" not in err, err
+    last = err.strip().splitlines()[-1]
+    assert last.startswith("armik: the simulated rig stopped (killed by signal 9); the port")

@@ -232,15 +232,19 @@ def test_recording_replays_to_the_same_commands(setup, tmp_path):
 
 
 def test_over_a_pseudo_terminal_in_real_time(setup, tmp_path):
-    with SimulatorProcess(setup.rig_path, baud=setup.rig.bus.baud) as simulator:
-        from dataclasses import replace
+    from dataclasses import replace
 
-        on_pty = replace(setup, rig=setup.rig.on_port(simulator.device_path))
+    # The shipped 0.1 s fault budget is for a rig; a shared test machine may pause a process
+    # that long (the integration is under test here, not the machine's real-time behaviour).
+    rig = replace(setup.rig, bus=replace(setup.rig.bus, comm_fault_timeout_s=1.0))
+    with SimulatorProcess(setup.rig_path, baud=setup.rig.bus.baud) as simulator:
+        on_pty = replace(setup, rig=rig.on_port(simulator.device_path))
         fast = replace(setup.teleop, align_min_s=0.3, align_speed_rad_s=3.0)
         summary = run_session(
             on_pty, MotionSource(FIGURE8, time.monotonic, duration_s=2.0), teleop=fast
         )
-    assert summary.final_state is LoopState.STOPPED
+        simulator_exit = simulator.exit_code
+    assert summary.final_state is LoopState.STOPPED, (summary.fault, simulator_exit)
     assert summary.state_cycles.get("ENGAGED", 0) > 20
     assert summary.rate_hz > 50
 
