@@ -251,12 +251,14 @@ def build_parser() -> _Parser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run one ``armik`` command; returns the process exit code."""
-    parser = build_parser()
     try:
-        args = parser.parse_args(argv)
+        args = build_parser().parse_args(argv)
     except UsageError as err:
         print(str(err), file=sys.stderr)
         return EXIT_USAGE
+    except KeyboardInterrupt:  # building the parser imports numpy: Ctrl-C may land there
+        print("armik: interrupted", file=sys.stderr)
+        return 130
     logging.basicConfig(
         level=logging.DEBUG if args.verbose else logging.WARNING,
         format="armik: %(levelname)s: %(message)s",
@@ -275,7 +277,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
     except BrokenPipeError:
         return EXIT_OK
-    except OSError as err:  # a file or device the command needed (a link, a plot, a port)
+    except _DEVICE_ERRORS as err:  # a file or device the command needed (a link, a plot, a port)
         print(f"armik {args.command}: {err}", file=sys.stderr)
         return EXIT_RUNTIME
     except Exception as err:  # noqa: BLE001 - the last line of defence: never a traceback
@@ -288,6 +290,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
         return EXIT_RUNTIME
 
+
+try:
+    from termios import error as _termios_error
+
+    #: A file or device the command needed failed; a serial device that vanished under the SDK
+    #: raises ``termios.error`` from ``tcflush``, which is not an OSError.
+    _DEVICE_ERRORS: tuple[type[Exception], ...] = (OSError, _termios_error)
+except ImportError:  # Windows
+    _DEVICE_ERRORS = (OSError,)
 
 #: Errors that mean "the user's input or files are wrong" (exit 2) rather than a runtime fault.
 _BAD_INPUT = (ConfigError, RigError, UnknownModelError)

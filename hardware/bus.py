@@ -226,8 +226,12 @@ class DynamixelBus:
         """
         if not self._configured:
             raise BusError("configure the bus before torque_on() (connect() does)")
-        self._switch_or_raise().on()
-        self._last_write_s = self.io.now_s()
+        switch = self._switch_or_raise()
+        switch.on()
+        # Counted from the first servo's watchdog: if arming the rest took longer than the
+        # watchdog, the first write_goals checks for trips instead of sending goals into them.
+        armed = switch.watchdog_armed_s
+        self._last_write_s = armed if armed is not None else self.io.now_s()
 
     def torque_off(self) -> None:
         """Disable torque on every servo (each one tried, even if another fails).

@@ -15,6 +15,7 @@ SDK times out on, so a simulator with a virtual clock stays consistent.
 
 from __future__ import annotations
 
+import errno
 import functools
 import logging
 import time
@@ -22,6 +23,7 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import ParamSpec, TypeVar
 
+import serial
 from dynamixel_sdk import COMM_SUCCESS, GroupSyncWrite, PacketHandler, PortHandler
 
 from hardware.control_table import Register
@@ -35,11 +37,22 @@ logger = logging.getLogger(__name__)
 try:
     import termios
 
-    #: What a port that vanished raises inside the SDK (pyserial's SerialException is an OSError;
-    #: ``tcflush`` in ``clearPort`` raises ``termios.error``).
+    #: What a port that vanished raises inside the SDK: pyserial's SerialException (an OSError),
+    #: an OSError of the device, or ``termios.error`` from ``tcflush`` in ``clearPort``.
     _PORT_FAILURES: tuple[type[BaseException], ...] = (OSError, termios.error)
 except ImportError:  # Windows: no termios
     _PORT_FAILURES = (OSError,)
+
+#: errno values that mean the device itself is gone or broken (not, say, a missing file).
+_DEVICE_ERRNOS = frozenset({errno.EIO, errno.ENXIO, errno.ENODEV, errno.EBADF, errno.EPIPE})
+
+
+def _is_port_failure(err: BaseException) -> bool:
+    """True for an error of the serial device; other OSErrors are bugs and must stay visible."""
+    if isinstance(err, serial.SerialException) or not isinstance(err, OSError):
+        return True  # pyserial's own, or termios.error
+    return err.errno in _DEVICE_ERRNOS
+
 
 _T = TypeVar("_T")
 _P = ParamSpec("_P")
@@ -67,8 +80,11 @@ def _port_failure_is_a_fault(method: Callable[_P, _T]) -> Callable[_P, _T]:
         try:
             return method(*args, **kwargs)
         except _PORT_FAILURES as err:
+            if not _is_port_failure(err):
+                raise
             io = args[0]
             assert isinstance(io, ServoIO)
+            logger.debug("port failure in %s", method.__name__, exc_info=True)
             raise PortLost(str(io.port.getPortName()), _os_words(err)) from err
 
     return guarded
@@ -183,7 +199,7 @@ class ServoIO:
         answer just taken came at most as late as the time since the first attempt was sent; a
         servo (or host) slow for a while is as slow with the replies still owed, so each gets
         that long again plus a timeout. This costs time only after a timed-out attempt of a
-        servo that does answer.
+        servo that does answer: about two timeouts more for a reply lost outright.
         """
         late_ms = (self.now_s() - first_sent_s) * 1e3
         for _ in range(owed):

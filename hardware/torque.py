@@ -53,6 +53,7 @@ class TorqueSwitch:
         self._mappers = mappers
         self._reader = reader
         self._enabled = False
+        self.watchdog_armed_s: float | None = None
 
     @property
     def enabled(self) -> bool:
@@ -102,7 +103,10 @@ class TorqueSwitch:
         for spec in self.rig.servos:
             self._write_verified(spec, "Torque_Enable", 1, problems)
         counts = self.rig.bus.watchdog_counts
+        self.watchdog_armed_s = None
         if counts and not problems:
+            # The first servo's watchdog runs from here: the host's gap check must count from it.
+            self.watchdog_armed_s = self.io.now_s()
             for spec in self.rig.servos:
                 self._write_verified(spec, "Bus_Watchdog", counts, problems)
         if problems:

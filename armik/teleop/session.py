@@ -185,14 +185,17 @@ def run_demo(
                 on_pty, source, record=record, duration_s=duration_s, on_status=on_status
             )
         except BusError as err:
-            if simulator.exit_code is None:
+            ended = simulator.ended()
+            if ended is None:
                 raise
-            raise BusError(f"{_simulator_ended(simulator.exit_code)}; {err}") from err
-        if summary.fault is not None and simulator.exit_code is not None:
-            summary.fault = f"{_simulator_ended(simulator.exit_code)}; {summary.fault}"
+            raise BusError(_simulator_stopped(ended)) from err
+        if summary.fault is not None:
+            ended = simulator.ended()
+            if ended is not None:
+                summary.fault = _simulator_stopped(ended)
     return summary, on_pty, device
 
 
-def _simulator_ended(code: int) -> str:
-    how = f"killed by signal {-code}" if code < 0 else f"exit {code}"
-    return f"the simulated rig stopped ({how})"
+def _simulator_stopped(how: str) -> str:
+    """The demo's fault as what it is (whatever the bus made of it: a lost port, silence)."""
+    return f"the simulated rig stopped ({how}): the bus is gone, no servo can answer"

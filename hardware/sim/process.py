@@ -29,7 +29,15 @@ from types import TracebackType
 import hardware
 from hardware.errors import BusError
 
-__all__ = ["SimulatorProcess", "main"]
+__all__ = ["SimulatorProcess", "describe_exit", "main"]
+
+#: The child's program. ``-P`` keeps the current directory off its path (a ``hardware.py``
+#: there must not shadow this package); the folder this `hardware` came from is appended only
+#: if missing, after the standard library, so that the child imports what the parent did.
+_CHILD = (
+    "import sys; here = {here!r}; here in sys.path or sys.path.append(here); "
+    "from hardware.sim.process import main; sys.exit(main())"
+)
 
 START_TIMEOUT_S = 30.0
 """How long the child may take to import, build the rig and open its pty."""
@@ -76,6 +84,19 @@ class SimulatorProcess:
         """The child's exit status once it has ended on its own (negative: killed by a signal)."""
         return None if self._process is None else self._process.poll()
 
+    def ended(self, wait_s: float = 1.0) -> str | None:
+        """How the child ended ("killed by signal 15", "exit 1"), or None if it still runs.
+
+        Waits up to ``wait_s`` first: when the port fails, the dying child may not be reaped yet.
+        """
+        if self._process is None:
+            return None
+        try:
+            code = self._process.wait(timeout=wait_s)
+        except subprocess.TimeoutExpired:
+            return None
+        return describe_exit(code)
+
     def start(self, timeout_s: float = START_TIMEOUT_S) -> SimulatorProcess:
         """Start the child and wait until it serves.
 
@@ -85,19 +106,16 @@ class SimulatorProcess:
         """
         if self._process is not None:
             return self
-        # -P and PYTHONPATH: the child imports this very `hardware`, never one that happens to
-        # sit in the current directory.
-        command = [sys.executable, "-P", "-m", "hardware.sim.process", "--exit-with-parent"]
+        here = str(Path(hardware.__file__).resolve().parent.parent)
+        command = [sys.executable, "-P", "-c", _CHILD.format(here=here), "--exit-with-parent"]
         command += ["--rig", str(self.rig_path), "--baud", str(self.baud)]
         if self.wire_timing:
             command.append("--wire-timing")
         if self.link is not None:
             command += ["--link", str(self.link)]
-        here = str(Path(hardware.__file__).resolve().parent.parent)
-        path = os.pathsep.join(p for p in (here, os.environ.get("PYTHONPATH")) if p)
         self._process = process = subprocess.Popen(
             command, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
-            start_new_session=True, env={**os.environ, "PYTHONPATH": path},
+            start_new_session=True,
         )  # fmt: skip
         try:
             assert process.stdout is not None
@@ -108,7 +126,7 @@ class SimulatorProcess:
             raise
         if not line.startswith("/dev/"):
             self.stop()
-            status = f"exit {process.returncode}" if ready else f"silent for {timeout_s:g} s"
+            status = describe_exit(process.returncode) if ready else f"silent for {timeout_s:g} s"
             raise BusError(f"the simulated rig did not start ({status})")
         self._path = line
         return self
@@ -142,6 +160,13 @@ class SimulatorProcess:
         tb: TracebackType | None,
     ) -> None:
         self.stop()
+
+
+def describe_exit(code: int | None) -> str:
+    """A child's exit status in words: ``"exit 1"``, ``"killed by signal 9"``."""
+    if code is not None and code < 0:
+        return f"killed by signal {-code}"
+    return f"exit {code}"
 
 
 def _stop_when_stdin_closes(stop: threading.Event) -> None:

@@ -275,3 +275,38 @@ def test_a_port_that_vanishes_is_a_fault_naming_it_not_an_os_error(caplog):
     assert isinstance(info.value, ServoFault)
     assert str(info.value).startswith("the port sim://chain failed (Input/output error)")
     assert "torque policy on exit failed: the port sim://chain failed" in caplog.text
+
+
+def test_an_os_error_that_is_not_the_port_stays_what_it_is():
+    # A bug (here: a missing file) must not be dressed up as an unplugged adapter.
+    bus, chain, clock = make_bus()
+    with pytest.raises(FileNotFoundError), bus:
+        bus.torque_on()
+
+        def broken(*args):
+            raise FileNotFoundError(2, "No such file or directory", "/nonexistent/table")
+
+        bus.io.port.ser.write = broken
+        cycle(bus, clock)
+
+
+def test_watchdogs_that_trip_while_torque_comes_on_are_reported_not_fed_goals():
+    # Lost replies while the watchdogs are armed one servo at a time can let the first ones trip
+    # before the first goal; the first write_goals must find that out, not stream into them.
+    bus, chain, clock = make_bus(rx_timeout_s=0.02, retries=1, watchdog_timeout_s=0.1)
+    with bus:
+        real_write = bus.io.write
+
+        def lossy(servo_id, reg, value):
+            if reg.name == "Bus_Watchdog" and servo_id in (5, 7):
+                chain.inject(servo_id, "drop", count=1)
+            return real_write(servo_id, reg, value)
+
+        bus.io.write = lossy
+        bus.torque_on()
+        bus.io.write = real_write
+        tripped = [s.id for s in chain.servos if s.watchdog_tripped]
+        assert tripped  # the scenario: some servo did trip during torque-on
+        with pytest.raises(ServoWatchdogTripped) as info:
+            bus.write_goals({"elbow_flexion": 0.1})
+        assert info.value.servo_ids == tripped

@@ -9,6 +9,8 @@ import subprocess
 import sys
 import time
 
+import pytest
+
 
 def demo(*args: str, **popen) -> subprocess.Popen[str]:
     return subprocess.Popen(
@@ -56,7 +58,12 @@ def test_ctrl_c_stops_the_demo_cleanly_and_ends_its_simulator(tmp_path, process_
     assert all(process_gone(pid) for pid in children)
 
 
-def test_a_simulator_that_dies_is_one_line_naming_it_after_the_summary(tmp_path):
+@pytest.mark.parametrize(
+    ("death", "how"),
+    [(signal.SIGKILL, "killed by signal 9"), (signal.SIGTERM, "exit 0")],  # it stops on SIGTERM
+    ids=["SIGKILL", "SIGTERM"],
+)
+def test_a_simulator_that_dies_is_one_line_naming_it_after_the_summary(tmp_path, death, how):
     process = demo("--seconds", "60", "--plot", str(tmp_path / "p.png"))
     try:
         children: list[int] = []
@@ -67,7 +74,7 @@ def test_a_simulator_that_dies_is_one_line_naming_it_after_the_summary(tmp_path)
             children = [int(pid) for pid in found.stdout.split()]
         assert children, "no simulator child started"
         time.sleep(4.0)
-        os.kill(children[0], signal.SIGKILL)
+        os.kill(children[0], death)
         out, err = process.communicate(timeout=60)
     finally:
         if process.poll() is None:
@@ -76,4 +83,6 @@ def test_a_simulator_that_dies_is_one_line_naming_it_after_the_summary(tmp_path)
     assert "FAULT" in out and "cycles" in out  # the summary is still printed
     assert "Traceback" not in err and "internal error" not in err, err
     last = err.strip().splitlines()[-1]
-    assert last.startswith("armik: the simulated rig stopped (killed by signal 9); the port")
+    assert last == (
+        f"armik: the simulated rig stopped ({how}): the bus is gone, no servo can answer"
+    ), err
