@@ -19,6 +19,17 @@ def demo(*args: str, **popen) -> subprocess.Popen[str]:
     )  # fmt: skip
 
 
+def simulator_children(process: subprocess.Popen[str], timeout_s: float = 60.0) -> list[int]:
+    """The demo's child processes (its simulator), once it has started one."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        time.sleep(0.2)
+        found = subprocess.run(["pgrep", "-P", str(process.pid)], capture_output=True)
+        if found.stdout.split():
+            return [int(pid) for pid in found.stdout.split()]
+    raise AssertionError("no simulator child started")
+
+
 def test_demo_runs_the_motion_and_writes_the_plot(tmp_path):
     plot = tmp_path / "demo.png"
     record = tmp_path / "demo.jsonl"
@@ -39,13 +50,7 @@ def test_ctrl_c_stops_the_demo_cleanly_and_ends_its_simulator(tmp_path, process_
     # As a terminal does: SIGINT to the demo's whole process group.
     process = demo("--seconds", "60", "--plot", str(tmp_path / "p.png"), start_new_session=True)
     try:
-        children: list[int] = []
-        deadline = time.monotonic() + 60
-        while not children and time.monotonic() < deadline:
-            time.sleep(0.2)
-            found = subprocess.run(["pgrep", "-P", str(process.pid)], capture_output=True)
-            children = [int(pid) for pid in found.stdout.split()]
-        assert children, "no simulator child started"
+        children = simulator_children(process)
         time.sleep(4.0)  # connected, torque on, following
         os.killpg(process.pid, signal.SIGINT)
         out, err = process.communicate(timeout=60)
@@ -66,13 +71,7 @@ def test_ctrl_c_stops_the_demo_cleanly_and_ends_its_simulator(tmp_path, process_
 def test_a_simulator_that_dies_is_one_line_naming_it_after_the_summary(tmp_path, death, how):
     process = demo("--seconds", "60", "--plot", str(tmp_path / "p.png"))
     try:
-        children: list[int] = []
-        deadline = time.monotonic() + 60
-        while not children and time.monotonic() < deadline:
-            time.sleep(0.2)
-            found = subprocess.run(["pgrep", "-P", str(process.pid)], capture_output=True)
-            children = [int(pid) for pid in found.stdout.split()]
-        assert children, "no simulator child started"
+        children = simulator_children(process)
         time.sleep(4.0)
         os.kill(children[0], death)
         out, err = process.communicate(timeout=60)
