@@ -16,7 +16,7 @@ from typing import NoReturn, TextIO
 
 from armik import __version__
 from armik.errors import ArmikError, ConfigError, InputError
-from hardware.errors import BusError, RigError, UnknownModelError
+from hardware.errors import DEVICE_ERRORS, BusError, RigError, UnknownModelError
 
 logger = logging.getLogger("armik")
 
@@ -277,7 +277,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
     except BrokenPipeError:
         return EXIT_OK
-    except _DEVICE_ERRORS as err:  # a file or device the command needed (a link, a plot, a port)
+    except DEVICE_ERRORS as err:  # a file or device the command needed (a link, a plot, a port)
         print(f"armik {args.command}: {err}", file=sys.stderr)
         return EXIT_RUNTIME
     except Exception as err:  # noqa: BLE001 - the last line of defence: never a traceback
@@ -290,15 +290,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
         return EXIT_RUNTIME
 
-
-try:
-    from termios import error as _termios_error
-
-    #: A file or device the command needed failed; a serial device that vanished under the SDK
-    #: raises ``termios.error`` from ``tcflush``, which is not an OSError.
-    _DEVICE_ERRORS: tuple[type[Exception], ...] = (OSError, _termios_error)
-except ImportError:  # Windows
-    _DEVICE_ERRORS = (OSError,)
 
 #: Errors that mean "the user's input or files are wrong" (exit 2) rather than a runtime fault.
 _BAD_INPUT = (ConfigError, RigError, UnknownModelError)

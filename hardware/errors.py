@@ -6,6 +6,15 @@ values stay on the exception as attributes.
 
 from __future__ import annotations
 
+try:
+    from termios import error as _termios_error
+
+    #: What a serial device that fails raises beneath dynamixel-sdk: OSError (pyserial's
+    #: SerialException is one) and, from ``tcflush`` in ``clearPort``, ``termios.error``.
+    DEVICE_ERRORS: tuple[type[Exception], ...] = (OSError, _termios_error)
+except ImportError:  # Windows: no termios
+    DEVICE_ERRORS = (OSError,)
+
 
 class BusError(Exception):
     """Base of every error the servo layer raises on purpose."""

@@ -27,21 +27,12 @@ import serial
 from dynamixel_sdk import COMM_SUCCESS, GroupSyncWrite, PacketHandler, PortHandler
 
 from hardware.control_table import Register
-from hardware.errors import CommError, PortLost
+from hardware.errors import DEVICE_ERRORS, CommError, PortLost
 from hardware.health import ServoHealth
 
 __all__ = ["SyncReadResult", "ServoIO"]
 
 logger = logging.getLogger(__name__)
-
-try:
-    import termios
-
-    #: What a port that vanished raises inside the SDK: pyserial's SerialException (an OSError),
-    #: an OSError of the device, or ``termios.error`` from ``tcflush`` in ``clearPort``.
-    _PORT_FAILURES: tuple[type[BaseException], ...] = (OSError, termios.error)
-except ImportError:  # Windows: no termios
-    _PORT_FAILURES = (OSError,)
 
 #: errno values that mean the device itself is gone or broken (not, say, a missing file).
 _DEVICE_ERRNOS = frozenset({errno.EIO, errno.ENXIO, errno.ENODEV, errno.EBADF, errno.EPIPE})
@@ -79,7 +70,7 @@ def _port_failure_is_a_fault(method: Callable[_P, _T]) -> Callable[_P, _T]:
     def guarded(*args: _P.args, **kwargs: _P.kwargs) -> _T:
         try:
             return method(*args, **kwargs)
-        except _PORT_FAILURES as err:
+        except DEVICE_ERRORS as err:
             if not _is_port_failure(err):
                 raise
             io = args[0]
@@ -145,7 +136,7 @@ class ServoIO:
         self.port.is_using = False
         try:
             self.port.clearPort()
-        except _PORT_FAILURES as err:  # a lost port: the next transaction says so, as PortLost
+        except DEVICE_ERRORS as err:  # a lost port: the next transaction says so, as PortLost
             logger.debug("could not clear the port: %s", err)
 
     def now_s(self) -> float:
