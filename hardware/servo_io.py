@@ -236,7 +236,8 @@ class ServoIO:
         for attempt in range(1 + self.retries):
             value, result, error = self.try_read(servo_id, reg)
             if value is not None:
-                self._discard_late_replies(attempt, first_sent_s, 11 + reg.size)
+                if attempt:
+                    self._discard_late_replies(attempt, first_sent_s, 11 + reg.size)
                 return value, error
         raise CommError(
             f"servo ID {servo_id}: reading {reg.name} failed {1 + self.retries} times "
@@ -269,7 +270,8 @@ class ServoIO:
                 _, result, error = self._receive(servo_id, 0)
             self._record(servo_id, result, error)
             if result == COMM_SUCCESS:
-                self._discard_late_replies(attempt, first_sent_s, 11)
+                if attempt:
+                    self._discard_late_replies(attempt, first_sent_s, 11)
                 return int(error)
         raise CommError(
             f"servo ID {servo_id}: writing {reg.name} = {value} failed {1 + self.retries} times "
