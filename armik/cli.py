@@ -14,6 +14,8 @@ import time
 from collections.abc import Callable, Sequence
 from typing import NoReturn, TextIO
 
+from armik_hardware.errors import DEVICE_ERRORS, BusError, RigError, UnknownModelError
+
 from armik import __version__
 from armik.errors import (
     EXIT_OK,
@@ -24,7 +26,6 @@ from armik.errors import (
     InputError,
     UsageError,
 )
-from hardware.errors import DEVICE_ERRORS, BusError, RigError, UnknownModelError
 
 logger = logging.getLogger("armik")
 
@@ -201,9 +202,9 @@ def _add_sim(commands: argparse._SubParsersAction[_Parser]) -> None:
 
 
 def _run_sim(args: argparse.Namespace) -> int:
-    from hardware.rig_toml import load_rig
-    from hardware.sim import PtyServer, make_chain, serve_forever
-    from hardware.sim.rig_chain import chain_from_rig
+    from armik_hardware.rig_toml import load_rig
+    from armik_hardware.sim import PtyServer, make_chain, serve_forever
+    from armik_hardware.sim.rig_chain import chain_from_rig
 
     if args.rig:
         chain = chain_from_rig(load_rig(args.rig), gravity=args.gravity)
@@ -217,7 +218,7 @@ def _run_sim(args: argparse.Namespace) -> int:
         return EXIT_OK
     import threading
 
-    from hardware.sim.torque_log import TorqueLogWriter
+    from armik_hardware.sim.torque_log import TorqueLogWriter
 
     try:
         writer = TorqueLogWriter(chain, args.torque_log)
@@ -248,7 +249,7 @@ def _add_scan(commands: argparse._SubParsersAction[_Parser]) -> None:
 
 
 def _run_scan(args: argparse.Namespace) -> int:
-    from hardware.scan import format_scan, scan_port
+    from armik_hardware.scan import format_scan, scan_port
 
     print(format_scan(scan_port(args.port, args.baud)))
     return EXIT_OK

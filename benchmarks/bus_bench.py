@@ -1,7 +1,7 @@
 """Bus-cycle rate against the simulated chain over a pseudo-terminal, next to the wire-time bound.
 
 One cycle = one Sync Write of 7 Goal_Positions + one Sync Read of 7 Present_Positions, through
-`hardware.bus.DynamixelBus` (clamp, rate limit, per-servo error bytes, health poll) and, for
+`armik_hardware.bus.DynamixelBus` (clamp, rate limit, per-servo error bytes, health poll) and, for
 comparison, through the bare dynamixel-sdk group classes. The simulator runs in a child process
 (so it does not share the GIL with the SDK's busy-polling reader) with wire timing on.
 
@@ -24,12 +24,11 @@ import subprocess
 import sys
 import time
 
+from armik_hardware.bus import DynamixelBus
+from armik_hardware.protocol import Instruction, encode_instruction
+from armik_hardware.rig import JOINT_NAMES, BusSpec, Rig, ServoSpec, TorquePolicy
+from armik_hardware.sim import make_chain
 from dynamixel_sdk import COMM_SUCCESS, GroupSyncRead, GroupSyncWrite, PacketHandler, PortHandler
-
-from hardware.bus import DynamixelBus
-from hardware.protocol import Instruction, encode_instruction
-from hardware.rig import JOINT_NAMES, BusSpec, Rig, ServoSpec, TorquePolicy
-from hardware.sim import make_chain
 
 N_SERVOS = 7
 BYTES_PER_CYCLE = (14 + N_SERVOS * 5) + (14 + N_SERVOS) + N_SERVOS * (11 + 4)
@@ -38,7 +37,7 @@ ROUNDS = 3  # alternate bus/SDK rounds and keep the best of each: the host is sh
 
 _SERVER = """
 import sys
-from hardware.sim import PtyServer, make_chain, serve_forever
+from armik_hardware.sim import PtyServer, make_chain, serve_forever
 chain = make_chain(range(1, 8), initial={i: {"Present_Position": 2048} for i in range(1, 8)})
 server = PtyServer(chain, wire_timing=True, baud=int(sys.argv[1]))
 serve_forever(server, on_ready=lambda path: print(path, flush=True))

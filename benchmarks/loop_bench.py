@@ -1,9 +1,9 @@
 """Benchmark of the whole teleoperation loop against the simulated rig.
 
-The simulator runs in its own process (`hardware.sim.process.SimulatorProcess`, as ``armik demo``
-uses: replies delayed by their bytes on the wire at 1 Mbps plus the return delay), as a real
-servo chain would be, and the loop drives it through the real dynamixel-sdk over the
-pseudo-terminal with a built-in motion.
+The simulator runs in its own process (`armik_hardware.sim.process.SimulatorProcess`, as
+``armik demo`` uses: replies delayed by their bytes on the wire at 1 Mbps plus the return
+delay), as a real servo chain would be, and the loop drives it through the real dynamixel-sdk
+over the pseudo-terminal with a built-in motion.
 For each target rate: achieved rate, deadline misses, per-stage timing and the pose-in →
 goal-written latency. Target: 200 Hz sustained with < 1 % missed deadlines.
 
@@ -18,11 +18,12 @@ import os
 import platform
 import time
 
+from armik_hardware.sim.process import SimulatorProcess
+
 from armik.teleop.motions import MOTIONS
 from armik.teleop.session import load_setup, run_session
 from armik.teleop.sources import MotionSource
 from armik.teleop.stats import CycleStats
-from hardware.sim.process import SimulatorProcess
 
 
 def run_rate(rate_hz: float, seconds: float, port: str) -> dict[str, float]:

@@ -15,7 +15,7 @@ A real arm has gravity, so the bus never takes torque off a holding joint behind
   only their RAM is configured. If one needs an EEPROM change the bus refuses, naming it, unless
   it was asked to lower the arm to rest under control first (``lower_to_configure``);
 * a fault names its servos (`ServoFault.servo_ids`); from then on the bus leaves them alone and
-  the exit path applies the torque policy to the healthy ones only (`hardware.torque_policy`).
+  the exit path applies the torque policy to the healthy ones only (`armik_hardware.torque_policy`).
 
 Faults raise (the loop stops and the exit path applies the torque policy): a servo silent for
 longer than ``comm_fault_timeout_s`` raises `ServoNotResponding`; an alert bit or a non-zero
@@ -35,28 +35,27 @@ from collections.abc import Callable, Iterable, Mapping
 from types import TracebackType
 from typing import TYPE_CHECKING
 
-from dynamixel_sdk import PortHandler
-
-from hardware.configure import check_models, configure_servo, eeprom_changes
-from hardware.control_table import Register, model_table
-from hardware.errors import (
+from armik_hardware.configure import check_models, configure_servo, eeprom_changes
+from armik_hardware.control_table import Register, model_table
+from armik_hardware.errors import (
     BusError,
     CommError,
     ServoFault,
     ServoMismatchError,
     ServoWatchdogTripped,
 )
-from hardware.health import ServoHealth, ServoHealthSnapshot
-from hardware.mapping import JointCommandResult, JointMapper, signed32
-from hardware.port import check_latency_timer, latency_advice, open_port
-from hardware.present import PresentReader, shared_register
-from hardware.rig import Rig, ServoSpec
-from hardware.scan import ScanResult, broadcast_scan
-from hardware.servo_bus import PresentState, ServoBus
-from hardware.servo_io import ServoIO
-from hardware.sigterm import SigtermGuard
-from hardware.torque import TorqueSwitch
-from hardware.torque_policy import apply_torque_policy, move_to_rest
+from armik_hardware.health import ServoHealth, ServoHealthSnapshot
+from armik_hardware.mapping import JointCommandResult, JointMapper, signed32
+from armik_hardware.port import check_latency_timer, latency_advice, open_port
+from armik_hardware.present import PresentReader, shared_register
+from armik_hardware.rig import Rig, ServoSpec
+from armik_hardware.scan import ScanResult, broadcast_scan
+from armik_hardware.servo_bus import PresentState, ServoBus
+from armik_hardware.servo_io import ServoIO
+from armik_hardware.sigterm import SigtermGuard
+from armik_hardware.torque import TorqueSwitch
+from armik_hardware.torque_policy import apply_torque_policy, move_to_rest
+from dynamixel_sdk import PortHandler
 
 __all__ = ["DynamixelBus"]
 
@@ -284,7 +283,7 @@ class DynamixelBus:
             )
 
     def configure(self) -> None:
-        """Write and verify each servo's configuration (`hardware.configure`), torque untouched.
+        """Write and verify each servo's configuration (`armik_hardware.configure`); torque kept.
 
         Servos with torque off are configured in full. Servos found holding (torque on) keep
         holding: goal = present, RAM settings only. If such a servo needs an EEPROM change, the
@@ -395,7 +394,7 @@ class DynamixelBus:
     # -- torque ------------------------------------------------------------------------------
 
     def torque_on(self) -> None:
-        """Enable torque without a jump (`hardware.torque.TorqueSwitch.on`).
+        """Enable torque without a jump (`armik_hardware.torque.TorqueSwitch.on`).
 
         Raises:
             BusError: The bus is not configured.

@@ -23,10 +23,10 @@ import math
 from collections.abc import Iterable
 from dataclasses import dataclass
 
-from hardware.control_table import ModelTable, model_number_from_name
-from hardware.mapping import JointMapper, signed32
-from hardware.rig import ServoSpec
-from hardware.servo_io import ServoIO
+from armik_hardware.control_table import ModelTable, model_number_from_name
+from armik_hardware.mapping import JointMapper, signed32
+from armik_hardware.rig import ServoSpec
+from armik_hardware.servo_io import ServoIO
 
 __all__ = [
     "VELOCITY_UNIT_RAD_S",

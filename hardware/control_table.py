@@ -11,9 +11,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import cache
 
+from armik_hardware.errors import UnknownModelError
 from dynamixel_easy_sdk.control_table import ControlTable as _SdkControlTable
-
-from hardware.errors import UnknownModelError
 
 __all__ = [
     "EEPROM_END",

@@ -30,7 +30,7 @@ from enum import Flag, auto
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from hardware.rig import ServoSpec
+    from armik_hardware.rig import ServoSpec
 
 __all__ = [
     "TICKS_PER_REV",

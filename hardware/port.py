@@ -24,9 +24,8 @@ from pathlib import Path
 from typing import Any
 
 import serial
+from armik_hardware.errors import PortOpenError
 from dynamixel_sdk import PortHandler
-
-from hardware.errors import PortOpenError
 
 if sys.platform != "win32":
     import fcntl

@@ -13,13 +13,13 @@ from __future__ import annotations
 import math
 from collections.abc import Collection, Mapping
 
-from hardware.control_table import ModelTable, Register
-from hardware.errors import RigError, ServoHardwareError, ServoNotResponding, ServoTorqueLost
-from hardware.health import ALERT_BIT, ServoHealth, hardware_error_words
-from hardware.mapping import JointMapper, fold_ticks, signed32
-from hardware.rig import Rig, ServoSpec
-from hardware.servo_bus import PresentState
-from hardware.servo_io import ServoIO
+from armik_hardware.control_table import ModelTable, Register
+from armik_hardware.errors import RigError, ServoHardwareError, ServoNotResponding, ServoTorqueLost
+from armik_hardware.health import ALERT_BIT, ServoHealth, hardware_error_words
+from armik_hardware.mapping import JointMapper, fold_ticks, signed32
+from armik_hardware.rig import Rig, ServoSpec
+from armik_hardware.servo_bus import PresentState
+from armik_hardware.servo_io import ServoIO
 
 __all__ = ["shared_register", "PresentReader"]
 

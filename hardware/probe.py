@@ -15,11 +15,10 @@ import logging
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 
+from armik_hardware.control_table import ModelTable, model_names, model_table
+from armik_hardware.errors import UnknownModelError
+from armik_hardware.mapping import fold_ticks
 from dynamixel_sdk import COMM_SUCCESS, PacketHandler, PortHandler
-
-from hardware.control_table import ModelTable, model_names, model_table
-from hardware.errors import UnknownModelError
-from hardware.mapping import fold_ticks
 
 __all__ = [
     "STATE_REGISTERS",

@@ -13,9 +13,9 @@ import math
 from dataclasses import dataclass, field, replace
 from typing import Literal, TypeAlias
 
-from hardware.control_table import model_number_from_name
-from hardware.errors import RigError, UnknownModelError
-from hardware.mapping import TICK_MAX, TICK_MIN, ticks_from_rad
+from armik_hardware.control_table import model_number_from_name
+from armik_hardware.errors import RigError, UnknownModelError
+from armik_hardware.mapping import TICK_MAX, TICK_MIN, ticks_from_rad
 
 __all__ = [
     "JOINT_NAMES",

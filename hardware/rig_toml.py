@@ -1,4 +1,4 @@
-"""Loading a rig file: TOML parsed into a `hardware.rig.Rig`, type checks, unknown keys named."""
+"""Loading a rig file: TOML into a `armik_hardware.rig.Rig`, types checked, unknown keys named."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ import os
 import tomllib
 from typing import Any
 
-from hardware.errors import RigError
-from hardware.rig import JOINT_NAMES, BusSpec, Rig, ServoSpec, TorquePolicy
+from armik_hardware.errors import RigError
+from armik_hardware.rig import JOINT_NAMES, BusSpec, Rig, ServoSpec, TorquePolicy
 
 __all__ = ["load_rig", "rig_from_dict"]
 

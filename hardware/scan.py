@@ -8,11 +8,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from armik_hardware.control_table import model_names
+from armik_hardware.errors import CommError
+from armik_hardware.port import open_port
 from dynamixel_sdk import COMM_RX_TIMEOUT, COMM_SUCCESS, PacketHandler, PortHandler
-
-from hardware.control_table import model_names
-from hardware.errors import CommError
-from hardware.port import open_port
 
 __all__ = ["ScanResult", "broadcast_scan", "scan_port", "format_scan"]
 

@@ -1,7 +1,7 @@
 """What the teleop loop sees of a servo bus: the `ServoBus` protocol and one cycle's reading.
 
-`hardware.bus.DynamixelBus` implements it on a real (or simulated) Dynamixel chain; a loop test
-can implement it with a few lines of Python.
+`armik_hardware.bus.DynamixelBus` implements it on a real (or simulated) Dynamixel chain; a loop
+test can implement it with a few lines of Python.
 """
 
 from __future__ import annotations
@@ -10,8 +10,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Protocol
 
-from hardware.health import ServoHealthSnapshot
-from hardware.mapping import JointCommandResult
+from armik_hardware.health import ServoHealthSnapshot
+from armik_hardware.mapping import JointCommandResult
 
 __all__ = ["PresentState", "ServoBus"]
 

@@ -24,11 +24,10 @@ from dataclasses import dataclass, field
 from typing import ParamSpec, TypeVar
 
 import serial
+from armik_hardware.control_table import Register
+from armik_hardware.errors import DEVICE_ERRORS, CommError, PortLost
+from armik_hardware.health import ServoHealth
 from dynamixel_sdk import COMM_SUCCESS, GroupSyncWrite, PacketHandler, PortHandler
-
-from hardware.control_table import Register
-from hardware.errors import DEVICE_ERRORS, CommError, PortLost
-from hardware.health import ServoHealth
 
 __all__ = ["SyncReadResult", "ServoIO"]
 

@@ -15,7 +15,7 @@ latency timer at its Linux default):
 
 A Sync Write is never answered, so every step is checked by reading back. Torque-off and the
 watchdog switch take the servos to act on: a faulty servo is left as it is (see
-`hardware.torque_policy`).
+`armik_hardware.torque_policy`).
 """
 
 from __future__ import annotations
@@ -24,12 +24,12 @@ import logging
 import math
 from collections.abc import Iterable, Mapping
 
-from hardware.control_table import ModelTable, Register
-from hardware.errors import CommError, ServoMismatchError, ServoWatchdogTripped
-from hardware.mapping import JointMapper, fold_ticks, signed32
-from hardware.present import PresentReader, shared_register
-from hardware.rig import Rig, ServoSpec
-from hardware.servo_io import ServoIO
+from armik_hardware.control_table import ModelTable, Register
+from armik_hardware.errors import CommError, ServoMismatchError, ServoWatchdogTripped
+from armik_hardware.mapping import JointMapper, fold_ticks, signed32
+from armik_hardware.present import PresentReader, shared_register
+from armik_hardware.rig import Rig, ServoSpec
+from armik_hardware.servo_io import ServoIO
 
 __all__ = ["TORQUE_ON_MARGIN_RAD", "WATCHDOG_TRIPPED", "TorqueSwitch"]
 

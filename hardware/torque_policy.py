@@ -8,7 +8,7 @@ tripped servo refuses goals), so that the servos hold whatever happens to the ho
 
 * ``hold``: nothing more; the servos keep holding their last goal.
 * ``rest_then_off``: lower the healthy joints to the rest posture (`move_to_rest`: one
-  `hardware.joint_move.JointMove`, every joint at most ``rest_speed_rad_s``, all arriving
+  `armik_hardware.joint_move.JointMove`, every joint at most ``rest_speed_rad_s``, all arriving
   together), then torque off on the joints that are at rest. A servo that faults on the way is
   dropped from the move, the others go on. If the arm does not arrive, or the move is interrupted
   (a second Ctrl-C), it is left holding where it stopped: torque never goes off away from rest. A
@@ -24,13 +24,13 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
-from hardware.errors import BusError, PortLost, ServoFault
-from hardware.joint_move import JointMove
-from hardware.rig import ServoSpec
-from hardware.servo_bus import PresentState
+from armik_hardware.errors import BusError, PortLost, ServoFault
+from armik_hardware.joint_move import JointMove
+from armik_hardware.rig import ServoSpec
+from armik_hardware.servo_bus import PresentState
 
 if TYPE_CHECKING:
-    from hardware.bus import DynamixelBus
+    from armik_hardware.bus import DynamixelBus
 
 __all__ = [
     "REST_TOLERANCE_RAD",

@@ -1,7 +1,7 @@
 """The package's layers, read from the source: who may import whom, and no import cycles.
 
 ``kinematics`` (pure maths) ← ``config`` ← ``teleop`` / ``validate`` / ``bringup`` ← ``solve_io``
-← ``cli``; the servo layer ``hardware`` never imports ``armik``. Every import counts, also one
+← ``cli``; the servo layer ``armik_hardware`` (folder ``hardware/``) never imports ``armik``. Every import counts, also one
 inside a function (a lazy import hides a cycle, it does not remove it); only imports under
 ``if TYPE_CHECKING:`` are left out, since they never run.
 """
@@ -13,7 +13,8 @@ from collections import defaultdict
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ("armik", "hardware")
+#: Import name -> folder (the servo layer lives in ``hardware/`` and imports as ``armik_hardware``).
+PACKAGES = {"armik": "armik", "armik_hardware": "armik_hardware"}
 
 #: Layer -> the layers it may import (besides itself and the standard and third-party libraries).
 ALLOWED = {
@@ -22,9 +23,9 @@ ALLOWED = {
     "armik.config": {"armik.errors", "armik.kinematics"},
     "armik.api": {"armik.errors", "armik.kinematics", "armik.config"},
     "armik": {"armik.api", "armik.kinematics"},
-    "armik.teleop": {"armik", "armik.errors", "armik.kinematics", "armik.config", "hardware"},
+    "armik.teleop": {"armik", "armik.errors", "armik.kinematics", "armik.config", "armik_hardware"},
     "armik.validate": {"armik", "armik.errors", "armik.kinematics", "armik.config"},
-    "armik.bringup": {"armik.errors", "armik.kinematics", "armik.config", "hardware"},
+    "armik.bringup": {"armik.errors", "armik.kinematics", "armik.config", "armik_hardware"},
     "armik.solve_io": {"armik.errors", "armik.kinematics", "armik.teleop", "armik.validate"},
     "armik.cli": {
         "armik",
@@ -35,17 +36,17 @@ ALLOWED = {
         "armik.validate",
         "armik.bringup",
         "armik.solve_io",
-        "hardware",
+        "armik_hardware",
     },  # fmt: skip
-    "hardware": set(),
+    "armik_hardware": set(),
 }
 
 
 def modules() -> dict[str, Path]:
     found = {}
-    for package in PACKAGES:
-        for path in (ROOT / package).rglob("*.py"):
-            parts = path.relative_to(ROOT).with_suffix("").parts
+    for package, folder in PACKAGES.items():
+        for path in (ROOT / folder).rglob("*.py"):
+            parts = (package, *path.relative_to(ROOT / folder).with_suffix("").parts)
             name = ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
             found[name] = path
     return found
@@ -87,8 +88,8 @@ def imports(name: str, path: Path, known: dict[str, Path]) -> set[str]:
 
 def layer_of(module: str) -> str:
     parts = module.split(".")
-    if parts[0] == "hardware":
-        return "hardware"
+    if parts[0] == "armik_hardware":
+        return "armik_hardware"
     if len(parts) >= 2 and parts[1] in ("kinematics", "teleop", "validate", "bringup"):
         return ".".join(parts[:2])
     return module
@@ -152,12 +153,12 @@ def test_there_is_no_import_cycle():
 def test_the_checker_sees_a_lazy_import_and_a_cycle(tmp_path):
     # The rules above are only as good as the import reader: it must see imports in functions.
     source = tmp_path / "m.py"
-    source.write_text("def f():\n    from hardware.rig import Rig\n    return Rig\n")
-    known = {"armik.kinematics.m": source, "hardware.rig": Path("x")}
-    assert imports("armik.kinematics.m", source, known) == {"hardware.rig"}
+    source.write_text("def f():\n    from armik_hardware.rig import Rig\n    return Rig\n")
+    known = {"armik.kinematics.m": source, "armik_hardware.rig": Path("x")}
+    assert imports("armik.kinematics.m", source, known) == {"armik_hardware.rig"}
     guarded = tmp_path / "g.py"
     guarded.write_text(
-        "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    import hardware.rig\n"
+        "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    import armik_hardware.rig\n"
     )
     assert imports("armik.kinematics.g", guarded, {**known, "armik.kinematics.g": guarded}) == set()
 

@@ -15,7 +15,7 @@ def test_every_package_folder_is_listed_in_pyproject():
         tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]
     )
     found = set()
-    for base, name in (("armik", "armik"), ("hardware", "hardware")):
+    for base, name in (("armik", "armik"), ("hardware", "armik_hardware")):
         for init in (ROOT / base).rglob("__init__.py"):
             relative = init.parent.relative_to(ROOT / base)
             found.add(".".join([name, *relative.parts]))

@@ -1,6 +1,6 @@
 """Rig bring-up: the read-only pre-flight (`armik check`) and the guided calibration.
 
-Both talk to the servos through `hardware.probe` (Ping and Read only): neither configures the
+Both talk to the servos through `armik_hardware.probe` (Ping and Read only): neither configures the
 chain nor switches torque.
 """
 

@@ -10,8 +10,8 @@ to a servo. The operator is asked (through an injectable `Prompt`) to:
    the rig limits, the human limits, and the encoder seam.
 
 Readings are converted to what the bus reads once it has configured the servo (Homing_Offset 0,
-Drive_Mode 0: `hardware.probe.unwrapped_bus_ticks`), so an out-of-box rig calibrates to the values
-the bus needs; deltas use the continuous count of a torque-off servo (seam-safe).
+Drive_Mode 0: `armik_hardware.probe.unwrapped_bus_ticks`), so an out-of-box rig calibrates to
+the values the bus needs; deltas use the continuous count of a torque-off servo (seam-safe).
 """
 
 from __future__ import annotations
@@ -22,6 +22,10 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import TypeAlias
 
+from armik_hardware.control_table import model_number_from_name
+from armik_hardware.mapping import TICKS_PER_REV, fold_ticks
+from armik_hardware.probe import ServoProbe, read_positions, unwrapped_bus_ticks
+from armik_hardware.rig import Rig, ServoSpec
 from dynamixel_sdk import PortHandler
 
 from armik.bringup.findings import (
@@ -32,10 +36,6 @@ from armik.bringup.findings import (
     travel_seam_problem,
 )
 from armik.errors import CalibrationError
-from hardware.control_table import model_number_from_name
-from hardware.mapping import TICKS_PER_REV, fold_ticks
-from hardware.probe import ServoProbe, read_positions, unwrapped_bus_ticks
-from hardware.rig import Rig, ServoSpec
 
 __all__ = [
     "POSITIVE_MOVES_DEG",

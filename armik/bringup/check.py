@@ -1,6 +1,6 @@
 """``armik check``: a pre-flight of a rig that writes nothing to the servos.
 
-`run_check` probes every configured servo through `hardware.probe` (Ping and Read only) and
+`run_check` probes every configured servo through `armik_hardware.probe` (Ping and Read only) and
 returns one `Finding` per check and servo: the model and firmware answer, the EEPROM settings
 that connect would write (it configures the servos; a pre-flight must not), torque (on means the
 arm drops when connect turns it off), latched hardware errors, and whether each present position
@@ -17,16 +17,16 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from armik_hardware.configure import register_plan
+from armik_hardware.control_table import model_number_from_name, model_table
+from armik_hardware.health import hardware_error_words
+from armik_hardware.mapping import rad_from_ticks
+from armik_hardware.port import SYSFS_USB_SERIAL, latency_advice, read_latency_timer_ms
+from armik_hardware.probe import ServoProbe, bus_ticks, probe_servos
+from armik_hardware.rig import Rig, ServoSpec
 from dynamixel_sdk import PortHandler
 
 from armik.bringup.findings import Finding, seam_problem
-from hardware.configure import register_plan
-from hardware.control_table import model_number_from_name, model_table
-from hardware.health import hardware_error_words
-from hardware.mapping import rad_from_ticks
-from hardware.port import SYSFS_USB_SERIAL, latency_advice, read_latency_timer_ms
-from hardware.probe import ServoProbe, bus_ticks, probe_servos
-from hardware.rig import Rig, ServoSpec
 
 __all__ = ["Finding", "CheckReport", "MIN_FIRMWARE", "run_check"]
 

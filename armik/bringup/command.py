@@ -18,6 +18,10 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from armik_hardware.errors import BusError, PortOpenError, RigError
+from armik_hardware.port import open_port
+from armik_hardware.rig import JOINT_NAMES, Rig
+from armik_hardware.rig_toml import load_rig, rig_from_dict
 from dynamixel_sdk import PortHandler
 
 from armik.bringup.calibrate import CalibrationStep, run_calibration
@@ -25,10 +29,6 @@ from armik.bringup.check import CheckReport, run_check
 from armik.bringup.findings import Finding, format_findings
 from armik.bringup.rigfile import replace_servo_values, unified_diff
 from armik.errors import ArmikError, CalibrationError, ConfigError, InputError
-from hardware.errors import BusError, PortOpenError, RigError
-from hardware.port import open_port
-from hardware.rig import JOINT_NAMES, Rig
-from hardware.rig_toml import load_rig, rig_from_dict
 
 __all__ = [
     "add_check_command",

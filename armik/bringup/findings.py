@@ -13,9 +13,10 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Literal, TypeAlias
 
+from armik_hardware.mapping import TICK_MAX, TICK_MIN, TICKS_PER_REV, ticks_from_rad
+from armik_hardware.rig import ServoSpec
+
 from armik.kinematics.limits import AxialRotationRange, JointLimits, ShoulderCone
-from hardware.mapping import TICK_MAX, TICK_MIN, TICKS_PER_REV, ticks_from_rad
-from hardware.rig import ServoSpec
 
 __all__ = [
     "Status",

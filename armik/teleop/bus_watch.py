@@ -13,7 +13,7 @@ import logging
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
-from hardware.health import ServoHealthSnapshot
+from armik_hardware.health import ServoHealthSnapshot
 
 __all__ = ["BusWatch", "DeadlineWatch"]
 

@@ -25,6 +25,9 @@ from collections.abc import Callable, Mapping
 from dataclasses import replace
 from typing import Any
 
+from armik_hardware.errors import ServoFault
+from armik_hardware.servo_bus import ServoBus
+
 from armik.config import load_swivel_prior
 from armik.errors import InputError
 from armik.kinematics.body import ArmBody
@@ -48,8 +51,6 @@ from armik.teleop.states import LoopState as LoopState
 from armik.teleop.states import LoopStatus as LoopStatus
 from armik.teleop.states import LoopSummary as LoopSummary
 from armik.teleop.states import TeleopConfig as TeleopConfig
-from hardware.errors import ServoFault
-from hardware.servo_bus import ServoBus
 
 logger = logging.getLogger(__name__)
 

@@ -38,6 +38,7 @@ from functools import lru_cache
 from typing import TypeAlias
 
 import numpy as np
+from armik_hardware.joint_move import min_jerk
 from numpy.typing import NDArray
 
 from armik.config import default_limits
@@ -53,7 +54,6 @@ from armik.kinematics.solver import HandTarget, solve
 from armik.kinematics.swivel import feasible_width
 from armik.kinematics.tasks import cylinder_hand_frame, cylinder_target
 from armik.teleop.pose import HandPose
-from hardware.joint_move import min_jerk
 
 FloatArray = NDArray[np.float64]
 MotionFn: TypeAlias = Callable[[float, ArmBody], HandPose]

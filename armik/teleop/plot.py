@@ -11,12 +11,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from armik_hardware.mapping import rad_from_ticks
+from armik_hardware.rig import Rig
 
 from armik.kinematics.body import ArmBody
 from armik.kinematics.posture import JOINT_NAMES, forward_kinematics, posture_from_joints
 from armik.teleop.recording import read_recording
-from hardware.mapping import rad_from_ticks
-from hardware.rig import Rig
 
 
 @dataclass(frozen=True, slots=True, eq=False)

@@ -14,10 +14,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from armik_hardware.joint_move import JointMove
 
 from armik.errors import ConfigError
 from armik.kinematics.frames import FloatArray, rotation_about, rotvec_from_matrix
-from hardware.joint_move import JointMove
 
 
 @dataclass(slots=True)

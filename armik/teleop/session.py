@@ -18,6 +18,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from armik_hardware.bus import DynamixelBus
+from armik_hardware.errors import BusError
+from armik_hardware.rig import Rig
+from armik_hardware.rig_toml import load_rig
+
 from armik.config import BodyConfig, load_body, read_toml, shipped_config_path
 from armik.errors import ConfigError
 from armik.kinematics.body import ArmBody
@@ -28,10 +33,6 @@ from armik.teleop.loop import LoopStatus, LoopSummary, TeleopConfig, TeleopLoop
 from armik.teleop.operator_map import OperatorMap
 from armik.teleop.recording import RecordingWriter
 from armik.teleop.sources import Clock, PoseSource
-from hardware.bus import DynamixelBus
-from hardware.errors import BusError
-from hardware.rig import Rig
-from hardware.rig_toml import load_rig
 
 logger = logging.getLogger(__name__)
 
@@ -204,7 +205,7 @@ def run_demo(
     Returns:
         The loop summary, the setup used, and the pty device path the SDK talked to.
     """
-    from hardware.sim.process import SimulatorProcess
+    from armik_hardware.sim.process import SimulatorProcess
 
     setup = load_setup(rig_path)
     with SimulatorProcess(setup.rig_path, baud=setup.rig.bus.baud) as simulator:

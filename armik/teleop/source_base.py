@@ -38,7 +38,7 @@ MAX_DATAGRAMS_PER_POLL = 256
 class Clock(Protocol):
     """A monotonic time source: calling it gives seconds (``time.monotonic`` is one).
 
-    The same shape as ``hardware.sim.clock.ManualClock``, so one injected clock can drive the
+    The same shape as ``armik_hardware.sim.clock.ManualClock``, so one injected clock can drive the
     sources, the loop and the simulated bus, and tests never sleep.
     """
 

@@ -11,7 +11,7 @@ the unmodified dynamixel-sdk on top of it:
 * `PtyServer` (a pseudo-terminal the SDK opens like a USB adapter: black-box tests, `armik sim`).
 
 Example:
-    >>> from hardware.sim import ManualClock, make_chain, sim_port_handler
+    >>> from armik_hardware.sim import ManualClock, make_chain, sim_port_handler
     >>> chain = make_chain(range(1, 8), clock=ManualClock())
     >>> port = sim_port_handler(chain)  # use with dynamixel_sdk.PacketHandler(2.0)
 """
@@ -21,26 +21,26 @@ from __future__ import annotations
 import time
 from collections.abc import Mapping, Sequence
 
-from hardware.sim.clock import ManualClock as ManualClock
-from hardware.sim.device import Clock as Clock
-from hardware.sim.device import SimServo as SimServo
-from hardware.sim.engine import Reply as Reply
-from hardware.sim.engine import SimChain as SimChain
-from hardware.sim.faults import FAULT_KINDS as FAULT_KINDS
-from hardware.sim.faults import HARDWARE_FAULTS as HARDWARE_FAULTS
-from hardware.sim.faults import HW_ENCODER as HW_ENCODER
-from hardware.sim.faults import HW_OVERHEAT as HW_OVERHEAT
-from hardware.sim.faults import HW_OVERLOAD as HW_OVERLOAD
-from hardware.sim.faults import HW_SHOCK as HW_SHOCK
-from hardware.sim.faults import HW_VOLTAGE as HW_VOLTAGE
-from hardware.sim.mock_serial import MockSerial as MockSerial
-from hardware.sim.mock_serial import SimPortHandler as SimPortHandler
-from hardware.sim.mock_serial import sim_port_handler as sim_port_handler
-from hardware.sim.pty_server import PtyServer as PtyServer
-from hardware.sim.pty_server import serve_forever as serve_forever
-from hardware.sim.torque_log import TORQUE_CAUSES as TORQUE_CAUSES
-from hardware.sim.torque_log import TorqueCause as TorqueCause
-from hardware.sim.torque_log import TorqueEvent as TorqueEvent
+from armik_hardware.sim.clock import ManualClock as ManualClock
+from armik_hardware.sim.device import Clock as Clock
+from armik_hardware.sim.device import SimServo as SimServo
+from armik_hardware.sim.engine import Reply as Reply
+from armik_hardware.sim.engine import SimChain as SimChain
+from armik_hardware.sim.faults import FAULT_KINDS as FAULT_KINDS
+from armik_hardware.sim.faults import HARDWARE_FAULTS as HARDWARE_FAULTS
+from armik_hardware.sim.faults import HW_ENCODER as HW_ENCODER
+from armik_hardware.sim.faults import HW_OVERHEAT as HW_OVERHEAT
+from armik_hardware.sim.faults import HW_OVERLOAD as HW_OVERLOAD
+from armik_hardware.sim.faults import HW_SHOCK as HW_SHOCK
+from armik_hardware.sim.faults import HW_VOLTAGE as HW_VOLTAGE
+from armik_hardware.sim.mock_serial import MockSerial as MockSerial
+from armik_hardware.sim.mock_serial import SimPortHandler as SimPortHandler
+from armik_hardware.sim.mock_serial import sim_port_handler as sim_port_handler
+from armik_hardware.sim.pty_server import PtyServer as PtyServer
+from armik_hardware.sim.pty_server import serve_forever as serve_forever
+from armik_hardware.sim.torque_log import TORQUE_CAUSES as TORQUE_CAUSES
+from armik_hardware.sim.torque_log import TorqueCause as TorqueCause
+from armik_hardware.sim.torque_log import TorqueEvent as TorqueEvent
 
 __all__ = [
     "Clock",
@@ -97,7 +97,7 @@ def make_chain(
     Raises:
         ValueError: Duplicate or out-of-range IDs, or `initial` names an ID not in `ids`.
         KeyError: `initial` names a register the model does not have.
-        hardware.errors.UnknownModelError: dynamixel-sdk has no table for `model`.
+        armik_hardware.errors.UnknownModelError: dynamixel-sdk has no table for `model`.
     """
     id_list = list(ids)
     if len(set(id_list)) != len(id_list) or any(not 0 <= i <= 252 for i in id_list):

@@ -12,9 +12,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from hardware.protocol import ErrorCode
-from hardware.sim.memory import Memory, decode_value
-from hardware.sim.registers import Bound, SimRegister
+from armik_hardware.protocol import ErrorCode
+from armik_hardware.sim.memory import Memory, decode_value
+from armik_hardware.sim.registers import Bound, SimRegister
 
 __all__ = ["ServoFlags", "WritePlan", "read_range", "plan_write"]
 

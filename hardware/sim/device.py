@@ -27,14 +27,14 @@ import time
 from collections.abc import Callable
 from typing import TypeAlias
 
-from hardware.control_table import model_table
-from hardware.protocol import ERRBIT_ALERT, ErrorCode
-from hardware.sim.access import ServoFlags, plan_write, read_range
-from hardware.sim.memory import Memory
-from hardware.sim.motion import TICKS_PER_REV
-from hardware.sim.registers import SimRegister
-from hardware.sim.servo_model import Shaft
-from hardware.sim.torque_log import TorqueCause, TorqueEvent, next_sequence
+from armik_hardware.control_table import model_table
+from armik_hardware.protocol import ERRBIT_ALERT, ErrorCode
+from armik_hardware.sim.access import ServoFlags, plan_write, read_range
+from armik_hardware.sim.memory import Memory
+from armik_hardware.sim.motion import TICKS_PER_REV
+from armik_hardware.sim.registers import SimRegister
+from armik_hardware.sim.servo_model import Shaft
+from armik_hardware.sim.torque_log import TorqueCause, TorqueEvent, next_sequence
 
 __all__ = ["Clock", "FALL_SPEED_TICKS_S", "SimServo"]
 
@@ -68,7 +68,7 @@ class SimServo:
         fall_speed_ticks_s: Initial `fall_speed_ticks_s`.
 
     Raises:
-        hardware.errors.UnknownModelError: dynamixel-sdk has no table for `model`.
+        armik_hardware.errors.UnknownModelError: dynamixel-sdk has no table for `model`.
         ValueError: The model's table is not an X-series layout (e.g. XL-320), a bad policy, or
             a fall speed that is not positive.
     """

@@ -5,11 +5,11 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
-from hardware.protocol import BROADCAST_ID, ErrorCode, Frame, Instruction
-from hardware.sim.device import SimServo
+from armik_hardware.protocol import BROADCAST_ID, ErrorCode, Frame, Instruction
+from armik_hardware.sim.device import SimServo
 
 if TYPE_CHECKING:
-    from hardware.sim.engine import Reply, SimChain
+    from armik_hardware.sim.engine import Reply, SimChain
 
 __all__ = ["dispatch"]
 

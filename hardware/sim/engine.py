@@ -23,7 +23,7 @@ import time
 from collections.abc import Iterable
 from dataclasses import dataclass
 
-from hardware.protocol import (
+from armik_hardware.protocol import (
     BROADCAST_ID,
     ErrorCode,
     FastBlock,
@@ -33,11 +33,11 @@ from hardware.protocol import (
     encode_fast_status,
     encode_status,
 )
-from hardware.sim.clock import ManualClock
-from hardware.sim.device import Clock, SimServo
-from hardware.sim.dispatch import dispatch
-from hardware.sim.faults import GARBAGE, HARDWARE_FAULTS, Fault, FaultTable
-from hardware.sim.torque_log import TorqueEvent, merge_events
+from armik_hardware.sim.clock import ManualClock
+from armik_hardware.sim.device import Clock, SimServo
+from armik_hardware.sim.dispatch import dispatch
+from armik_hardware.sim.faults import GARBAGE, HARDWARE_FAULTS, Fault, FaultTable
+from armik_hardware.sim.torque_log import TorqueEvent, merge_events
 
 __all__ = ["Reply", "SimChain"]
 
@@ -67,7 +67,7 @@ class SimChain:
     Tests use `handle` (bytes in, bytes out), `servo`, `inject`, `clear_faults`, `power_cycle`,
     `stats` and the torque log (`torque_events`, `torque_offs`); transports use `respond_bytes`.
     `live`, `reply`, `finish`, `fast_reply` and `collide` are the building blocks
-    `hardware.sim.dispatch` composes replies from.
+    `armik_hardware.sim.dispatch` composes replies from.
 
     Args:
         servos: The devices; each is re-bound to this chain's clock and lock.
@@ -142,7 +142,7 @@ class SimChain:
     def inject(
         self, dxl_id: int, fault: str, *, count: int | None = None, latency_s: float = 0.0
     ) -> None:
-        """Inject a fault on one servo (see `hardware.sim.faults` for the kinds).
+        """Inject a fault on one servo (see `armik_hardware.sim.faults` for the kinds).
 
         Args:
             dxl_id: Servo ID.

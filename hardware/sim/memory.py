@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 
-from hardware.control_table import ModelTable
-from hardware.protocol import ErrorCode
-from hardware.sim.registers import SimRegister, sim_registers
+from armik_hardware.control_table import ModelTable
+from armik_hardware.protocol import ErrorCode
+from armik_hardware.sim.registers import SimRegister, sim_registers
 
 __all__ = ["Memory", "decode_value"]
 

@@ -18,11 +18,10 @@ from __future__ import annotations
 
 from collections import deque
 
+from armik_hardware.protocol import StreamParser
+from armik_hardware.sim.clock import ManualClock
+from armik_hardware.sim.engine import SimChain
 from dynamixel_sdk import PortHandler
-
-from hardware.protocol import StreamParser
-from hardware.sim.clock import ManualClock
-from hardware.sim.engine import SimChain
 
 __all__ = ["MockSerial", "SimPortHandler", "sim_port_handler"]
 

@@ -10,8 +10,8 @@ The child serves until its standard input closes (``--exit-with-parent``), so it
 parent even if the parent is killed. It runs in a session of its own, so a Ctrl-C at the
 terminal reaches only the parent, whose exit path still needs the bus to take torque off.
 
-Run as ``python -m hardware.sim.process --rig FILE`` it prints the device path and serves until
-SIGINT or SIGTERM (``armik sim`` does the same for any chain).
+Run as ``python -m armik_hardware.sim.process --rig FILE`` it prints the device path and serves
+until SIGINT or SIGTERM (``armik sim`` does the same for any chain).
 """
 
 from __future__ import annotations
@@ -26,25 +26,21 @@ from collections.abc import Sequence
 from pathlib import Path
 from types import TracebackType
 
-import hardware
-from hardware.errors import BusError
+from armik_hardware.errors import BusError
 
 __all__ = ["SimulatorProcess", "describe_exit", "main"]
 
-#: The child's program. ``-P`` keeps the current directory off its path (a ``hardware.py``
-#: there must not shadow this package); the folder this `hardware` came from is appended only
-#: if missing, after the standard library, so that the child imports what the parent did.
-_CHILD = (
-    "import sys; here = {here!r}; here in sys.path or sys.path.append(here); "
-    "from hardware.sim.process import main; sys.exit(main())"
-)
+#: The child's program. ``-P`` keeps the current directory off its path, so a stray
+#: ``armik_hardware.py`` there cannot shadow this package: the child imports the installed one,
+#: as the parent did.
+_CHILD = "import sys; from armik_hardware.sim.process import main; sys.exit(main())"
 
 START_TIMEOUT_S = 30.0
 """How long the child may take to import, build the rig and open its pty."""
 
 
 class SimulatorProcess:
-    """``python -m hardware.sim.process`` as a child: a rig's servos on a pseudo-terminal.
+    """``python -m armik_hardware.sim.process`` as a child: a rig's servos on a pseudo-terminal.
 
     Args:
         rig_path: The rig file whose IDs, models and rest posture the simulator imitates.
@@ -106,8 +102,7 @@ class SimulatorProcess:
         """
         if self._process is not None:
             return self
-        here = str(Path(hardware.__file__).resolve().parent.parent)
-        command = [sys.executable, "-P", "-c", _CHILD.format(here=here), "--exit-with-parent"]
+        command = [sys.executable, "-P", "-c", _CHILD, "--exit-with-parent"]
         command += ["--rig", str(self.rig_path), "--baud", str(self.baud)]
         if self.wire_timing:
             command.append("--wire-timing")
@@ -182,11 +177,11 @@ def _announce(device_path: str) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Serve a rig's simulated servos on a pty until stdin closes or SIGINT/SIGTERM."""
-    from hardware.rig_toml import load_rig
-    from hardware.sim.pty_server import PtyServer, serve_forever
-    from hardware.sim.rig_chain import chain_from_rig
+    from armik_hardware.rig_toml import load_rig
+    from armik_hardware.sim.pty_server import PtyServer, serve_forever
+    from armik_hardware.sim.rig_chain import chain_from_rig
 
-    parser = argparse.ArgumentParser(prog="python -m hardware.sim.process")
+    parser = argparse.ArgumentParser(prog="python -m armik_hardware.sim.process")
     parser.add_argument("--rig", required=True, help="rig file (TOML)")
     parser.add_argument("--baud", type=int, default=1_000_000)
     parser.add_argument("--wire-timing", action="store_true")

@@ -26,8 +26,8 @@ import tty
 from collections.abc import Callable
 from types import FrameType, TracebackType
 
-from hardware.protocol import StreamParser
-from hardware.sim.engine import SimChain
+from armik_hardware.protocol import StreamParser
+from armik_hardware.sim.engine import SimChain
 
 __all__ = ["PtyServer", "serve_forever"]
 

@@ -1,6 +1,6 @@
 """Per-register metadata the SDK tables do not carry: access, area, factory default, value range.
 
-Addresses and sizes always come from `hardware.control_table` (the SDK's `.model` files). This
+Addresses and sizes always come from `armik_hardware.control_table` (the SDK's `.model` files). This
 module adds, keyed by register *name*, what the simulator needs to behave like the firmware.
 
 Source: the ROBOTIS eManual X-series pages (`docs/en/dxl/x/xm430-w350.md`, `xl430-w250.md`,
@@ -18,7 +18,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from typing import TypeAlias
 
-from hardware.control_table import ModelTable, Register
+from armik_hardware.control_table import ModelTable, Register
 
 __all__ = ["Bound", "RegisterSpec", "SimRegister", "sim_registers", "OPERATING_MODES"]
 
@@ -198,7 +198,7 @@ def sim_registers(table: ModelTable) -> dict[str, SimRegister]:
     """Every register of a model with its simulator metadata, in address order.
 
     Args:
-        table: The model's control table from `hardware.control_table.model_table`.
+        table: The model's control table from `armik_hardware.control_table.model_table`.
 
     Returns:
         Register by name; the indirect-address blocks are expanded to one entry per slot.

@@ -11,10 +11,10 @@ from __future__ import annotations
 import time
 from collections.abc import Mapping
 
-from hardware.mapping import fold_ticks, ticks_from_rad
-from hardware.rig import Rig, ServoSpec
-from hardware.sim.device import Clock, SimServo
-from hardware.sim.engine import SimChain
+from armik_hardware.mapping import fold_ticks, ticks_from_rad
+from armik_hardware.rig import Rig, ServoSpec
+from armik_hardware.sim.device import Clock, SimServo
+from armik_hardware.sim.engine import SimChain
 
 
 def chain_from_rig(

@@ -11,9 +11,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from hardware.sim.faults import HW_OVERLOAD
-from hardware.sim.memory import Memory
-from hardware.sim.motion import (
+from armik_hardware.sim.faults import HW_OVERLOAD
+from armik_hardware.sim.memory import Memory
+from armik_hardware.sim.motion import (
     TICKS_PER_REV,
     MotionState,
     step_position,

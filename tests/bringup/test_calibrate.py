@@ -11,6 +11,10 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 
 import pytest
+from armik_hardware.mapping import TICKS_PER_REV
+from armik_hardware.rig import Rig, ServoSpec
+from armik_hardware.rig_toml import load_rig
+from armik_hardware.sim import ManualClock, SimChain, SimServo, sim_port_handler
 
 from armik.bringup import command
 from armik.bringup.calibrate import (
@@ -24,10 +28,6 @@ from armik.bringup.command import ScriptedPrompt, add_calibrate_command, load_an
 from armik.bringup.findings import Finding
 from armik.cli import _Parser
 from armik.errors import CalibrationError, InputError
-from hardware.mapping import TICKS_PER_REV
-from hardware.rig import Rig, ServoSpec
-from hardware.rig_toml import load_rig
-from hardware.sim import ManualClock, SimChain, SimServo, sim_port_handler
 
 RIG_PATH = Path(__file__).resolve().parents[2] / "config" / "rig.toml"
 # The true calibration of the simulated arm (bus frame), unlike the rig file's.

@@ -8,6 +8,10 @@ from collections.abc import Mapping
 from pathlib import Path
 
 import pytest
+from armik_hardware.mapping import ticks_from_rad
+from armik_hardware.rig import Rig
+from armik_hardware.rig_toml import load_rig
+from armik_hardware.sim import HW_OVERLOAD, ManualClock, SimChain, SimServo, sim_port_handler
 
 from armik.bringup import command
 from armik.bringup.check import CheckReport, Finding, run_check
@@ -15,10 +19,6 @@ from armik.bringup.command import add_check_command
 from armik.bringup.findings import format_findings
 from armik.cli import _Parser
 from armik.errors import ConfigError
-from hardware.mapping import ticks_from_rad
-from hardware.rig import Rig
-from hardware.rig_toml import load_rig
-from hardware.sim import HW_OVERLOAD, ManualClock, SimChain, SimServo, sim_port_handler
 
 RIG_PATH = Path(__file__).resolve().parents[2] / "config" / "rig.toml"
 
@@ -106,7 +106,7 @@ def test_injected_problem_fails(
 
 def test_a_servo_holding_with_the_rigs_settings_is_fine(rig: Rig) -> None:
     # What a run ending with policy "hold" leaves: configured servos, torque on.
-    from hardware.bus import DynamixelBus
+    from armik_hardware.bus import DynamixelBus
 
     chain = rig_chain(rig)
     with DynamixelBus(rig.on_port("sim"), port_handler=sim_port_handler(chain)):

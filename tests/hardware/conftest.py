@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import pytest
+from armik_hardware.sim import ManualClock, SimChain, make_chain, sim_port_handler
 from dynamixel_sdk import PacketHandler, PortHandler
-
-from hardware.sim import ManualClock, SimChain, make_chain, sim_port_handler
 
 
 @pytest.fixture

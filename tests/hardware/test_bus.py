@@ -9,16 +9,15 @@ import signal
 import time
 
 import pytest
+from armik_hardware.bus import DynamixelBus
+from armik_hardware.errors import PortOpenError, ServoMismatchError
+from armik_hardware.mapping import Clamp
+from armik_hardware.port import check_latency_timer
+from armik_hardware.rig import JOINT_NAMES, BusSpec, Rig, ServoSpec, TorquePolicy
+from armik_hardware.scan import broadcast_scan, format_scan, scan_port
+from armik_hardware.sim import ManualClock, PtyServer, make_chain, sim_port_handler
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-
-from hardware.bus import DynamixelBus
-from hardware.errors import PortOpenError, ServoMismatchError
-from hardware.mapping import Clamp
-from hardware.port import check_latency_timer
-from hardware.rig import JOINT_NAMES, BusSpec, Rig, ServoSpec, TorquePolicy
-from hardware.scan import broadcast_scan, format_scan, scan_port
-from hardware.sim import ManualClock, PtyServer, make_chain, sim_port_handler
 
 # Seven identical test joints: -1..+1 rad around 2048, 2 rad/s, so by hand:
 #   limits: 2048 -/+ 1 rad * 4096/2pi = 2048 -/+ 651.9 -> [1397, 2699] (rounded inwards)
@@ -328,8 +327,8 @@ def test_interrupting_the_rest_move_leaves_the_arm_holding_where_it_got_to():
 def test_default_rig_configures_a_simulated_chain_of_its_models():
     from pathlib import Path
 
-    from hardware.rig_toml import load_rig
-    from hardware.sim import SimChain, SimServo
+    from armik_hardware.rig_toml import load_rig
+    from armik_hardware.sim import SimChain, SimServo
 
     rig = load_rig(Path(__file__).resolve().parents[2] / "config" / "rig.toml")
     clock = ManualClock()
@@ -359,7 +358,7 @@ def test_real_chain_scan_connect_and_read():
     # Opt-in, torque stays off: scans, checks IDs/models, configures (EEPROM!), reads once.
     from dataclasses import replace
 
-    from hardware.rig_toml import load_rig
+    from armik_hardware.rig_toml import load_rig
 
     port = os.environ["ARMIK_DXL_PORT"]
     rig = load_rig(os.environ.get("ARMIK_RIG"))

@@ -6,18 +6,17 @@ import math
 import time
 
 import pytest
-
-from hardware.bus import DynamixelBus
-from hardware.errors import (
+from armik_hardware.bus import DynamixelBus
+from armik_hardware.errors import (
     PortLost,
     ServoFault,
     ServoHardwareError,
     ServoNotResponding,
     ServoWatchdogTripped,
 )
-from hardware.health import hardware_error_words, status_error_text
-from hardware.rig import JOINT_NAMES, BusSpec, Rig, ServoSpec, TorquePolicy
-from hardware.sim import ManualClock, make_chain, sim_port_handler
+from armik_hardware.health import hardware_error_words, status_error_text
+from armik_hardware.rig import JOINT_NAMES, BusSpec, Rig, ServoSpec, TorquePolicy
+from armik_hardware.sim import ManualClock, make_chain, sim_port_handler
 
 
 def make_bus(policy="off", **bus):

@@ -5,8 +5,7 @@ from __future__ import annotations
 import math
 
 import pytest
-
-from hardware.joint_move import JointMove, min_jerk
+from armik_hardware.joint_move import JointMove, min_jerk
 
 
 def test_min_jerk_profile() -> None:

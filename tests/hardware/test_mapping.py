@@ -5,10 +5,7 @@ from __future__ import annotations
 import math
 
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
-
-from hardware.mapping import (
+from armik_hardware.mapping import (
     Clamp,
     JointMapper,
     fold_ticks,
@@ -16,7 +13,9 @@ from hardware.mapping import (
     signed32,
     ticks_from_rad,
 )
-from hardware.rig import ServoSpec
+from armik_hardware.rig import ServoSpec
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 # elbow-like joint: 0..90 deg, zero at 1024, 1 rad/s => 4096 / 2pi = 651.9 ticks/s
 ELBOW = ServoSpec("elbow_flexion", 4, "xm430-w350", 0.0, math.pi / 2, 1.0, zero_ticks=1024)

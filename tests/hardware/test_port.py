@@ -16,9 +16,8 @@ from pathlib import Path
 
 import pytest
 import serial
-
-from hardware.errors import PortOpenError
-from hardware.port import check_latency_timer, latency_advice, open_port
+from armik_hardware.errors import PortOpenError
+from armik_hardware.port import check_latency_timer, latency_advice, open_port
 
 NOBODY = 65534
 
@@ -168,7 +167,7 @@ def test_unprivileged_opens_get_the_in_use_message_while_held_and_work_after(pty
 def test_the_linux_warning_carries_the_linux_advice(tmp_path: Path, caplog) -> None:
     (tmp_path / "ttyUSB7").mkdir()
     (tmp_path / "ttyUSB7" / "latency_timer").write_text("16\n")
-    with caplog.at_level(logging.INFO, logger="hardware.port"):
+    with caplog.at_level(logging.INFO, logger="armik_hardware.port"):
         assert check_latency_timer("/dev/ttyUSB7", 1, tmp_path, platform="linux") == 16
     [record] = caplog.records
     assert record.levelno == logging.WARNING
@@ -187,7 +186,7 @@ def test_the_linux_warning_carries_the_linux_advice(tmp_path: Path, caplog) -> N
 def test_macos_and_windows_say_once_how_to_set_the_timer(
     platform: str, port: str, words: list[str], tmp_path: Path, caplog
 ) -> None:
-    with caplog.at_level(logging.INFO, logger="hardware.port"):
+    with caplog.at_level(logging.INFO, logger="armik_hardware.port"):
         assert check_latency_timer(port, 1, tmp_path, platform=platform) is None
     [record] = caplog.records
     assert record.levelno == logging.WARNING
@@ -211,7 +210,7 @@ def test_macos_and_windows_say_once_how_to_set_the_timer(
 def test_no_note_for_ports_without_a_usb_serial_timer(
     platform: str, port: str, tmp_path: Path, caplog
 ) -> None:
-    with caplog.at_level(logging.DEBUG, logger="hardware.port"):
+    with caplog.at_level(logging.DEBUG, logger="armik_hardware.port"):
         assert check_latency_timer(port, 1, tmp_path, platform=platform) is None
     assert caplog.records == []
 

@@ -1,11 +1,16 @@
-"""hardware.probe: read-only probing against the simulator."""
+"""armik_hardware.probe: read-only probing against the simulator."""
 
 from __future__ import annotations
 
 import pytest
-
-from hardware.probe import ServoProbe, bus_ticks, probe_servo, probe_servos, unwrapped_bus_ticks
-from hardware.sim import HW_OVERLOAD, ManualClock, SimChain, make_chain, sim_port_handler
+from armik_hardware.probe import (
+    ServoProbe,
+    bus_ticks,
+    probe_servo,
+    probe_servos,
+    unwrapped_bus_ticks,
+)
+from armik_hardware.sim import HW_OVERLOAD, ManualClock, SimChain, make_chain, sim_port_handler
 
 
 @pytest.fixture

@@ -3,11 +3,7 @@
 from __future__ import annotations
 
 import pytest
-from dynamixel_sdk import PacketHandler
-from hypothesis import given, settings
-from hypothesis import strategies as st
-
-from hardware.protocol import (
+from armik_hardware.protocol import (
     BROADCAST_ID,
     FastBlock,
     FrameError,
@@ -22,6 +18,9 @@ from hardware.protocol import (
     remove_stuffing,
     split_fast_blocks,
 )
+from dynamixel_sdk import PacketHandler
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 
 def hx(text: str) -> bytes:

@@ -7,11 +7,10 @@ from dataclasses import replace
 from pathlib import Path
 
 import pytest
-
-from hardware.control_table import model_table
-from hardware.errors import RigError
-from hardware.rig import JOINT_NAMES, BusSpec, Rig, ServoSpec, TorquePolicy
-from hardware.rig_toml import load_rig
+from armik_hardware.control_table import model_table
+from armik_hardware.errors import RigError
+from armik_hardware.rig import JOINT_NAMES, BusSpec, Rig, ServoSpec, TorquePolicy
+from armik_hardware.rig_toml import load_rig
 
 DEFAULT_RIG = Path(__file__).resolve().parents[2] / "config" / "rig.toml"
 

@@ -15,9 +15,8 @@ import time
 from dataclasses import replace
 
 import pytest
-
-from hardware.bus import DynamixelBus
-from hardware.errors import (
+from armik_hardware.bus import DynamixelBus
+from armik_hardware.errors import (
     BusError,
     PortOpenError,
     ServoHardwareError,
@@ -25,13 +24,13 @@ from hardware.errors import (
     ServoTorqueLost,
     ServoWatchdogTripped,
 )
-from hardware.mapping import ticks_from_rad
-from hardware.port import open_port
-from hardware.rig import Rig
-from hardware.rig_toml import load_rig
-from hardware.sim import ManualClock, sim_port_handler
-from hardware.sim.pty_server import PtyServer
-from hardware.sim.rig_chain import chain_from_rig
+from armik_hardware.mapping import ticks_from_rad
+from armik_hardware.port import open_port
+from armik_hardware.rig import Rig
+from armik_hardware.rig_toml import load_rig
+from armik_hardware.sim import ManualClock, sim_port_handler
+from armik_hardware.sim.pty_server import PtyServer
+from armik_hardware.sim.rig_chain import chain_from_rig
 
 CYCLE_S = 0.01
 #: Raised well away from rest: shoulder 80° forward, elbow 35° past its rest bend, wrist flexed.

@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import pytest
+from armik_hardware.control_table import model_names, model_table
+from armik_hardware.protocol import ErrorCode
+from armik_hardware.sim import HW_OVERLOAD, ManualClock, SimServo
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
-from hardware.control_table import model_names, model_table
-from hardware.protocol import ErrorCode
-from hardware.sim import HW_OVERLOAD, ManualClock, SimServo
 
 
 def le(value: int, size: int) -> bytes:

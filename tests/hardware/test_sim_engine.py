@@ -3,8 +3,7 @@
 from __future__ import annotations
 
 import pytest
-
-from hardware.protocol import (
+from armik_hardware.protocol import (
     BROADCAST_ID,
     Frame,
     FrameError,
@@ -15,7 +14,7 @@ from hardware.protocol import (
     encode_instruction,
     split_fast_blocks,
 )
-from hardware.sim import HW_OVERLOAD, ManualClock, SimChain, make_chain
+from armik_hardware.sim import HW_OVERLOAD, ManualClock, SimChain, make_chain
 
 
 def frames(data: bytes) -> list[Frame]:

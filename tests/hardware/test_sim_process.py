@@ -9,11 +9,10 @@ import sys
 from pathlib import Path
 
 import pytest
+from armik_hardware.errors import BusError
+from armik_hardware.rig_toml import load_rig
+from armik_hardware.sim.process import SimulatorProcess
 from dynamixel_sdk import COMM_SUCCESS, PacketHandler, PortHandler
-
-from hardware.errors import BusError
-from hardware.rig_toml import load_rig
-from hardware.sim.process import SimulatorProcess
 
 RIG = Path(__file__).resolve().parents[2] / "config" / "rig.toml"
 
@@ -49,7 +48,7 @@ def test_the_child_ends_when_its_parent_is_killed(process_gone):
     # A parent killed outright cannot stop its simulator: the child sees its stdin close.
     code = (
         "import sys, time\n"
-        "from hardware.sim.process import SimulatorProcess\n"
+        "from armik_hardware.sim.process import SimulatorProcess\n"
         f"s = SimulatorProcess({str(RIG)!r}).start()\n"
         "print(s._process.pid, flush=True)\n"
         "time.sleep(60)\n"
@@ -69,8 +68,8 @@ def test_the_child_ends_when_its_parent_is_killed(process_gone):
             os.kill(child, signal.SIGKILL)
 
 
-def test_the_child_imports_this_hardware_not_one_in_the_current_directory(tmp_path, monkeypatch):
-    (tmp_path / "hardware.py").write_text("raise SystemExit('the wrong hardware')\n")
+def test_the_child_imports_this_package_not_one_in_the_current_directory(tmp_path, monkeypatch):
+    (tmp_path / "armik_hardware.py").write_text("raise SystemExit('the wrong package')\n")
     monkeypatch.chdir(tmp_path)
     simulator = SimulatorProcess(RIG)
     with simulator:

@@ -7,6 +7,16 @@ import time
 from collections.abc import Iterator
 
 import pytest
+from armik_hardware.sim import (
+    HW_OVERLOAD,
+    ManualClock,
+    MockSerial,
+    PtyServer,
+    SimChain,
+    make_chain,
+    serve_forever,
+    sim_port_handler,
+)
 from dynamixel_sdk import (
     COMM_RX_CORRUPT,
     COMM_RX_TIMEOUT,
@@ -17,17 +27,6 @@ from dynamixel_sdk import (
     GroupSyncWrite,
     PacketHandler,
     PortHandler,
-)
-
-from hardware.sim import (
-    HW_OVERLOAD,
-    ManualClock,
-    MockSerial,
-    PtyServer,
-    SimChain,
-    make_chain,
-    serve_forever,
-    sim_port_handler,
 )
 
 
@@ -303,10 +302,10 @@ def test_watchdog_trip_seen_through_sdk(
 
 
 def test_every_public_name_imports() -> None:
-    import hardware.protocol
-    import hardware.sim
+    import armik_hardware.protocol
+    import armik_hardware.sim
 
-    for module in (hardware.sim, hardware.protocol):
+    for module in (armik_hardware.sim, armik_hardware.protocol):
         for name in module.__all__:
             assert getattr(module, name) is not None, name
 
@@ -339,7 +338,7 @@ def test_serve_forever_in_a_process_exits_on_sigterm(tmp_path: os.PathLike[str])
 
     link = os.path.join(os.fspath(tmp_path), "ttyDXL")
     code = (
-        "from hardware.sim import PtyServer, make_chain, serve_forever\n"
+        "from armik_hardware.sim import PtyServer, make_chain, serve_forever\n"
         f"serve_forever(PtyServer(make_chain([1]), link={link!r}),"
         " on_ready=lambda p: print(p, flush=True))\n"
     )

@@ -11,10 +11,8 @@ from dataclasses import replace
 from pathlib import Path
 
 import pytest
-from dynamixel_sdk import COMM_SUCCESS, GroupBulkWrite, GroupSyncWrite, PacketHandler, PortHandler
-
-from hardware.rig_toml import load_rig
-from hardware.sim import (
+from armik_hardware.rig_toml import load_rig
+from armik_hardware.sim import (
     TORQUE_CAUSES,
     ManualClock,
     SimChain,
@@ -23,7 +21,8 @@ from hardware.sim import (
     make_chain,
     sim_port_handler,
 )
-from hardware.sim.rig_chain import chain_from_rig
+from armik_hardware.sim.rig_chain import chain_from_rig
+from dynamixel_sdk import COMM_SUCCESS, GroupBulkWrite, GroupSyncWrite, PacketHandler, PortHandler
 
 TORQUE_ENABLE = 64
 GOAL_POSITION = 116

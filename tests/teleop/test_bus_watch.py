@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import logging
 
+from armik_hardware.health import ServoHealthSnapshot
+
 from armik.teleop.bus_watch import BusWatch, DeadlineWatch
-from hardware.health import ServoHealthSnapshot
 
 
 def snapshot(timeouts=0, corrupt=0, status=0):

@@ -14,6 +14,10 @@ import time
 
 import numpy as np
 import pytest
+from armik_hardware.mapping import ticks_from_rad
+from armik_hardware.sim import ManualClock, sim_port_handler
+from armik_hardware.sim.process import SimulatorProcess
+from armik_hardware.sim.rig_chain import chain_from_rig
 
 from armik.teleop.loop import LoopState, TeleopConfig
 from armik.teleop.motions import MOTIONS
@@ -22,10 +26,6 @@ from armik.teleop.recording import read_recording
 from armik.teleop.replay import RecordingPoseSource
 from armik.teleop.session import load_setup, run_session
 from armik.teleop.sources import FilePoseSource, MotionSource, UdpPoseSource
-from hardware.mapping import ticks_from_rad
-from hardware.sim import ManualClock, sim_port_handler
-from hardware.sim.process import SimulatorProcess
-from hardware.sim.rig_chain import chain_from_rig
 
 FIGURE8 = MOTIONS["figure8"]
 
@@ -408,7 +408,7 @@ def test_a_session_connects_once_and_a_restart_after_hold_keeps_holding(
 ):
     from dataclasses import replace
 
-    from hardware.bus import DynamixelBus
+    from armik_hardware.bus import DynamixelBus
 
     chain, _, clock = virtual
     configured = []
@@ -451,8 +451,9 @@ def test_a_tracker_printing_six_decimals_with_extra_fields_drives_the_arm(setup,
 def test_an_elbow_hint_in_the_stream_moves_the_rigs_elbow_towards_it(setup, tmp_path):
     from dataclasses import replace
 
+    from armik_hardware.mapping import rad_from_ticks
+
     from armik.kinematics import forward_kinematics
-    from hardware.mapping import rad_from_ticks
 
     # "hold": the arm stays where the stream left it, where the test reads it
     setup = replace(setup, rig=replace(setup.rig, torque=replace(setup.rig.torque, policy="hold")))

@@ -5,11 +5,11 @@ from __future__ import annotations
 import time
 
 import pytest
+from armik_hardware.errors import BusError
 
 from armik.teleop import session
 from armik.teleop.session import load_setup, run_session
 from armik.teleop.sources import FilePoseSource
-from hardware.errors import BusError
 
 
 def test_a_slow_first_compile_is_announced_on_stderr(body, limits, monkeypatch, capfd):

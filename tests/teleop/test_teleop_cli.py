@@ -9,10 +9,9 @@ import time
 from pathlib import Path
 
 import pytest
-
-from hardware.rig_toml import load_rig
-from hardware.sim import PtyServer
-from hardware.sim.rig_chain import chain_from_rig
+from armik_hardware.rig_toml import load_rig
+from armik_hardware.sim import PtyServer
+from armik_hardware.sim.rig_chain import chain_from_rig
 
 RIG = str(Path(__file__).resolve().parents[2] / "config" / "rig.toml")
 
@@ -127,7 +126,7 @@ def run_teleop(rig: str, port: str, *args: str) -> tuple[int, str, str]:
 
 
 def rest_ticks(rig_path: str) -> dict[int, float]:
-    from hardware.mapping import ticks_from_rad
+    from armik_hardware.mapping import ticks_from_rad
 
     rig = load_rig(rig_path)
     rest = rig.torque.rest

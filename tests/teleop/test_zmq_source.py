@@ -13,14 +13,15 @@ import pytest
 
 zmq = pytest.importorskip("zmq")
 
+from armik_hardware.sim import ManualClock, sim_port_handler  # noqa: E402
+from armik_hardware.sim.rig_chain import chain_from_rig  # noqa: E402
+
 from armik.errors import InputError  # noqa: E402
 from armik.teleop.motions import MOTIONS  # noqa: E402
 from armik.teleop.pose import HandPose, message_from_pose  # noqa: E402
 from armik.teleop.session import load_setup, run_session  # noqa: E402
 from armik.teleop.sources import source_from_spec  # noqa: E402
 from armik.teleop.zmq_source import ZmqPoseSource  # noqa: E402
-from hardware.sim import ManualClock, sim_port_handler  # noqa: E402
-from hardware.sim.rig_chain import chain_from_rig  # noqa: E402
 
 from .conftest import FakeClock  # noqa: E402
 
