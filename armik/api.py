@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from armik.config import load_body, load_swivel_prior
 from armik.errors import InputError
+from armik.kinematics._fast.wang1999 import WangParameters
 from armik.kinematics.arrays import FloatArray
 from armik.kinematics.body import ArmBody
 from armik.kinematics.frames import numeric_array
@@ -21,7 +22,6 @@ from armik.kinematics.solver import IKResult, Method, Side
 from armik.kinematics.solver import solve as solve_target
 from armik.kinematics.swivel_prior import SwivelPrior
 from armik.kinematics.target import HandTarget
-from armik.kinematics.wang1999 import WangParameters
 
 __all__ = ["solve"]
 

@@ -98,7 +98,7 @@ def _run_solve(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
     from armik.config import load_body, load_swivel_prior
-    from armik.kinematics.jit import defer_loading
+    from armik.kinematics._fast.jit import defer_loading
     from armik.kinematics.solver import solve
     from armik.kinematics.wang_parameters import WangParameters
     from armik.solve_io import ergonomics_fields, message_from_result, request_from_message

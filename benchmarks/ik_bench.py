@@ -89,6 +89,8 @@ from peer_chains import (  # benchmarks/peer_chains.py, beside this script
 from scipy.optimize import least_squares
 
 from armik.config import load_body
+from armik.kinematics._fast.loop import LOOP
+from armik.kinematics._fast.wang1999 import WangParameters
 from armik.kinematics.body import ArmBody
 from armik.kinematics.dls import DLS_JOINT_BOXES, solve_dls
 from armik.kinematics.frames import angle_between_rotations, rot_x, rot_y, rot_z
@@ -108,8 +110,6 @@ from armik.kinematics.posture import (
 from armik.kinematics.sampling import random_inlimit_postures
 from armik.kinematics.solver import HandTarget, solve, warm_up
 from armik.kinematics.streaming import StreamingSolver
-from armik.kinematics.wang1999 import WangParameters
-from armik.kinematics.wang_loop import LOOP
 
 FloatArray = NDArray[np.float64]
 

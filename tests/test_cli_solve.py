@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from armik.cli import main
-from armik.kinematics import jit
+from armik.kinematics._fast import jit
 
 CYLINDER = {
     "position": [0.0, 0.245, 0.0],

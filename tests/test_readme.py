@@ -6,8 +6,8 @@ import math
 import re
 from pathlib import Path
 
+from armik.kinematics._fast.wang1999 import WangParameters
 from armik.kinematics.posture import JOINT_NAMES, JOINT_POSITIVE_DIRECTION
-from armik.kinematics.wang1999 import WangParameters
 
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text(encoding="utf-8")

@@ -28,4 +28,4 @@ from armik.kinematics.solver import solve as solve
 from armik.kinematics.solver import warm_up as warm_up
 from armik.kinematics.streaming import StreamingSolver as StreamingSolver
 from armik.kinematics.streaming import solve_path as solve_path
-from armik.kinematics.wang1999 import WangParameters as WangParameters
+from armik.kinematics.wang_parameters import WangParameters as WangParameters

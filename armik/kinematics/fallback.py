@@ -13,8 +13,10 @@ from typing import NamedTuple
 
 import numpy as np
 
+from armik.kinematics._fast.chain import hand_gaps_from_design
+from armik.kinematics._fast.frames import array_from_mat
+from armik.kinematics._fast.swivel import humerus_at
 from armik.kinematics.body import ArmBody
-from armik.kinematics.chain import hand_gaps_from_design
 from armik.kinematics.frames import FloatArray, wrap_angle
 from armik.kinematics.limits import LIMIT_NAMES, JointLimits, RangeLimit
 from armik.kinematics.posture import (
@@ -25,12 +27,11 @@ from armik.kinematics.posture import (
     forward_kinematics,
     posture_from_anatomical,
 )
-from armik.kinematics.smallmath import array_from_mat
 from armik.kinematics.swivel import (
     SwivelCircle,
+    circle_numbers,
     closest_feasible,
     feasible_arcs,
-    frames_at,
     reach_range,
     swivel_circle,
     violations_at,
@@ -40,7 +41,7 @@ from armik.kinematics.target import HandTarget
 
 def posture_on_circle(circle: SwivelCircle, H_design: FloatArray, psi: float) -> ArmPosture:
     """The posture with elbow at swivel angle ψ that holds the hand frame ``H_design``."""
-    R_h = frames_at(circle, np.array([psi]))[0]
+    R_h = array_from_mat(humerus_at(circle_numbers(circle), psi))
     flexion = circle.elbow_flexion_rad
     return ArmPosture(R_h, flexion, *distal_angles(R_h, flexion, H_design))
 

@@ -16,8 +16,8 @@ import math
 import numpy as np
 
 from armik.errors import InputError
+from armik.kinematics._fast.frames import mat_from_array, rotvec
 from armik.kinematics.arrays import FloatArray as FloatArray
-from armik.kinematics.smallmath import mat_from_array, rotvec
 
 #: Tolerance on ``R.T @ R - I`` and ``det(R) - 1`` for accepting a user-supplied rotation matrix.
 ORTHONORMAL_TOLERANCE = 1e-6

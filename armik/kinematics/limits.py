@@ -15,8 +15,9 @@ radians), so step 5 of the solver can compare postures and reports can say "by h
   distance to the boundary along the ray from the ellipse centre.
 
 The numbers and their sources are in ``config/body.toml`` and ``docs/joint_limits.md``. The tables
-are plain data classes built from config (``armik.config``); the solver's loop reads their numbers
-directly (``limit_check.LimitTables``), so new limit shapes go in here and there.
+are plain data classes built from config (``armik.config``); each formula is written once, in
+``_fast.limits``, which these classes and the compiled loop both call. A new limit shape is its
+data class here and its formula there.
 """
 
 from __future__ import annotations
@@ -25,14 +26,16 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
-import numpy as np
-from numpy.typing import NDArray
-
 from armik.errors import ConfigError
+from armik.kinematics._fast.limits import (
+    limit_tables,
+    range_violation,
+    violations_from_tables,
+    wrist_violation,
+)
 from armik.kinematics.posture import AnatomicalAngles, ArmPosture, anatomical_from_posture
 from armik.kinematics.shoulder_limits import AxialRotationRange as AxialRotationRange
 from armik.kinematics.shoulder_limits import ShoulderCone as ShoulderCone
-from armik.kinematics.shoulder_limits import wrap_angle as wrap_angle
 
 LIMIT_NAMES: tuple[str, ...] = (
     "shoulder_cone",
@@ -58,7 +61,7 @@ class RangeLimit:
 
     def violation(self, value_rad: float) -> float:
         """``max(low − x, x − high)``, radians (negative inside)."""
-        return max(self.low_rad - value_rad, value_rad - self.high_rad)
+        return range_violation(self.low_rad, self.high_rad, value_rad)
 
     def clamp(self, value_rad: float) -> float:
         """``value_rad`` clamped into the range."""
@@ -101,12 +104,16 @@ class WristEllipse:
 
     def violation(self, adduction_rad: float, extension_rad: float) -> float:
         """Signed distance to the boundary along the ray from the centre, radians."""
-        p, q = self._axes(adduction_rad, extension_rad)
-        radius = math.hypot(p, q)
-        e = (p / self.a_rad) ** 2 + (q / self.b_rad) ** 2
-        if radius < 1e-12:
-            return -min(self.a_rad, self.b_rad)
-        return radius * (1.0 - 1.0 / math.sqrt(e))
+        return wrist_violation(
+            math.cos(self.alpha_rad),
+            math.sin(self.alpha_rad),
+            self.adduction_centre_rad,
+            self.extension_centre_rad,
+            1.0 / self.a_rad,
+            1.0 / self.b_rad,
+            adduction_rad,
+            extension_rad,
+        )
 
     def extension_range(self, adduction_rad: float) -> tuple[float, float] | None:
         """(min, max) t_f inside the ellipse at a given t_a, or None if t_a is outside."""
@@ -209,39 +216,16 @@ class JointLimits:
         wrist_extension_rad: float,
         wrist_adduction_rad: float,
     ) -> tuple[float, float, float, float, float]:
-        """``violations`` from the seven anatomical angles as plain floats (the hot path)."""
-        return (
-            self.shoulder_cone.violation(plane_of_elevation_rad, elevation_rad),
-            self.axial_rotation.violation(
-                plane_of_elevation_rad, elevation_rad, axial_rotation_rad
-            ),
-            self.elbow_flexion.violation(elbow_flexion_rad),
-            self.forearm_pronation.violation(pronation_rad),
-            self.wrist.violation(wrist_adduction_rad, wrist_extension_rad),
-        )
-
-    def violations_many(self, *angles: NDArray[np.float64]) -> NDArray[np.float64]:
-        """``violations_of`` for arrays of the seven angles (each shape (N,)), shape (N, 5)."""
-        plane, elevation, axial, elbow, pronation, extension, adduction = angles
-        w = self.wrist
-        dx, dy = adduction - w.adduction_centre_rad, extension - w.extension_centre_rad
-        c, s = math.cos(w.alpha_rad), math.sin(w.alpha_rad)
-        p, q = dx * c + dy * s, -dx * s + dy * c
-        radius = np.hypot(p, q)
-        e = np.maximum((p / w.a_rad) ** 2 + (q / w.b_rad) ** 2, 1e-300)
-        wrist = np.where(radius < 1e-12, -min(w.a_rad, w.b_rad), radius * (1.0 - 1.0 / np.sqrt(e)))
-        elbow_range, pronation_range = self.elbow_flexion, self.forearm_pronation
-        return np.stack(
-            [
-                self.shoulder_cone.violations_many(plane, elevation),
-                self.axial_rotation.violations_many(plane, elevation, axial),
-                np.maximum(elbow_range.low_rad - elbow, elbow - elbow_range.high_rad),
-                np.maximum(
-                    pronation_range.low_rad - pronation, pronation - pronation_range.high_rad
-                ),
-                wrist,
-            ],
-            axis=1,
+        """``violations`` from the seven anatomical angles as plain floats."""
+        return violations_from_tables(
+            limit_tables(self),
+            plane_of_elevation_rad,
+            elevation_rad,
+            axial_rotation_rad,
+            elbow_flexion_rad,
+            pronation_rad,
+            wrist_extension_rad,
+            wrist_adduction_rad,
         )
 
     def check(self, posture: ArmPosture | AnatomicalAngles) -> LimitReport:

@@ -1,23 +1,28 @@
 """The shoulder's limits: the excursion cone with its overhead cap, and humeral axial rotation.
 
 Both are tables in the anatomical angles of gaps.md §0 (plane of elevation φ, elevation θ, axial
-rotation τ), with signed violations in radians (negative inside), scalar for the solver and on
-arrays for swivel scans. ``limits.JointLimits`` holds them with the arm's other limits; the
-compiled loop reads the same numbers (``limit_check``). Straight up is where both need care: φ is
-undefined there, and the swing–twist τ's zero turns with 2φ; the cone's cap and the axial range's
-overhead chart are how they stay defined (docs/joint_limits.md).
+rotation τ), with signed violations in radians (negative inside). These classes hold the tables
+and check them; the formulas are written once, in ``_fast.limits``, which the compiled loop calls
+on the same numbers. ``limits.JointLimits`` holds both with the arm's other limits. Straight up
+is where both need care: φ is undefined there, and the swing–twist τ's zero turns with 2φ; the
+cone's cap and the axial range's overhead chart are how they stay defined
+(docs/joint_limits.md).
 """
 
 from __future__ import annotations
 
-import bisect
 import math
 from dataclasses import dataclass
 
-import numpy as np
-from numpy.typing import NDArray
-
 from armik.errors import ConfigError
+from armik.kinematics._fast.limits import (
+    axial_bounds,
+    axial_chart_offset,
+    axial_violation,
+    cone_max_elevation,
+    cone_violation,
+)
+from armik.kinematics._fast.limits import wrap as wrap_angle
 
 _TWO_PI = 2.0 * math.pi
 
@@ -32,23 +37,6 @@ def _check_table(what: str, xs: tuple[float, ...], *columns: tuple[float, ...]) 
     for col in columns:
         if len(col) != len(xs):
             raise ConfigError(f"{what}: every column needs {len(xs)} values, got {len(col)}")
-
-
-def _interpolate(xs: tuple[float, ...], ys: tuple[float, ...], x: float) -> float:
-    """Piecewise linear, held constant beyond the ends."""
-    if x <= xs[0]:
-        return ys[0]
-    if x >= xs[-1]:
-        return ys[-1]
-    i = bisect.bisect_right(xs, x) - 1
-    t = (x - xs[i]) / (xs[i + 1] - xs[i])
-    return ys[i] + t * (ys[i + 1] - ys[i])
-
-
-def wrap_angle(angle_rad: float) -> float:
-    """The angle in (−π, π], radians."""
-    wrapped = (angle_rad + math.pi) % _TWO_PI - math.pi
-    return math.pi if wrapped == -math.pi else wrapped
 
 
 @dataclass(frozen=True, slots=True)
@@ -83,29 +71,20 @@ class ShoulderCone:
 
     def max_elevation(self, plane_of_elevation_rad: float) -> float:
         """θ_max(φ) of the table (the cap aside), radians; the table wraps around the full turn."""
-        xs, ys = self.plane_rad, self.max_elevation_rad
-        phi = (plane_of_elevation_rad - xs[0]) % _TWO_PI + xs[0]
-        if phi <= xs[-1]:
-            return _interpolate(xs, ys, phi)
-        t = (phi - xs[-1]) / (xs[0] + _TWO_PI - xs[-1])
-        return ys[-1] + t * (ys[0] - ys[-1])
+        return cone_max_elevation(self.plane_rad, self.max_elevation_rad, plane_of_elevation_rad)
 
     def violation(self, plane_of_elevation_rad: float, elevation_rad: float) -> float:
         """``min(θ − θ_max(φ), (π − cap) − θ)``, radians (negative inside).
 
         Outside, the distance along the meridian to the nearer of the table and the cap.
         """
-        return min(
-            elevation_rad - self.max_elevation(plane_of_elevation_rad),
-            self.cap_start_rad - elevation_rad,
+        return cone_violation(
+            self.plane_rad,
+            self.max_elevation_rad,
+            self.cap_start_rad,
+            plane_of_elevation_rad,
+            elevation_rad,
         )
-
-    def violations_many(
-        self, plane_rad: NDArray[np.float64], elevation_rad: NDArray[np.float64]
-    ) -> NDArray[np.float64]:
-        """``violation`` on arrays of φ and θ (same shape), radians."""
-        top = np.interp(plane_rad, self.plane_rad, self.max_elevation_rad, period=_TWO_PI)
-        return np.minimum(elevation_rad - top, self.cap_start_rad - elevation_rad)
 
     def clamp_elevation(
         self, plane_of_elevation_rad: float, elevation_rad: float, margin_rad: float = 0.0
@@ -161,22 +140,26 @@ class AxialRotationRange:
 
     def chart_offset(self, plane_of_elevation_rad: float, elevation_rad: float) -> float:
         """``2 s(θ) wrap(φ − φ_top)``: τ − τ_b, radians."""
-        if elevation_rad <= self.overhead_from_rad:
-            return 0.0
-        if elevation_rad >= self.overhead_to_rad:
-            share = 1.0
-        else:
-            share = (elevation_rad - self.overhead_from_rad) / (
-                self.overhead_to_rad - self.overhead_from_rad
-            )
-        return 2.0 * share * wrap_angle(plane_of_elevation_rad - self.overhead_plane_rad)
+        return axial_chart_offset(
+            self.overhead_plane_rad,
+            self.overhead_from_rad,
+            self.overhead_to_rad,
+            plane_of_elevation_rad,
+            elevation_rad,
+        )
 
     def bounds(self, plane_of_elevation_rad: float, elevation_rad: float) -> tuple[float, float]:
         """(−ER(θ), IR(θ)) carried into the chart of τ, radians (low < high; may pass ±π)."""
-        ir = _interpolate(self.elevation_rad, self.internal_rad, elevation_rad)
-        er = _interpolate(self.elevation_rad, self.external_rad, elevation_rad)
-        offset = self.chart_offset(plane_of_elevation_rad, elevation_rad)
-        return offset - er, offset + ir
+        return axial_bounds(
+            self.elevation_rad,
+            self.internal_rad,
+            self.external_rad,
+            self.overhead_plane_rad,
+            self.overhead_from_rad,
+            self.overhead_to_rad,
+            plane_of_elevation_rad,
+            elevation_rad,
+        )
 
     def violation(
         self, plane_of_elevation_rad: float, elevation_rad: float, axial_rotation_rad: float
@@ -186,23 +169,7 @@ class AxialRotationRange:
         Equal to ``max(τ − high, low − τ)`` whenever τ is within 180° of the range's centre.
         """
         low, high = self.bounds(plane_of_elevation_rad, elevation_rad)
-        return abs(wrap_angle(axial_rotation_rad - 0.5 * (low + high))) - 0.5 * (high - low)
-
-    def violations_many(
-        self,
-        plane_rad: NDArray[np.float64],
-        elevation_rad: NDArray[np.float64],
-        axial_rotation_rad: NDArray[np.float64],
-    ) -> NDArray[np.float64]:
-        """``violation`` on arrays of φ, θ and τ (same shape), radians."""
-        ir = np.interp(elevation_rad, self.elevation_rad, self.internal_rad)
-        er = np.interp(elevation_rad, self.elevation_rad, self.external_rad)
-        offset = np.zeros_like(elevation_rad)
-        if math.isfinite(self.overhead_from_rad):
-            rise = self.overhead_to_rad - self.overhead_from_rad
-            share = np.clip((elevation_rad - self.overhead_from_rad) / rise, 0.0, 1.0)
-            offset = 2.0 * share * _wrap_many(plane_rad - self.overhead_plane_rad)
-        return np.abs(_wrap_many(axial_rotation_rad - offset - 0.5 * (ir - er))) - 0.5 * (ir + er)
+        return axial_violation(low, high, axial_rotation_rad)
 
     def clamp(
         self,
@@ -218,9 +185,3 @@ class AxialRotationRange:
         if abs(offset) <= half - margin_rad:
             return axial_rotation_rad
         return centre + math.copysign(half - margin_rad, offset)
-
-
-def _wrap_many(angle_rad: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``wrap_angle`` on an array."""
-    wrapped = (angle_rad + math.pi) % _TWO_PI - math.pi
-    return np.where(wrapped == -math.pi, math.pi, wrapped)

@@ -1,6 +1,6 @@
 """The public IK entry point: a hand target in, a human-like posture and a verdict out.
 
-``solve`` runs the behavioural loop of Wang (1999) (``wang1999``) with the chosen orientation
+``solve`` runs the behavioural loop of Wang (1999) (``_fast.wang1999``) with the chosen orientation
 strategy, or the middle-elbow method (``swivel``), and always returns an answer:
 
 * converged by the behavioural loop — the paper's prediction;
@@ -24,13 +24,17 @@ from typing import Literal, NamedTuple
 import numpy as np
 
 from armik.errors import InputError
-from armik.kinematics.body import ArmBody
-from armik.kinematics.chain import (
+from armik.kinematics._fast.chain import (
     ChainState,
     hand_frame,
     violations,
     wrist_point,
 )
+from armik.kinematics._fast.frames import Mat, Vec, matmul_nt, norm, rotvec, sub
+from armik.kinematics._fast.limits import compile_violations
+from armik.kinematics._fast.loop import run_loop
+from armik.kinematics._fast.wang1999 import WangParameters
+from armik.kinematics.body import ArmBody
 from armik.kinematics.fallback import (
     clamp_into_limits as clamp_into_limits,
 )
@@ -48,7 +52,6 @@ from armik.kinematics.frames import (
     numeric_array,
     wrap_angle,
 )
-from armik.kinematics.limit_check import compile_violations
 from armik.kinematics.limits import (
     LIMIT_NAMES,
     JointLimits,
@@ -61,7 +64,6 @@ from armik.kinematics.posture import (
     forward_kinematics,
     rest_posture,
 )
-from armik.kinematics.smallmath import Mat, Vec, matmul_nt, norm, rotvec, sub
 from armik.kinematics.swivel import (
     choose_arc,
     feasible_arcs,
@@ -72,8 +74,6 @@ from armik.kinematics.swivel_prior import SwivelPrior, swivel_out_of
 from armik.kinematics.target import MAX_TARGET_DISTANCE_M as MAX_TARGET_DISTANCE_M
 from armik.kinematics.target import HandTarget as HandTarget
 from armik.kinematics.target import checked_position as checked_position
-from armik.kinematics.wang1999 import WangParameters
-from armik.kinematics.wang_loop import run_loop
 
 Method = Literal["optimization", "rules", "middle", "human"]
 Side = Literal["right", "left"]
@@ -396,7 +396,7 @@ def _result(
     params: WangParameters,
     discontinuity: bool = False,
 ) -> IKResult:
-    # Scalar twins of forward_kinematics / limits.check (tests/kinematics/test_chain.py keeps
+    # Scalar twins of forward_kinematics / limits.check (tests/kinematics/test_fast_parity.py keeps
     # them equal): this runs on every solve, and the numpy versions cost ~100 µs.
     state = ChainState.from_posture(posture)
     wrist = wrist_point(state, body.upper_arm_m, body.forearm_m)

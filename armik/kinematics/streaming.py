@@ -14,12 +14,13 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 
 from armik.errors import InputError
+from armik.kinematics._fast.chain import ChainState, hand_gaps_from_values
+from armik.kinematics._fast.frames import Mat, Vec
+from armik.kinematics._fast.wang1999 import WangParameters
 from armik.kinematics.body import ArmBody
-from armik.kinematics.chain import ChainState, hand_gaps_from_values
 from armik.kinematics.frames import FloatArray, checked_rotation
 from armik.kinematics.limits import JointLimits
 from armik.kinematics.posture import ArmPosture, forward_kinematics, rest_posture
-from armik.kinematics.smallmath import Mat, Vec
 from armik.kinematics.solver import (
     IKResult,
     Method,
@@ -31,7 +32,6 @@ from armik.kinematics.solver import (
 )
 from armik.kinematics.swivel_prior import SwivelPrior, swivel_out_of
 from armik.kinematics.target import HandTarget, checked_position
-from armik.kinematics.wang1999 import WangParameters
 
 
 @dataclass(eq=False)

@@ -3,8 +3,8 @@
 For a fixed wrist centre W and hand frame, the elbow can only move on a circle about the
 shoulder–wrist axis ``n``; the swivel angle ψ is a right-handed rotation about ``n`` (the sense of
 Wang's Δθ_sw), zero at the lowest elbow. Every ψ fixes a whole posture; the joint limits cut the
-circle into feasible arcs. This module scans ψ on a grid (compiled by numba when it is installed,
-with numpy otherwise; ``swivel_scan``), refines each arc end by bisection, and answers: the arcs,
+circle into feasible arcs. This module scans ψ on a grid (``_fast.swivel``, compiled by numba),
+refines each arc end by bisection, and answers: the arcs,
 the middle elbow (middle of the chosen arc, as IKAN's ``choose_largest_range``), and the feasible
 ψ closest to a wanted one.
 """
@@ -18,12 +18,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from armik.kinematics.chain import ChainState, distal_for_hand, hand_gaps_from_design
+from armik.kinematics._fast.chain import ChainState, distal_for_hand, hand_gaps_from_design
+from armik.kinematics._fast.frames import Mat, array_from_mat, mat_from_array
+from armik.kinematics._fast.limits import limit_tables, packed_tables
+from armik.kinematics._fast.swivel import REFINE, SCAN, VIOLATIONS, CircleNumbers, humerus_at
 from armik.kinematics.frames import FloatArray, wrap_angle
-from armik.kinematics.limit_check import limit_tables, packed_tables
 from armik.kinematics.limits import JointLimits
-from armik.kinematics.smallmath import Mat, array_from_mat, mat_from_array
-from armik.kinematics.swivel_scan import REFINE, SCAN, CircleNumbers, humerus_at
 
 _TWO_PI = 2.0 * math.pi
 
@@ -103,55 +103,15 @@ def swivel_circle(wrist: FloatArray, upper_arm_m: float, forearm_m: float) -> Sw
     )
 
 
-def frames_at(circle: SwivelCircle, psi: FloatArray) -> FloatArray:
-    """Humerus frames for swivel angles ψ, shape (N, 3, 3).
-
-    The elbow axis is ``a_ef(ψ) = sin ψ u − cos ψ v`` (= unit(e_h × l) whenever the elbow is bent),
-    so the frame stays defined when the arm is straight.
-    """
-    c, s = np.cos(psi)[:, None], np.sin(psi)[:, None]
-    elbows = circle.centre + circle.radius_m * (c * circle.u + s * circle.v)
-    z_h = -elbows / circle.upper_arm_m
-    a_ef = s * circle.u - c * circle.v
-    y_h = np.cross(z_h, a_ef)
-    return np.stack([a_ef, y_h, z_h], axis=2)
-
-
-def anatomy_at(circle: SwivelCircle, H_gaps: FloatArray, psi: FloatArray) -> tuple[FloatArray, ...]:
-    """The seven anatomical angles (``posture.AnatomicalAngles`` order) at each ψ, arrays (N,)."""
-    R_h = frames_at(circle, psi)
-    a_ef, y_h, z_h = R_h[:, :, 0], R_h[:, :, 1], R_h[:, :, 2]
-    cf, sf = math.cos(circle.elbow_flexion_rad), math.sin(circle.elbow_flexion_rad)
-    y_e = cf * y_h + sf * z_h
-    z_e = -sf * y_h + cf * z_h
-    m00 = a_ef @ H_gaps[:, 0]
-    m10 = y_e @ H_gaps[:, 0]
-    m20 = z_e @ H_gaps[:, 0]
-    m21 = z_e @ H_gaps[:, 1]
-    m22 = z_e @ H_gaps[:, 2]
-    pronation = np.arctan2(m10, m00)
-    wrist_flexion = np.arcsin(np.clip(-m20, -1.0, 1.0))
-    wrist_abduction = np.arctan2(m21, m22)
-    # Shoulder swing–twist, as chain.shoulder_anatomy.
-    ex, ey = -z_h[:, 0], -z_h[:, 1]
-    elevation = np.arctan2(np.hypot(ex, ey), z_h[:, 2])
-    plane = np.arctan2(ey, ex)
-    kx, ky = np.sin(plane), -np.cos(plane)
-    cos_t, sin_t = np.cos(elevation), np.sin(elevation)
-    k = 1.0 - cos_t
-    ax, ay, az = a_ef[:, 0], a_ef[:, 1], a_ef[:, 2]
-    t00 = (cos_t + kx * kx * k) * ax + ky * kx * k * ay - ky * sin_t * az
-    t10 = kx * ky * k * ax + (cos_t + ky * ky * k) * ay + kx * sin_t * az
-    axial = np.arctan2(t10, t00)
-    flexion = np.full_like(psi, circle.elbow_flexion_rad)
-    return plane, elevation, axial, flexion, pronation, -wrist_flexion, -wrist_abduction
-
-
 def violations_at(
     circle: SwivelCircle, H_gaps: FloatArray, psi: FloatArray, limits: JointLimits
 ) -> FloatArray:
     """Signed violations (``LIMIT_NAMES`` order, radians) at each ψ, shape (N, 5)."""
-    return limits.violations_many(*anatomy_at(circle, H_gaps, psi))
+    arguments = (circle_numbers(circle), mat_from_array(H_gaps), np.asarray(psi, dtype=float))
+    values: FloatArray = VIOLATIONS.run(
+        (_tables(limits, True), *arguments), (_tables(limits, False), *arguments)
+    )
+    return values
 
 
 @dataclass(frozen=True, slots=True)
@@ -190,14 +150,8 @@ class SwivelArc:
         return wrap_angle(self.start_rad if to_start <= to_end else self.end_rad)
 
 
-def _feasible(
-    circle: SwivelCircle, H_gaps: FloatArray, psi: FloatArray, limits: JointLimits
-) -> NDArray[np.bool_]:
-    return np.asarray(violations_at(circle, H_gaps, psi, limits).max(axis=1) <= 0.0, dtype=bool)
-
-
 def circle_numbers(circle: SwivelCircle) -> CircleNumbers:
-    """The circle as the plain numbers of ``swivel_scan``."""
+    """The circle as the plain numbers of ``_fast.swivel``."""
     c, u, v = circle.centre.tolist(), circle.u.tolist(), circle.v.tolist()
     return (
         (c[0], c[1], c[2]),
@@ -219,9 +173,7 @@ def state_at(circle: SwivelCircle, H_gaps: Mat, psi: float) -> ChainState:
 def _scan(
     limits: JointLimits, circle: SwivelCircle, H_gaps: FloatArray, psi: FloatArray
 ) -> NDArray[np.bool_]:
-    """Feasibility at every grid ψ: compiled when numba is there, numpy otherwise."""
-    if SCAN.get() is None:
-        return _feasible(circle, H_gaps, psi, limits)
+    """Feasibility at every grid ψ (compiled; as Python without numba)."""
     arguments = (circle_numbers(circle), mat_from_array(H_gaps), psi)
     ok: NDArray[np.bool_] = SCAN.run(
         (_tables(limits, True), *arguments), (_tables(limits, False), *arguments)
@@ -238,7 +190,7 @@ def _refine(
     step_rad: float,
     tolerance_rad: float,
 ) -> list[float]:
-    """Arc ends bisected to the tolerance (``swivel_scan.refine_ends``)."""
+    """Arc ends bisected to the tolerance (``_fast.swivel.refine_ends``)."""
     arguments = (circle_numbers(circle), mat_from_array(H_gaps), inside, outside)
     ends: list[float] = REFINE.run(
         (_tables(limits, True), *arguments, step_rad, tolerance_rad),

@@ -11,7 +11,8 @@ import math
 from dataclasses import dataclass
 
 from armik.errors import InputError
-from armik.kinematics.chain import hand_gaps_from_design
+from armik.kinematics._fast.chain import hand_gaps_from_design
+from armik.kinematics._fast.frames import Mat, Vec
 from armik.kinematics.frames import (
     FloatArray,
     check_rotation_matrix,
@@ -19,7 +20,6 @@ from armik.kinematics.frames import (
     mirror_point,
     numeric_array,
 )
-from armik.kinematics.smallmath import Mat, Vec
 
 __all__ = ["MAX_TARGET_DISTANCE_M", "HandTarget", "checked_position"]
 

@@ -1,8 +1,8 @@
-"""The parameters of Wang (1999)'s behavioural IK, and the plain-number settings the loop reads.
+"""The parameters of Wang (1999)'s behavioural IK.
 
 ``WangParameters`` holds every tunable with the paper's values as defaults and refuses values that
-would make the loop meaningless; ``loop_settings`` turns it (and a strategy name) into the
-``LoopSettings`` tuple that the compiled loop of ``wang1999`` takes.
+would make the loop meaningless; ``_fast.settings.loop_settings`` turns it (and a strategy name)
+into the plain numbers the compiled loop takes.
 """
 
 from __future__ import annotations
@@ -10,14 +10,8 @@ from __future__ import annotations
 import math
 import numbers
 from dataclasses import dataclass
-from functools import lru_cache
-from typing import NamedTuple
-
-import numpy as np
-from numpy.typing import NDArray
 
 from armik.errors import ConfigError
-from armik.kinematics.jit import jitable
 
 #: Orientation strategies of step 4, by ``--method`` name (codes of ``LoopSettings.strategy``).
 RULES, OPTIMIZATION = 0, 1
@@ -108,72 +102,3 @@ _MOST_STEPS = 1_000_000
 
 def _is_number(value: object) -> bool:
     return isinstance(value, numbers.Real) and not isinstance(value, bool)
-
-
-class LoopSettings(NamedTuple):
-    """``WangParameters`` plus the strategy, as plain numbers for the (compilable) loop."""
-
-    k_sw: float
-    k_ep: float
-    k_wf: float
-    k_wa: float
-    position_step_m: float
-    orientation_step_rad: float
-    pivot_step_rad: float
-    far_threshold_m: float
-    position_tolerance_m: float
-    orientation_tolerance_rad: float
-    comfort_pronation_rad: float
-    impose_comfort: bool
-    adaptive_steps: bool
-    max_iterations: int
-    max_pivot_steps: int
-    stall_iterations: int
-    strategy: int
-
-
-@lru_cache(maxsize=64)
-def loop_settings(params: WangParameters, strategy: str) -> LoopSettings:
-    """The loop's settings for ``params`` and a strategy name (``STRATEGIES``).
-
-    Raises:
-        ConfigError: Unknown strategy.
-    """
-    if strategy not in STRATEGIES:
-        raise ConfigError(f"unknown orientation strategy {strategy!r}")
-    return LoopSettings(
-        float(params.k_sw),
-        float(params.k_ep),
-        float(params.k_wf),
-        float(params.k_wa),
-        float(params.position_step_m),
-        float(params.orientation_step_rad),
-        float(params.pivot_step_rad),
-        float(params.far_threshold_m),
-        float(params.position_tolerance_m),
-        float(params.orientation_tolerance_rad),
-        float(params.comfort_pronation_rad),
-        bool(params.impose_comfort),
-        bool(params.adaptive_steps),
-        int(params.max_iterations),
-        int(params.max_pivot_steps),
-        int(params.stall_iterations),
-        STRATEGIES[strategy],
-    )
-
-
-def packed_settings(settings: LoopSettings) -> NDArray[np.float64]:
-    """``settings`` as a flat read-only array, for the compiled loop (``unpack_settings``)."""
-    packed = np.array([float(value) for value in settings], dtype=np.float64)
-    packed.flags.writeable = False
-    return packed
-
-
-@jitable
-def unpack_settings(packed: NDArray[np.float64]) -> LoopSettings:
-    """The ``LoopSettings`` of a ``packed_settings`` array."""
-    return LoopSettings(
-        packed[0], packed[1], packed[2], packed[3], packed[4], packed[5], packed[6], packed[7],
-        packed[8], packed[9], packed[10], packed[11] != 0.0, packed[12] != 0.0, int(packed[13]),
-        int(packed[14]), int(packed[15]), int(packed[16]),
-    )  # fmt: skip

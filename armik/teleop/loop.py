@@ -30,6 +30,7 @@ from armik_hardware.servo_bus import ServoBus
 
 from armik.config import load_swivel_prior
 from armik.errors import InputError
+from armik.kinematics._fast.wang1999 import WangParameters
 from armik.kinematics.body import ArmBody
 from armik.kinematics.limits import JointLimits
 from armik.kinematics.posture import (
@@ -39,7 +40,6 @@ from armik.kinematics.posture import (
 )
 from armik.kinematics.solver import HandTarget, IKResult, points_for_side, solve
 from armik.kinematics.streaming import StreamingSolver
-from armik.kinematics.wang1999 import WangParameters
 from armik.teleop.bus_watch import BusWatch, DeadlineWatch
 from armik.teleop.filters import PoseFilter
 from armik.teleop.operator_map import Clutch, OperatorMap

@@ -32,8 +32,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from armik.kinematics._fast.chain import hand_gaps_from_design
+from armik.kinematics._fast.frames import array_from_mat
 from armik.kinematics.body import ArmBody
-from armik.kinematics.chain import hand_gaps_from_design
 from armik.kinematics.limits import JointLimits
 from armik.kinematics.posture import (
     JOINT_NAMES,
@@ -41,7 +42,6 @@ from armik.kinematics.posture import (
     joints_from_posture,
     posture_from_joints,
 )
-from armik.kinematics.smallmath import array_from_mat
 from armik.kinematics.solver import HandTarget, IKResult, Method, solve
 from armik.kinematics.streaming import solve_path
 from armik.kinematics.swivel import feasible_arcs, swivel_circle

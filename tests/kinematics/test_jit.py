@@ -15,13 +15,14 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from armik.config import load_body
-from armik.kinematics import jit, wang1999, wang_loop
-from armik.kinematics.chain import ChainState, hand_gaps_from_design
+from armik.kinematics._fast import jit, wang1999
+from armik.kinematics._fast import loop as wang_loop
+from armik.kinematics._fast.chain import ChainState, hand_gaps_from_design
+from armik.kinematics._fast.loop import LoopOutcome, run_loop
+from armik.kinematics._fast.settings import unpack_settings
+from armik.kinematics._fast.wang1999 import WangParameters
 from armik.kinematics.posture import forward_kinematics, rest_posture
 from armik.kinematics.sampling import random_inlimit_postures
-from armik.kinematics.wang1999 import WangParameters
-from armik.kinematics.wang_loop import LoopOutcome, run_loop
-from armik.kinematics.wang_parameters import unpack_settings
 
 pytest.importorskip("numba")
 
@@ -170,7 +171,7 @@ def test_a_numba_error_switches_to_python_for_good_with_one_warning(
     kernel = broken_loop(monkeypatch, TypingError("no machine code today"))
     target, R = next(reachable_targets(body, limits, rng, 1))
     params = WangParameters()
-    with caplog.at_level(logging.WARNING, logger="armik.kinematics.jit"):
+    with caplog.at_level(logging.WARNING, logger="armik.kinematics._fast.jit"):
         first = plain_loop(rest_posture(), target, R, body, limits, params, "optimization")
         second = plain_loop(rest_posture(), target, R, body, limits, params, "optimization")
     expected = loop(rest_posture(), target, R, body, limits, params, "optimization", compiled=False)
@@ -185,7 +186,7 @@ def test_another_error_sends_only_that_call_to_python(body, limits, rng, monkeyp
     kernel = broken_loop(monkeypatch, OverflowError("int too big to convert"))
     target, R = next(reachable_targets(body, limits, rng, 1))
     params = WangParameters()
-    with caplog.at_level(logging.WARNING, logger="armik.kinematics.jit"):
+    with caplog.at_level(logging.WARNING, logger="armik.kinematics._fast.jit"):
         answer = plain_loop(rest_posture(), target, R, body, limits, params, "optimization")
     expected = loop(rest_posture(), target, R, body, limits, params, "optimization", compiled=False)
     assert_same(answer, expected)
@@ -206,7 +207,7 @@ def test_numba_that_cannot_set_up_a_kernel_means_python_with_a_warning(monkeypat
     def kernel(x: float) -> float:
         return x + 1.0
 
-    with caplog.at_level(logging.WARNING, logger="armik.kinematics.jit"):
+    with caplog.at_level(logging.WARNING, logger="armik.kinematics._fast.jit"):
         assert jit.compiled(kernel) is None
         assert jit.compiled(kernel) is None  # and the next kernel: no second warning
     assert "NUMBA_CACHE_DIR" in caplog.text and "no locator" in caplog.text
@@ -248,7 +249,7 @@ def test_deferred_loading_answers_in_python_until_released(compiled_available):
 
 
 _HELPER = """
-from armik.kinematics.jit import jitable
+from armik.kinematics._fast.jit import jitable
 
 
 @jitable
@@ -268,7 +269,7 @@ _RUN = """
 import sys
 sys.path.insert(0, sys.argv[1])
 import helper_module, kernel_module
-from armik.kinematics.jit import compiled
+from armik.kinematics._fast.jit import compiled
 print(compiled(kernel_module.kernel)(1.0))
 """
 
@@ -326,7 +327,8 @@ def test_tidying_the_cache_removes_only_older_builds_of_that_kernel(tmp_path):
 
 
 def test_compiled_swivel_scan_finds_the_numpy_arcs(compiled_available, body, limits, rng):
-    from armik.kinematics import swivel, swivel_scan
+    from armik.kinematics import swivel
+    from armik.kinematics._fast import swivel as swivel_scan
     from armik.kinematics.swivel import feasible_arcs, swivel_circle
 
     if swivel_scan.SCAN.get() is None:
@@ -359,7 +361,7 @@ def test_compiled_swivel_scan_finds_the_numpy_arcs(compiled_available, body, lim
 
 @pytest.mark.parametrize(("cone_points", "axial_points"), [(2, 2), (3, 10), (20, 30)])
 def test_packed_tables_unpack_to_the_tables_for_any_table_length(cone_points, axial_points):
-    from armik.kinematics.limit_check import limit_tables, packed_tables, unpack_tables
+    from armik.kinematics._fast.limits import limit_tables, packed_tables, unpack_tables
     from armik.kinematics.limits import AxialRotationRange, JointLimits, ShoulderCone
 
     shipped = load_body().limits
@@ -380,7 +382,7 @@ def test_packed_tables_unpack_to_the_tables_for_any_table_length(cone_points, ax
         shipped.wrist,
     )
     packed = packed_tables(limits)
-    assert len(packed) == 2 + 2 * cone_points + 3 * axial_points + 15
+    assert len(packed) == 2 + 2 * cone_points + 3 * axial_points + 14
     unpacked = unpack_tables(packed)
     for ours, theirs in zip(unpacked, limit_tables(limits), strict=True):
         np.testing.assert_array_equal(np.asarray(ours), np.asarray(theirs))
@@ -391,7 +393,7 @@ def _settings_round_trip(packed):
 
 
 def test_packed_settings_unpack_to_every_field_with_its_type(compiled_available):
-    from armik.kinematics.wang_parameters import loop_settings, packed_settings
+    from armik.kinematics._fast.settings import loop_settings, packed_settings
 
     params = WangParameters(
         k_sw=2.5, impose_comfort=False, adaptive_steps=True, max_iterations=77,

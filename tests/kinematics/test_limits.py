@@ -241,13 +241,25 @@ def test_wrist_limit_seen_through_the_joint_signs(limits):
     ].inside
 
 
-def test_vectorised_violations_match_the_scalar_ones(limits, rng):
-    angles = rng.uniform(-4.0, 4.0, (4000, 7))
-    angles[:1000, 1] = rng.uniform(2.6, math.pi, 1000)  # overhead, where the charts turn
-    many = limits.violations_many(*angles.T)
-    for row, values in zip(angles, many, strict=True):
-        assert values == pytest.approx(limits.violations_of(*row), abs=1e-12)
-    assert np.isfinite(many).all()
+def test_the_loop_s_packed_tables_hold_each_limit_s_own_numbers(limits, rng):
+    # The loop reads the limits as numbers taken out of the objects (and packed into one array
+    # for numba): a field put in the wrong slot would show here, limit by limit.
+    from armik.kinematics._fast.limits import packed_tables, unpack_tables, violations_from_tables
+
+    unpacked = unpack_tables(packed_tables(limits))
+    angles = rng.uniform(-4.0, 4.0, (2000, 7))
+    angles[:500, 1] = rng.uniform(2.6, math.pi, 500)  # overhead, where the charts turn
+    for plane, elevation, axial, elbow, pronation, extension, adduction in angles:
+        own = (
+            limits.shoulder_cone.violation(plane, elevation),
+            limits.axial_rotation.violation(plane, elevation, axial),
+            limits.elbow_flexion.violation(elbow),
+            limits.forearm_pronation.violation(pronation),
+            limits.wrist.violation(adduction, extension),
+        )
+        row = (plane, elevation, axial, elbow, pronation, extension, adduction)
+        assert limits.violations_of(*row) == pytest.approx(own, abs=1e-12)
+        assert violations_from_tables(unpacked, *row) == pytest.approx(own, abs=1e-12)
 
 
 # --- the shipped limits hold people: straight overhead in, the impossible out ---------------------
@@ -270,7 +282,7 @@ OVERHEAD_HANDS = {
 @pytest.mark.parametrize("reach", [0.99, 0.999], ids=["elbow_24deg", "elbow_5deg"])
 def test_straight_overhead_is_reachable_with_the_hand_turned_any_way(body, limits, thumb, reach):
     """The wrist straight above the shoulder, fingers up: an in-limit answer for every roll."""
-    from armik.kinematics.chain import hand_gaps_from_design
+    from armik.kinematics._fast.chain import hand_gaps_from_design
     from armik.kinematics.solver import HandTarget, solve
     from armik.kinematics.swivel import feasible_arcs, swivel_circle
 

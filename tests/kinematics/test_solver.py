@@ -8,7 +8,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from armik.kinematics.chain import ChainState, hand_frame, hand_gaps_from_design
+from armik.kinematics._fast.chain import ChainState, hand_frame, hand_gaps_from_design
+from armik.kinematics._fast.frames import array_from_mat, mat_from_array
+from armik.kinematics._fast.loop import apply_orientation_step, pivot_share
+from armik.kinematics._fast.wang1999 import WangParameters
 from armik.kinematics.frames import MIRROR_X, angle_between_rotations, mirror_hand_frame
 from armik.kinematics.posture import (
     forward_kinematics,
@@ -17,13 +20,10 @@ from armik.kinematics.posture import (
     rest_posture,
 )
 from armik.kinematics.sampling import random_inlimit_postures
-from armik.kinematics.smallmath import array_from_mat, mat_from_array
 from armik.kinematics.solver import HandTarget, solve
 from armik.kinematics.streaming import solve_path
 from armik.kinematics.swivel import feasible_arcs, swivel_circle
 from armik.kinematics.tasks import CYLINDER_ORIENTATIONS_DEG, SteeringWheel, cylinder_target
-from armik.kinematics.wang1999 import WangParameters
-from armik.kinematics.wang_loop import apply_orientation_step, pivot_share
 
 rad = math.radians
 
@@ -69,7 +69,7 @@ def bent_arm_state():
 
 
 def wrist_of(state, body):
-    from armik.kinematics.chain import wrist_point
+    from armik.kinematics._fast.chain import wrist_point
 
     return wrist_point(state, body.upper_arm_m, body.forearm_m)
 
@@ -175,12 +175,12 @@ def test_far_phase_of_a_whole_solve_keeps_the_comfort_wrist(body, limits):
 
 
 def test_step5_pivots_out_of_a_limit_with_the_hand_held(body, limits):
-    from armik.kinematics.chain import pivot, wrist_point
-    from armik.kinematics.limit_check import compile_violations
-    from armik.kinematics.wang_loop import avoid_limits_in_place
+    from armik.kinematics._fast.chain import pivot, wrist_point
+    from armik.kinematics._fast.limits import compile_violations
+    from armik.kinematics._fast.loop import avoid_limits_in_place
 
     violation_of = compile_violations(limits)
-    from armik.kinematics.chain import violations
+    from armik.kinematics._fast.chain import violations
 
     state = bent_arm_state()
     assert limits.check(state.to_posture()).ok
@@ -301,8 +301,8 @@ def test_impossible_orientation_still_gets_an_in_limit_answer(body, limits):
 
 
 def test_generating_posture_lies_in_a_feasible_arc(body, limits, rng):
-    from armik.kinematics.chain import hand_gaps_from_design
-    from armik.kinematics.smallmath import array_from_mat
+    from armik.kinematics._fast.chain import hand_gaps_from_design
+    from armik.kinematics._fast.frames import array_from_mat
 
     for posture in random_inlimit_postures(limits, rng, 40):
         points = forward_kinematics(posture, body)
@@ -322,8 +322,8 @@ def test_middle_elbow_is_the_middle_of_its_arc(body, limits):
         method="middle",
     )
     assert result.converged and result.iterations == 0
-    from armik.kinematics.chain import hand_gaps_from_design
-    from armik.kinematics.smallmath import array_from_mat
+    from armik.kinematics._fast.chain import hand_gaps_from_design
+    from armik.kinematics._fast.frames import array_from_mat
 
     circle = swivel_circle(target.position_m, body.upper_arm_m, body.forearm_m)
     arcs = feasible_arcs(

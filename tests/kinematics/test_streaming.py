@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from armik.errors import InputError
+from armik.kinematics._fast.wang1999 import WangParameters
 from armik.kinematics.posture import (
     AnatomicalAngles,
     forward_kinematics,
@@ -17,7 +18,6 @@ from armik.kinematics.posture import (
 )
 from armik.kinematics.solver import HandTarget, solve
 from armik.kinematics.streaming import StreamingSolver, solve_path
-from armik.kinematics.wang1999 import WangParameters
 
 FOLLOW = replace(WangParameters(), impose_comfort=False)
 

@@ -1,11 +1,11 @@
 """Eq. (1) and Eqs. (3)–(4) of Wang (1999) against numerics built here, not the code's own maths.
 
 The expected values come from this file only: forward kinematics written out from the chain's
-documented geometry (``chain.py``: ``R_h Rx(φ_ef) Rz(ρ) Ry(wf) Rx(wa)``, the wrist at
+documented geometry (``_fast/chain.py``: ``R_h Rx(φ_ef) Rz(ρ) Ry(wf) Rx(wa)``, the wrist at
 ``R_h (−L1 z + Rx(φ_ef)(−L2 z))``, the shoulder at the origin), scipy's rotation maps for the
 decomposition of a hand frame into pronation and wrist angles, a scalar minimiser for Eq. (3) and
 a finite-difference Jacobian with a pseudoinverse for Eq. (1). The code under test
-(``wang1999.orientation_step`` through ``wang_loop.apply_orientation_step``, and
+(``wang1999.orientation_step`` through ``_fast.loop.apply_orientation_step``, and
 ``wang1999.position_step``) is called only for the value being checked.
 """
 
@@ -18,9 +18,9 @@ import pytest
 from scipy.optimize import minimize_scalar
 from scipy.spatial.transform import Rotation
 
-from armik.kinematics.chain import ChainState, hand_frame, wrist_point
-from armik.kinematics.wang1999 import WangParameters, position_step
-from armik.kinematics.wang_loop import apply_orientation_step
+from armik.kinematics._fast.chain import ChainState, hand_frame, wrist_point
+from armik.kinematics._fast.loop import apply_orientation_step
+from armik.kinematics._fast.wang1999 import WangParameters, position_step
 
 rad = math.radians
 _Z = np.array([0.0, 0.0, 1.0])

@@ -7,7 +7,7 @@ import math
 import pytest
 
 from armik.errors import ConfigError
-from armik.kinematics.wang1999 import WangParameters
+from armik.kinematics._fast.wang1999 import WangParameters
 
 
 @pytest.mark.parametrize(

@@ -2,7 +2,7 @@
 
 Same conventions as ``posture.py`` (gaps.md §0), but the hand frame is kept in the gaps.md column
 order ``H' = [dorsal, radial, proximal]`` (``H' = H · HAND_FROM_GAPSᵀ``), which saves a product per
-step, and matrices are row-major 9-tuples (``smallmath``). The public API converts at its edges.
+step, and matrices are row-major 9-tuples (``_fast.frames``). The public API converts at its edges.
 
 The ``*_of`` functions take the chain's numbers and are ``@jitable`` (the numba loop of
 ``wang1999`` calls them); the functions on a ``ChainState`` are the same for Python callers.
@@ -13,16 +13,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from armik.kinematics.frames import FloatArray
-from armik.kinematics.jit import jitable
-from armik.kinematics.limit_check import (
-    LimitTables,
-    ViolationFunction,
-    Violations,
-    violations_from_tables,
-)
-from armik.kinematics.posture import HAND_FROM_GAPS, ArmPosture
-from armik.kinematics.smallmath import (
+from armik.kinematics._fast.frames import (
     Mat,
     Vec,
     array_from_mat,
@@ -32,6 +23,15 @@ from armik.kinematics.smallmath import (
     post_rotate,
     rotation_about,
 )
+from armik.kinematics._fast.jit import jitable
+from armik.kinematics._fast.limits import (
+    LimitTables,
+    ViolationFunction,
+    Violations,
+    violations_from_tables,
+)
+from armik.kinematics.frames import FloatArray
+from armik.kinematics.posture import HAND_FROM_GAPS, ArmPosture
 
 _HAND_FROM_GAPS: Mat = mat_from_array(HAND_FROM_GAPS)
 
@@ -231,7 +231,7 @@ def pivot(state: ChainState, axis: Vec, angle: float, *, hold_hand: bool) -> Non
 def violations(state: ChainState, violation_of: ViolationFunction) -> Violations:
     """Signed violations (``LIMIT_NAMES`` order, radians, negative inside) of a state.
 
-    ``violation_of`` is ``limit_check.compile_violations(limits)``, compiled once per solve.
+    ``violation_of`` is ``_fast.limits.compile_violations(limits)``, compiled once per solve.
     """
     plane, elevation, axial = shoulder_anatomy(state.R_h)
     return violation_of(

@@ -13,8 +13,8 @@ from typing import TypeAlias
 
 import numpy as np
 
+from armik.kinematics._fast.jit import jitable
 from armik.kinematics.arrays import FloatArray
-from armik.kinematics.jit import jitable
 
 Vec: TypeAlias = tuple[float, float, float]
 Mat: TypeAlias = tuple[float, float, float, float, float, float, float, float, float]

@@ -1,9 +1,9 @@
-"""The joint-limit test of the solver's inner loop, on plain numbers.
+"""The joint-limit formulas, on plain numbers: the one place each is written.
 
-``JointLimits.violations_of`` is clear but slow (attribute look-ups, table objects, a tuple of
-method calls), and the Wang loop evaluates it hundreds of times per solve. ``limit_tables`` takes
-the numbers out of a ``JointLimits`` once; ``violations_from_tables`` is the same test on them
-(equal answers are tested), written so that numba can compile it into the loop (``jit``).
+``kinematics.limits`` holds the limits as data (tables and constants from ``config/body.toml``,
+checked on load) and answers through these functions; the compiled Wang loop calls the same
+functions on ``LimitTables``, the numbers of a ``JointLimits`` taken out once (``limit_tables``),
+or packed into one array for numba (``packed_tables``).
 """
 
 from __future__ import annotations
@@ -11,13 +11,15 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from functools import lru_cache
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
-from armik.kinematics.jit import jitable
-from armik.kinematics.limits import JointLimits
+from armik.kinematics._fast.jit import jitable
+
+if TYPE_CHECKING:
+    from armik.kinematics.limits import JointLimits
 
 _TWO_PI = 2.0 * math.pi
 
@@ -49,7 +51,6 @@ class LimitTables(NamedTuple):
     wrist_extension_centre: float
     wrist_inverse_a: float
     wrist_inverse_b: float
-    wrist_inside: float
     cone_cap_start: float
     axial_top_plane: float
     axial_blend_from: float
@@ -76,7 +77,6 @@ def limit_tables(limits: JointLimits) -> LimitTables:
         wrist.extension_centre_rad,
         1.0 / wrist.a_rad,
         1.0 / wrist.b_rad,
-        -min(wrist.a_rad, wrist.b_rad),
         cone.cap_start_rad,
         axial.overhead_plane_rad,
         axial.overhead_from_rad,
@@ -125,7 +125,7 @@ def unpack_tables(packed: NDArray[np.float64]) -> LimitTables:
         cone_plane, cone_max, axial_elevation, axial_internal, axial_external,
         packed[i], packed[i + 1], packed[i + 2], packed[i + 3], packed[i + 4], packed[i + 5],
         packed[i + 6], packed[i + 7], packed[i + 8], packed[i + 9], packed[i + 10],
-        packed[i + 11], packed[i + 12], packed[i + 13], packed[i + 14],
+        packed[i + 11], packed[i + 12], packed[i + 13],
     )  # fmt: skip
 
 
@@ -143,10 +143,110 @@ def _segment(xs: Table, x: float) -> int:
 
 
 @jitable
-def _wrap(angle: float) -> float:
-    """The angle in (−π, π] (``limits.wrap_angle``)."""
+def wrap(angle: float) -> float:
+    """The angle in (−π, π], radians."""
     wrapped = (angle + math.pi) % _TWO_PI - math.pi
     return math.pi if wrapped == -math.pi else wrapped
+
+
+@jitable
+def interpolate(xs: Table, ys: Table, x: float) -> float:
+    """Piecewise linear in a breakpoint table, held constant beyond its ends."""
+    n = len(xs)
+    if x <= xs[0]:
+        return ys[0]
+    if x >= xs[n - 1]:
+        return ys[n - 1]
+    i = _segment(xs, x)
+    return ys[i] + (x - xs[i]) / (xs[i + 1] - xs[i]) * (ys[i + 1] - ys[i])
+
+
+# --- one function per limit: the only place each formula is written ------------------------------
+
+
+@jitable
+def range_violation(low: float, high: float, value: float) -> float:
+    """``max(low − x, x − high)``: a range's signed violation (negative inside)."""
+    below, above = low - value, value - high
+    return below if below > above else above
+
+
+@jitable
+def cone_max_elevation(xs: Table, ys: Table, plane: float) -> float:
+    """θ_max(φ) of the cone's table, periodic in φ (the last point joins the first)."""
+    first, last = xs[0], xs[len(xs) - 1]
+    phi = (plane - first) % _TWO_PI + first
+    if phi <= last:
+        return interpolate(xs, ys, phi)
+    gap = first + _TWO_PI - last
+    return ys[len(ys) - 1] + (phi - last) / gap * (ys[0] - ys[len(ys) - 1])
+
+
+@jitable
+def cone_violation(xs: Table, ys: Table, cap_start: float, plane: float, elevation: float) -> float:
+    """``min(θ − θ_max(φ), (π − cap) − θ)``: the cone, or inside the overhead cap."""
+    cone = elevation - cone_max_elevation(xs, ys, plane)
+    cap = cap_start - elevation
+    return cone if cone < cap else cap
+
+
+@jitable
+def axial_chart_offset(
+    top_plane: float, blend_from: float, blend_to: float, plane: float, elevation: float
+) -> float:
+    """``2 s(θ) wrap(φ − φ_top)``: how far the overhead chart turns τ at (φ, θ), radians."""
+    if elevation <= blend_from:
+        return 0.0
+    share = 1.0
+    if elevation < blend_to:
+        share = (elevation - blend_from) / (blend_to - blend_from)
+    return 2.0 * share * wrap(plane - top_plane)
+
+
+@jitable
+def axial_bounds(
+    elevations: Table,
+    internal: Table,
+    external: Table,
+    top_plane: float,
+    blend_from: float,
+    blend_to: float,
+    plane: float,
+    elevation: float,
+) -> tuple[float, float]:
+    """(−ER(θ), IR(θ)) carried into the chart of τ (``AxialRotationRange``), radians."""
+    offset = axial_chart_offset(top_plane, blend_from, blend_to, plane, elevation)
+    return (
+        offset - interpolate(elevations, external, elevation),
+        offset + interpolate(elevations, internal, elevation),
+    )
+
+
+@jitable
+def axial_violation(low: float, high: float, axial_rotation: float) -> float:
+    """Signed distance on the circle from τ to the range [low, high], radians."""
+    return abs(wrap(axial_rotation - 0.5 * (low + high))) - 0.5 * (high - low)
+
+
+@jitable
+def wrist_violation(
+    cos_alpha: float,
+    sin_alpha: float,
+    adduction_centre: float,
+    extension_centre: float,
+    inverse_a: float,
+    inverse_b: float,
+    adduction: float,
+    extension: float,
+) -> float:
+    """Signed distance to the wrist ellipse's boundary along the ray from its centre, radians."""
+    dx, dy = adduction - adduction_centre, extension - extension_centre
+    p, q = dx * cos_alpha + dy * sin_alpha, dy * cos_alpha - dx * sin_alpha
+    radius = math.sqrt(p * p + q * q)
+    if radius < 1e-12:
+        return -1.0 / (inverse_a if inverse_a > inverse_b else inverse_b)
+    pa, qb = p * inverse_a, q * inverse_b
+    return radius * (1.0 - 1.0 / math.sqrt(pa * pa + qb * qb))
 
 
 @jitable
@@ -160,60 +260,21 @@ def violations_from_tables(
     extension: float,
     adduction: float,
 ) -> Violations:
-    """Signed violations (``LIMIT_NAMES`` order, radians, negative inside) of anatomical angles.
-
-    The same numbers as ``JointLimits.violations_of``.
-    """
-    xs, ys = t.cone_plane, t.cone_max_elevation
-    first, last = xs[0], xs[len(xs) - 1]
-    phi = (plane - first) % _TWO_PI + first
-    if phi < last:
-        i = _segment(xs, phi)
-        theta_max = ys[i] + (phi - xs[i]) / (xs[i + 1] - xs[i]) * (ys[i + 1] - ys[i])
-    elif phi == last:
-        theta_max = ys[len(ys) - 1]
-    else:
-        gap = first + _TWO_PI - last
-        theta_max = ys[len(ys) - 1] + (phi - last) / gap * (ys[0] - ys[len(ys) - 1])
-    ex, ir, er = t.axial_elevation, t.axial_internal, t.axial_external
-    n = len(ex)
-    if elevation <= ex[0]:
-        internal, external = ir[0], er[0]
-    elif elevation >= ex[n - 1]:
-        internal, external = ir[n - 1], er[n - 1]
-    else:
-        j = _segment(ex, elevation)
-        s = (elevation - ex[j]) / (ex[j + 1] - ex[j])
-        internal = ir[j] + s * (ir[j + 1] - ir[j])
-        external = er[j] + s * (er[j + 1] - er[j])
-    offset = 0.0
-    if elevation > t.axial_blend_from:
-        share = 1.0
-        if elevation < t.axial_blend_to:
-            share = (elevation - t.axial_blend_from) / (t.axial_blend_to - t.axial_blend_from)
-        offset = 2.0 * share * _wrap(plane - t.axial_top_plane)
-    dx, dy = adduction - t.wrist_adduction_centre, extension - t.wrist_extension_centre
-    c, sn = t.wrist_cos_alpha, t.wrist_sin_alpha
-    p, q = dx * c + dy * sn, dy * c - dx * sn
-    radius = math.sqrt(p * p + q * q)
-    if radius < 1e-12:
-        wrist = t.wrist_inside
-    else:
-        pa, qb = p * t.wrist_inverse_a, q * t.wrist_inverse_b
-        wrist = radius * (1.0 - 1.0 / math.sqrt(pa * pa + qb * qb))
-    low, high = offset - external, offset + internal
-    axial = abs(_wrap(axial_rotation - 0.5 * (low + high))) - 0.5 * (high - low)
-    cap = t.cone_cap_start - elevation
-    cone = elevation - theta_max
-    e1, e2 = t.elbow_low - elbow, elbow - t.elbow_high
-    r1, r2 = t.pronation_low - pronation, pronation - t.pronation_high
+    """Signed violations (``LIMIT_NAMES`` order, radians, negative inside) of anatomical angles."""
+    low, high = axial_bounds(
+        t.axial_elevation, t.axial_internal, t.axial_external, t.axial_top_plane,
+        t.axial_blend_from, t.axial_blend_to, plane, elevation,
+    )  # fmt: skip
     return (
-        cone if cone < cap else cap,
-        axial,
-        e1 if e1 > e2 else e2,
-        r1 if r1 > r2 else r2,
-        wrist,
-    )
+        cone_violation(t.cone_plane, t.cone_max_elevation, t.cone_cap_start, plane, elevation),
+        axial_violation(low, high, axial_rotation),
+        range_violation(t.elbow_low, t.elbow_high, elbow),
+        range_violation(t.pronation_low, t.pronation_high, pronation),
+        wrist_violation(
+            t.wrist_cos_alpha, t.wrist_sin_alpha, t.wrist_adduction_centre,
+            t.wrist_extension_centre, t.wrist_inverse_a, t.wrist_inverse_b, adduction, extension,
+        ),
+    )  # fmt: skip
 
 
 @lru_cache(maxsize=32)

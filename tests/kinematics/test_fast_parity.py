@@ -1,4 +1,12 @@
-"""The solver's scalar hot path agrees with the public (numpy) arm model and limits."""
+"""The fast path (``armik.kinematics._fast``) agrees with its numpy twins one level up.
+
+Each ``_fast`` module computes on plain numbers what a ``kinematics`` module computes on arrays:
+forward kinematics and shoulder angles (``_fast.chain`` / ``posture``), rotations
+(``_fast.frames`` / ``frames``), the anatomy and limits along a swivel circle (``_fast.swivel`` /
+``posture`` + ``limits``). The limit formulas themselves exist once (``_fast.limits``) and are
+checked against hand-computed values in ``test_limits.py``; compiled-versus-Python agreement is in
+``test_jit.py``.
+"""
 
 from __future__ import annotations
 
@@ -7,7 +15,7 @@ import math
 import numpy as np
 import pytest
 
-from armik.kinematics.chain import (
+from armik.kinematics._fast.chain import (
     ChainState,
     elbow_point,
     hand_design_from_gaps,
@@ -15,7 +23,7 @@ from armik.kinematics.chain import (
     shoulder_anatomy,
     wrist_point,
 )
-from armik.kinematics.limit_check import compile_violations
+from armik.kinematics._fast.frames import array_from_mat, mat_from_array, rotvec
 from armik.kinematics.posture import (
     JOINT_NAMES,
     anatomical_from_posture,
@@ -23,8 +31,7 @@ from armik.kinematics.posture import (
     posture_from_joints,
     shoulder_angles,
 )
-from armik.kinematics.smallmath import array_from_mat, mat_from_array, rotvec
-from armik.kinematics.swivel import anatomy_at, state_at, swivel_circle
+from armik.kinematics.swivel import state_at, swivel_circle, violations_at
 
 
 def random_postures(rng, count):
@@ -50,26 +57,19 @@ def test_scalar_fk_matches_the_model(body, rng):
         )
 
 
-def test_compiled_violations_match_the_limit_objects(limits, rng):
-    fast = compile_violations(limits)
-    for _ in range(3000):
-        angles = rng.uniform(-4.0, 4.0, 7)
-        assert fast(*angles) == pytest.approx(limits.violations_of(*angles), abs=1e-12)
-
-
-def test_vectorised_swivel_matches_the_scalar_state(body, limits, rng):
-    from armik.kinematics.chain import hand_gaps_from_design
+def test_violations_along_the_swivel_circle_match_the_numpy_model(body, limits, rng):
+    from armik.kinematics._fast.chain import hand_gaps_from_design
 
     for posture in random_postures(rng, 30):
         points = forward_kinematics(posture, body)
         circle = swivel_circle(points.wrist, body.upper_arm_m, body.forearm_m)
         H = hand_gaps_from_design(points.R_shoulder_hand)
         psi = rng.uniform(-math.pi, math.pi, 16)
-        many = np.column_stack(anatomy_at(circle, array_from_mat(H), psi))
+        many = violations_at(circle, array_from_mat(H), psi, limits)
         for row, angle in zip(many, psi, strict=True):
             state = state_at(circle, H, float(angle))
-            one = anatomical_from_posture(state.to_posture())
-            expected = [getattr(one, name) for name in one.__dataclass_fields__]
+            # The numpy model's own anatomy of the same posture (posture.anatomical_from_posture).
+            expected = limits.violations(anatomical_from_posture(state.to_posture()))
             assert row == pytest.approx(expected, abs=1e-9)
             # The swivel posture holds the hand pose exactly.
             held = forward_kinematics(state.to_posture(), body)
@@ -104,7 +104,7 @@ def test_rotvec_is_exact_on_the_way_to_half_a_turn(rng):
 def test_hand_gaps_from_design_is_the_product_with_hand_from_gaps(rng):
     from scipy.spatial.transform import Rotation
 
-    from armik.kinematics.chain import hand_design_from_gaps, hand_gaps_from_design
+    from armik.kinematics._fast.chain import hand_design_from_gaps, hand_gaps_from_design
     from armik.kinematics.posture import HAND_FROM_GAPS
 
     for R in Rotation.random(50, random_state=rng).as_matrix():

@@ -27,7 +27,7 @@ axis); ``E_p``/``E_o`` position/orientation errors; ``Δp``/``Δo`` step sizes;
 ``k_sw, k_ep, k_wf, k_wa`` the weights of Eq. (3).
 
 The loop is written once, on plain numbers (a posture is ``R_h, elbow, pronation, wrist_flexion,
-wrist_abduction``), so that numba can compile it (``jit``): ``wang_loop.run_loop`` runs the
+wrist_abduction``), so that numba can compile it (``jit``): ``_fast.loop.run_loop`` runs the
 compiled loop when numba is installed and the same Python otherwise (``ARMIK_JIT=0`` forces the
 Python). Tests hold the two to the same answers. The parameters are in ``wang_parameters``.
 """
@@ -35,22 +35,19 @@ Python). Tests hold the two to the same answers. The parameters are in ``wang_pa
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
-from armik.kinematics.chain import (
+from armik.kinematics._fast.chain import (
     distal_for_hand,
     forearm_frame_of,
     hand_frame_of,
     violations_of_angles,
     wrist_of,
 )
-from armik.kinematics.jit import jitable
-from armik.kinematics.limit_check import LimitTables, Violations, unpack_tables
-from armik.kinematics.limits import LIMIT_NAMES
-from armik.kinematics.smallmath import (
+from armik.kinematics._fast.frames import (
     Mat,
     Vec,
     add,
@@ -66,7 +63,11 @@ from armik.kinematics.smallmath import (
     solve3,
     sub,
 )
-from armik.kinematics.wang_parameters import RULES, LoopSettings, unpack_settings
+from armik.kinematics._fast.jit import jitable
+from armik.kinematics._fast.limits import LimitTables, Violations, unpack_tables
+from armik.kinematics._fast.settings import LoopSettings, unpack_settings
+from armik.kinematics.limits import LIMIT_NAMES
+from armik.kinematics.wang_parameters import RULES
 from armik.kinematics.wang_parameters import STRATEGIES as STRATEGIES
 from armik.kinematics.wang_parameters import WangParameters as WangParameters
 
@@ -76,10 +77,30 @@ _ELBOW = LIMIT_NAMES.index("elbow_flexion")
 #: Values per recorded path row: R_h (9, row-major), elbow, pronation, wrist flexion, abduction.
 PATH_ROW = 13
 
-#: What ``behaviour_loop`` returns (its docstring names the fields).
-LoopResult = tuple[
-    Mat, float, float, float, float, bool, int, float, float, bool, int, bool, int, Violations
-]
+
+class LoopResult(NamedTuple):
+    """What ``behaviour_loop`` reached: the final chain and how it got there.
+
+    A named tuple, so that numba can build and return it (``loop.run_loop`` wraps it in a
+    ``LoopOutcome`` with sets and states for Python callers).
+    """
+
+    R_h: Mat
+    elbow: float
+    pronation: float
+    wrist_flexion: float
+    wrist_abduction: float
+    converged: bool
+    iterations: int
+    position_error_m: float
+    orientation_error_rad: float
+    limits_ok: bool
+    #: Bit mask over ``LIMIT_NAMES`` of the limits step 5 acted on.
+    active: int
+    stalled: bool
+    #: Rows of ``path`` filled (the start and one per iteration, while rows last).
+    path_rows: int
+    violations: Violations
 
 
 # --- steps 3–5 on plain numbers (jitable) --------------------------------------------------------
@@ -354,9 +375,8 @@ def behaviour_loop(
     """Steps 2–6 of Wang (1999) from a posture towards (``target``, ``H_target``).
 
     ``path`` is an array of ``PATH_ROW`` columns that receives one posture per iteration (the
-    start first) while it has rows; give it none to record nothing. Returns ``(R_h, elbow,
-    pronation, wrist_flexion, wrist_abduction, converged, iterations, E_p, E_o, limits_ok,
-    active, stalled, path_rows, violations)``. ``packed_loop`` is its compiled entry point.
+    start first) while it has rows; give it none to record nothing. ``packed_loop`` is its
+    compiled entry point.
     """
     if s.impose_comfort:  # step 2
         pronation = s.comfort_pronation_rad
@@ -416,7 +436,7 @@ def behaviour_loop(
         active |= acted
         rows = _record(path, rows, R_h, elbow, pronation, wrist_flexion, wrist_abduction)
     values = violations_of_angles(t, R_h, elbow, pronation, wrist_flexion, wrist_abduction)
-    return (
+    return LoopResult(
         R_h, elbow, pronation, wrist_flexion, wrist_abduction, converged, iterations, e_p, e_o,
         limits_ok, active, stalled, rows, values,
     )  # fmt: skip

@@ -1,10 +1,9 @@
-"""The swivel-circle feasibility test on plain numbers, compilable by numba (``jit``).
+"""The swivel-circle feasibility test on plain numbers, compiled by numba (``jit``).
 
-``swivel.feasible_arcs`` asks one question thousands of times: at swivel angle ψ, with the hand
-held, is every joint limit met? Here that test is written once, on a circle given as plain
-numbers (``CircleNumbers``), with the grid scan and the bisection of arc ends around it. With
-numba installed both run compiled; without it the bisection runs as this same Python and the scan
-as ``swivel``'s numpy version (tests hold the two to the same arcs).
+``kinematics.swivel.feasible_arcs`` asks one question thousands of times: at swivel angle ψ, with
+the hand held, is every joint limit met? Here that test is written once, on a circle given as
+plain numbers (``CircleNumbers``), with the grid scan, the violations on a grid (the fallback's
+ranking) and the bisection of arc ends around it; without numba the same functions run as Python.
 """
 
 from __future__ import annotations
@@ -14,10 +13,10 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from armik.kinematics.chain import distal_for_hand, violations_of_angles
-from armik.kinematics.jit import CompiledKernel, jitable
-from armik.kinematics.limit_check import LimitTables, unpack_tables
-from armik.kinematics.smallmath import Mat, Vec, cross
+from armik.kinematics._fast.chain import distal_for_hand, violations_of_angles
+from armik.kinematics._fast.frames import Mat, Vec, cross
+from armik.kinematics._fast.jit import CompiledKernel, jitable
+from armik.kinematics._fast.limits import LimitTables, Violations, unpack_tables
 
 #: A swivel circle as numbers: centre, u, v (3-tuples), radius, upper-arm length, elbow flexion.
 CircleNumbers = tuple[Vec, Vec, Vec, float, float, float]
@@ -40,12 +39,18 @@ def humerus_at(circle: CircleNumbers, psi: float) -> Mat:
 
 
 @jitable
-def feasible_at(t: LimitTables, circle: CircleNumbers, H: Mat, psi: float) -> bool:
-    """True when the posture at ψ holding the hand frame ``H`` meets every limit."""
+def violations_at(t: LimitTables, circle: CircleNumbers, H: Mat, psi: float) -> Violations:
+    """The signed limit violations of the posture at ψ that holds the hand frame ``H``."""
     R = humerus_at(circle, psi)
     flexion = circle[5]
     p, f, a = distal_for_hand(R, flexion, H)
-    values = violations_of_angles(t, R, flexion, p, f, a)
+    return violations_of_angles(t, R, flexion, p, f, a)
+
+
+@jitable
+def feasible_at(t: LimitTables, circle: CircleNumbers, H: Mat, psi: float) -> bool:
+    """True when the posture at ψ holding the hand frame ``H`` meets every limit."""
+    values = violations_at(t, circle, H, psi)
     worst = values[0]
     for i in range(1, len(values)):
         if values[i] > worst:
@@ -62,6 +67,19 @@ def scan_grid(
     for i in range(len(psi)):
         ok[i] = feasible_at(t, circle, H, psi[i])
     return ok
+
+
+@jitable
+def violations_on_grid(
+    t: LimitTables, circle: CircleNumbers, H: Mat, psi: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """``violations_at`` at every ψ of a grid, shape (N, 5)."""
+    out = np.empty((len(psi), 5))
+    for i in range(len(psi)):
+        values = violations_at(t, circle, H, psi[i])
+        for j in range(5):
+            out[i, j] = values[j]
+    return out
 
 
 @jitable
@@ -114,6 +132,14 @@ def packed_refine(
     return refine_ends(unpack_tables(tables), circle, H, inside, outside, step_rad, tolerance_rad)
 
 
-#: The grid scan and the bisection, each with its compiled twin.
+def packed_violations(
+    tables: NDArray[np.float64], circle: CircleNumbers, H: Mat, psi: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """``violations_on_grid`` on ``packed_tables``: the entry point numba compiles."""
+    return violations_on_grid(unpack_tables(tables), circle, H, psi)
+
+
+#: The grid scan, the violations on a grid and the bisection, each with its compiled twin.
 SCAN = CompiledKernel(packed_scan, python=scan_grid)
+VIOLATIONS = CompiledKernel(packed_violations, python=violations_on_grid)
 REFINE = CompiledKernel(packed_refine, python=refine_ends)

@@ -12,25 +12,22 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from armik.kinematics.chain import ChainState
-from armik.kinematics.jit import CompiledKernel
-from armik.kinematics.limit_check import Violations, limit_tables, packed_tables
-from armik.kinematics.limits import LIMIT_NAMES, JointLimits
-from armik.kinematics.smallmath import Mat, Vec
-from armik.kinematics.wang1999 import (
+from armik.kinematics._fast.chain import ChainState
+from armik.kinematics._fast.frames import Mat, Vec
+from armik.kinematics._fast.jit import CompiledKernel
+from armik.kinematics._fast.limits import Violations, limit_tables, packed_tables
+from armik.kinematics._fast.settings import LoopSettings, loop_settings, packed_settings
+from armik.kinematics._fast.wang1999 import (
     PATH_ROW,
+    LoopResult,
     avoid_limits,
     behaviour_loop,
     orientation_step,
     packed_loop,
     share_of_pivot,
 )
-from armik.kinematics.wang_parameters import (
-    LoopSettings,
-    WangParameters,
-    loop_settings,
-    packed_settings,
-)
+from armik.kinematics.limits import LIMIT_NAMES, JointLimits
+from armik.kinematics.wang_parameters import WangParameters
 
 
 @dataclass(slots=True)
@@ -106,22 +103,30 @@ def run_loop(
         float(start.wrist_abduction), target, H_target, float(upper_arm_m), float(forearm_m),
         path_buffer,
     )  # fmt: skip
-    out = LOOP.run(
+    out: LoopResult = LOOP.run(
         (packed_tables(limits), packed, *arguments),
         (limit_tables(limits), settings, *arguments),
         use_compiled=use_compiled,
     )
-    R_h, elbow, pronation, flexion, abduction = out[0], out[1], out[2], out[3], out[4]
-    state = ChainState(R_h, elbow, pronation, flexion, abduction)
+    state = ChainState(out.R_h, out.elbow, out.pronation, out.wrist_flexion, out.wrist_abduction)
     path = None
     if record_path:
         path = [
-            ChainState(tuple(row[:9].tolist()), *row[9:].tolist()) for row in path_buffer[: out[12]]
+            ChainState(tuple(row[:9].tolist()), *row[9:].tolist())
+            for row in path_buffer[: out.path_rows]
         ]
     return LoopOutcome(
-        state, out[5], out[6], out[7], out[8], out[9], active_names(out[10]), path, out[11],
-        out[13],
-    )  # fmt: skip
+        state=state,
+        converged=out.converged,
+        iterations=out.iterations,
+        position_error_m=out.position_error_m,
+        orientation_error_rad=out.orientation_error_rad,
+        limits_ok=out.limits_ok,
+        active_limits=active_names(out.active),
+        path=path,
+        stalled=out.stalled,
+        violations=out.violations,
+    )
 
 
 # --- conveniences on a ChainState (tests, exploration) -------------------------------------------

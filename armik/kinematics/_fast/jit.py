@@ -1,7 +1,7 @@
 """Optional numba compilation of the solver's hot path, with the same Python as the fallback.
 
-The behavioural loop is written once, in plain scalar Python (``smallmath`` tuples, ``chain``,
-``limit_check``, ``wang1999``). Its helpers are marked ``@jitable``: they stay ordinary Python
+The behavioural loop is written once, in plain scalar Python (``_fast.frames`` tuples, ``chain``,
+``_fast.limits``, ``wang1999``). Its helpers are marked ``@jitable``: they stay ordinary Python
 functions, and are also registered so that numba can compile them into a caller. ``compiled``
 turns a kernel into a numba function (cached on disk), or returns None when numba is missing,
 broken, cannot cache, or ``ARMIK_JIT=0`` is set; ``CompiledKernel.run`` then runs the very same
