@@ -14,7 +14,7 @@ from armik.kinematics.posture import ArmPoints as ArmPoints  # noqa: E402
 from armik.kinematics.posture import ArmPosture as ArmPosture  # noqa: E402
 from armik.kinematics.posture import rest_posture as rest_posture  # noqa: E402
 from armik.kinematics.solver import IKResult as IKResult  # noqa: E402
-from armik.kinematics.streaming import StreamingSolver as Solver  # noqa: E402
+from armik.kinematics.solver import Solver as Solver  # noqa: E402
 from armik.kinematics.target import HandTarget as HandTarget  # noqa: E402
 
 __all__ = [

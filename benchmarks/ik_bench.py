@@ -108,8 +108,7 @@ from armik.kinematics.posture import (
     rest_posture,
 )
 from armik.kinematics.sampling import random_inlimit_postures
-from armik.kinematics.solver import HandTarget, solve, warm_up
-from armik.kinematics.streaming import StreamingSolver
+from armik.kinematics.solver import HandTarget, StreamingSolver, solve, warm_up
 
 FloatArray = NDArray[np.float64]
 

@@ -24,8 +24,9 @@ from armik.kinematics.posture import posture_from_points as posture_from_points
 from armik.kinematics.posture import rest_posture as rest_posture
 from armik.kinematics.solver import HandTarget as HandTarget
 from armik.kinematics.solver import IKResult as IKResult
+from armik.kinematics.solver import Solver as Solver
+from armik.kinematics.solver import StreamingSolver as StreamingSolver
 from armik.kinematics.solver import solve as solve
+from armik.kinematics.solver import solve_path as solve_path
 from armik.kinematics.solver import warm_up as warm_up
-from armik.kinematics.streaming import StreamingSolver as StreamingSolver
-from armik.kinematics.streaming import solve_path as solve_path
 from armik.kinematics.wang_parameters import WangParameters as WangParameters

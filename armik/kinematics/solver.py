@@ -1,14 +1,19 @@
-"""The public IK entry point: a hand target in, a human-like posture and a verdict out.
+"""The IK solver: a hand target in, a human-like posture and a verdict out.
 
-``solve`` runs the behavioural loop of Wang (1999) (``_fast.wang1999``) with the chosen orientation
-strategy, or the middle-elbow method (``swivel``), and always returns an answer:
+``Solver`` owns everything a solve needs besides the target: the arm (``body``, ``limits``), the
+method and side, the parameters, the swivel prior, and the posture the next solve starts from
+with the loop's own numbers for it. Every way in goes through it:
 
-* converged by the behavioural loop — the paper's prediction;
-* stalled (a limit blocks the straight hand path, oscillation, out of iterations): the feasible
-  swivel arcs of the target pose are searched and the feasible posture closest to where the loop
-  got is returned (``fallback="swivel"``);
-* no in-limit posture holds the hand pose at all (or the wrist is out of reach): the closest
-  in-limit posture found, ``converged=False`` (``fallback="closest_in_limits"``).
+* ``Solver.solve(target)`` — one pose, from the current posture (warm: the last answer);
+* ``Solver.update(position, R)`` — the same from raw arrays, the teleop loop's cycle;
+* ``Solver.solve_path(targets)`` — a trajectory, each pose from the previous answer;
+* ``solve(target, start, body=..., limits=...)`` and ``solve_path(...)`` — one-off calls that
+  build a ``Solver`` for the occasion.
+
+Every answer is an ``IKResult`` (``solve_steps``): converged by the behavioural loop (the paper's
+prediction); or, when the loop stalls, the feasible posture on the swivel arc connected to where
+it got (``fallback="swivel"``); or, when no in-limit posture holds the hand pose at all, the
+closest in-limit posture (``fallback="closest_in_limits"``, ``converged=False``).
 
 A left arm is solved as the mirror image of a right arm (``side="left"``): inputs are mirrored
 across the sagittal plane (X negated), outputs mirrored back; joint angles are those of the
@@ -18,134 +23,210 @@ mirrored right arm, which is what a mirror-built left rig needs.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from typing import Literal, NamedTuple
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from armik.errors import InputError
-from armik.kinematics._fast.chain import (
-    ChainState,
-    hand_frame,
-    violations,
-    wrist_point,
-)
-from armik.kinematics._fast.frames import Mat, Vec, matmul_nt, norm, rotvec, sub
-from armik.kinematics._fast.limits import compile_violations
-from armik.kinematics._fast.loop import run_loop
-from armik.kinematics._fast.wang1999 import WangParameters
+from armik.kinematics._fast.chain import ChainState, hand_gaps_from_values
+from armik.kinematics._fast.frames import Mat, Vec
 from armik.kinematics.body import ArmBody
-from armik.kinematics.fallback import (
-    clamp_into_limits as clamp_into_limits,
-)
-from armik.kinematics.fallback import (
-    closest_in_limits,
-    hand_gaps,
-    reachable_circle,
-    swivel_fallback,
-)
-from armik.kinematics.fallback import posture_on_circle as posture_on_circle
-from armik.kinematics.frames import (
-    FloatArray,
-    mirror_hand_frame,
-    mirror_point,
-    numeric_array,
-    wrap_angle,
-)
-from armik.kinematics.limits import (
-    LIMIT_NAMES,
-    JointLimits,
-    LimitCheck,
-    LimitReport,
-)
-from armik.kinematics.posture import (
-    ArmPoints,
-    ArmPosture,
-    forward_kinematics,
-    rest_posture,
-)
-from armik.kinematics.swivel import (
-    choose_arc,
-    feasible_arcs,
+from armik.kinematics.fallback import hand_gaps, reachable_circle
+from armik.kinematics.frames import FloatArray, checked_rotation, mirror_point, numeric_array
+from armik.kinematics.limits import JointLimits
+from armik.kinematics.posture import ArmPosture, forward_kinematics, rest_posture
+from armik.kinematics.solve_steps import IKResult as IKResult
+from armik.kinematics.solve_steps import Method as Method
+from armik.kinematics.solve_steps import Side as Side
+from armik.kinematics.solve_steps import (
+    behavioural_solve,
+    check_method_and_side,
+    solve_middle,
+    toward_hint,
+    toward_prior,
 )
 from armik.kinematics.swivel import warm_up as swivel_warm_up
-from armik.kinematics.swivel_choice import posture_at_swivel
 from armik.kinematics.swivel_prior import SwivelPrior, swivel_out_of
-from armik.kinematics.target import MAX_TARGET_DISTANCE_M as MAX_TARGET_DISTANCE_M
 from armik.kinematics.target import HandTarget as HandTarget
-from armik.kinematics.target import checked_position as checked_position
+from armik.kinematics.target import checked_position
+from armik.kinematics.wang_parameters import WangParameters
 
-Method = Literal["optimization", "rules", "middle", "human"]
-Side = Literal["right", "left"]
-METHODS: tuple[str, ...] = ("optimization", "rules", "middle", "human")
-_PAPER_PARAMETERS = WangParameters()
-HUMAN_ORIENTATION_SLACK_RAD = math.radians(20.0)
-"""How much more hand-orientation error ``"human"`` accepts, when no in-limit posture holds the
-hand pose, to put the elbow where the prior says rather than where the limits are least broken."""
+#: How far a stream's ``"human"`` answer swivels towards the prior per pose.
+STREAM_PRIOR_STEP_RAD = math.radians(1.0)
 
 
-class IKResult(NamedTuple):
-    """What ``solve`` found.
-
-    A named tuple: one is built per solve, up to 500 times a second in a control loop, and a
-    frozen dataclass costs five times as much to build.
+@dataclass(eq=False)
+class Solver:
+    """Solve hand targets for one arm, each warm-started from the previous answer.
 
     Attributes:
-        posture: The final posture (right-arm sense; see the module docstring for a left arm).
-        converged: True when the hand pose is reached within tolerance inside every limit.
-        method: ``"optimization"``, ``"rules"`` or ``"middle"``.
-        iterations: Iterations of the behavioural loop (0 for the middle elbow).
-        position_error_m: |W_target − W| at the end.
-        orientation_error_rad: Angle between target and final hand frames.
-        violations_rad: Every limit's signed violation on the final posture (``LIMIT_NAMES``
-            order, radians, negative inside); ``limits`` is the same as a report.
-        active_limits: Limits that made step 5 pivot during the solve.
-        fallback: None, ``"swivel"`` or ``"closest_in_limits"`` (module docstring).
-        side: ``"right"`` or ``"left"``.
-        body: The arm's segment lengths.
-        path: The postures of every iteration, when asked for.
-        discontinuity: The elbow could not move continuously from the start: the feasible arc
-            it was on has closed (or never held it), so the answer jumps along the swivel circle.
-            A stream should hold rather than follow such an answer.
+        body: Segment lengths.
+        limits: Joint limits.
+        method: ``"optimization"`` or ``"rules"`` (Wang 1999's strategies), ``"middle"`` (the
+            middle of the feasible swivel arc) or ``"human"`` (the optimisation loop, then the
+            elbow moved along its arc towards the swivel ``prior`` predicts).
+        side: Which arm (targets in that side's body frame, X negated for a left arm).
+        params: Solver parameters (default: the paper's). A stream usually wants
+            ``impose_comfort=False`` (the arm is already in a natural posture), as ``solve_path``
+            uses after its first pose.
+        posture: The posture the next solve starts from (the last answer; rest at first).
+        prior: The swivel prior of ``"human"`` (``armik.config.load_swivel_prior()``); its input
+            includes the swivel of the posture the solver starts from.
+        prior_step_rad: How far ``"human"`` moves the elbow towards the prior per solve; None:
+            all the way its arc allows (one-off solves). A step keeps a stream continuous and a
+            closed hand path periodic.
     """
 
-    posture: ArmPosture
-    converged: bool
-    method: str
-    iterations: int
-    position_error_m: float
-    orientation_error_rad: float
-    violations_rad: tuple[float, ...]
-    active_limits: tuple[str, ...]
-    fallback: str | None
-    side: str
     body: ArmBody
-    path: tuple[ArmPosture, ...] | None = None
-    discontinuity: bool = False
+    limits: JointLimits
+    method: Method = "optimization"
+    side: Side = "right"
+    params: WangParameters = field(default_factory=WangParameters)
+    posture: ArmPosture = field(default_factory=rest_posture)
+    prior: SwivelPrior | None = None
+    prior_step_rad: float | None = STREAM_PRIOR_STEP_RAD
+    _state: ChainState | None = field(default=None, init=False, repr=False)
+    _state_of: ArmPosture | None = field(default=None, init=False, repr=False)
+    _start_out: float | None = field(default=None, init=False, repr=False)
 
-    @property
-    def limits(self) -> LimitReport:
-        """Every limit's verdict on the final posture."""
-        return LimitReport(tuple(map(LimitCheck, LIMIT_NAMES, self.violations_rad)))
+    def __post_init__(self) -> None:
+        check_method_and_side(self.method, self.side)  # fail here, not mid-stream
+        if self.method == "human" and self.prior is None:
+            raise InputError(
+                "method 'human' needs its swivel prior: prior=armik.config.load_swivel_prior()"
+            )
+        begin = forward_kinematics(self.posture, self.body)
+        self._start_out = swivel_out_of(begin.elbow, begin.wrist)
 
-    @property
-    def points(self) -> ArmPoints:
-        """Shoulder, elbow, wrist and hand frame of the final posture, in the side's frame."""
-        return points_for_side(self.posture, self.body, self.side)
+    def solve(
+        self,
+        target: HandTarget,
+        start: ArmPosture | None = None,
+        *,
+        elbow_hint: FloatArray | None = None,
+        hint_step_rad: float | None = None,
+        record_path: bool = False,
+    ) -> IKResult:
+        """Solve ``target`` from ``start`` (default: the current posture); the answer is current.
+
+        Args:
+            target: The hand pose, in the body frame of ``side``.
+            start: Start posture in right-arm sense (default: the current posture).
+            elbow_hint: A measured elbow position (the side's body frame, metres): the answer
+                then takes the in-limit swivel nearest it, whatever the method.
+            hint_step_rad: With a hint, move the elbow at most this far along the swivel circle
+                from where the method's answer has it, and only along its own feasible arc (a
+                stream following a tracked elbow never jumps); None: straight to the in-limit
+                swivel nearest the hint.
+            record_path: Keep every iteration's posture in the result.
+
+        Raises:
+            InputError: A bad hint.
+        """
+        if start is not None and start is not self.posture:
+            self.posture = start
+        right = target.mirrored() if self.side == "left" else target
+        if self.method == "middle":
+            result = solve_middle(
+                right, self.posture, self.body, self.limits, self.params, self.side
+            )
+            self._state = None
+        else:
+            result = self._follow(*right.loop_terms(), lambda: right, record_path)
+        if elbow_hint is not None:
+            hint = numeric_array(elbow_hint, "elbow hint")
+            if hint.shape != (3,) or not np.isfinite(hint).all():
+                raise InputError("elbow hint must be 3 finite numbers (metres)")
+            hint = mirror_point(hint) if self.side == "left" else hint
+            result = toward_hint(
+                result, right, hint, self.body, self.limits, self.params, hint_step_rad
+            )
+            self._state = None  # the posture moved: start the next solve from it
+        self.posture = self._state_of = result.posture
+        return result
+
+    def update(self, position_m: FloatArray, R_shoulder_hand: FloatArray) -> IKResult:
+        """Solve the next hand pose, given as arrays, from the current posture.
+
+        The teleop loop's cycle: ``solve(HandTarget(position_m, R_shoulder_hand))`` without
+        building the target unless a fallback needs it.
+
+        Raises:
+            InputError: A position or hand frame that ``HandTarget`` rejects.
+        """
+        position, W = checked_position(position_m)
+        R, R_values = checked_rotation(R_shoulder_hand, "hand frame")
+        if self.method == "middle" or self.side == "left":
+            return self.solve(HandTarget(position, R))
+        result = self._follow(
+            (W[0], W[1], W[2]), hand_gaps_from_values(R_values), lambda: HandTarget(position, R)
+        )
+        self.posture = self._state_of = result.posture
+        return result
+
+    def solve_path(
+        self, targets: Sequence[HandTarget], start: ArmPosture | None = None
+    ) -> list[IKResult]:
+        """Solve a sequence of hand poses, each warm-started from the previous answer.
+
+        The first target is solved with these parameters (the comfort posture of step 2 imposed
+        if they say so), every later one without it, so the arm moves continuously along the
+        path (Wang 1999, Fig. 4). With ``"human"`` the first elbow moves all the way to the
+        prior's swivel, every later one a step towards it.
+        """
+        if not targets:
+            return []
+        params, step = self.params, self.prior_step_rad
+        self.prior_step_rad = None
+        try:
+            results = [self.solve(targets[0], start)]
+            self.params = replace(params, impose_comfort=False)
+            self.prior_step_rad = STREAM_PRIOR_STEP_RAD if step is None else step
+            results += [self.solve(target) for target in targets[1:]]
+        finally:
+            self.params, self.prior_step_rad = params, step
+        return results
+
+    def reset(self, posture: ArmPosture | None = None) -> None:
+        """Start the next solve from ``posture`` (default: rest), forgetting the stream."""
+        self.posture = posture if posture is not None else rest_posture()
+        self._state = self._state_of = None
+
+    def _follow(
+        self, W: Vec, H: Mat, target: Callable[[], HandTarget], record_path: bool = False
+    ) -> IKResult:
+        """The behavioural loop from the current posture (its chain state kept from last time)."""
+        state = self._state if self._state_of is self.posture else None
+        if state is None:
+            state = ChainState.from_posture(self.posture)
+        human = self.method == "human"
+        result, final = behavioural_solve(
+            W,
+            H,
+            state,
+            target,
+            self.posture,
+            body=self.body,
+            limits=self.limits,
+            method="optimization" if human else self.method,
+            side=self.side,
+            params=self.params,
+            record_path=record_path,
+        )
+        if human:
+            assert self.prior is not None  # narrowing: checked at construction
+            result = toward_prior(
+                result, target(), self._start_out, self.body, self.limits, self.params,
+                self.prior, self.prior_step_rad,
+            )  # fmt: skip
+            final = None  # the posture moved: the next pose starts from it, not the loop's state
+        self._state = final
+        return result
 
 
-def points_for_side(posture: ArmPosture, body: ArmBody, side: str) -> ArmPoints:
-    """FK of a (right-arm sense) posture, mirrored for a left arm."""
-    points = forward_kinematics(posture, body)
-    if side == "right":
-        return points
-    return ArmPoints(
-        points.shoulder,
-        mirror_point(points.elbow),
-        mirror_point(points.wrist),
-        mirror_hand_frame(points.R_shoulder_hand),
-        mirror_point(points.grip),
-    )
+#: The name the streaming API had; the same class.
+StreamingSolver = Solver
 
 
 def solve(
@@ -164,290 +245,42 @@ def solve(
 ) -> IKResult:
     """Predict the posture a person takes to put the hand at ``target``, from ``start``.
 
-    Args:
-        target: The hand pose, in the body frame of ``side`` (X negated for a left arm).
-        start: Start posture in right-arm sense (default: the rest posture of DESIGN.md).
-        body: Segment lengths.
-        limits: Joint limits.
-        method: Orientation strategy of Wang 1999 step 4, ``"middle"`` for the middle elbow, or
-            ``"human"``: the optimisation answer moved by self-motion (hand held) along its
-            feasible arc towards the swivel ``prior`` predicts.
-        side: Which arm.
-        params: Solver parameters (default: the paper's).
-        record_path: Keep every iteration's posture in the result.
-        elbow_hint: A measured elbow position (the side's body frame, metres): the answer then
-            takes the in-limit swivel nearest it, whatever the method.
-        hint_step_rad: With a hint, move the elbow at most this far along the swivel circle
-            from where the method's answer has it, and only along its own feasible arc (a
-            stream following a tracked elbow, cycle by cycle, never jumps); None: go straight
-            to the in-limit swivel nearest the hint.
-        prior: The swivel prior for ``"human"`` (``armik.config.load_swivel_prior()``).
+    A one-off ``Solver(...).solve(...)``: see ``Solver`` for the arguments (``start`` defaults
+    to the rest posture, ``params`` to the paper's; ``"human"`` moves the elbow all the way to
+    the prior's swivel).
 
     Raises:
         InputError: Unknown method or side, ``"human"`` without a prior, or a bad hint.
     """
-    check_method_and_side(method, side)
-    if method == "human" and prior is None:
-        raise InputError(
-            "method 'human' needs its swivel prior: prior=armik.config.load_swivel_prior()"
-        )
-    params = params or _PAPER_PARAMETERS
-    right_target = target.mirrored() if side == "left" else target
-    start = start or rest_posture()
-    if method == "middle":
-        result = _solve_middle(right_target, start, body, limits, params, side)
-    else:
-        result, _ = behavioural_solve(
-            *right_target.loop_terms(),
-            ChainState.from_posture(start),
-            lambda: right_target,
-            start,
-            body=body,
-            limits=limits,
-            method="optimization" if method == "human" else method,
-            side=side,
-            params=params,
-            record_path=record_path,
-        )
-    if method == "human":
-        assert prior is not None  # narrowing: checked above
-        begin = forward_kinematics(start, body)
-        start_out = swivel_out_of(begin.elbow, begin.wrist)
-        result = toward_prior(result, right_target, start_out, body, limits, params, prior)
-    if elbow_hint is not None:
-        hint = numeric_array(elbow_hint, "elbow hint")
-        if hint.shape != (3,) or not np.isfinite(hint).all():
-            raise InputError("elbow hint must be 3 finite numbers (metres)")
-        hint = mirror_point(hint) if side == "left" else hint
-        result = _toward_hint(result, right_target, hint, body, limits, params, hint_step_rad)
-    return result
-
-
-def _moved_to(
-    result: IKResult,
-    target: HandTarget,
-    posture: ArmPosture | None,
-    body: ArmBody,
-    limits: JointLimits,
-    params: WangParameters,
-    method: str,
-) -> IKResult:
-    """``result`` with its posture replaced by a self-moved one (same hand pose), re-measured."""
-    if posture is None:
-        return result._replace(method=method)
-    return _result(
-        posture, target, body, limits, method, result.iterations, result.fallback, result.side,
-        result.active_limits, result.path, params, result.discontinuity,
+    solver = Solver(
+        body, limits, method=method, side=side, params=params or _PAPER_PARAMETERS,
+        posture=start or rest_posture(), prior=prior, prior_step_rad=None,
     )  # fmt: skip
+    return solver.solve(
+        target, elbow_hint=elbow_hint, hint_step_rad=hint_step_rad, record_path=record_path
+    )
 
 
-def toward_prior(
-    result: IKResult,
-    target: HandTarget,
-    start_out: float | None,
-    body: ArmBody,
-    limits: JointLimits,
-    params: WangParameters,
-    prior: SwivelPrior,
-    step_rad: float | None = None,
-) -> IKResult:
-    """Self-motion from the behavioural answer towards the prior's swivel, on the same arc.
-
-    Args:
-        result: The behavioural answer (right arm).
-        target: Its target (right arm).
-        start_out: The start posture's ``swivel_out`` (the prior's input), or None if undefined.
-        body: Segment lengths.
-        limits: Joint limits.
-        params: Solver parameters (tolerances of the re-measured answer).
-        prior: The swivel prior.
-        step_rad: Move at most this far along the swivel circle (a stream, pose by pose:
-            the elbow is drawn towards the prior's swivel without a jump, and a closed hand path
-            gives the same answers lap after lap); None: all the way the arc allows.
-
-    When no in-limit posture holds the hand pose (``closest_in_limits``), the prior's swivel is
-    clamped into the limits instead; it is taken if it holds the wrist position at least as well
-    and turns the hand no more than `HUMAN_ORIENTATION_SLACK_RAD` further from the target.
-    """
-    arm_m = body.upper_arm_m + body.forearm_m
-    wanted_out = prior.predict_out_rad(target.position_m, arm_m, start_out)
-    circle, reachable = reachable_circle(target, body, limits)
-    if result.fallback == "closest_in_limits":
-        if not reachable:
-            return result._replace(method="human")
-        clamped = clamp_into_limits(
-            posture_on_circle(circle, target.R_shoulder_hand, -wanted_out), limits
-        )
-        candidate = _moved_to(result, target, clamped, body, limits, params, "human")
-        holds = candidate.position_error_m <= max(
-            params.position_tolerance_m, result.position_error_m
-        )
-        slack = result.orientation_error_rad + HUMAN_ORIENTATION_SLACK_RAD
-        if holds and candidate.orientation_error_rad <= slack:
-            return candidate
-        return result._replace(method="human")
-    psi_now = circle.psi_of(forward_kinematics(result.posture, body).elbow)
-    psi_wanted = -wanted_out
-    if step_rad is not None:
-        psi_wanted = psi_now + max(-step_rad, min(step_rad, wrap_angle(psi_wanted - psi_now)))
-    posture = posture_at_swivel(target, body, limits, psi_wanted, psi_from=psi_now)
-    return _moved_to(result, target, posture, body, limits, params, "human")
-
-
-def _toward_hint(
-    result: IKResult,
-    target: HandTarget,
-    hint: FloatArray,
-    body: ArmBody,
-    limits: JointLimits,
-    params: WangParameters,
-    step_rad: float | None,
-) -> IKResult:
-    """The in-limit swivel nearest a measured elbow: on any arc, or a step along the current one."""
-    circle, _ = reachable_circle(target, body, limits)
-    psi_hint = circle.psi_of(hint)
-    if step_rad is None:
-        posture = posture_at_swivel(target, body, limits, psi_hint)
-    else:
-        psi_now = circle.psi_of(forward_kinematics(result.posture, body).elbow)
-        turn = max(-step_rad, min(step_rad, wrap_angle(psi_hint - psi_now)))
-        posture = posture_at_swivel(target, body, limits, psi_now + turn, psi_from=psi_now)
-    return _moved_to(result, target, posture, body, limits, params, result.method)
-
-
-def check_method_and_side(method: str, side: str) -> None:
-    """Raise ``InputError`` for an unknown method or side."""
-    if method not in METHODS:
-        raise InputError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
-    if side not in ("right", "left"):
-        raise InputError(f"unknown side {side!r}; choose right or left")
-
-
-def behavioural_solve(
-    W: Vec,
-    H: Mat,
-    state: ChainState,
-    right_target: Callable[[], HandTarget],
-    start: ArmPosture,
+def solve_path(
+    targets: Sequence[HandTarget],
+    start: ArmPosture | None = None,
     *,
     body: ArmBody,
     limits: JointLimits,
-    method: str,
-    side: str,
-    params: WangParameters,
-    record_path: bool = False,
-) -> tuple[IKResult, ChainState | None]:
-    """The behavioural loop from ``state`` (= ``start``) to a right-arm target, and its result.
-
-    ``W``/``H`` are the target in the loop's terms (wrist, gaps-order hand frame);
-    ``right_target`` builds the ``HandTarget`` only if the swivel fallback needs it. Also returns
-    the final chain state when the loop converged (a stream's next start, already converted).
-    """
-    outcome = run_loop(
-        state,
-        W,
-        H,
-        body.upper_arm_m,
-        body.forearm_m,
-        limits,
-        params,
-        method,
-        record_path=record_path,
-    )
-    finite = outcome.state.is_finite()
-    path = None
-    if outcome.path is not None:
-        path = tuple(s.to_posture() for s in outcome.path if s.is_finite())
-    active = tuple(sorted(outcome.active_limits)) if outcome.active_limits else ()
-    if outcome.converged and finite:
-        # The loop has just measured this state against the target: reuse, don't recompute.
-        values = outcome.violations
-        result = IKResult(
-            outcome.state.to_posture(), max(values) <= 0.0, method, outcome.iterations,
-            outcome.position_error_m, outcome.orientation_error_rad, values, active,
-            None, side, body, path,
-        )  # fmt: skip
-        return result, outcome.state
-    posture = outcome.state.to_posture() if finite else start
-    fallback, jump = None, False
-    target = right_target()
-    if params.swivel_fallback or not finite:
-        posture, fallback, jump = swivel_fallback(target, posture, body, limits, start)
-        if path is not None:
-            path = (*path, posture)
-    result = _result(
-        posture, target, body, limits, method, outcome.iterations, fallback, side, active, path,
-        params, jump,
+    method: Method = "optimization",
+    side: Side = "right",
+    params: WangParameters | None = None,
+    prior: SwivelPrior | None = None,
+) -> list[IKResult]:
+    """A one-off ``Solver(...).solve_path(targets)`` from ``start`` (default: rest)."""
+    solver = Solver(
+        body, limits, method=method, side=side, params=params or _PAPER_PARAMETERS,
+        posture=start or rest_posture(), prior=prior,
     )  # fmt: skip
-    return result, None
+    return solver.solve_path(targets)
 
 
-def _result(
-    posture: ArmPosture,
-    target: HandTarget,
-    body: ArmBody,
-    limits: JointLimits,
-    method: str,
-    iterations: int,
-    fallback: str | None,
-    side: str,
-    active: tuple[str, ...],
-    path: tuple[ArmPosture, ...] | None,
-    params: WangParameters,
-    discontinuity: bool = False,
-) -> IKResult:
-    # Scalar twins of forward_kinematics / limits.check (tests/kinematics/test_fast_parity.py keeps
-    # them equal): this runs on every solve, and the numpy versions cost ~100 µs.
-    state = ChainState.from_posture(posture)
-    wrist = wrist_point(state, body.upper_arm_m, body.forearm_m)
-    W, H = target.loop_terms()
-    position_error = norm(sub(W, wrist))
-    _, orientation_error = rotvec(matmul_nt(H, hand_frame(state)))
-    values = violations(state, compile_violations(limits))
-    converged = (
-        position_error <= params.position_tolerance_m
-        and orientation_error <= params.orientation_tolerance_rad
-        and max(values) <= 0.0
-    )
-    if fallback == "closest_in_limits":
-        converged = False
-    return IKResult(
-        posture,
-        converged,
-        method,
-        iterations,
-        position_error,
-        orientation_error,
-        values,
-        active,
-        fallback,
-        side,
-        body,
-        path,
-        discontinuity,
-    )
-
-
-def _solve_middle(
-    target: HandTarget,
-    start: ArmPosture,
-    body: ArmBody,
-    limits: JointLimits,
-    params: WangParameters,
-    side: str,
-) -> IKResult:
-    """The middle of the feasible swivel arc (gaps.md §4), continuity with ``start``'s elbow."""
-    circle, reachable = reachable_circle(target, body, limits)
-    psi_start = circle.psi_of(forward_kinematics(start, body).elbow)
-    arcs = feasible_arcs(circle, hand_gaps(target.R_shoulder_hand), limits)
-    arc = choose_arc(arcs, psi_start)
-    if arc is not None and reachable:
-        posture = posture_on_circle(circle, target.R_shoulder_hand, arc.middle_rad)
-        fallback = None
-    else:
-        posture = closest_in_limits(circle, target, limits, psi_start)
-        fallback = "closest_in_limits"
-    return _result(posture, target, body, limits, "middle", 0, fallback, side, (), None, params)
+_PAPER_PARAMETERS = WangParameters()
 
 
 def warm_up(body: ArmBody, limits: JointLimits) -> None:

@@ -38,8 +38,8 @@ from armik.kinematics.posture import (
     joints_from_posture,
     posture_from_joints,
 )
-from armik.kinematics.solver import HandTarget, IKResult, points_for_side, solve
-from armik.kinematics.streaming import StreamingSolver
+from armik.kinematics.solve_steps import points_for_side
+from armik.kinematics.solver import HandTarget, IKResult, Solver
 from armik.teleop.bus_watch import BusWatch, DeadlineWatch
 from armik.teleop.filters import PoseFilter
 from armik.teleop.operator_map import Clutch, OperatorMap
@@ -106,7 +106,7 @@ class TeleopLoop:
         self.watchdog = Watchdog(self.config.stale_timeout_s)
         self.params = replace(WangParameters(), impose_comfort=False)
         # Each cycle's solve starts from the last accepted posture, usually the last answer.
-        self._stream = StreamingSolver(
+        self._stream = Solver(
             body,
             limits,
             method=self.config.method,  # type: ignore[arg-type]
@@ -143,16 +143,12 @@ class TeleopLoop:
         return posture_from_joints(joints)
 
     def _solve(self, target: HandPose, start: ArmPosture, params: WangParameters) -> IKResult:
-        return solve(
-            HandTarget(target.position_m, target.R_body_hand),
-            start,
-            body=self.body,
-            limits=self.limits,
-            method=self.config.method,  # type: ignore[arg-type]
-            side=self.config.side,  # type: ignore[arg-type]
-            params=params,
-            prior=self._stream.prior,
-        )
+        """A one-off solve (the first pose) with the stream's settings but ``params``."""
+        first = Solver(
+            self.body, self.limits, method=self._stream.method, side=self._stream.side,
+            params=params, posture=start, prior=self._stream.prior, prior_step_rad=None,
+        )  # fmt: skip
+        return first.solve(HandTarget(target.position_m, target.R_body_hand))
 
     # --- one cycle --------------------------------------------------------------------------
 
@@ -256,19 +252,12 @@ class TeleopLoop:
         self.summary.target_limited += int(limited)
         assert self._posture is not None
         if target.elbow_m is not None:  # a tracker saw the operator's elbow: follow its swivel
-            result = solve(
+            result = self._stream.solve(
                 HandTarget(position, R),
                 self._posture,
-                body=self.body,
-                limits=self.limits,
-                method=self._stream.method,
-                side=self.config.side,  # type: ignore[arg-type]
-                params=self._stream.params,
                 elbow_hint=target.elbow_m,
                 hint_step_rad=HINT_STEP_RAD,
-                prior=self._stream.prior,
             )
-            self._stream.reset(result.posture)
         else:
             result = self._stream.solve(HandTarget(position, R), self._posture)
         goals = self._unwrapped_goals(result.posture)

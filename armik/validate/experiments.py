@@ -42,8 +42,7 @@ from armik.kinematics.posture import (
     joints_from_posture,
     posture_from_joints,
 )
-from armik.kinematics.solver import HandTarget, IKResult, Method, solve
-from armik.kinematics.streaming import solve_path
+from armik.kinematics.solver import HandTarget, IKResult, Method, solve, solve_path
 from armik.kinematics.swivel import feasible_arcs, swivel_circle
 from armik.kinematics.tasks import CYLINDER_ORIENTATIONS_DEG, SteeringWheel, cylinder_target
 

@@ -20,8 +20,7 @@ from armik.kinematics.posture import (
     rest_posture,
 )
 from armik.kinematics.sampling import random_inlimit_postures
-from armik.kinematics.solver import HandTarget, solve
-from armik.kinematics.streaming import solve_path
+from armik.kinematics.solver import HandTarget, solve, solve_path
 from armik.kinematics.swivel import feasible_arcs, swivel_circle
 from armik.kinematics.tasks import CYLINDER_ORIENTATIONS_DEG, SteeringWheel, cylinder_target
 
@@ -333,7 +332,7 @@ def test_middle_elbow_is_the_middle_of_its_arc(body, limits):
     arc = next(a for a in arcs if a.contains(psi))
     assert math.remainder(psi - arc.middle_rad, 2 * math.pi) == pytest.approx(0, abs=1e-6)
     # Just outside each end is infeasible, just inside feasible: the ends are real limits.
-    from armik.kinematics.solver import posture_on_circle
+    from armik.kinematics.fallback import posture_on_circle
 
     for end, inward in ((arc.start_rad, 1), (arc.end_rad, -1)):
         inside = posture_on_circle(circle, target.R_shoulder_hand, end + inward * rad(0.01))

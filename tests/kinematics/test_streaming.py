@@ -16,8 +16,7 @@ from armik.kinematics.posture import (
     posture_from_anatomical,
     rest_posture,
 )
-from armik.kinematics.solver import HandTarget, solve
-from armik.kinematics.streaming import StreamingSolver, solve_path
+from armik.kinematics.solver import HandTarget, StreamingSolver, solve, solve_path
 
 FOLLOW = replace(WangParameters(), impose_comfort=False)
 

@@ -1,0 +1,371 @@
+"""The steps of one solve, and its result: what ``solver.Solver`` puts together.
+
+``behavioural_solve`` runs the behavioural loop of Wang (1999) (``_fast.loop``) with the chosen
+orientation strategy, ``solve_middle`` the middle-elbow method (``swivel``); ``toward_prior`` and
+``toward_hint`` move an answer along its swivel circle. Every answer is an ``IKResult``:
+
+* converged by the behavioural loop — the paper's prediction;
+* stalled (a limit blocks the straight hand path, oscillation, out of iterations): the feasible
+  swivel arcs of the target pose are searched and the feasible posture closest to where the loop
+  got is returned (``fallback="swivel"``);
+* no in-limit posture holds the hand pose at all (or the wrist is out of reach): the closest
+  in-limit posture found, ``converged=False`` (``fallback="closest_in_limits"``).
+
+A left arm is solved as the mirror image of a right arm (``side="left"``): inputs are mirrored
+across the sagittal plane (X negated), outputs mirrored back; joint angles are those of the
+mirrored right arm, which is what a mirror-built left rig needs.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Literal, NamedTuple
+
+from armik.errors import InputError
+from armik.kinematics._fast.chain import (
+    ChainState,
+    hand_frame,
+    violations,
+    wrist_point,
+)
+from armik.kinematics._fast.frames import Mat, Vec, matmul_nt, norm, rotvec, sub
+from armik.kinematics._fast.limits import compile_violations
+from armik.kinematics._fast.loop import run_loop
+from armik.kinematics._fast.wang1999 import WangParameters
+from armik.kinematics.body import ArmBody
+from armik.kinematics.fallback import (
+    clamp_into_limits as clamp_into_limits,
+)
+from armik.kinematics.fallback import (
+    closest_in_limits,
+    hand_gaps,
+    reachable_circle,
+    swivel_fallback,
+)
+from armik.kinematics.fallback import posture_on_circle as posture_on_circle
+from armik.kinematics.frames import (
+    FloatArray,
+    mirror_hand_frame,
+    mirror_point,
+    wrap_angle,
+)
+from armik.kinematics.limits import (
+    LIMIT_NAMES,
+    JointLimits,
+    LimitCheck,
+    LimitReport,
+)
+from armik.kinematics.posture import (
+    ArmPoints,
+    ArmPosture,
+    forward_kinematics,
+)
+from armik.kinematics.swivel import (
+    choose_arc,
+    feasible_arcs,
+)
+from armik.kinematics.swivel_choice import posture_at_swivel
+from armik.kinematics.swivel_prior import SwivelPrior
+from armik.kinematics.target import MAX_TARGET_DISTANCE_M as MAX_TARGET_DISTANCE_M
+from armik.kinematics.target import HandTarget as HandTarget
+from armik.kinematics.target import checked_position as checked_position
+
+Method = Literal["optimization", "rules", "middle", "human"]
+Side = Literal["right", "left"]
+METHODS: tuple[str, ...] = ("optimization", "rules", "middle", "human")
+_PAPER_PARAMETERS = WangParameters()
+HUMAN_ORIENTATION_SLACK_RAD = math.radians(20.0)
+"""How much more hand-orientation error ``"human"`` accepts, when no in-limit posture holds the
+hand pose, to put the elbow where the prior says rather than where the limits are least broken."""
+
+
+class IKResult(NamedTuple):
+    """What ``solve`` found.
+
+    A named tuple: one is built per solve, up to 500 times a second in a control loop, and a
+    frozen dataclass costs five times as much to build.
+
+    Attributes:
+        posture: The final posture (right-arm sense; see the module docstring for a left arm).
+        converged: True when the hand pose is reached within tolerance inside every limit.
+        method: ``"optimization"``, ``"rules"`` or ``"middle"``.
+        iterations: Iterations of the behavioural loop (0 for the middle elbow).
+        position_error_m: |W_target − W| at the end.
+        orientation_error_rad: Angle between target and final hand frames.
+        violations_rad: Every limit's signed violation on the final posture (``LIMIT_NAMES``
+            order, radians, negative inside); ``limits`` is the same as a report.
+        active_limits: Limits that made step 5 pivot during the solve.
+        fallback: None, ``"swivel"`` or ``"closest_in_limits"`` (module docstring).
+        side: ``"right"`` or ``"left"``.
+        body: The arm's segment lengths.
+        path: The postures of every iteration, when asked for.
+        discontinuity: The elbow could not move continuously from the start: the feasible arc
+            it was on has closed (or never held it), so the answer jumps along the swivel circle.
+            A stream should hold rather than follow such an answer.
+    """
+
+    posture: ArmPosture
+    converged: bool
+    method: str
+    iterations: int
+    position_error_m: float
+    orientation_error_rad: float
+    violations_rad: tuple[float, ...]
+    active_limits: tuple[str, ...]
+    fallback: str | None
+    side: str
+    body: ArmBody
+    path: tuple[ArmPosture, ...] | None = None
+    discontinuity: bool = False
+
+    @property
+    def limits(self) -> LimitReport:
+        """Every limit's verdict on the final posture."""
+        return LimitReport(tuple(map(LimitCheck, LIMIT_NAMES, self.violations_rad)))
+
+    @property
+    def points(self) -> ArmPoints:
+        """Shoulder, elbow, wrist and hand frame of the final posture, in the side's frame."""
+        return points_for_side(self.posture, self.body, self.side)
+
+
+def points_for_side(posture: ArmPosture, body: ArmBody, side: str) -> ArmPoints:
+    """FK of a (right-arm sense) posture, mirrored for a left arm."""
+    points = forward_kinematics(posture, body)
+    if side == "right":
+        return points
+    return ArmPoints(
+        points.shoulder,
+        mirror_point(points.elbow),
+        mirror_point(points.wrist),
+        mirror_hand_frame(points.R_shoulder_hand),
+        mirror_point(points.grip),
+    )
+
+
+def _moved_to(
+    result: IKResult,
+    target: HandTarget,
+    posture: ArmPosture | None,
+    body: ArmBody,
+    limits: JointLimits,
+    params: WangParameters,
+    method: str,
+) -> IKResult:
+    """``result`` with its posture replaced by a self-moved one (same hand pose), re-measured."""
+    if posture is None:
+        return result._replace(method=method)
+    return _result(
+        posture, target, body, limits, method, result.iterations, result.fallback, result.side,
+        result.active_limits, result.path, params, result.discontinuity,
+    )  # fmt: skip
+
+
+def toward_prior(
+    result: IKResult,
+    target: HandTarget,
+    start_out: float | None,
+    body: ArmBody,
+    limits: JointLimits,
+    params: WangParameters,
+    prior: SwivelPrior,
+    step_rad: float | None = None,
+) -> IKResult:
+    """Self-motion from the behavioural answer towards the prior's swivel, on the same arc.
+
+    Args:
+        result: The behavioural answer (right arm).
+        target: Its target (right arm).
+        start_out: The start posture's ``swivel_out`` (the prior's input), or None if undefined.
+        body: Segment lengths.
+        limits: Joint limits.
+        params: Solver parameters (tolerances of the re-measured answer).
+        prior: The swivel prior.
+        step_rad: Move at most this far along the swivel circle (a stream, pose by pose:
+            the elbow is drawn towards the prior's swivel without a jump, and a closed hand path
+            gives the same answers lap after lap); None: all the way the arc allows.
+
+    When no in-limit posture holds the hand pose (``closest_in_limits``), the prior's swivel is
+    clamped into the limits instead; it is taken if it holds the wrist position at least as well
+    and turns the hand no more than `HUMAN_ORIENTATION_SLACK_RAD` further from the target.
+    """
+    arm_m = body.upper_arm_m + body.forearm_m
+    wanted_out = prior.predict_out_rad(target.position_m, arm_m, start_out)
+    circle, reachable = reachable_circle(target, body, limits)
+    if result.fallback == "closest_in_limits":
+        if not reachable:
+            return result._replace(method="human")
+        clamped = clamp_into_limits(
+            posture_on_circle(circle, target.R_shoulder_hand, -wanted_out), limits
+        )
+        candidate = _moved_to(result, target, clamped, body, limits, params, "human")
+        holds = candidate.position_error_m <= max(
+            params.position_tolerance_m, result.position_error_m
+        )
+        slack = result.orientation_error_rad + HUMAN_ORIENTATION_SLACK_RAD
+        if holds and candidate.orientation_error_rad <= slack:
+            return candidate
+        return result._replace(method="human")
+    psi_now = circle.psi_of(forward_kinematics(result.posture, body).elbow)
+    psi_wanted = -wanted_out
+    if step_rad is not None:
+        psi_wanted = psi_now + max(-step_rad, min(step_rad, wrap_angle(psi_wanted - psi_now)))
+    posture = posture_at_swivel(target, body, limits, psi_wanted, psi_from=psi_now)
+    return _moved_to(result, target, posture, body, limits, params, "human")
+
+
+def toward_hint(
+    result: IKResult,
+    target: HandTarget,
+    hint: FloatArray,
+    body: ArmBody,
+    limits: JointLimits,
+    params: WangParameters,
+    step_rad: float | None,
+) -> IKResult:
+    """The in-limit swivel nearest a measured elbow: on any arc, or a step along the current one."""
+    circle, _ = reachable_circle(target, body, limits)
+    psi_hint = circle.psi_of(hint)
+    if step_rad is None:
+        posture = posture_at_swivel(target, body, limits, psi_hint)
+    else:
+        psi_now = circle.psi_of(forward_kinematics(result.posture, body).elbow)
+        turn = max(-step_rad, min(step_rad, wrap_angle(psi_hint - psi_now)))
+        posture = posture_at_swivel(target, body, limits, psi_now + turn, psi_from=psi_now)
+    return _moved_to(result, target, posture, body, limits, params, result.method)
+
+
+def check_method_and_side(method: str, side: str) -> None:
+    """Raise ``InputError`` for an unknown method or side."""
+    if method not in METHODS:
+        raise InputError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
+    if side not in ("right", "left"):
+        raise InputError(f"unknown side {side!r}; choose right or left")
+
+
+def behavioural_solve(
+    W: Vec,
+    H: Mat,
+    state: ChainState,
+    right_target: Callable[[], HandTarget],
+    start: ArmPosture,
+    *,
+    body: ArmBody,
+    limits: JointLimits,
+    method: str,
+    side: str,
+    params: WangParameters,
+    record_path: bool = False,
+) -> tuple[IKResult, ChainState | None]:
+    """The behavioural loop from ``state`` (= ``start``) to a right-arm target, and its result.
+
+    ``W``/``H`` are the target in the loop's terms (wrist, gaps-order hand frame);
+    ``right_target`` builds the ``HandTarget`` only if the swivel fallback needs it. Also returns
+    the final chain state when the loop converged (a stream's next start, already converted).
+    """
+    outcome = run_loop(
+        state,
+        W,
+        H,
+        body.upper_arm_m,
+        body.forearm_m,
+        limits,
+        params,
+        method,
+        record_path=record_path,
+    )
+    finite = outcome.state.is_finite()
+    path = None
+    if outcome.path is not None:
+        path = tuple(s.to_posture() for s in outcome.path if s.is_finite())
+    active = tuple(sorted(outcome.active_limits)) if outcome.active_limits else ()
+    if outcome.converged and finite:
+        # The loop has just measured this state against the target: reuse, don't recompute.
+        values = outcome.violations
+        result = IKResult(
+            outcome.state.to_posture(), max(values) <= 0.0, method, outcome.iterations,
+            outcome.position_error_m, outcome.orientation_error_rad, values, active,
+            None, side, body, path,
+        )  # fmt: skip
+        return result, outcome.state
+    posture = outcome.state.to_posture() if finite else start
+    fallback, jump = None, False
+    target = right_target()
+    if params.swivel_fallback or not finite:
+        posture, fallback, jump = swivel_fallback(target, posture, body, limits, start)
+        if path is not None:
+            path = (*path, posture)
+    result = _result(
+        posture, target, body, limits, method, outcome.iterations, fallback, side, active, path,
+        params, jump,
+    )  # fmt: skip
+    return result, None
+
+
+def _result(
+    posture: ArmPosture,
+    target: HandTarget,
+    body: ArmBody,
+    limits: JointLimits,
+    method: str,
+    iterations: int,
+    fallback: str | None,
+    side: str,
+    active: tuple[str, ...],
+    path: tuple[ArmPosture, ...] | None,
+    params: WangParameters,
+    discontinuity: bool = False,
+) -> IKResult:
+    # Scalar twins of forward_kinematics / limits.check (tests/kinematics/test_fast_parity.py keeps
+    # them equal): this runs on every solve, and the numpy versions cost ~100 µs.
+    state = ChainState.from_posture(posture)
+    wrist = wrist_point(state, body.upper_arm_m, body.forearm_m)
+    W, H = target.loop_terms()
+    position_error = norm(sub(W, wrist))
+    _, orientation_error = rotvec(matmul_nt(H, hand_frame(state)))
+    values = violations(state, compile_violations(limits))
+    converged = (
+        position_error <= params.position_tolerance_m
+        and orientation_error <= params.orientation_tolerance_rad
+        and max(values) <= 0.0
+    )
+    if fallback == "closest_in_limits":
+        converged = False
+    return IKResult(
+        posture,
+        converged,
+        method,
+        iterations,
+        position_error,
+        orientation_error,
+        values,
+        active,
+        fallback,
+        side,
+        body,
+        path,
+        discontinuity,
+    )
+
+
+def solve_middle(
+    target: HandTarget,
+    start: ArmPosture,
+    body: ArmBody,
+    limits: JointLimits,
+    params: WangParameters,
+    side: str,
+) -> IKResult:
+    """The middle of the feasible swivel arc (gaps.md §4), continuity with ``start``'s elbow."""
+    circle, reachable = reachable_circle(target, body, limits)
+    psi_start = circle.psi_of(forward_kinematics(start, body).elbow)
+    arcs = feasible_arcs(circle, hand_gaps(target.R_shoulder_hand), limits)
+    arc = choose_arc(arcs, psi_start)
+    if arc is not None and reachable:
+        posture = posture_on_circle(circle, target.R_shoulder_hand, arc.middle_rad)
+        fallback = None
+    else:
+        posture = closest_in_limits(circle, target, limits, psi_start)
+        fallback = "closest_in_limits"
+    return _result(posture, target, body, limits, "middle", 0, fallback, side, (), None, params)
