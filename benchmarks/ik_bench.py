@@ -97,7 +97,7 @@ from armik.kinematics.frames import angle_between_rotations, rot_x, rot_y, rot_z
 from armik.kinematics.frames import rotvec_from_matrix as rotvec
 from armik.kinematics.limits import JointLimits
 from armik.kinematics.posture import (
-    HAND_FROM_GAPS,
+    HAND_FROM_CHAIN,
     JOINT_NAMES,
     AnatomicalAngles,
     ArmPosture,
@@ -130,9 +130,9 @@ class Pose:
     hand: FloatArray
 
     @property
-    def hand_gaps(self) -> FloatArray:
+    def chain_hand(self) -> FloatArray:
         """The hand frame in the joint chain's column order [dorsal, radial, proximal]."""
-        return self.hand @ HAND_FROM_GAPS.T
+        return self.hand @ HAND_FROM_CHAIN.T
 
 
 @dataclass(frozen=True, slots=True)
@@ -293,7 +293,7 @@ def dls_contender(body: ArmBody) -> Contender:
 
 
 def chain_pose(q: FloatArray, body: ArmBody) -> tuple[FloatArray, FloatArray]:
-    """Wrist (3,) and gaps hand frame (3, 3) of joint vector q: the chain of ``armik.dls``."""
+    """Wrist (3,) and chain hand frame (3, 3) of joint vector q: the chain of ``armik.dls``."""
     humerus = rot_x(q[0]) @ rot_y(-q[1]) @ rot_z(q[2])
     elbow = humerus @ rot_x(q[3])
     wrist = -body.upper_arm_m * humerus[:, 2] - body.forearm_m * elbow[:, 2]
@@ -307,11 +307,11 @@ def inside_boxes(q: FloatArray, margin: float = 1e-3) -> FloatArray:
 
 def scipy_contender(body: ArmBody, method: str) -> Contender:
     def run(pose: Pose, start: FloatArray) -> Any:
-        target_position, target_gaps = pose.position_m, pose.hand_gaps
+        target_position, target_chain = pose.position_m, pose.chain_hand
 
         def residual(q: FloatArray) -> FloatArray:
-            wrist, hand_gaps = chain_pose(q, body)
-            return np.concatenate([wrist - target_position, rotvec(hand_gaps @ target_gaps.T)])
+            wrist, chain_hand = chain_pose(q, body)
+            return np.concatenate([wrist - target_position, rotvec(chain_hand @ target_chain.T)])
 
         return least_squares(residual, inside_boxes(start), bounds=(LOW, HIGH), method=method).x
 
@@ -330,11 +330,11 @@ def check_chain(label: str, chain_pose_of: Callable[[FloatArray], Any], body: Ar
     ``tests/test_bench_chains.py`` does the thorough check (random joint vectors, 1e-9).
     """
     q = np.array([0.3, 0.4, -0.2, 0.9, 0.5, -0.3, 0.1])
-    wrist, hand_gaps = chain_pose_of(q)
+    wrist, chain_hand = chain_pose_of(q)
     expected = pose_of(posture_of_joints(q), body)
     if not (
         np.allclose(wrist, expected.position_m, rtol=0.0, atol=1e-12)
-        and np.allclose(hand_gaps, expected.hand_gaps, rtol=0.0, atol=1e-12)
+        and np.allclose(chain_hand, expected.chain_hand, rtol=0.0, atol=1e-12)
     ):
         raise RuntimeError(f"the {label} chain does not match armik's forward kinematics")
 
@@ -342,7 +342,7 @@ def check_chain(label: str, chain_pose_of: Callable[[FloatArray], Any], body: Ar
 def frame_4x4(pose: Pose) -> FloatArray:
     """The homogeneous target frame (wrist centre, joint-chain hand frame) the peers take."""
     frame = np.eye(4)
-    frame[:3, :3] = pose.hand_gaps
+    frame[:3, :3] = pose.chain_hand
     frame[:3, 3] = pose.position_m
     return frame
 
@@ -353,7 +353,7 @@ def ikpy_contender(body: ArmBody) -> Contender:
 
     def run(pose: Pose, start: FloatArray) -> Any:
         return chain.inverse_kinematics(
-            pose.position_m, pose.hand_gaps, orientation_mode="all", initial_position=start
+            pose.position_m, pose.chain_hand, orientation_mode="all", initial_position=start
         )
 
     return Contender(
@@ -424,7 +424,7 @@ def pinocchio_contender(body: ArmBody, dt: float, label: str) -> Contender:
     hand, norm, solve_linear = HAND_JOINT_ID, np.linalg.norm, np.linalg.solve
 
     def run(pose: Pose, start: FloatArray) -> PinocchioAnswer:
-        oMdes = pin.SE3(pose.hand_gaps, pose.position_m)  # noqa: N806 (the docs' names)
+        oMdes = pin.SE3(pose.chain_hand, pose.position_m)  # noqa: N806 (the docs' names)
         q = start
         i = 0
         while True:

@@ -6,7 +6,7 @@ the rig's convention (``joints_from_posture``): the humerus frame is ``Rx(q0) Ry
 the elbow sits ``upper_arm_m`` along −z of the humerus frame and turns about its x, the wrist sits
 ``forearm_m`` along −z of the forearm frame, then ``Rz(q4) Ry(q5) Rx(q6)``. Every chain ends at
 the wrist centre with the hand frame in the joint chain's column order [dorsal, radial, proximal]
-(armik's ``R_shoulder_hand @ HAND_FROM_GAPS.T``). Each chain's bounds are ``DLS_JOINT_BOXES``, the
+(armik's ``R_shoulder_hand @ HAND_FROM_CHAIN.T``). Each chain's bounds are ``DLS_JOINT_BOXES``, the
 axis-aligned hull of the human limits in these joint angles; a generic solver cannot express the
 shoulder cone, the coupled axial-rotation range or the wrist ellipse.
 

@@ -19,7 +19,7 @@ import pytest
 
 from armik.kinematics.body import ArmBody
 from armik.kinematics.posture import (
-    HAND_FROM_GAPS,
+    HAND_FROM_CHAIN,
     JOINT_NAMES,
     forward_kinematics,
     posture_from_joints,
@@ -65,7 +65,7 @@ def _check(
         wrist, hand = peer_pose(q)
         np.testing.assert_allclose(wrist, points.wrist, rtol=0.0, atol=TOLERANCE)
         np.testing.assert_allclose(
-            hand, points.R_shoulder_hand @ HAND_FROM_GAPS.T, rtol=0.0, atol=TOLERANCE
+            hand, points.R_shoulder_hand @ HAND_FROM_CHAIN.T, rtol=0.0, atol=TOLERANCE
         )
 
 

@@ -16,7 +16,7 @@ import numpy as np
 from armik.kinematics.body import ArmBody
 from armik.kinematics.frames import FloatArray, rot_x, rot_y, rot_z, rotvec_from_matrix
 from armik.kinematics.posture import (
-    HAND_FROM_GAPS,
+    HAND_FROM_CHAIN,
     JOINT_NAMES,
     ArmPosture,
     joints_from_posture,
@@ -95,7 +95,7 @@ def solve_dls(
 ) -> DLSResult:
     """Damped least squares from ``start`` to the hand pose, joints clamped to boxes."""
     params = params or DLSParameters()
-    H_target = R_shoulder_hand @ HAND_FROM_GAPS.T
+    H_target = R_shoulder_hand @ HAND_FROM_CHAIN.T
     low = np.array([DLS_JOINT_BOXES[name][0] for name in JOINT_NAMES])
     high = np.array([DLS_JOINT_BOXES[name][1] for name in JOINT_NAMES])
     start_joints = joints_from_posture(start)

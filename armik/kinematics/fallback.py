@@ -2,8 +2,8 @@
 
 Wang (1999) assumes the target is reachable inside the limits from the straight hand path. When
 the loop stalls, ``swivel_fallback`` finds, for the target hand pose, the feasible swivel angle
-nearest to where the loop got (gaps.md §4); when no in-limit posture holds the hand pose at all
-(or the wrist is out of reach), ``closest_in_limits`` returns an in-limit posture near it.
+nearest to where the loop got (derivations.md §6); when no in-limit posture holds the hand pose at
+all (or the wrist is out of reach), ``closest_in_limits`` returns an in-limit posture near it.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from armik.kinematics._fast.chain import hand_gaps_from_design
+from armik.kinematics._fast.chain import chain_hand_from_design
 from armik.kinematics._fast.frames import array_from_mat
 from armik.kinematics._fast.swivel import humerus_at
 from armik.kinematics.body import ArmBody
@@ -99,12 +99,12 @@ def swivel_fallback(
     answer take the nearest feasible swivel anywhere, and says so (``discontinuity``).
     """
     circle, reachable = reachable_circle(target, body, limits)
-    H_gaps = hand_gaps(target.R_shoulder_hand)
+    H_chain = chain_hand(target.R_shoulder_hand)
     psi_reached = circle.psi_of(forward_kinematics(reached, body).elbow)
     psi_start = (
         psi_reached if start is None else circle.psi_of(forward_kinematics(start, body).elbow)
     )
-    arcs = feasible_arcs(circle, H_gaps, limits)
+    arcs = feasible_arcs(circle, H_chain, limits)
     if arcs and reachable:
         connected = next((arc for arc in arcs if arc.contains(psi_start)), None)
         if connected is not None:
@@ -120,9 +120,9 @@ def swivel_fallback(
     return Fallback(posture, "closest_in_limits", moved > DISCONTINUITY_RAD)
 
 
-def hand_gaps(R_shoulder_hand: FloatArray) -> FloatArray:
+def chain_hand(R_shoulder_hand: FloatArray) -> FloatArray:
     """The target hand frame in the solver's column order, as an array."""
-    return array_from_mat(hand_gaps_from_design(R_shoulder_hand))
+    return array_from_mat(chain_hand_from_design(R_shoulder_hand))
 
 
 def closest_in_limits(
@@ -141,7 +141,7 @@ def closest_in_limits(
     """
     grid = np.linspace(-math.pi, math.pi, 720, endpoint=False)
     excess = np.clip(
-        violations_at(circle, hand_gaps(target.R_shoulder_hand), grid, limits), 0, None
+        violations_at(circle, chain_hand(target.R_shoulder_hand), grid, limits), 0, None
     )
     # Buckets of 1e-6 rad, so that rounding noise never outranks the next criterion.
     proximal = np.round(excess[:, _PROXIMAL].sum(axis=1), 6)

@@ -1,4 +1,4 @@
-"""Joint limits of the human arm (Wang 1999, Appendix A; gaps.md §2–3), radians.
+"""Joint limits of the human arm (Wang 1999, Appendix A; docs/joint_limits.md), radians.
 
 Each limit answers "inside?" and gives a signed violation (negative inside, positive outside,
 radians), so step 5 of the solver can compare postures and reports can say "by how much":
@@ -7,11 +7,11 @@ radians), so step 5 of the solver can compare postures and reports can say "by h
   elevation φ, united with an overhead cap (the arm within a few degrees of straight up is
   inside whatever the plane: φ is undefined there) — ``shoulder_limits.ShoulderCone``;
 * humeral axial rotation: −ER(θ) ≤ τ ≤ IR(θ), piecewise linear in elevation, with τ measured in a
-  chart that follows the arm overhead (the swing–twist τ of gaps.md §0 is singular straight up,
-  where its zero turns with 2φ) — ``shoulder_limits.AxialRotationRange``;
+  chart that follows the arm overhead (the swing–twist τ of derivations.md §1 is singular straight
+  up, where its zero turns with 2φ) — ``shoulder_limits.AxialRotationRange``;
 * elbow flexion, forearm pronation: ranges;
-* the wrist ellipse of Wang (1998) with the corrected variable assignment of gaps.md §3.1: first
-  coordinate t_a (adduction, > 0 ulnar), second t_f (extension); its violation is the signed
+* the wrist ellipse of Wang (1998) with the corrected variable assignment of derivations.md §5:
+  first coordinate t_a (adduction, > 0 ulnar), second t_f (extension); its violation is the signed
   distance to the boundary along the ray from the ellipse centre.
 
 The numbers and their sources are in ``config/body.toml`` and ``docs/joint_limits.md``. The tables
@@ -70,7 +70,7 @@ class RangeLimit:
 
 @dataclass(frozen=True, slots=True)
 class WristEllipse:
-    """The wrist sinus of Wang (1998): an ellipse in (t_a, t_f), gaps.md §3.1, radians.
+    """The wrist sinus of Wang (1998): an ellipse in (t_a, t_f), derivations.md §5, radians.
 
     Attributes:
         a_rad: Semi-axis along the direction α.
@@ -162,7 +162,7 @@ class LimitReport:
 
     @property
     def total_violation_rad(self) -> float:
-        """Sum of the positive violations (gaps.md §1.4 step-5 measure), radians."""
+        """Sum of the positive violations (derivations.md §3 step-5 measure), radians."""
         return sum(max(0.0, check.violation_rad) for check in self.checks)
 
     def __getitem__(self, name: str) -> LimitCheck:

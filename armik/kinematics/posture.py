@@ -1,7 +1,7 @@
 """The 7-DOF arm posture, its forward kinematics, and its three outside representations.
 
-A posture is kept as segment frames (gaps.md §0), never as points only, so the elbow axis stays
-defined when the arm is straight:
+A posture is kept as segment frames (derivations.md §1), never as points only, so the elbow axis
+stays defined when the arm is straight:
 
 * ``R_shoulder_humerus`` — the humerus frame ``[a_ef, z_h × a_ef, z_h]`` with ``z_h = −e_h`` (the
   upper arm points along ``−z_h``) and ``a_ef`` the elbow flexion axis; identity for the hanging arm
@@ -12,13 +12,13 @@ defined when the arm is straight:
 The chain is ``R_forearm = R_humerus · Rx(φ_ef) · Rz(ρ)`` (columns: dorsal, radial = thumb side,
 proximal) and ``R_hand' = R_forearm · Ry(wrist_flexion) · Rx(wrist_abduction)``. The DESIGN.md hand
 frame ``[u, v, w]`` (u = long axis towards the fingers, v = thumb, w = u × v) is that frame with its
-columns reordered by the constant ``HAND_FROM_GAPS``; at the zero posture u = −Z, v = +Y, w = +X.
+columns reordered by the constant ``HAND_FROM_CHAIN``; at the zero posture u = −Z, v = +Y, w = +X.
 
 Representations converted to and from a posture:
 
 * the 7 named joint angles of the rig (``JOINT_NAMES``; shoulder as intrinsic X–Y′–Z″ angles);
 * anatomical angles (plane of elevation, elevation, humeral axial rotation as swing–twist from the
-  hanging arm, pronation, wrist extension, wrist adduction) — gaps.md §0's conventions;
+  hanging arm, pronation, wrist extension, wrist adduction) — derivations.md §1's conventions;
 * a geometric posture: elbow point, wrist point and hand frame (how measured postures come in).
 """
 
@@ -57,8 +57,9 @@ JOINT_POSITIVE_DIRECTION: dict[str, str] = {
     "wrist_abduction": "radial deviation: hand tilts towards the thumb (0 = neutral)",
 }
 
-#: Columns of the gaps.md hand frame (dorsal, radial, proximal) → the DESIGN.md frame (u, v, w).
-HAND_FROM_GAPS: FloatArray = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])
+#: Columns of the chain hand frame (derivations.md §1) (dorsal, radial, proximal) → the DESIGN.md
+#: frame (u, v, w).
+HAND_FROM_CHAIN: FloatArray = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])
 
 # Below this sine the elbow is taken as straight and its axis comes from elsewhere.
 _STRAIGHT_SINE = 1e-9
@@ -143,7 +144,7 @@ class ArmPosture:
             self.R_shoulder_forearm()
             @ rot_y(self.wrist_flexion_rad)
             @ rot_x(self.wrist_abduction_rad)
-            @ HAND_FROM_GAPS
+            @ HAND_FROM_CHAIN
         )
 
 
@@ -239,7 +240,7 @@ def posture_from_joints(joints: Mapping[str, float]) -> ArmPosture:
 
 @dataclass(frozen=True, slots=True)
 class AnatomicalAngles:
-    """Clinical angles of a posture (gaps.md §0), radians.
+    """Clinical angles of a posture (derivations.md §1), radians.
 
     Attributes:
         plane_of_elevation_rad: φ = atan2(e_h·Y, e_h·X): 0 = abduction plane, +π/2 = flexion
@@ -249,8 +250,8 @@ class AnatomicalAngles:
             > 0 internal.
         elbow_flexion_rad: 0 = straight.
         pronation_rad: ρ, > 0 pronation.
-        wrist_extension_rad: t_f of gaps.md, > 0 extension (= −wrist_flexion).
-        wrist_adduction_rad: t_a of gaps.md, > 0 ulnar deviation (= −wrist_abduction).
+        wrist_extension_rad: t_f of derivations.md §1, > 0 extension (= −wrist_flexion).
+        wrist_adduction_rad: t_a of derivations.md §1, > 0 ulnar deviation (= −wrist_abduction).
     """
 
     plane_of_elevation_rad: float
@@ -279,7 +280,7 @@ def shoulder_angles(R_shoulder_humerus: FloatArray) -> tuple[float, float, float
 
 
 def anatomical_from_posture(posture: ArmPosture) -> AnatomicalAngles:
-    """Clinical angles of a posture (gaps.md §0)."""
+    """Clinical angles of a posture (derivations.md §1)."""
     plane, elevation, axial = shoulder_angles(posture.R_shoulder_humerus)
     return AnatomicalAngles(
         plane_of_elevation_rad=plane,
@@ -293,7 +294,7 @@ def anatomical_from_posture(posture: ArmPosture) -> AnatomicalAngles:
 
 
 def posture_from_anatomical(angles: AnatomicalAngles) -> ArmPosture:
-    """The posture of a set of clinical angles (gaps.md §0)."""
+    """The posture of a set of clinical angles (derivations.md §1)."""
     R_h = swing_rotation(angles.plane_of_elevation_rad, angles.elevation_rad) @ rot_z(
         angles.axial_rotation_rad
     )
@@ -314,10 +315,10 @@ def distal_angles(
 ) -> tuple[float, float, float]:
     """(pronation, wrist flexion, wrist abduction) that put the hand at ``R_shoulder_hand``.
 
-    ``M = (R_h Rx(φ_ef))ᵀ H' = Rz(ρ) Ry(wrist_flexion) Rx(wrist_abduction)`` (gaps.md §0), singular
-    only at wrist flexion ±90°, far outside the wrist limits.
+    ``M = (R_h Rx(φ_ef))ᵀ H' = Rz(ρ) Ry(wrist_flexion) Rx(wrist_abduction)`` (derivations.md §1),
+    singular only at wrist flexion ±90°, far outside the wrist limits.
     """
-    M = (R_shoulder_humerus @ rot_x(elbow_flexion_rad)).T @ R_shoulder_hand @ HAND_FROM_GAPS.T
+    M = (R_shoulder_humerus @ rot_x(elbow_flexion_rad)).T @ R_shoulder_hand @ HAND_FROM_CHAIN.T
     pronation = math.atan2(float(M[1, 0]), float(M[0, 0]))
     wrist_flexion = math.asin(max(-1.0, min(1.0, -float(M[2, 0]))))
     wrist_abduction = math.atan2(float(M[2, 1]), float(M[2, 2]))

@@ -1,11 +1,11 @@
 """The shoulder's limits: the excursion cone with its overhead cap, and humeral axial rotation.
 
-Both are tables in the anatomical angles of gaps.md §0 (plane of elevation φ, elevation θ, axial
-rotation τ), with signed violations in radians (negative inside). These classes hold the tables
-and check them; the formulas are written once, in ``_fast.limits``, which the compiled loop calls
-on the same numbers. ``limits.JointLimits`` holds both with the arm's other limits. Straight up
-is where both need care: φ is undefined there, and the swing–twist τ's zero turns with 2φ; the
-cone's cap and the axial range's overhead chart are how they stay defined
+Both are tables in the anatomical angles of derivations.md §1 (plane of elevation φ, elevation θ,
+axial rotation τ), with signed violations in radians (negative inside). These classes hold the
+tables and check them; the formulas are written once, in ``_fast.limits``, which the compiled loop
+calls on the same numbers. ``limits.JointLimits`` holds both with the arm's other limits.
+Straight up is where both need care: φ is undefined there, and the swing–twist τ's zero turns
+with 2φ; the cone's cap and the axial range's overhead chart are how they stay defined
 (docs/joint_limits.md).
 """
 
@@ -104,8 +104,8 @@ class AxialRotationRange:
     """Humeral axial rotation −ER(θ) ≤ τ_b ≤ IR(θ), piecewise linear in elevation θ.
 
     τ_b is the twist in a chart that follows the arm: ``τ_b = wrap(τ − 2 s(θ) wrap(φ − φ_top))``
-    with τ the swing–twist from the hanging arm (gaps.md §0) and s(θ) rising linearly from 0 at
-    ``overhead_from_rad`` to 1 at ``overhead_to_rad``. Below ``overhead_from_rad`` τ_b = τ, the
+    with τ the swing–twist from the hanging arm (derivations.md §1) and s(θ) rising linearly from 0
+    at ``overhead_from_rad`` to 1 at ``overhead_to_rad``. Below ``overhead_from_rad`` τ_b = τ, the
     chart of the clinical tables (0° and 90° of abduction). From ``overhead_to_rad`` up, τ_b is
     the swing–twist from the arm raised straight up in the plane φ_top: near straight up, a
     fixed humerus reads τ − 2φ = constant whatever φ, so τ_b is defined there, where τ is not.

@@ -35,13 +35,13 @@ from armik.kinematics._fast.loop import run_loop
 from armik.kinematics._fast.wang1999 import WangParameters
 from armik.kinematics.body import ArmBody
 from armik.kinematics.fallback import (
-    clamp_into_limits as clamp_into_limits,
-)
-from armik.kinematics.fallback import (
+    chain_hand,
     closest_in_limits,
-    hand_gaps,
     reachable_circle,
     swivel_fallback,
+)
+from armik.kinematics.fallback import (
+    clamp_into_limits as clamp_into_limits,
 )
 from armik.kinematics.fallback import posture_on_circle as posture_on_circle
 from armik.kinematics.frames import (
@@ -260,7 +260,7 @@ def behavioural_solve(
 ) -> tuple[IKResult, ChainState | None]:
     """The behavioural loop from ``state`` (= ``start``) to a right-arm target, and its result.
 
-    ``W``/``H`` are the target in the loop's terms (wrist, gaps-order hand frame);
+    ``W``/``H`` are the target in the loop's terms (wrist, chain-order hand frame);
     ``right_target`` builds the ``HandTarget`` only if the swivel fallback needs it. Also returns
     the final chain state when the loop converged (a stream's next start, already converted).
     """
@@ -357,10 +357,10 @@ def solve_middle(
     params: WangParameters,
     side: str,
 ) -> IKResult:
-    """The middle of the feasible swivel arc (gaps.md §4), continuity with ``start``'s elbow."""
+    """The middle of the feasible swivel arc (derivations.md §6), continuous with ``start``."""
     circle, reachable = reachable_circle(target, body, limits)
     psi_start = circle.psi_of(forward_kinematics(start, body).elbow)
-    arcs = feasible_arcs(circle, hand_gaps(target.R_shoulder_hand), limits)
+    arcs = feasible_arcs(circle, chain_hand(target.R_shoulder_hand), limits)
     arc = choose_arc(arcs, psi_start)
     if arc is not None and reachable:
         posture = posture_on_circle(circle, target.R_shoulder_hand, arc.middle_rad)

@@ -29,10 +29,10 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from armik.errors import InputError
-from armik.kinematics._fast.chain import ChainState, hand_gaps_from_values
+from armik.kinematics._fast.chain import ChainState, chain_hand_from_values
 from armik.kinematics._fast.frames import Mat, Vec
 from armik.kinematics.body import ArmBody
-from armik.kinematics.fallback import hand_gaps, reachable_circle
+from armik.kinematics.fallback import chain_hand, reachable_circle
 from armik.kinematics.frames import FloatArray, checked_rotation, mirror_point, numeric_array
 from armik.kinematics.limits import JointLimits
 from armik.kinematics.posture import ArmPosture, forward_kinematics, rest_posture
@@ -160,7 +160,7 @@ class Solver:
         if self.method == "middle" or self.side == "left":
             return self.solve(HandTarget(position, R))
         result = self._follow(
-            (W[0], W[1], W[2]), hand_gaps_from_values(R_values), lambda: HandTarget(position, R)
+            (W[0], W[1], W[2]), chain_hand_from_values(R_values), lambda: HandTarget(position, R)
         )
         self.posture = self._state_of = result.posture
         return result
@@ -293,4 +293,4 @@ def warm_up(body: ArmBody, limits: JointLimits) -> None:
     target = HandTarget(points.wrist, points.R_shoulder_hand)
     solve(target, body=body, limits=limits)
     circle, _ = reachable_circle(target, body, limits)
-    swivel_warm_up(circle, hand_gaps(target.R_shoulder_hand), limits)
+    swivel_warm_up(circle, chain_hand(target.R_shoulder_hand), limits)

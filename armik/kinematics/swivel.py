@@ -1,4 +1,4 @@
-"""The swivel circle of a hand pose and its feasible arcs (gaps.md §4).
+"""The swivel circle of a hand pose and its feasible arcs (derivations.md §6).
 
 For a fixed wrist centre W and hand frame, the elbow can only move on a circle about the
 shoulder–wrist axis ``n``; the swivel angle ψ is a right-handed rotation about ``n`` (the sense of
@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from armik.kinematics._fast.chain import ChainState, distal_for_hand, hand_gaps_from_design
+from armik.kinematics._fast.chain import ChainState, chain_hand_from_design, distal_for_hand
 from armik.kinematics._fast.frames import Mat, array_from_mat, mat_from_array
 from armik.kinematics._fast.limits import limit_tables, packed_tables
 from armik.kinematics._fast.swivel import REFINE, SCAN, VIOLATIONS, CircleNumbers, humerus_at
@@ -86,7 +86,7 @@ def swivel_circle(wrist: FloatArray, upper_arm_m: float, forearm_m: float) -> Sw
     sin_beta = math.sqrt(max(0.0, 1.0 - cos_beta * cos_beta))
     reference = np.array([0.0, 0.0, -1.0])
     u = reference - float(reference @ n) * n
-    if float(u @ u) < 1e-12:  # S–W vertical: fall back to forward (gaps.md §4 step 3)
+    if float(u @ u) < 1e-12:  # S–W vertical: fall back to forward (derivations.md §6 step 3)
         reference = np.array([0.0, 1.0, 0.0])
         u = reference - float(reference @ n) * n
     u = u / math.sqrt(float(u @ u))
@@ -104,10 +104,10 @@ def swivel_circle(wrist: FloatArray, upper_arm_m: float, forearm_m: float) -> Sw
 
 
 def violations_at(
-    circle: SwivelCircle, H_gaps: FloatArray, psi: FloatArray, limits: JointLimits
+    circle: SwivelCircle, H_chain: FloatArray, psi: FloatArray, limits: JointLimits
 ) -> FloatArray:
     """Signed violations (``LIMIT_NAMES`` order, radians) at each ψ, shape (N, 5)."""
-    arguments = (circle_numbers(circle), mat_from_array(H_gaps), np.asarray(psi, dtype=float))
+    arguments = (circle_numbers(circle), mat_from_array(H_chain), np.asarray(psi, dtype=float))
     values: FloatArray = VIOLATIONS.run(
         (_tables(limits, True), *arguments), (_tables(limits, False), *arguments)
     )
@@ -128,7 +128,7 @@ class SwivelArc:
 
     @property
     def middle_rad(self) -> float:
-        """The middle of the arc, wrapped to [−π, π) (gaps.md §4 step 8)."""
+        """The middle of the arc, wrapped to [−π, π) (derivations.md §6 step 8)."""
         return wrap_angle(self.start_rad + 0.5 * self.width_rad)
 
     def contains(self, psi: float) -> bool:
@@ -163,18 +163,18 @@ def circle_numbers(circle: SwivelCircle) -> CircleNumbers:
     )
 
 
-def state_at(circle: SwivelCircle, H_gaps: Mat, psi: float) -> ChainState:
+def state_at(circle: SwivelCircle, H_chain: Mat, psi: float) -> ChainState:
     """The solver state at one swivel angle (scalar twin of ``frames_at`` + distal angles)."""
     R_h = humerus_at(circle_numbers(circle), psi)
     flexion = circle.elbow_flexion_rad
-    return ChainState(R_h, flexion, *distal_for_hand(R_h, flexion, H_gaps))
+    return ChainState(R_h, flexion, *distal_for_hand(R_h, flexion, H_chain))
 
 
 def _scan(
-    limits: JointLimits, circle: SwivelCircle, H_gaps: FloatArray, psi: FloatArray
+    limits: JointLimits, circle: SwivelCircle, H_chain: FloatArray, psi: FloatArray
 ) -> NDArray[np.bool_]:
     """Feasibility at every grid ψ (compiled; as Python without numba)."""
-    arguments = (circle_numbers(circle), mat_from_array(H_gaps), psi)
+    arguments = (circle_numbers(circle), mat_from_array(H_chain), psi)
     ok: NDArray[np.bool_] = SCAN.run(
         (_tables(limits, True), *arguments), (_tables(limits, False), *arguments)
     )
@@ -184,14 +184,14 @@ def _scan(
 def _refine(
     limits: JointLimits,
     circle: SwivelCircle,
-    H_gaps: FloatArray,
+    H_chain: FloatArray,
     inside: FloatArray,
     outside: FloatArray,
     step_rad: float,
     tolerance_rad: float,
 ) -> list[float]:
     """Arc ends bisected to the tolerance (``_fast.swivel.refine_ends``)."""
-    arguments = (circle_numbers(circle), mat_from_array(H_gaps), inside, outside)
+    arguments = (circle_numbers(circle), mat_from_array(H_chain), inside, outside)
     ends: list[float] = REFINE.run(
         (_tables(limits, True), *arguments, step_rad, tolerance_rad),
         (_tables(limits, False), *arguments, step_rad, tolerance_rad),
@@ -199,11 +199,11 @@ def _refine(
     return ends
 
 
-def warm_up(circle: SwivelCircle, H_gaps: FloatArray, limits: JointLimits) -> None:
+def warm_up(circle: SwivelCircle, H_chain: FloatArray, limits: JointLimits) -> None:
     """Load (or compile) the scan and bisection kernels on a two-point grid and one bracket."""
     psi = np.array([0.0, 0.1])
-    _scan(limits, circle, H_gaps, psi)
-    _refine(limits, circle, H_gaps, psi[:1], psi[1:], 0.1, 0.05)
+    _scan(limits, circle, H_chain, psi)
+    _refine(limits, circle, H_chain, psi[:1], psi[1:], 0.1, 0.05)
 
 
 def _tables(limits: JointLimits, packed: bool) -> Any:
@@ -212,20 +212,20 @@ def _tables(limits: JointLimits, packed: bool) -> Any:
 
 def feasible_arcs(
     circle: SwivelCircle,
-    H_gaps: FloatArray,
+    H_chain: FloatArray,
     limits: JointLimits,
     *,
     grid_rad: float = math.radians(0.5),
     tolerance_rad: float = math.radians(0.001),
 ) -> list[SwivelArc]:
-    """The feasible arcs of a hand pose (gaps.md §4 steps 5–6); empty if none.
+    """The feasible arcs of a hand pose (derivations.md §6 steps 5–6); empty if none.
 
     Arcs narrower than the grid can be missed; that is the price of a scan (0.5° by default).
     """
     count = max(8, int(math.ceil(_TWO_PI / grid_rad)))
     step = _TWO_PI / count
     psi: FloatArray = -math.pi + step * np.arange(count, dtype=float)
-    ok = _scan(limits, circle, H_gaps, psi)
+    ok = _scan(limits, circle, H_chain, psi)
     if ok.all():
         return [SwivelArc(-math.pi, _TWO_PI)]
     if not ok.any():
@@ -236,7 +236,7 @@ def feasible_arcs(
     # Each boundary lies between a feasible and an infeasible sample, one grid step apart.
     inside = np.concatenate([psi[starts], psi[ends]])
     outside = np.concatenate([psi[starts] - step, psi[ends] + step])
-    refined = _refine(limits, circle, H_gaps, inside, outside, step, tolerance_rad)
+    refined = _refine(limits, circle, H_chain, inside, outside, step, tolerance_rad)
     arc_starts, arc_ends = refined[: len(starts)], refined[len(starts) :]
     arcs = []
     for index, start in enumerate(arc_starts):
@@ -262,7 +262,7 @@ def feasible_width(
     circle = swivel_circle(wrist_m, upper_arm_m, forearm_m)
     if circle is None:
         return 0.0
-    H = array_from_mat(hand_gaps_from_design(R_shoulder_hand))
+    H = array_from_mat(chain_hand_from_design(R_shoulder_hand))
     return sum(arc.width_rad for arc in feasible_arcs(circle, H, limits))
 
 

@@ -12,7 +12,7 @@ swivel circle without moving the hand. Two things use it to pick where the elbow
 from __future__ import annotations
 
 from armik.kinematics.body import ArmBody
-from armik.kinematics.fallback import hand_gaps, posture_on_circle, reachable_circle
+from armik.kinematics.fallback import chain_hand, posture_on_circle, reachable_circle
 from armik.kinematics.frames import wrap_angle
 from armik.kinematics.limits import JointLimits
 from armik.kinematics.posture import ArmPosture
@@ -50,7 +50,7 @@ def posture_at_swivel(
     circle, reachable = reachable_circle(target, body, limits)
     if not reachable:
         return None
-    arcs = feasible_arcs(circle, hand_gaps(target.R_shoulder_hand), limits)
+    arcs = feasible_arcs(circle, chain_hand(target.R_shoulder_hand), limits)
     if not arcs:
         return None
     arc = _arc_containing(arcs, psi_from) if psi_from is not None else None

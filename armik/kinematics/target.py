@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass
 
 from armik.errors import InputError
-from armik.kinematics._fast.chain import hand_gaps_from_design
+from armik.kinematics._fast.chain import chain_hand_from_design
 from armik.kinematics._fast.frames import Mat, Vec
 from armik.kinematics.frames import (
     FloatArray,
@@ -46,9 +46,9 @@ class HandTarget:
         )
 
     def loop_terms(self) -> tuple[Vec, Mat]:
-        """The target as the solver loop reads it: wrist centre and gaps-order hand frame."""
+        """The target as the solver loop reads it: wrist centre and chain-order hand frame."""
         x, y, z = self.position_m.tolist()
-        return (x, y, z), hand_gaps_from_design(self.R_shoulder_hand)
+        return (x, y, z), chain_hand_from_design(self.R_shoulder_hand)
 
     def mirrored(self) -> HandTarget:
         """The same pose seen as the other arm's (sagittal mirror)."""

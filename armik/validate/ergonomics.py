@@ -1,7 +1,7 @@
 """Ergonomic scores of one arm posture: RULA, REBA (arm and wrist parts), ISO 11226, EN 1005-4.
 
 Thresholds and tables: `research/ergonomics.md` (RULA §1, REBA §2, ISO 11226 §3, EN 1005-4 §4).
-Angles follow `paper/gaps.md` §0, radians inside; degrees only in `ErgonomicScores.to_dict`.
+Angles follow `docs/derivations.md` §1, radians inside; degrees only in `ErgonomicScores.to_dict`.
 
 Upper arm, from θ and φ (humerus direction `e_h = (sin θ cos φ, sin θ sin φ, −cos θ)`):
 
@@ -18,7 +18,7 @@ Upper arm, from θ and φ (humerus direction `e_h = (sin θ cos φ, sin θ sin �
 Band edges belong to the lower score (20° flexion is RULA 1, 100° elbow flexion lower-arm 1),
 within `_EPS_RAD`. Shoulder raised, arm supported/leaning and REBA's "arm rotated" are explicit
 inputs (`PostureContext`). The humeral rotation τ is reported, not scored: its zero depends on the
-plane of elevation (Codman's paradox, gaps.md §2.2; at 90° flexion τ = 0 is "forearm up").
+plane of elevation (Codman's paradox, joint_limits.md; at 90° flexion τ = 0 is "forearm up").
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ _DEG = math.pi / 180.0
 
 UPPER_ARM_ABDUCTED_MIN_RAD = 45.0 * _DEG  # RULA and REBA "abducted" (module docstring)
 WRIST_NEUTRAL_MAX_RAD = 5.0 * _DEG  # RULA neutral wrist ±5° (ergonomics.md §1), deviation too
-PRONATION_MAX_RAD = 80.0 * _DEG  # forearm limits, gaps.md §3 (Wang 1999)
+PRONATION_MAX_RAD = 80.0 * _DEG  # forearm limits, derivations.md §5 (Wang 1999)
 SUPINATION_MAX_RAD = 90.0 * _DEG
 # Own choice (no number in the sources): wrist twist "at or near the end of the range" = past 75 %
 # of the way from mid-position to a limit, i.e. pronation > 60° or supination > 67.5°.
@@ -74,7 +74,7 @@ class Iso11226Zone(StrEnum):
 
 @dataclass(frozen=True, slots=True)
 class ArmPostureAngles:
-    """One right-arm posture in the anatomical angles of gaps.md §0 (radians).
+    """One right-arm posture in the anatomical angles of derivations.md §1 (radians).
 
     Attributes:
         elevation_rad: θ, angle of the upper arm from hanging, any plane, [0, π].

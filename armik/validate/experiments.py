@@ -12,14 +12,14 @@
 positive when "a rotation about the shoulder–wrist axis is needed" to bring the predicted elbow onto
 the reference one, i.e. it is the sign of that rotation. We fix the axis as ``n = unit(W − S)``
 (pointing from the shoulder to the wrist) and the rotation as right-handed about ``n`` — the sense
-of the swivel angle ψ of gaps.md §4 and of Wang's Δθ_sw. With ``a``, ``b`` the parts of ``E − S``
-and ``E_ref − S`` perpendicular to ``n``, ``Δψ = atan2(n · (a × b), a · b)`` is the rotation
+of the swivel angle ψ of derivations.md §6 and of Wang's Δθ_sw. With ``a``, ``b`` the parts of ``E −
+S`` and ``E_ref − S`` perpendicular to ``n``, ``Δψ = atan2(n · (a × b), a · b)`` is the rotation
 taking the predicted elbow onto the reference one, and the signed distance is
 ``sign(Δψ) · |E − E_ref|``.
 For a right arm reaching forward (``n`` ≈ +Y) a positive Δψ moves a lateral elbow *down*, so a
 positive signed distance means the predicted elbow sits more out/up than the reference. Wang's own
-orientation of the axis is not printed (gaps.md §4); this is our reading, tested on a hand-built
-case.
+orientation of the axis is not printed (derivations.md §6); this is our reading, tested on a
+hand-built case.
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from armik.kinematics._fast.chain import hand_gaps_from_design
+from armik.kinematics._fast.chain import chain_hand_from_design
 from armik.kinematics._fast.frames import array_from_mat
 from armik.kinematics.body import ArmBody
 from armik.kinematics.limits import JointLimits
@@ -153,7 +153,7 @@ def run_cylinder_experiment(
             m: solve(target, None, body=body, limits=limits, method=m) for m in CYLINDER_METHODS
         }
         circle = swivel_circle(target.position_m, body.upper_arm_m, body.forearm_m)
-        arcs = [] if circle is None else feasible_arcs(circle, _hand_gaps(target), limits)
+        arcs = [] if circle is None else feasible_arcs(circle, _chain_hand(target), limits)
         elbow = {m: r.points.elbow for m, r in results.items()}
         wrist = target.position_m
         cases.append(
@@ -174,9 +174,9 @@ def run_cylinder_experiment(
     return CylinderExperiment(distance_fraction, tuple(cases), _cylinder_findings(cases))
 
 
-def _hand_gaps(target: HandTarget) -> Vector:
+def _chain_hand(target: HandTarget) -> Vector:
     """The target hand frame in the swivel module's column order (dorsal, radial, proximal)."""
-    return array_from_mat(hand_gaps_from_design(target.R_shoulder_hand))
+    return array_from_mat(chain_hand_from_design(target.R_shoulder_hand))
 
 
 def _cylinder_findings(cases: Sequence[CylinderCase]) -> tuple[Finding, Finding]:

@@ -21,7 +21,7 @@ elbow, which is compared with the measured elbow. ``prepare_cases`` builds, per 
   turns it off (the report shows both).
 
 Swivel: ``swivel_out`` (``reference_data.swivel_out_rad``) is 0 at the lowest elbow of the circle
-and > 0 when the elbow is out/up; it is −ψ of gaps.md §4 and of ``kinematics.swivel``, so
+and > 0 when the elbow is out/up; it is −ψ of derivations.md §6 and of ``kinematics.swivel``, so
 ``MeasuredCase.elbow_at_swivel_out`` turns one into an elbow on the row's circle.
 """
 

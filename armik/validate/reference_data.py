@@ -245,9 +245,10 @@ def hand_frame_from_landmarks(landmarks: Landmarks) -> NDArray[np.float64]:
       not used: the fingers curl around the cup in `drink_grasp`.
     * `v` = the radial direction `SPR − SPU` (ulnar to radial styloid), made orthogonal to `u`
       (Gram–Schmidt), as the thumb direction. The styloids ride on the forearm, but with the
-      universal wrist of gaps.md §0 the forearm's radial axis lies in the hand's (u, v) plane, so
-      this is the hand's v for any wrist flexion and deviation. THUM is not used: it moves with the
-      thumb's own joints (its direction differs from this v by a median 73° on the shipped file).
+      universal wrist of derivations.md §1 the forearm's radial axis lies in the hand's (u, v)
+      plane, so this is the hand's v for any wrist flexion and deviation. THUM is not used: it moves
+      with the thumb's own joints (its direction differs from this v by a median 73° on the
+      shipped file).
     * `w = u × v` (dorsal for a right hand), so `H` is orthonormal and right-handed.
 
     Args:
@@ -287,7 +288,7 @@ def swivel_out_rad(
 
     `n = unit(W − S)`; the circle centre `c` is the foot of E on that axis; `u = unit(−Z ⟂ n)`,
     `v = u × n`; angle `= atan2((E − c)·v, (E − c)·u)`: zero for the lowest elbow, > 0 when the
-    elbow moves out/up. This is minus the right-handed swivel ψ of gaps.md §4.
+    elbow moves out/up. This is minus the right-handed swivel ψ of derivations.md §6.
 
     Raises:
         InputError: The shoulder–wrist axis is vertical or degenerate (the zero is undefined).

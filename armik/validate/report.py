@@ -113,8 +113,8 @@ def run_validate(
         f"Produced by `{command}` with armik {__version__} on "
         f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}.",
         f"Model: upper arm {body.upper_arm_m * 1e3:.0f} mm, forearm {body.forearm_m * 1e3:.0f} mm, "
-        f"hand {body.hand_m * 1e3:.0f} mm (shipped body), shipped joint limits (gaps.md §2–3); "
-        "the measured comparison uses each row's own segment lengths.",
+        f"hand {body.hand_m * 1e3:.0f} mm (shipped body), shipped joint limits "
+        "(docs/joint_limits.md); the measured comparison uses each row's own segment lengths.",
         "",
         "## Headline",
         "",

@@ -77,7 +77,7 @@ def cylinder_section(
         "",
         "**Sign convention** (Table 1's footnote: the sign of the rotation about the "
         "shoulder–wrist axis that brings one elbow onto the other): axis n = unit(W − S), "
-        "rotation right-handed about n (= the swivel ψ of gaps.md §4); signed distance = "
+        "rotation right-handed about n (= the swivel ψ of derivations.md §6); signed distance = "
         "sign(Δψ)·|E − E_ref| with Δψ the rotation taking E onto E_ref. For a lateral elbow of "
         "a forward reach a positive value means E sits more out/up than E_ref "
         "(`experiments.signed_elbow_distance_m`).",
@@ -287,7 +287,8 @@ def limitations_section() -> list[str]:
         "- Wang's own measurements are not available: §1 compares the methods with each other, "
         "not with his subjects; the measured data of §5 are other people doing other tasks "
         "(reaches and a cup grasp, not his five cylinder orientations).",
-        "- The shoulder cone and humeral axial-rotation ranges are approximations (gaps.md §2.2); "
+        "- The shoulder cone and humeral axial-rotation ranges are approximations "
+        "(docs/joint_limits.md); "
         "they decide the feasible swivel arcs, hence the middle elbow and every fallback.",
         "- The measured shoulder centre is an estimate (20 mm medio-lateral error ≈ 6–9° of "
         "swivel), the measured hand frame is built from the styloids and one hand landmark, and "

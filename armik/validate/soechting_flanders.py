@@ -120,7 +120,7 @@ def forearm_direction(angles: ArmAngles) -> NDArray[np.float64]:
 
 
 def project_onto_circle(circle: SwivelCircle, direction: NDArray[np.float64]) -> float:
-    """The swivel ψ (gaps.md §4 sense) of the circle point nearest ``S + L1·direction``.
+    """The swivel ψ (derivations.md §6 sense) of the circle point nearest ``S + L1·direction``.
 
     Every circle point is ``L1`` from the shoulder, so the nearest one is the one whose direction
     from the shoulder has the largest dot product with ``direction``: ψ = atan2(d·v, d·u).

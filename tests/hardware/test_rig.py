@@ -40,7 +40,7 @@ def test_default_rig_limits_are_human_ranges():
     deg = {s.joint: (math.degrees(s.min_rad), math.degrees(s.max_rad)) for s in rig.servos}
     assert deg["elbow_flexion"] == pytest.approx((0.0, 142.0), abs=0.05)
     assert deg["forearm_pronation"] == pytest.approx((-90.0, 80.0), abs=0.05)
-    # The wrist ellipse's extents (gaps.md §3.1: t_f ∈ [−70.5, 52.9], t_a ∈ [−20.5, 31.7]) in
+    # The wrist ellipse's extents (derivations.md §5: t_f ∈ [−70.5, 52.9], t_a ∈ [−20.5, 31.7]) in
     # the rig's signs: wrist_flexion = −t_f (> 0 flexion), wrist_abduction = −t_a (> 0 radial).
     assert deg["wrist_flexion"] == pytest.approx((-53.0, 70.5), abs=0.05)
     assert deg["wrist_abduction"] == pytest.approx((-31.7, 20.5), abs=0.05)

@@ -17,8 +17,8 @@ import pytest
 
 from armik.kinematics._fast.chain import (
     ChainState,
+    design_hand_from_chain,
     elbow_point,
-    hand_design_from_gaps,
     hand_frame,
     shoulder_anatomy,
     wrist_point,
@@ -50,7 +50,7 @@ def test_scalar_fk_matches_the_model(body, rng):
             wrist_point(state, body.upper_arm_m, body.forearm_m), points.wrist, atol=1e-12
         )
         np.testing.assert_allclose(
-            hand_design_from_gaps(hand_frame(state)), points.R_shoulder_hand, atol=1e-12
+            design_hand_from_chain(hand_frame(state)), points.R_shoulder_hand, atol=1e-12
         )
         assert shoulder_anatomy(state.R_h) == pytest.approx(
             shoulder_angles(posture.R_shoulder_humerus), abs=1e-12
@@ -58,12 +58,12 @@ def test_scalar_fk_matches_the_model(body, rng):
 
 
 def test_violations_along_the_swivel_circle_match_the_numpy_model(body, limits, rng):
-    from armik.kinematics._fast.chain import hand_gaps_from_design
+    from armik.kinematics._fast.chain import chain_hand_from_design
 
     for posture in random_postures(rng, 30):
         points = forward_kinematics(posture, body)
         circle = swivel_circle(points.wrist, body.upper_arm_m, body.forearm_m)
-        H = hand_gaps_from_design(points.R_shoulder_hand)
+        H = chain_hand_from_design(points.R_shoulder_hand)
         psi = rng.uniform(-math.pi, math.pi, 16)
         many = violations_at(circle, array_from_mat(H), psi, limits)
         for row, angle in zip(many, psi, strict=True):
@@ -101,13 +101,13 @@ def test_rotvec_is_exact_on_the_way_to_half_a_turn(rng):
         np.testing.assert_allclose(rotvec_from_matrix(R), axis * angle, atol=1e-9)
 
 
-def test_hand_gaps_from_design_is_the_product_with_hand_from_gaps(rng):
+def test_chain_hand_from_design_is_the_product_with_hand_from_chain(rng):
     from scipy.spatial.transform import Rotation
 
-    from armik.kinematics._fast.chain import hand_design_from_gaps, hand_gaps_from_design
-    from armik.kinematics.posture import HAND_FROM_GAPS
+    from armik.kinematics._fast.chain import chain_hand_from_design, design_hand_from_chain
+    from armik.kinematics.posture import HAND_FROM_CHAIN
 
     for R in Rotation.random(50, random_state=rng).as_matrix():
-        H = hand_gaps_from_design(R)
-        np.testing.assert_allclose(np.reshape(H, (3, 3)), R @ HAND_FROM_GAPS.T, atol=1e-15)
-        np.testing.assert_allclose(hand_design_from_gaps(H), R, atol=1e-15)
+        H = chain_hand_from_design(R)
+        np.testing.assert_allclose(np.reshape(H, (3, 3)), R @ HAND_FROM_CHAIN.T, atol=1e-15)
+        np.testing.assert_allclose(design_hand_from_chain(H), R, atol=1e-15)

@@ -17,7 +17,7 @@ from scipy.spatial.transform import Rotation
 from armik.config import load_body
 from armik.kinematics._fast import jit, wang1999
 from armik.kinematics._fast import loop as wang_loop
-from armik.kinematics._fast.chain import ChainState, hand_gaps_from_design
+from armik.kinematics._fast.chain import ChainState, chain_hand_from_design
 from armik.kinematics._fast.loop import LoopOutcome, run_loop
 from armik.kinematics._fast.settings import unpack_settings
 from armik.kinematics._fast.wang1999 import WangParameters
@@ -32,7 +32,7 @@ def loop(start, target, R_hand, body, limits, params, strategy, *, compiled, pat
     outcome = run_loop(
         ChainState.from_posture(start),
         tuple(float(x) for x in target),
-        hand_gaps_from_design(R_hand),
+        chain_hand_from_design(R_hand),
         body.upper_arm_m,
         body.forearm_m,
         limits,
@@ -158,7 +158,7 @@ def plain_loop(*args, **kwargs):
     """``loop`` with the fallback counter left alone (the kernel is meant to fail here)."""
     return run_loop(
         ChainState.from_posture(args[0]), tuple(float(x) for x in args[1]),
-        hand_gaps_from_design(args[2]), args[3].upper_arm_m, args[3].forearm_m, args[4],
+        chain_hand_from_design(args[2]), args[3].upper_arm_m, args[3].forearm_m, args[4],
         args[5], args[6], **kwargs,
     )  # fmt: skip
 
@@ -344,7 +344,7 @@ def test_compiled_swivel_scan_finds_the_numpy_arcs(compiled_available, body, lim
         circle = swivel_circle(target, body.upper_arm_m, body.forearm_m)
         if circle is None:
             continue
-        H = np.asarray(hand_gaps_from_design(R)).reshape(3, 3)
+        H = np.asarray(chain_hand_from_design(R)).reshape(3, 3)
         fast = feasible_arcs(circle, H, limits)
         with pytest.MonkeyPatch.context() as patch:
             patch.setattr(swivel, "SCAN", python_only)

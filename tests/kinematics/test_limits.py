@@ -1,4 +1,4 @@
-"""Joint limits: Wang's wrist-ellipse reference numbers (gaps.md §3.1), the shipped tables."""
+"""Joint limits: Wang's wrist-ellipse reference numbers (derivations.md §5), the shipped tables."""
 
 from __future__ import annotations
 
@@ -25,11 +25,11 @@ def deg_pair(pair):
 
 @pytest.fixture
 def wang_wrist():
-    """Wang's (1998) ellipse as gaps.md §3.1 corrects it (the shipped one is wider)."""
+    """Wang's (1998) ellipse as derivations.md §5 corrects it (the shipped one is wider)."""
     return WristEllipse(rad(62.5), rad(24.2), rad(99.7), rad(5.6), rad(-8.8))
 
 
-# --- wrist ellipse, numbers typed from gaps.md §3.1 ---------------------------------------------
+# --- wrist ellipse, numbers typed from derivations.md §5 ---------------------------------------------
 
 
 def test_wrist_neutral_is_inside_with_the_reference_value(wang_wrist):
@@ -47,13 +47,13 @@ def test_wrist_extension_range_at_fixed_adduction(wang_wrist, adduction_deg, ext
 
 
 def test_wrist_adduction_range_at_neutral_extension(wang_wrist):
-    # gaps.md: at t_f = 0, t_a ∈ [−19.9, 28.6]
+    # derivations.md §5: at t_f = 0, t_a ∈ [−19.9, 28.6]
     for t_a, inside in [(-19.8, True), (-20.0, False), (28.5, True), (28.7, False)]:
         assert (wang_wrist.violation(rad(t_a), 0.0) <= 0) is inside, t_a
 
 
 def test_wrist_extents(wang_wrist):
-    # gaps.md: extents t_a ∈ [−20.5, 31.7], t_f ∈ [−70.5, 52.9]
+    # derivations.md §5: extents t_a ∈ [−20.5, 31.7], t_f ∈ [−70.5, 52.9]
     assert wang_wrist.extension_range(rad(-20.6)) is None
     assert wang_wrist.extension_range(rad(31.8)) is None
     assert wang_wrist.extension_range(rad(-20.4)) is not None
@@ -282,14 +282,14 @@ OVERHEAD_HANDS = {
 @pytest.mark.parametrize("reach", [0.99, 0.999], ids=["elbow_24deg", "elbow_5deg"])
 def test_straight_overhead_is_reachable_with_the_hand_turned_any_way(body, limits, thumb, reach):
     """The wrist straight above the shoulder, fingers up: an in-limit answer for every roll."""
-    from armik.kinematics._fast.chain import hand_gaps_from_design
+    from armik.kinematics._fast.chain import chain_hand_from_design
     from armik.kinematics.solver import HandTarget, solve
     from armik.kinematics.swivel import feasible_arcs, swivel_circle
 
     wrist = np.array([0.0, 0.0, reach * (body.upper_arm_m + body.forearm_m)])
     H = hand_frame((0, 0, 1), thumb)
     circle = swivel_circle(wrist, body.upper_arm_m, body.forearm_m)
-    arcs = feasible_arcs(circle, np.asarray(hand_gaps_from_design(H)).reshape(3, 3), limits)
+    arcs = feasible_arcs(circle, np.asarray(chain_hand_from_design(H)).reshape(3, 3), limits)
     assert sum(arc.width_rad for arc in arcs) > rad(20)
     result = solve(HandTarget(wrist, H), body=body, limits=limits)
     assert result.converged and result.limits.ok

@@ -8,7 +8,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from armik.kinematics._fast.chain import ChainState, hand_frame, hand_gaps_from_design
+from armik.kinematics._fast.chain import ChainState, chain_hand_from_design, hand_frame
 from armik.kinematics._fast.frames import array_from_mat, mat_from_array
 from armik.kinematics._fast.loop import apply_orientation_step, pivot_share
 from armik.kinematics._fast.wang1999 import WangParameters
@@ -300,13 +300,13 @@ def test_impossible_orientation_still_gets_an_in_limit_answer(body, limits):
 
 
 def test_generating_posture_lies_in_a_feasible_arc(body, limits, rng):
-    from armik.kinematics._fast.chain import hand_gaps_from_design
+    from armik.kinematics._fast.chain import chain_hand_from_design
     from armik.kinematics._fast.frames import array_from_mat
 
     for posture in random_inlimit_postures(limits, rng, 40):
         points = forward_kinematics(posture, body)
         circle = swivel_circle(points.wrist, body.upper_arm_m, body.forearm_m)
-        H = array_from_mat(hand_gaps_from_design(points.R_shoulder_hand))
+        H = array_from_mat(chain_hand_from_design(points.R_shoulder_hand))
         arcs = feasible_arcs(circle, H, limits)
         psi = circle.psi_of(points.elbow)
         assert any(arc.contains(psi) for arc in arcs)
@@ -321,12 +321,12 @@ def test_middle_elbow_is_the_middle_of_its_arc(body, limits):
         method="middle",
     )
     assert result.converged and result.iterations == 0
-    from armik.kinematics._fast.chain import hand_gaps_from_design
+    from armik.kinematics._fast.chain import chain_hand_from_design
     from armik.kinematics._fast.frames import array_from_mat
 
     circle = swivel_circle(target.position_m, body.upper_arm_m, body.forearm_m)
     arcs = feasible_arcs(
-        circle, array_from_mat(hand_gaps_from_design(target.R_shoulder_hand)), limits
+        circle, array_from_mat(chain_hand_from_design(target.R_shoulder_hand)), limits
     )
     psi = circle.psi_of(result.points.elbow)
     arc = next(a for a in arcs if a.contains(psi))
@@ -366,7 +366,7 @@ def test_rules_and_optimization_give_similar_elbows_on_the_cylinder_task(body, l
         assert rules.fallback is None and optimization.fallback is None, orientation
         circle = swivel_circle(task.position_m, body.upper_arm_m, body.forearm_m)
         arcs = feasible_arcs(
-            circle, array_from_mat(hand_gaps_from_design(task.R_shoulder_hand)), limits
+            circle, array_from_mat(chain_hand_from_design(task.R_shoulder_hand)), limits
         )
         psi_rules = circle.psi_of(rules.points.elbow)
         psi_optimization = circle.psi_of(optimization.points.elbow)

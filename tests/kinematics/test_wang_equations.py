@@ -194,7 +194,7 @@ def test_eq4_pivot_share_is_the_rate_of_the_eq3_minimiser(body, weights, bent_wr
     """Eq. (4)'s pivot = argmin of Eq. (3), pronation and wrist forced by the rest of the turn.
 
     Neutral wrist: ``a_ep, a_wf, a_wa`` are orthonormal, Eq. (4) as printed. Bent wrist: the
-    general form of gaps.md §1.4; the cost is still Eq. (3) on the joint-angle changes.
+    general form of derivations.md §3; the cost is still Eq. (3) on the joint-angle changes.
     """
     rng = np.random.default_rng(1999 + int(bent_wrist) + 2 * int(weights == OTHER_WEIGHTS))
     for _ in range(30):
@@ -324,7 +324,7 @@ def test_position_step_moves_the_wrist_straight_by_dp(body, limits):
 def test_position_step_is_the_pseudoinverse_step_to_first_order(body, limits):
     """The joint change of step 3 is pinv(J) Δp up to O(|Δp|²).
 
-    gaps.md §1.2 derives the seed's "shoulder minimal motion a_sn Δθ_sn and elbow Δθ_ef" as the
+    derivations.md §2 derives the seed's "shoulder minimal motion a_sn Δθ_sn and elbow Δθ_ef" as the
     minimum-norm solution of Eq. (1), i.e. the pseudoinverse of the wrist Jacobian in (shoulder
     rotation vector, elbow flexion) with no component about the shoulder–wrist axis; the paper
     (§4) calls its algorithm "a variation of the generalized pseudoinverse method". The code

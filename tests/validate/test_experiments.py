@@ -49,8 +49,8 @@ def test_signed_distance_is_measured_about_the_shoulder_given() -> None:
     assert abs(moved) == pytest.approx(float(np.linalg.norm(ELBOW - reference)))
 
 
-def test_sign_follows_the_swivel_angle_of_gaps_md() -> None:
-    # ψ of gaps.md §4 (kinematics.swivel) is right-handed about S→W: a larger ψ is "positive".
+def test_sign_follows_the_swivel_angle_of_the_derivations() -> None:
+    # ψ of derivations.md §6 (kinematics.swivel) is right-handed about S→W: a larger ψ is "positive".
     circle = swivel_circle(WRIST, 0.30, 0.27)
     assert circle is not None
     low, high = circle.elbow(-0.4), circle.elbow(0.3)

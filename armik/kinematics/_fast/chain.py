@@ -1,8 +1,9 @@
 """The arm chain on scalar state: the solver's view of ``ArmPosture``.
 
-Same conventions as ``posture.py`` (gaps.md §0), but the hand frame is kept in the gaps.md column
-order ``H' = [dorsal, radial, proximal]`` (``H' = H · HAND_FROM_GAPSᵀ``), which saves a product per
-step, and matrices are row-major 9-tuples (``_fast.frames``). The public API converts at its edges.
+Same conventions as ``posture.py`` (derivations.md §1), but the hand frame is kept in the chain
+column order ``H' = [dorsal, radial, proximal]`` (``H' = H · HAND_FROM_CHAINᵀ``), which saves a
+product per step, and matrices are row-major 9-tuples (``_fast.frames``). The public API converts
+at its edges.
 
 The ``*_of`` functions take the chain's numbers and are ``@jitable`` (the numba loop of
 ``wang1999`` calls them); the functions on a ``ChainState`` are the same for Python callers.
@@ -31,9 +32,9 @@ from armik.kinematics._fast.limits import (
     violations_from_tables,
 )
 from armik.kinematics.frames import FloatArray
-from armik.kinematics.posture import HAND_FROM_GAPS, ArmPosture
+from armik.kinematics.posture import HAND_FROM_CHAIN, ArmPosture
 
-_HAND_FROM_GAPS: Mat = mat_from_array(HAND_FROM_GAPS)
+_HAND_FROM_CHAIN: Mat = mat_from_array(HAND_FROM_CHAIN)
 
 
 @dataclass(slots=True)
@@ -81,23 +82,23 @@ class ChainState:
         )
 
 
-def hand_gaps_from_design(R_shoulder_hand: FloatArray) -> Mat:
+def chain_hand_from_design(R_shoulder_hand: FloatArray) -> Mat:
     """A DESIGN.md hand frame ``[u, v, w]`` as the solver's ``H' = [dorsal, radial, proximal]``.
 
-    ``H' = R · HAND_FROM_GAPSᵀ = [w, v, −u]``: a signed column permutation (tested against the
+    ``H' = R · HAND_FROM_CHAINᵀ = [w, v, −u]``: a signed column permutation (tested against the
     product), taken without one.
     """
-    return hand_gaps_from_values(R_shoulder_hand.ravel().tolist())
+    return chain_hand_from_values(R_shoulder_hand.ravel().tolist())
 
 
-def hand_gaps_from_values(r: list[float]) -> Mat:
-    """``hand_gaps_from_design`` of a hand frame given as 9 row-major floats."""
+def chain_hand_from_values(r: list[float]) -> Mat:
+    """``chain_hand_from_design`` of a hand frame given as 9 row-major floats."""
     return (r[2], r[1], -r[0], r[5], r[4], -r[3], r[8], r[7], -r[6])
 
 
-def hand_design_from_gaps(H: Mat) -> FloatArray:
+def design_hand_from_chain(H: Mat) -> FloatArray:
     """The solver's hand frame back as the DESIGN.md ``[u, v, w]``, shape (3, 3)."""
-    return array_from_mat(matmul(H, _HAND_FROM_GAPS))
+    return array_from_mat(matmul(H, _HAND_FROM_CHAIN))
 
 
 @jitable
@@ -116,7 +117,7 @@ def forearm_frame_of(R_h: Mat, elbow: float, pronation: float) -> Mat:
 def hand_frame_of(
     R_h: Mat, elbow: float, pronation: float, wrist_flexion: float, wrist_abduction: float
 ) -> Mat:
-    """The solver's hand frame ``H'`` (gaps.md column order)."""
+    """The solver's hand frame ``H'`` (chain column order: dorsal, radial, proximal)."""
     F = forearm_frame_of(R_h, elbow, pronation)
     return post_rotate(post_rotate(F, 1, wrist_flexion), 0, wrist_abduction)
 
@@ -203,14 +204,14 @@ def forearm_frame(state: ChainState) -> Mat:
 
 
 def hand_frame(state: ChainState) -> Mat:
-    """The solver's hand frame ``H'`` (gaps.md column order)."""
+    """The solver's hand frame ``H'`` (chain column order: dorsal, radial, proximal)."""
     return hand_frame_of(
         state.R_h, state.elbow, state.pronation, state.wrist_flexion, state.wrist_abduction
     )
 
 
 def set_distal_for_hand(state: ChainState, H: Mat) -> None:
-    """Set pronation and wrist angles so that the hand frame becomes ``H`` (gaps.md §0 inverse)."""
+    """Set pronation and wrist angles so that the hand frame becomes ``H`` (derivations.md §1)."""
     state.pronation, state.wrist_flexion, state.wrist_abduction = distal_for_hand(
         state.R_h, state.elbow, H
     )

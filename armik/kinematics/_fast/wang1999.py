@@ -7,23 +7,23 @@ steps the way a person's arm moves, not by solving for any posture that fits:
 2. impose the initial comfort posture of forearm and wrist (semi-pronated forearm, neutral wrist);
 3. position step, Eq. (1): move the wrist ``min(Δp, E_p)`` straight towards the target with the
    minimal shoulder motion ``a_sn Δθ_sn`` and the elbow ``Δθ_ef`` — the exact finite variant of
-   gaps.md §1.3 (law of cosines for the elbow, then the minimal shoulder rotation); the hand is
+   derivations.md §2 (law of cosines for the elbow, then the minimal shoulder rotation); the hand is
    carried;
 4. orientation step ``n_o Δo`` by a swappable strategy (``OrientationStep``):
    * rules: far from the target (E_p > 50 mm) forearm pronation and shoulder pivoting only,
      ``Δθ_ep = (n_o Δo)·a_ep``, ``Δθ_sw = (n_o Δo)·a_sw``; near it pronation and the wrist realise
      the step exactly and the shoulder does not pivot;
    * optimisation, Eqs. (3)–(4): the pivot minimising ``k_sw θ_sw² + k_ep θ_ep² + k_wf θ_wf² +
-     k_wa θ_wa²`` in the general form of gaps.md §1.4 (wrist axes not orthogonal), then pronation
-     and the wrist realise the rest of the step exactly;
+     k_wa θ_wa²`` in the general form of derivations.md §3 (wrist axes not orthogonal), then
+     pronation and the wrist realise the rest of the step exactly;
 5. joint-limit avoidance: while a shoulder, forearm or wrist limit is violated, pivot the arm about
    the shoulder–wrist axis by ±1° with the hand held (self-motion), in the better direction;
 6. repeat 3–5 until E_p and E_o are within tolerance.
 
 Symbols (paper → code): ``a_sw`` shoulder–wrist axis → ``axis_sw``; ``a_ep`` pronation axis (the
 forearm frame's third column, −forearm direction); ``a_wf`` wrist flexion axis (forearm radial
-axis; positive ``wrist_flexion`` = −t_f of gaps.md); ``a_wa`` wrist abduction axis (hand dorsal
-axis); ``E_p``/``E_o`` position/orientation errors; ``Δp``/``Δo`` step sizes;
+axis; positive ``wrist_flexion`` = −t_f of derivations.md §1); ``a_wa`` wrist abduction axis (hand
+dorsal axis); ``E_p``/``E_o`` position/orientation errors; ``Δp``/``Δo`` step sizes;
 ``k_sw, k_ep, k_wf, k_wa`` the weights of Eq. (3).
 
 The loop is written once, on plain numbers (a posture is ``R_h, elbow, pronation, wrist_flexion,
@@ -116,7 +116,7 @@ def _shoulder_wrist_axis(wrist: Vec) -> tuple[bool, Vec]:
 
 @jitable
 def share_of_pivot(F: Mat, H: Mat, axis: Vec, axis_sw: Vec, s: LoopSettings) -> float:
-    """Δθ_sw per unit of orientation step (gaps.md §1.4, general form of Eq. (4)).
+    """Δθ_sw per unit of orientation step (derivations.md §3, general form of Eq. (4)).
 
     ``g = A⁻¹ n_o``, ``h = A⁻¹ a_sw`` with ``A = [a_ep a_wf a_wa]``;
     ``Δθ_sw / Δo = Σ k_i g_i h_i / (k_sw + Σ k_i h_i²)``; ``F`` and ``H`` are the forearm and
@@ -189,7 +189,7 @@ def position_step(
     elbow_low: float,
     elbow_high: float,
 ) -> tuple[Mat, float]:
-    """Step 3, exact finite variant (gaps.md §1.3): the wrist ``step_m`` towards ``target``.
+    """Step 3, exact finite variant (derivations.md §2): the wrist ``step_m`` towards ``target``.
 
     Returns the new ``(R_h, elbow)``; the hand is carried.
     """
