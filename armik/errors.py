@@ -1,7 +1,11 @@
 """Exceptions raised by armik.
 
-Messages say what went wrong, where, the valid range and the next step; the values that built the
-message stay on the exception as attributes, so callers can act on them without parsing text.
+Messages say what went wrong, where, the valid range and the next step. The solver never raises
+for a target it cannot reach (it answers with ``converged=False`` and the closest in-limit
+posture), and the teleop loop never raises for a per-cycle condition (stale input, a released
+dead-man, a posture it will not follow): it holds and says why in its status. What is left to
+raise is bad input and bad configuration; the servo layer's faults are in
+``armik_hardware.errors``, with the servo IDs and decoded words on the exception.
 """
 
 from __future__ import annotations
@@ -28,31 +32,3 @@ class InputError(ArmikError):
 
 class CalibrationError(ArmikError):
     """A rig calibration step failed or disagrees with the rig description."""
-
-
-class IKError(ArmikError):
-    """The inverse kinematics could not produce a usable posture."""
-
-
-class UnreachableTarget(IKError):
-    """The target hand pose lies outside the arm's reach."""
-
-
-class JointLimitViolation(IKError):
-    """A posture violates a joint limit where strict checking was asked for."""
-
-
-class SafetyStop(ArmikError):
-    """The teleoperation loop stopped for a safety reason."""
-
-
-class WatchdogTimeout(SafetyStop):
-    """No fresh input arrived within the watchdog time."""
-
-
-class DeadmanReleased(SafetyStop):
-    """The operator released the dead-man switch."""
-
-
-class StartupMisaligned(SafetyStop):
-    """The measured posture at start-up is too far from the commanded one."""

@@ -173,3 +173,27 @@ def test_the_front_door_solves_with_the_shipped_defaults():
     np.testing.assert_allclose(result.points.wrist, [0.05, 0.35, -0.15], atol=1e-6)
     assert set(armik.__all__) >= {"solve", "Solver", "HandTarget", "IKResult"}
     assert all(hasattr(armik, name) for name in armik.__all__)
+
+
+def test_every_exception_class_is_raised_somewhere():
+    # An exception nobody raises is an API that lies: a caller would catch it in vain.
+    sources = {path: path.read_text(encoding="utf-8") for path in modules().values()}
+    defined = {}
+    for path, text in sources.items():
+        for node in ast.walk(ast.parse(text)):
+            if isinstance(node, ast.ClassDef) and any(
+                ast.unparse(base).endswith(("Error", "Exception", "Fault", "ServoFault"))
+                for base in node.bases
+            ):
+                defined[node.name] = path
+    never = {
+        name
+        for name in defined
+        if not any(
+            f"raise {name}(" in text or f"raise {name}\n" in text for text in sources.values()
+        )
+        and not any(
+            f"({name})" in text or f"({name}):" in text for text in sources.values()
+        )  # a base class others derive from is raised through them
+    }
+    assert not never, sorted(never)
