@@ -33,6 +33,7 @@ def run_rate(rate_hz: float, seconds: float, port: str) -> dict[str, float]:
     source = MotionSource(MOTIONS["figure8"], time.monotonic, duration_s=seconds)
     summary = run_session(setup, source, teleop=teleop)
     stats = summary.stats
+    source = CycleStats.percentiles_ms(stats.durations["input"])
     ik = CycleStats.percentiles_ms(stats.durations["ik"])
     write = CycleStats.percentiles_ms(stats.durations["write"])
     read = CycleStats.percentiles_ms(stats.durations["read"])
@@ -42,6 +43,7 @@ def run_rate(rate_hz: float, seconds: float, port: str) -> dict[str, float]:
         "achieved": summary.rate_hz,
         "misses": summary.deadline_misses,
         "cycles": summary.cycles,
+        "input50": source[0],
         "ik50": ik[0],
         "write50": write[0],
         "read50": read[0],
@@ -65,7 +67,8 @@ def main() -> None:
     with SimulatorProcess(setup.rig_path, baud=setup.rig.bus.baud) as simulator:
         rows = [run_rate(rate, args.seconds, simulator.device_path) for rate in args.rates]
     header = (
-        f"{'target Hz':>9} {'achieved':>9} {'missed':>8} {'IK p50':>7} {'write p50':>9} "
+        f"{'target Hz':>9} {'achieved':>9} {'missed':>8} {'input p50':>9} {'IK p50':>7} "
+        f"{'write p50':>9} "
         f"{'read p50':>8} {'read p99':>8} {'in→cmd p50':>10} {'p99':>6}  (ms)"
     )
     print(header)
@@ -73,7 +76,8 @@ def main() -> None:
     for row in rows:
         share = 100.0 * row["misses"] / row["cycles"] if row["cycles"] else 0.0
         print(
-            f"{row['target']:9.0f} {row['achieved']:9.1f} {share:7.2f}% {row['ik50']:7.2f} "
+            f"{row['target']:9.0f} {row['achieved']:9.1f} {share:7.2f}% {row['input50']:9.2f} "
+            f"{row['ik50']:7.2f} "
             f"{row['write50']:9.2f} {row['read50']:8.2f} {row['read99']:8.2f} "
             f"{row['lat50']:10.2f} {row['lat99']:6.2f}"
         )

@@ -146,15 +146,22 @@ class Solver:
         self.posture = self._state_of = result.posture
         return result
 
-    def update(self, position_m: FloatArray, R_shoulder_hand: FloatArray) -> IKResult:
-        """Solve the next hand pose, given as arrays, from the current posture.
+    def update(
+        self,
+        position_m: FloatArray,
+        R_shoulder_hand: FloatArray,
+        start: ArmPosture | None = None,
+    ) -> IKResult:
+        """Solve the next hand pose, given as arrays, from ``start`` (default: the current posture).
 
-        The teleop loop's cycle: ``solve(HandTarget(position_m, R_shoulder_hand))`` without
-        building the target unless a fallback needs it.
+        The teleop loop's cycle: ``solve(HandTarget(position_m, R_shoulder_hand), start)``
+        without building the target unless a fallback needs it.
 
         Raises:
             InputError: A position or hand frame that ``HandTarget`` rejects.
         """
+        if start is not None and start is not self.posture:
+            self.posture = start
         position, W = checked_position(position_m)
         R, R_values = checked_rotation(R_shoulder_hand, "hand frame")
         if self.method == "middle" or self.side == "left":

@@ -241,4 +241,4 @@ class PoseFilter:
             return pose
         position = self._position.update(pose.t_s, pose.position_m)
         orientation = self._orientation.update(pose.t_s, pose.R_body_hand)
-        return replace(pose, position_m=position, R_body_hand=orientation)
+        return pose.derived(position_m=position, R_body_hand=orientation)

@@ -259,7 +259,7 @@ class TeleopLoop:
                 hint_step_rad=HINT_STEP_RAD,
             )
         else:
-            result = self._stream.solve(HandTarget(position, R), self._posture)
+            result = self._stream.update(position, R, self._posture)
         goals = self._unwrapped_goals(result.posture)
         jump = max((abs(goals[j] - self._goals[j]) for j in goals), default=0.0)
         outside = self._outside_range(goals)
@@ -300,6 +300,7 @@ class TeleopLoop:
                     summary.stop_reason = f"ran {duration_s:g} s"
                     break
                 target = self._take_input(t0)
+                t_input = self.clock()
                 result = self._step(t0, target)
                 t1 = self.clock()
                 sent = self.bus.write_goals(self._goals, period)
@@ -309,13 +310,15 @@ class TeleopLoop:
                 clamped = tuple(j for j, r in sent.items() if r.clamps)
                 for joint in clamped:
                     summary.clamps[joint] = summary.clamps.get(joint, 0) + 1
-                summary.stats.add(t0, ik=t1 - t0, write=t2 - t1, read=t3 - t2)
+                summary.stats.add(
+                    t0, input=t_input - t0, ik=t1 - t_input, write=t2 - t1, read=t3 - t2
+                )
                 if target is not None and result is not None and self._arrived_s is not None:
                     summary.stats.add_latency(t2 - self._arrived_s)
                 summary.cycles += 1
                 name = self.state.value
                 summary.state_cycles[name] = summary.state_cycles.get(name, 0) + 1
-                self._record(t0 - start, target, result, sent, present, (t0, t1, t2, t3))
+                self._record(t0 - start, target, result, sent, present, (t0, t_input, t1, t2, t3))
                 arrived = t0 if self._arrived_s is None else self._arrived_s
                 self._report(summary, clamped, t2 - arrived)
                 if self.source.exhausted and self.state is not LoopState.ALIGNING:
@@ -370,12 +373,12 @@ class TeleopLoop:
         result: IKResult | None,
         sent: Mapping[str, Any],
         present: Any,
-        times: tuple[float, float, float, float],
+        times: tuple[float, float, float, float, float],
     ) -> None:
         if self.recorder is None:
             return
         raw = self._raw_pose
-        t0, t1, t2, t3 = times
+        t0, t_input, t1, t2, t3 = times
         self.recorder.write(
             {
                 "t": round(t_s, 6),
@@ -397,7 +400,8 @@ class TeleopLoop:
                 "commanded_ticks": {j: r.sent_ticks for j, r in sent.items()},
                 "present_ticks": dict(present.ticks),
                 "timing_ms": {
-                    "ik": (t1 - t0) * 1e3,
+                    "input": (t_input - t0) * 1e3,
+                    "ik": (t1 - t_input) * 1e3,
                     "write": (t2 - t1) * 1e3,
                     "read": (t3 - t2) * 1e3,
                 },

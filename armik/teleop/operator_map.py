@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -131,8 +131,7 @@ class OperatorMap:
             position = mirror_point(position)
             R_operator_hand = mirror_hand_frame(R_operator_hand)  # noqa: N806
             elbow = None if elbow is None else mirror_point(elbow)
-        return replace(
-            pose,
+        return pose.derived(
             position_m=self.offset_m + self.scale * (self.R_body_operator @ position),
             R_body_hand=self.R_body_operator @ R_operator_hand,
             elbow_m=None
@@ -180,7 +179,7 @@ class Clutch:
                 self._held = self._target
             if self._held is None:
                 return None
-            return replace(self._held, t_s=pose.t_s, enabled=False)
+            return self._held.derived(t_s=pose.t_s, enabled=False)
         if self._engage is None:
             self._engage = pose
             if self._held is None:

@@ -33,7 +33,7 @@ import difflib
 import json
 import math
 import numbers
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -142,10 +142,34 @@ class HandPose:
         object.__setattr__(self, "R_body_hand", matrix)
         object.__setattr__(self, "enabled", bool(self.enabled))
 
+    def derived(self, **changes: Any) -> HandPose:
+        """A copy with ``changes``, not checked again: for the pipeline's own transforms.
+
+        The mapping, the filter, the clutch and the sources turn a checked pose into another by
+        rotations and affine maps, which keep it a pose; checking it again at every stage cost a
+        quarter of the teleop loop's IK stage. Arrays given are made read-only float64 copies
+        only when they are not already.
+        """
+        pose = object.__new__(HandPose)
+        for name in _FIELDS:
+            value = changes.pop(name) if name in changes else getattr(self, name)
+            if isinstance(value, np.ndarray) and (
+                value.flags.writeable or value.dtype != np.float64
+            ):
+                value = np.array(value, dtype=np.float64)
+                value.flags.writeable = False
+            object.__setattr__(pose, name, value)
+        if changes:
+            raise TypeError(f"HandPose has no field {next(iter(changes))!r}")
+        return pose
+
     @property
     def rotation(self) -> Rotation:
         """The hand orientation as a scipy ``Rotation`` (body ← hand)."""
         return Rotation.from_matrix(self.R_body_hand)
+
+
+_FIELDS = tuple(field.name for field in fields(HandPose))
 
 
 def number_from_message(value: object, field: str) -> float:

@@ -90,11 +90,11 @@ def _check_tables(raw: dict[str, Any], path: Path) -> None:
             raise ConfigError(f"{path}: unknown table [{name}]{hint}")
 
 
-def prepare_solver(body: ArmBody, limits: JointLimits, notice_after_s: float = 1.0) -> None:
+def prepare_solver(body: ArmBody, limits: JointLimits, notice_after_s: float = 3.0) -> None:
     """Load the compiled IK loop now; say so on stderr if that takes a while.
 
     After an install numba compiles the loop once (about 10 s); later runs load it from its
-    cache in a fraction of a second and print nothing.
+    cache in about half a second (a second or more on a busy machine) and print nothing.
     """
     notice = threading.Timer(
         notice_after_s,

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from types import TracebackType
 from typing import Protocol, Self, TypeVar
 
@@ -142,7 +142,7 @@ class _CountingSource:
                 self._drop(what, err)
                 continue
             self._superseded += i
-            return replace(pose, received_s=arrived_s)
+            return pose.derived(received_s=arrived_s)
         return None
 
     def _drop(self, where: str, err: Exception) -> None:

@@ -18,7 +18,6 @@ import socket
 import struct
 import sys
 import time
-from dataclasses import replace
 from pathlib import Path
 from urllib.parse import urlsplit
 
@@ -218,7 +217,7 @@ class FilePoseSource(_CountingSource):
             if newest is not None:
                 self._superseded += 1
             due_s = self._start_s + (self._pending.t_s - self._t_first) / self._speed
-            newest, self._pending = replace(self._pending, received_s=due_s), None
+            newest, self._pending = self._pending.derived(received_s=due_s), None
 
     def close(self) -> None:
         """Close the file; idempotent."""
@@ -269,7 +268,7 @@ class MotionSource(_CountingSource):
         if self.exhausted:
             return None
         self._received += 1
-        return replace(self.motion.pose_at(self._elapsed_s, self.body), received_s=now)
+        return self.motion.pose_at(self._elapsed_s, self.body).derived(received_s=now)
 
 
 def source_from_spec(spec: str, clock: Clock | None = None) -> PoseSource:

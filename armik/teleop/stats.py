@@ -7,7 +7,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-STAGES: tuple[str, ...] = ("ik", "write", "read")
+#: The stages of one cycle: ``input`` (poll the source, map, filter, clutch), ``ik`` (the speed
+#: limit, the solve and the checks on its answer), ``write`` (goals out), ``read`` (present in).
+STAGES: tuple[str, ...] = ("input", "ik", "write", "read")
 
 
 @dataclass(slots=True)

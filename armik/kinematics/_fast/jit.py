@@ -9,8 +9,9 @@ Python. Either way the answers are the same (tests compare the two on the same i
 
 numba's disk cache checks only the kernel's own source file, so an edited helper in another
 module would keep serving old machine code. The cache is therefore keyed by a fingerprint of
-every helper's source: the compiled function is a copy of the kernel named with that
-fingerprint, and a change anywhere compiles afresh. Source files are never written.
+every source file of this package (where every helper lives): the compiled function is a copy of
+the kernel named with that fingerprint, and a change anywhere compiles afresh. Source files are
+never written.
 
 numba is imported only when a compiled kernel is first asked for (about 0.3 s), which a command
 that never solves (``armik scan``, ``armik sim``) should not pay.
@@ -97,13 +98,23 @@ def numba_errors() -> tuple[type[BaseException], ...]:
 
 
 def source_fingerprint(functions: list[Callable[..., Any]]) -> str:
-    """A short hash of the source files defining ``functions`` (their current contents)."""
+    """A short hash of the source files a kernel is built from, as they are now.
+
+    Those are every file of this package, where all of armik's ``@jitable`` helpers live, and
+    the files of ``functions`` (the kernel and helpers registered from elsewhere). Hashing the
+    whole package, not only the helpers registered so far, gives every process the same key
+    whatever it happened to import first: a key that depended on import order made two programs
+    evict each other's machine code and compile afresh at every start.
+    """
+    files = set(Path(__file__).resolve().parent.glob("*.py"))
+    for function in functions:
+        source = inspect.getsourcefile(function)
+        files.add(Path(source).resolve() if source else Path("?"))
     digest = hashlib.sha256()
-    for path in sorted({inspect.getsourcefile(f) or "" for f in functions}):
-        digest.update(path.encode())
+    for path in sorted(files):
+        digest.update(str(path).encode())
         try:
-            with open(path, "rb") as file:
-                digest.update(file.read())
+            digest.update(path.read_bytes())
         except OSError:
             digest.update(b"?")
     return digest.hexdigest()[:12]
