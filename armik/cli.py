@@ -282,9 +282,16 @@ def _add_bringup(commands: argparse._SubParsersAction[_Parser]) -> None:
     add_calibrate_command(commands)
 
 
+def _add_describe(commands: argparse._SubParsersAction[_Parser]) -> None:
+    from armik.describe.command import add_describe_commands
+
+    add_describe_commands(commands)
+
+
 COMMANDS: tuple[Callable[[argparse._SubParsersAction[_Parser]], None], ...] = (
     _add_solve,
     _add_teleop_commands,
+    _add_describe,
     _add_sim,
     _add_scan,
     _add_bringup,

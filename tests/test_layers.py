@@ -26,6 +26,7 @@ ALLOWED = {
     "armik.teleop": {"armik", "armik.errors", "armik.kinematics", "armik.config", "armik_hardware"},
     "armik.validate": {"armik", "armik.errors", "armik.kinematics", "armik.config"},
     "armik.bringup": {"armik.errors", "armik.kinematics", "armik.config", "armik_hardware"},
+    "armik.describe": {"armik.errors", "armik.kinematics", "armik.config", "armik_hardware"},
     "armik.solve_io": {"armik.errors", "armik.kinematics", "armik.teleop", "armik.validate"},
     "armik.cli": {
         "armik",
@@ -35,6 +36,7 @@ ALLOWED = {
         "armik.teleop",
         "armik.validate",
         "armik.bringup",
+        "armik.describe",
         "armik.solve_io",
         "armik_hardware",
     },  # fmt: skip
@@ -90,7 +92,7 @@ def layer_of(module: str) -> str:
     parts = module.split(".")
     if parts[0] == "armik_hardware":
         return "armik_hardware"
-    if len(parts) >= 2 and parts[1] in ("kinematics", "teleop", "validate", "bringup"):
+    if len(parts) >= 2 and parts[1] in ("kinematics", "teleop", "validate", "bringup", "describe"):
         return ".".join(parts[:2])
     return module
 

@@ -1,0 +1,73 @@
+"""``armik urdf`` and ``armik mjcf``: the arm's description on stdout.
+
+Registered by ``armik.cli``; the same exit-code and one-line-error conventions (a bad rig or
+body file → exit 2 naming the file and key).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from armik.errors import EXIT_OK
+
+EXAMPLES = {
+    "urdf": "examples:\n  armik urdf > armik_arm.urdf\n"
+    "  armik urdf --rig my_rig.toml --body my_body.toml > my_arm.urdf",
+    "mjcf": "examples:\n  armik mjcf > armik_arm.xml\n"
+    "  python -m mujoco.viewer --mjcf=armik_arm.xml",
+}
+
+
+def add_describe_commands(commands: argparse._SubParsersAction[Any]) -> None:
+    """Register ``armik urdf`` and ``armik mjcf``."""
+    for name, what in (("urdf", "URDF (ROS, MoveIt, Pinocchio)"), ("mjcf", "MJCF (MuJoCo)")):
+        parser = commands.add_parser(
+            name,
+            help=f"write the arm as {what} to stdout: armik's joints, the rig's ranges",
+            description=f"Write the arm as {what}: armik's joint names and order, the body's "
+            "segment lengths, the rig's servo ranges as joint limits. The coupled human limits "
+            "(shoulder cone, wrist ellipse) cannot be written there; a comment says so.",
+            epilog=EXAMPLES[name],
+            formatter_class=argparse.RawDescriptionHelpFormatter,
+        )
+        parser.add_argument("--rig", metavar="FILE", help="rig file (default: the shipped one)")
+        parser.add_argument("--body", metavar="FILE", help="body file (default: the shipped one)")
+        parser.set_defaults(run=_run_describe, describe_format=name)
+
+
+def description_from_files(rig_path: str | None, body_path: str | None) -> Any:
+    """The ``ArmDescription`` of a rig file and a body file (None: the shipped ones).
+
+    Raises:
+        ConfigError: A bad body file or ``[teleop] side``.
+        RigError: A bad rig file.
+    """
+    from armik_hardware.rig_toml import load_rig
+
+    from armik.config import load_body, read_toml, shipped_config_path
+    from armik.describe.arm_model import describe_arm
+    from armik.errors import ConfigError
+
+    rig = load_rig(rig_path)
+    body = load_body(body_path)
+    raw = read_toml(shipped_config_path("rig.toml") if rig_path is None else Path(rig_path))
+    teleop = raw.get("teleop", {})
+    side = teleop.get("side", "right") if isinstance(teleop, dict) else "right"
+    if side not in ("right", "left"):
+        raise ConfigError(f"{rig.source} [teleop] side = {side!r}: must be 'right' or 'left'")
+    ranges = {s.joint: (s.min_rad, s.max_rad, s.max_speed_rad_s) for s in rig.servos}
+    source = f"rig {rig.source}, body {body_path or 'armik_config/body.toml'}"
+    return describe_arm(body.body, ranges, side=side, source=source)
+
+
+def _run_describe(args: argparse.Namespace) -> int:
+    from armik.describe.mjcf import mjcf_from_description
+    from armik.describe.urdf import urdf_from_description
+
+    description = description_from_files(args.rig, args.body)
+    write = urdf_from_description if args.describe_format == "urdf" else mjcf_from_description
+    sys.stdout.write(write(description))
+    return EXIT_OK
