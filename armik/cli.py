@@ -260,10 +260,14 @@ def _run_scan(args: argparse.Namespace) -> int:
 
 def _add_teleop_commands(commands: argparse._SubParsersAction[_Parser]) -> None:
     from armik.teleop.command import add_demo_command, add_replay_command, add_teleop_command
+    from armik.view.command import add_view_command, add_view_options
 
     add_demo_command(commands)
     add_teleop_command(commands)
     add_replay_command(commands)
+    for name in ("demo", "teleop"):
+        add_view_options(commands.choices[name])
+    add_view_command(commands)
 
 
 def _add_validate(commands: argparse._SubParsersAction[_Parser]) -> None:

@@ -27,6 +27,14 @@ ALLOWED = {
     "armik.validate": {"armik", "armik.errors", "armik.kinematics", "armik.config"},
     "armik.bringup": {"armik.errors", "armik.kinematics", "armik.config", "armik_hardware"},
     "armik.describe": {"armik.errors", "armik.kinematics", "armik.config", "armik_hardware"},
+    "armik.view": {
+        "armik",
+        "armik.errors",
+        "armik.kinematics",
+        "armik.config",
+        "armik.teleop",
+        "armik_hardware",
+    },  # fmt: skip
     "armik.solve_io": {"armik.errors", "armik.kinematics", "armik.teleop", "armik.validate"},
     "armik.cli": {
         "armik",
@@ -37,6 +45,7 @@ ALLOWED = {
         "armik.validate",
         "armik.bringup",
         "armik.describe",
+        "armik.view",
         "armik.solve_io",
         "armik_hardware",
     },  # fmt: skip
@@ -92,7 +101,14 @@ def layer_of(module: str) -> str:
     parts = module.split(".")
     if parts[0] == "armik_hardware":
         return "armik_hardware"
-    if len(parts) >= 2 and parts[1] in ("kinematics", "teleop", "validate", "bringup", "describe"):
+    if len(parts) >= 2 and parts[1] in (
+        "kinematics",
+        "teleop",
+        "validate",
+        "bringup",
+        "describe",
+        "view",
+    ):
         return ".".join(parts[:2])
     return module
 

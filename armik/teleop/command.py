@@ -66,7 +66,12 @@ def _run_demo(args: argparse.Namespace) -> int:
         print(f"armik demo: {motion.name} for {seconds:g} s on a simulated rig (dynamixel-sdk "
               "over a pseudo-terminal, 1 Mbps wire timing)", flush=True)  # fmt: skip
         summary, setup, device = run_demo(
-            source, duration_s=None, record=record, on_status=printer, notify=printer.note
+            source,
+            duration_s=None,
+            record=record,
+            on_status=printer,
+            notify=printer.note,
+            on_cycle=getattr(args, "on_cycle", None),  # --view (armik.view.command)
         )
         printer.finish()
         print(f"simulated bus: {device}")
@@ -188,6 +193,7 @@ def _run_rig_session(args: argparse.Namespace, source: PoseSource) -> int:
         teleop=teleop,
         lower_to_configure=args.lower_to_configure,
         notify=printer.note,
+        on_cycle=getattr(args, "on_cycle", None),  # --view (armik.view.command)
     )
     printer.finish()
     print(summary_table(summary))

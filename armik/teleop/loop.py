@@ -75,6 +75,9 @@ class TeleopLoop:
         on_status: Called with the status every cycle (the CLI throttles its printing).
         joint_ranges: Each rig joint's (min, max), radians: an IK answer outside them is not
             commanded (the servo clamp would put the hand somewhere else) — the loop holds.
+        on_cycle: Observer called with each cycle's record (the dict a recording line holds,
+            before JSON conversion) after it is recorded, e.g. a live viewer. It runs inside
+            the cycle, so it must be quick and must not raise.
     """
 
     def __init__(
@@ -92,6 +95,7 @@ class TeleopLoop:
         recorder: RecordingWriter | None = None,
         on_status: Callable[[LoopStatus], None] | None = None,
         joint_ranges: Mapping[str, tuple[float, float]] | None = None,
+        on_cycle: Callable[[Mapping[str, Any]], None] | None = None,
     ) -> None:
         self.source, self.bus, self.body, self.limits = source, bus, body, limits
         self.config = config or TeleopConfig()
@@ -99,6 +103,7 @@ class TeleopLoop:
         self.pose_filter = pose_filter or PoseFilter()
         self.clock, self.sleep = clock, sleep
         self.recorder, self.on_status = recorder, on_status
+        self.on_cycle = on_cycle
         self.clutch = Clutch()
         self.limiter = TargetLimiter(
             self.config.max_hand_speed_m_s, self.config.max_hand_turn_rad_s
@@ -383,37 +388,39 @@ class TeleopLoop:
         present: Any,
         times: tuple[float, float, float, float],
     ) -> None:
-        if self.recorder is None:
+        if self.recorder is None and self.on_cycle is None:
             return
         raw = self._raw_pose
         t0, t1, t2, t3 = times
-        self.recorder.write(
-            {
-                "t": round(t_s, 6),
-                "state": self.state.value,
-                "reason": self.reason,
-                "raw_pose": message_from_pose(raw) if raw is not None else None,
-                "target": None
-                if target is None
-                else {"position": target.position_m, "matrix": target.R_body_hand},
-                "ik": None
-                if result is None
-                else {
-                    "converged": result.converged,
-                    "iterations": result.iterations,
-                    "position_error_mm": result.position_error_m * 1e3,
-                    "orientation_error_deg": math.degrees(result.orientation_error_rad),
-                    "fallback": result.fallback,
-                },
-                "commanded_ticks": {j: r.sent_ticks for j, r in sent.items()},
-                "present_ticks": dict(present.ticks),
-                "timing_ms": {
-                    "ik": (t1 - t0) * 1e3,
-                    "write": (t2 - t1) * 1e3,
-                    "read": (t3 - t2) * 1e3,
-                },
-            }
-        )
+        cycle = {
+            "t": round(t_s, 6),
+            "state": self.state.value,
+            "reason": self.reason,
+            "raw_pose": message_from_pose(raw) if raw is not None else None,
+            "target": None
+            if target is None
+            else {"position": target.position_m, "matrix": target.R_body_hand},
+            "ik": None
+            if result is None
+            else {
+                "converged": result.converged,
+                "iterations": result.iterations,
+                "position_error_mm": result.position_error_m * 1e3,
+                "orientation_error_deg": math.degrees(result.orientation_error_rad),
+                "fallback": result.fallback,
+            },
+            "commanded_ticks": {j: r.sent_ticks for j, r in sent.items()},
+            "present_ticks": dict(present.ticks),
+            "timing_ms": {
+                "ik": (t1 - t0) * 1e3,
+                "write": (t2 - t1) * 1e3,
+                "read": (t3 - t2) * 1e3,
+            },
+        }
+        if self.recorder is not None:
+            self.recorder.write(cycle)
+        if self.on_cycle is not None:
+            self.on_cycle(cycle)
         self._raw_pose = None
 
 

@@ -13,7 +13,7 @@ import logging
 import sys
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -123,12 +123,14 @@ def run_session(
     teleop: TeleopConfig | None = None,
     lower_to_configure: bool = False,
     notify: Callable[[str], object] | None = None,
+    on_cycle: Callable[[Mapping[str, Any]], None] | None = None,
 ) -> LoopSummary:
     """Connect, torque on without a jump, run the loop, and apply the torque policy on every exit.
 
     ``lower_to_configure`` and ``notify`` are passed to `DynamixelBus`: servos found holding that
     need an EEPROM change are lowered to rest under control first, instead of the session refusing
     to start; ``notify`` hears what the exit path does with the arm (lowering it takes seconds).
+    ``on_cycle`` observes every cycle's record (`TeleopLoop`), e.g. for a live view.
 
     Raises:
         BusError: The port, the servos or their configuration failed before the loop started.
@@ -172,6 +174,7 @@ def run_session(
                 recorder=recorder,
                 on_status=on_status,
                 joint_ranges={s.joint: (s.min_rad, s.max_rad) for s in setup.rig.servos},
+                on_cycle=on_cycle,
             )
             summary = loop.run(duration_s)
     except BusError as err:
@@ -196,6 +199,7 @@ def run_demo(
     on_status: Callable[[LoopStatus], None] | None = None,
     rig_path: str | Path | None = None,
     notify: Callable[[str], object] | None = None,
+    on_cycle: Callable[[Mapping[str, Any]], None] | None = None,
 ) -> tuple[LoopSummary, SessionSetup, str]:
     """The main job: the default rig simulated on a pseudo-terminal, driven by a motion.
 
@@ -222,6 +226,7 @@ def run_demo(
                 duration_s=duration_s,
                 on_status=on_status,
                 notify=notify,
+                on_cycle=on_cycle,
             )
         except BusError as err:
             ended = simulator.ended()

@@ -1,0 +1,126 @@
+"""``armik view RECORDING.jsonl`` and the ``--view`` / ``--save`` options of demo and teleop.
+
+Registered by ``armik.cli`` (the composition root). The view observes the loop through its
+``on_cycle`` hook: it sees each cycle's record, the same dict a ``--record`` file holds, so a
+recording viewed later shows what the live view showed.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from armik.errors import EXIT_OK, UsageError
+
+VIEW_EXAMPLE = """examples:
+  armik demo --record run.jsonl && armik view run.jsonl          # opens the Rerun viewer
+  armik view run.jsonl --save run.rrd && rerun run.rrd           # a view file, opened later
+  armik demo --view                                              # the run, live
+"""
+
+
+def add_view_command(commands: argparse._SubParsersAction[Any]) -> None:
+    """Register ``armik view``."""
+    parser = commands.add_parser(
+        "view",
+        help="show a recording in the 3-D viewer (Rerun) on a timeline",
+        description="Show a --record file in Rerun: the arm's segments coloured by their limit "
+        "margins, the target and achieved hand frames, the elbow's swivel circle, commanded vs "
+        "present joints, the loop's states. Needs pip install 'armik[view]'.",
+        epilog=VIEW_EXAMPLE,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("recording", help="a file written by --record")
+    parser.add_argument(
+        "--rig", metavar="FILE", help="rig of the recording (default: the one its header names)"
+    )
+    parser.add_argument(
+        "--save", metavar="FILE.rrd", help="write a view file instead of opening the viewer"
+    )
+    parser.set_defaults(run=_run_view)
+
+
+def add_view_options(parser: argparse.ArgumentParser) -> None:
+    """Give a loop command (``demo``, ``teleop``, ``replay``) ``--view`` and ``--save``."""
+    parser.add_argument(
+        "--view", action="store_true", help="show the run live in Rerun (pip install 'armik[view]')"
+    )
+    parser.add_argument("--save", metavar="FILE.rrd", help="write the run's view to a Rerun file")
+    parser.set_defaults(run=_with_view(parser.get_default("run")))
+
+
+def _builder(rig_path: str | Path | None) -> Any:
+    from armik.teleop.session import load_setup
+    from armik.view.scene import SceneBuilder
+
+    setup = load_setup(rig_path)
+    return SceneBuilder(setup.rig, setup.body.body, setup.body.limits, setup.teleop.side)
+
+
+def _with_view(run: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Namespace], int]:
+    def run_with_view(args: argparse.Namespace) -> int:
+        args.on_cycle = None
+        if not args.view and not args.save:
+            return run(args)
+        from armik.view.process import ViewProcess
+        from armik.view.rerun_view import check_view
+
+        check_view(live=args.view, save=args.save)
+        _check_rrd(args.save)
+        view = ViewProcess(
+            _builder(getattr(args, "rig", None)),
+            live=args.view,
+            save=args.save,
+            name=f"armik {args.command}",
+        )
+        args.on_cycle = view
+        try:
+            return run(args)
+        finally:
+            view.close()
+            if args.save:
+                print(f"view: {args.save} ({view.cycles} cycles; open with `rerun {args.save}`)")
+
+    return run_with_view
+
+
+def _check_rrd(path: str | None) -> None:
+    """Refuse a view file that cannot be written before the run, not after it.
+
+    Raises:
+        UsageError: The folder is missing or not writable.
+    """
+    if path is None:
+        return
+    target = Path(path)
+    if not target.parent.is_dir():
+        raise UsageError(f"--save {path}: folder {target.parent} does not exist")
+
+
+def _run_view(args: argparse.Namespace) -> int:
+    from armik.teleop.recording import read_recording
+    from armik.view.rerun_view import RerunView
+
+    header, cycles = read_recording(args.recording)
+    rig_path = args.rig
+    if rig_path is None and header.rig_path is not None and Path(header.rig_path).is_file():
+        rig_path = header.rig_path
+    _check_rrd(args.save)
+    view = RerunView(
+        _builder(rig_path),
+        live=args.save is None,
+        save=args.save,
+        name=f"{Path(args.recording).name} ({header.start_time_utc})",
+        scene_rate_hz=50.0,
+    )
+    try:
+        for cycle in cycles:
+            view.log_cycle(cycle)
+    finally:
+        cycles.close()
+        view.close()
+    where = args.save if args.save else "the Rerun viewer"
+    print(f"view: {view.cycles} cycles of {args.recording} → {where}")
+    return EXIT_OK

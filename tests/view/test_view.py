@@ -1,0 +1,207 @@
+"""The view, headless: a run writes a Rerun file, and Rerun's own reader finds the run in it.
+
+Runs use the simulated rig in virtual time (the loop's real code, the real dynamixel-sdk over the
+mocked port); the expected joint angles are computed here from the recording's ticks with the
+rig's tick formula, and the drawn geometry is checked against the arm's lengths.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+
+import numpy as np
+import pytest
+from armik_hardware.sim import ManualClock, sim_port_handler
+from armik_hardware.sim.rig_chain import chain_from_rig
+
+from armik.cli import main
+from armik.kinematics.posture import JOINT_NAMES
+from armik.teleop.motions import MOTIONS
+from armik.teleop.recording import read_recording
+from armik.teleop.session import load_setup, run_session
+from armik.teleop.sources import MotionSource
+from armik.view.scene import SceneBuilder, margin_colour
+
+rerun = pytest.importorskip("rerun", reason="rerun-sdk is in the test and view extras")
+from rerun.chunk import RrdReader  # noqa: E402 - only once rerun is known to be there
+
+
+def read_rrd(path):
+    """Entity path -> list of (time_s, {column: value}) rows, time-ordered, via Rerun's reader."""
+    rows = defaultdict(list)
+    for chunk in RrdReader(path).stream().to_chunks():
+        record_batch = chunk.to_record_batch()
+        # log_time (wall clock, ns) and the recording's start time do not convert to datetime.
+        names = [n for n in record_batch.schema.names if n != "log_time" and "start_time" not in n]
+        batch = record_batch.select(names).to_pydict()
+        times = batch.get("time", [None] * chunk.num_rows)
+        for i in range(chunk.num_rows):
+            t = None if times[i] is None else times[i].total_seconds()
+            rows[chunk.entity_path].append((t, {k: v[i] for k, v in batch.items()}))
+    for entity in rows.values():
+        entity.sort(key=lambda row: -1.0 if row[0] is None else row[0])
+    return rows
+
+
+def virtual_run(tmp_path, on_cycle, seconds=4.0):
+    setup = load_setup()
+    clock = ManualClock()
+    chain = chain_from_rig(setup.rig, clock=clock)
+    source = MotionSource(MOTIONS["figure8"], clock, duration_s=seconds)
+    record = tmp_path / "run.jsonl"
+    run_session(setup, source, port_handler=sim_port_handler(chain), clock=clock,
+                sleep=clock.advance, record=record, on_cycle=on_cycle)  # fmt: skip
+    _, cycles = read_recording(record)
+    return setup, list(cycles)
+
+
+def expected_degrees(setup, ticks, joint):
+    spec = setup.rig.servo(joint)
+    return math.degrees(
+        (ticks - spec.zero_ticks) * 2 * math.pi / (4096 * spec.gear_ratio * spec.direction)
+    )
+
+
+@pytest.fixture(scope="module")
+def viewed_run(tmp_path_factory):
+    from armik.view.rerun_view import RerunView
+
+    tmp = tmp_path_factory.mktemp("view")
+    setup = load_setup()
+    builder = SceneBuilder(setup.rig, setup.body.body, setup.body.limits, setup.teleop.side)
+    view = RerunView(builder, live=False, save=tmp / "run.rrd")
+    setup, cycles = virtual_run(tmp, view)
+    view.close()
+    return setup, cycles, read_rrd(tmp / "run.rrd")
+
+
+def test_every_cycle_is_a_joint_row_commanded_and_present(viewed_run):
+    """Each joint's series holds one [commanded, present] row per cycle, in degrees, at its time."""
+    setup, cycles, rrd = viewed_run
+    assert len(cycles) > 300
+    for joint in JOINT_NAMES:
+        rows = [r for r in rrd[f"/joints/{joint}"] if r[0] is not None]
+        assert len(rows) == len(cycles)
+        for (t, row), cycle in zip(rows, cycles, strict=True):
+            assert t == pytest.approx(cycle["t"], abs=1e-6)
+            commanded, present = row["Scalars:scalars"]
+            assert commanded == pytest.approx(
+                expected_degrees(setup, cycle["commanded_ticks"][joint], joint), abs=1e-9
+            )
+            assert present == pytest.approx(
+                expected_degrees(setup, cycle["present_ticks"][joint], joint), abs=1e-9
+            )
+
+
+def test_the_loop_states_are_on_the_timeline_in_order(viewed_run):
+    """The state lane holds each transition once, in the order the loop went through them."""
+    _, cycles, rrd = viewed_run
+    logged = [row["StateChange:state"][0] for _, row in rrd["/loop/state"]]
+    transitions = [
+        c["state"] for i, c in enumerate(cycles) if i == 0 or c["state"] != cycles[i - 1]["state"]
+    ]
+    assert logged == transitions and logged[-1] == "ENGAGED"
+    texts = [row["TextLog:text"][0] for _, row in rrd["/loop/log"]]
+    assert texts[-1] == "ENGAGED: following"
+
+
+def test_the_drawn_arm_has_the_bodys_lengths_and_the_swivel_circle_its_geometry(viewed_run):
+    """Segments are 0.30 / 0.27 / 0.08 m; every swivel-circle point is an elbow for the target wrist."""
+    setup, _, rrd = viewed_run
+    body = setup.body.body
+    segments = rrd["/world/arm/segments"]
+    circles = dict(rrd["/world/swivel_circle"])
+    targets = dict(rrd["/world/target"])
+    assert len(segments) > 50 and len(targets) > 50
+    for _, row in segments:
+        lengths = [
+            np.linalg.norm(np.subtract(*strip[::-1])) for strip in row["LineStrips3D:strips"]
+        ]
+        np.testing.assert_allclose(
+            lengths, [body.upper_arm_m, body.forearm_m, body.hand_m], atol=1e-6
+        )
+    checked = 0
+    for t, row in targets.items():
+        if t not in circles:
+            continue
+        wrist = np.asarray(row["Transform3D:translation"])
+        ring = np.asarray(circles[t]["LineStrips3D:strips"][0])
+        np.testing.assert_allclose(np.linalg.norm(ring, axis=1), body.upper_arm_m, atol=1e-5)
+        np.testing.assert_allclose(np.linalg.norm(ring - wrist, axis=1), body.forearm_m, atol=1e-5)
+        checked += 1
+    assert checked > 50
+
+
+def test_limit_margins_are_logged_and_coloured_inside(viewed_run):
+    """Five margins per drawn scene; the IK stays inside, so no segment is drawn as outside."""
+    _, _, rrd = viewed_run
+    margins = np.array([row["Scalars:scalars"] for t, row in rrd["/limits"] if t is not None])
+    assert margins.shape[1] == 5 and np.all(np.isfinite(margins))
+    assert margins.min() > -0.5  # degrees: the commanded postures respect the human limits
+    outside = margin_colour(-1.0)
+    for _, row in rrd["/world/arm/segments"]:
+        colours = {tuple((c >> s) & 0xFF for s in (24, 16, 8)) for c in row["LineStrips3D:colors"]}
+        assert outside not in colours
+
+
+def test_margin_colours_run_green_to_red_to_magenta():
+    """Far inside is green, at the edge red, outside magenta."""
+    green, edge, outside = margin_colour(30.0), margin_colour(0.0), margin_colour(-2.0)
+    assert green[1] > green[0] and edge[0] > edge[1] and outside == (200, 0, 200)
+
+
+def test_a_live_run_through_the_view_process_writes_the_file(tmp_path):
+    """The view as `--view`/`--save` run it: in a child process fed by the loop's on_cycle."""
+    from armik.view.process import ViewProcess
+
+    setup = load_setup()
+    builder = SceneBuilder(setup.rig, setup.body.body, setup.body.limits, setup.teleop.side)
+    view = ViewProcess(builder, live=False, save=tmp_path / "live.rrd", name="test")
+    _, cycles = virtual_run(tmp_path, view, seconds=2.0)
+    view.close()
+    assert view.cycles == len(cycles) and view.dropped == 0
+    rows = [r for r in read_rrd(tmp_path / "live.rrd")["/joints/elbow_flexion"] if r[0] is not None]
+    assert len(rows) == len(cycles)
+
+
+def test_armik_view_turns_a_recording_into_a_view_file(tmp_path, capsys):
+    """`armik view REC --save FILE` holds the recording's cycles on the timeline."""
+    _, cycles = virtual_run(tmp_path, None, seconds=2.0)
+    out = tmp_path / "again.rrd"
+    assert main(["view", str(tmp_path / "run.jsonl"), "--save", str(out)]) == 0
+    assert f"{len(cycles)} cycles" in capsys.readouterr().out
+    rows = [r for r in read_rrd(out)["/joints/wrist_flexion"] if r[0] is not None]
+    assert [t for t, _ in rows] == pytest.approx([c["t"] for c in cycles], abs=1e-6)
+
+
+def header_only_recording(path):
+    from armik.teleop.recording import RecordingWriter
+
+    with RecordingWriter(path, rig_name="default", rig_path=None, config={}):
+        pass
+    return path
+
+
+def test_without_rerun_the_view_is_one_line_exit_2(tmp_path, monkeypatch, capsys):
+    """A missing optional library: one line saying how to install it, no traceback."""
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(
+        importlib.util, "find_spec", lambda name, *a: None if name == "rerun" else real(name, *a)
+    )
+    record = header_only_recording(tmp_path / "run.jsonl")
+    assert main(["view", str(record), "--save", str(tmp_path / "x.rrd")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "pip install 'armik[view]'" in err
+
+
+def test_live_view_without_a_display_says_what_to_do(tmp_path, monkeypatch, capsys):
+    """No display: one line pointing at --save, exit 2, before the run starts."""
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.setattr("sys.platform", "linux")
+    assert main(["demo", "--view", "--seconds", "1", "--plot", ""]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--save FILE.rrd" in err
