@@ -45,6 +45,8 @@ logger = logging.getLogger(__name__)
 
 APPLICATION_ID = "armik"
 TIMELINE = "time"
+#: Port of the spawned viewer (Rerun's default: a viewer already running there is reused).
+VIEWER_PORT = 9876
 _PRESENT_GREY = (150, 150, 150)
 _TARGET_AXIS_M = 0.08
 _ACHIEVED_AXIS_M = 0.05
@@ -93,12 +95,25 @@ def has_display() -> bool:
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
+def _viewer_executable() -> str | None:
+    """The ``rerun`` viewer beside this Python (a venv not on PATH), or None: search PATH."""
+    beside = Path(sys.executable).parent / ("rerun.exe" if sys.platform == "win32" else "rerun")
+    return str(beside) if beside.is_file() else None
+
+
 def blueprint(rr: Any) -> Any:
     """The layout: the 3-D arm left; joints, limit margins, loop state and log right."""
     rrb = rr.blueprint
     return rrb.Blueprint(
         rrb.Horizontal(
-            rrb.Spatial3DView(origin="world", name="arm"),
+            rrb.Spatial3DView(
+                origin="world",
+                name="arm",
+                # In front of the person and to the side of the arm, looking at the hand's space.
+                eye_controls=rrb.EyeControls3D(
+                    position=(0.75, 0.95, 0.15), look_target=(0.0, 0.15, -0.2), eye_up=(0, 0, 1)
+                ),
+            ),
             rrb.Vertical(
                 rrb.Grid(
                     *(
@@ -162,8 +177,13 @@ class RerunView:
         self.stream.send_recording_name(name)
         sinks = []
         if live:
-            self.stream.spawn(connect=False)
-            sinks.append(rr.GrpcSink())
+            # The viewer's server listens on every interface by default: keep it on loopback.
+            viewer = rr.Viewer.spawn(
+                port=VIEWER_PORT,
+                executable_path=_viewer_executable(),
+                extra_args=["--bind", "127.0.0.1"],
+            )
+            sinks.append(rr.GrpcSink(viewer.url))
         if save is not None:
             sinks.append(rr.FileSink(str(save)))
         self.stream.set_sinks(*sinks, default_blueprint=blueprint(rr))
@@ -193,7 +213,11 @@ class RerunView:
         for joint in JOINT_NAMES:
             stream.log(
                 f"joints/{joint}",
-                rr.SeriesLines(names=["commanded", "present"], widths=[2.0, 1.0]),
+                rr.SeriesLines(
+                    names=["commanded", "present"],
+                    colors=[(60, 110, 230), (240, 140, 20)],
+                    widths=[2.5, 1.5],
+                ),
                 static=True,
             )
         stream.log("limits", rr.SeriesLines(names=list(LIMIT_NAMES)), static=True)
