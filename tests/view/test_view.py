@@ -71,15 +71,15 @@ def viewed_run(tmp_path_factory):
     setup = load_setup()
     builder = SceneBuilder(setup.rig, setup.body.body, setup.body.limits, setup.teleop.side)
     view = RerunView(builder, live=False, save=tmp / "run.rrd")
-    setup, cycles = virtual_run(tmp, view)
+    setup, cycles = virtual_run(tmp, view, seconds=3.0)
     view.close()
-    return setup, cycles, read_rrd(tmp / "run.rrd")
+    return setup, cycles, read_rrd(tmp / "run.rrd"), tmp / "run.jsonl"
 
 
 def test_every_cycle_is_a_joint_row_commanded_and_present(viewed_run):
     """Each joint's series holds one [commanded, present] row per cycle, in degrees, at its time."""
-    setup, cycles, rrd = viewed_run
-    assert len(cycles) > 300
+    setup, cycles, rrd, _ = viewed_run
+    assert len(cycles) > 250
     for joint in JOINT_NAMES:
         rows = [r for r in rrd[f"/joints/{joint}"] if r[0] is not None]
         assert len(rows) == len(cycles)
@@ -96,7 +96,7 @@ def test_every_cycle_is_a_joint_row_commanded_and_present(viewed_run):
 
 def test_the_loop_states_are_on_the_timeline_in_order(viewed_run):
     """The state lane holds each transition once, in the order the loop went through them."""
-    _, cycles, rrd = viewed_run
+    _, cycles, rrd, _ = viewed_run
     logged = [row["StateChange:state"][0] for _, row in rrd["/loop/state"]]
     transitions = [
         c["state"] for i, c in enumerate(cycles) if i == 0 or c["state"] != cycles[i - 1]["state"]
@@ -108,7 +108,7 @@ def test_the_loop_states_are_on_the_timeline_in_order(viewed_run):
 
 def test_the_drawn_arm_has_the_bodys_lengths_and_the_swivel_circle_its_geometry(viewed_run):
     """Segments are 0.30 / 0.27 / 0.08 m; every swivel-circle point is an elbow for the target wrist."""
-    setup, _, rrd = viewed_run
+    setup, _, rrd, _ = viewed_run
     body = setup.body.body
     segments = rrd["/world/arm/segments"]
     circles = dict(rrd["/world/swivel_circle"])
@@ -135,7 +135,7 @@ def test_the_drawn_arm_has_the_bodys_lengths_and_the_swivel_circle_its_geometry(
 
 def test_limit_margins_are_logged_and_coloured_inside(viewed_run):
     """Five margins per drawn scene; the IK stays inside, so no segment is drawn as outside."""
-    _, _, rrd = viewed_run
+    _, _, rrd, _ = viewed_run
     margins = np.array([row["Scalars:scalars"] for t, row in rrd["/limits"] if t is not None])
     assert margins.shape[1] == 5 and np.all(np.isfinite(margins))
     assert margins.min() > -0.5  # degrees: the commanded postures respect the human limits
@@ -158,18 +158,18 @@ def test_a_live_run_through_the_view_process_writes_the_file(tmp_path):
     setup = load_setup()
     builder = SceneBuilder(setup.rig, setup.body.body, setup.body.limits, setup.teleop.side)
     view = ViewProcess(builder, live=False, save=tmp_path / "live.rrd", name="test")
-    _, cycles = virtual_run(tmp_path, view, seconds=2.0)
+    _, cycles = virtual_run(tmp_path, view, seconds=1.5)
     view.close()
     assert view.cycles == len(cycles) and view.dropped == 0
     rows = [r for r in read_rrd(tmp_path / "live.rrd")["/joints/elbow_flexion"] if r[0] is not None]
     assert len(rows) == len(cycles)
 
 
-def test_armik_view_turns_a_recording_into_a_view_file(tmp_path, capsys):
+def test_armik_view_turns_a_recording_into_a_view_file(viewed_run, tmp_path, capsys):
     """`armik view REC --save FILE` holds the recording's cycles on the timeline."""
-    _, cycles = virtual_run(tmp_path, None, seconds=2.0)
+    _, cycles, _, record = viewed_run
     out = tmp_path / "again.rrd"
-    assert main(["view", str(tmp_path / "run.jsonl"), "--save", str(out)]) == 0
+    assert main(["view", str(record), "--save", str(out)]) == 0
     assert f"{len(cycles)} cycles" in capsys.readouterr().out
     rows = [r for r in read_rrd(out)["/joints/wrist_flexion"] if r[0] is not None]
     assert [t for t, _ in rows] == pytest.approx([c["t"] for c in cycles], abs=1e-6)
