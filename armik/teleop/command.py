@@ -129,6 +129,8 @@ TELEOP_EXAMPLE = """examples:
   armik teleop --rig config/rig.toml --port /tmp/dxl --source motion:figure8
   armik teleop --rig myrig.toml --source udp://127.0.0.1:9870 --record run.jsonl
   armik teleop --rig myrig.toml --source poses.jsonl --rate 200
+  armik teleop --rig myrig.toml --source webxr          # then open http://localhost:8765/
+  armik teleop --rig myrig.toml --source webxr://0.0.0.0:8765 --cert cert.pem --key key.pem
 """
 
 
@@ -146,8 +148,10 @@ def add_teleop_command(commands: argparse._SubParsersAction[Any]) -> None:
         "--source",
         required=True,
         help="udp://127.0.0.1:9870, zmq://127.0.0.1:5556 (pip install 'armik[zmq]'), "
+        "webxr or webxr://HOST:PORT (a browser page; pip install 'armik[webxr]'), "
         "FILE.jsonl or motion:NAME",
     )
+    add_tls_options(parser)
     parser.add_argument("--rate", type=float, metavar="HZ", help="control rate (default: rig)")
     parser.add_argument("--seconds", type=float, help="stop after this long")
     parser.add_argument("--record", metavar="FILE.jsonl", help="record every cycle")
@@ -160,12 +164,43 @@ def add_teleop_command(commands: argparse._SubParsersAction[Any]) -> None:
     parser.set_defaults(run=_run_teleop)
 
 
-def _run_teleop(args: argparse.Namespace) -> int:
+def add_tls_options(parser: argparse.ArgumentParser) -> None:
+    """``--cert``/``--key``: serve the WebXR page over HTTPS (a headset on the LAN needs it)."""
+    parser.add_argument("--cert", metavar="FILE.pem", help="webxr: TLS certificate (HTTPS)")
+    parser.add_argument("--key", metavar="FILE.pem", help="webxr: the certificate's private key")
+
+
+def open_source(args: argparse.Namespace) -> PoseSource:
+    """The ``--source`` of a command, with ``--cert``/``--key`` if given; says where to browse.
+
+    Raises:
+        UsageError: Only one of ``--cert`` and ``--key``.
+    """
     from armik.teleop.sources import source_from_spec
 
+    if (args.cert is None) != (args.key is None):
+        raise UsageError("--cert and --key go together (a certificate and its private key)")
+    tls = None
+    if args.cert is not None:
+        from armik.teleop.webxr_source import TlsFiles
+
+        tls = TlsFiles(args.cert, args.key)
+    source = source_from_spec(args.source, tls=tls)
+    url = getattr(source, "url", None)
+    if url is not None:
+        for wildcard in ("//0.0.0.0:", "//[::]:"):
+            url = url.replace(wildcard, "//THIS-MACHINES-LAN-ADDRESS:")
+        print(f"armik: open {url} in the headset's or phone's browser", file=sys.stderr)
+    return source
+
+
+def _run_teleop(args: argparse.Namespace) -> int:
     _check_run_options(args)
-    source = source_from_spec(args.source)
-    return _run_rig_session(args, source)
+    source = open_source(args)
+    try:
+        return _run_rig_session(args, source)
+    finally:
+        source.close()  # also when the rig file is refused: the page's server must stop
 
 
 def _run_rig_session(args: argparse.Namespace, source: PoseSource) -> int:

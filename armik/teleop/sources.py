@@ -7,7 +7,8 @@ problem, later ones only at debug level (one bad sender must not flood the log),
 logs the total.
 
 Specs for ``source_from_spec`` (the ``--source`` option): ``udp://HOST:PORT``, ``zmq://HOST:PORT``
-(a ZeroMQ publisher, ``armik.teleop.zmq_source``), ``motion:NAME`` (see
+(a ZeroMQ publisher, ``armik.teleop.zmq_source``), ``webxr`` or ``webxr://HOST:PORT`` (serve the
+WebXR page, ``armik.teleop.webxr_source``), ``motion:NAME`` (see
 ``armik.teleop.motions.MOTIONS``), or a path to a ``.jsonl`` file.
 """
 
@@ -20,6 +21,7 @@ import sys
 import time
 from dataclasses import replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 from urllib.parse import urlsplit
 
 from armik.errors import InputError
@@ -34,6 +36,9 @@ from armik.teleop.source_base import Clock as Clock
 from armik.teleop.source_base import PoseSource as PoseSource
 from armik.teleop.source_base import SourceStats as SourceStats
 from armik.teleop.source_base import _CountingSource
+
+if TYPE_CHECKING:
+    from armik.teleop.webxr_source import TlsFiles
 
 logger = logging.getLogger(__name__)
 
@@ -272,18 +277,30 @@ class MotionSource(_CountingSource):
         return replace(self.motion.pose_at(self._elapsed_s, self.body), received_s=now)
 
 
-def source_from_spec(spec: str, clock: Clock | None = None) -> PoseSource:
+def source_from_spec(
+    spec: str, clock: Clock | None = None, tls: TlsFiles | None = None
+) -> PoseSource:
     """Open the pose source named by a ``--source`` spec (module docstring).
 
     ``zmq://HOST:PORT`` connects a ``ZmqPoseSource`` to a publisher there (HOST defaults to
-    127.0.0.1; needs the optional pyzmq).
+    127.0.0.1; needs the optional pyzmq). ``webxr`` serves the WebXR page on 127.0.0.1:8765,
+    ``webxr://HOST:PORT`` elsewhere (needs the optional websockets); ``tls`` serves it over HTTPS.
 
     Raises:
         InputError: The spec is malformed, names an unknown motion, or the file or port cannot
             be opened. The message lists the accepted forms.
     """
-    forms = "expected udp://HOST:PORT, zmq://HOST:PORT, motion:NAME or a .jsonl file"
+    forms = (
+        "expected udp://HOST:PORT, zmq://HOST:PORT, webxr[://HOST:PORT], motion:NAME "
+        "or a .jsonl file"
+    )
     clock = clock if clock is not None else time.monotonic
+    if tls is not None and spec != "webxr" and not spec.startswith("webxr://"):
+        raise InputError(f"source '{spec}': --cert/--key are for the webxr source only")
+    if spec == "webxr":
+        from armik.teleop.webxr_source import WebXrPoseSource
+
+        return WebXrPoseSource(tls=tls, clock=clock)
     if spec.startswith("motion:"):
         name = spec.removeprefix("motion:")
         if name not in MOTIONS:
@@ -293,7 +310,7 @@ def source_from_spec(spec: str, clock: Clock | None = None) -> PoseSource:
         return MotionSource(MOTIONS[name], clock)
     if "://" in spec:
         parts = urlsplit(spec)
-        if parts.scheme not in ("udp", "zmq"):
+        if parts.scheme not in ("udp", "zmq", "webxr"):
             raise InputError(f"source '{spec}': unsupported scheme {parts.scheme!r}; {forms}")
         try:
             port = parts.port
@@ -309,6 +326,10 @@ def source_from_spec(spec: str, clock: Clock | None = None) -> PoseSource:
             return ZmqPoseSource(f"tcp://{host}:{port}", clock=clock)
         if not parts.hostname or port is None or parts.path not in ("", "/"):
             raise InputError(f"source '{spec}': needs a host and a port; {forms}")
+        if parts.scheme == "webxr":
+            from armik.teleop.webxr_source import WebXrPoseSource
+
+            return WebXrPoseSource(parts.hostname, port, tls=tls, clock=clock)
         return UdpPoseSource(parts.hostname, port, clock=clock)
     path = Path(spec)
     if not path.is_file():
