@@ -277,9 +277,11 @@ def _add_validate(commands: argparse._SubParsersAction[_Parser]) -> None:
 
 def _add_bringup(commands: argparse._SubParsersAction[_Parser]) -> None:
     from armik.bringup.command import add_calibrate_command, add_check_command
+    from armik.bringup.operator_calibrate import add_operator_calibrate_command
 
     add_check_command(commands)
     add_calibrate_command(commands)
+    add_operator_calibrate_command(commands)
 
 
 COMMANDS: tuple[Callable[[argparse._SubParsersAction[_Parser]], None], ...] = (

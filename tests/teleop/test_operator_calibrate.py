@@ -1,0 +1,188 @@
+"""Operator calibration from a scripted device whose frame is a known turn, offset and scale."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+from armik_hardware.sim import ManualClock
+from scipy.spatial.transform import Rotation
+
+from armik.bringup.operator_calibrate import (
+    POSTURES,
+    hold_posture,
+    solve_calibration,
+    write_operator_table,
+)
+from armik.cli import main
+from armik.config import shipped_config_path
+from armik.errors import CalibrationError
+from armik.teleop.operator_map import OperatorMap
+from armik.teleop.pose import HandPose
+from armik.teleop.session import load_setup
+from armik.teleop.sources import FilePoseSource
+
+RIG_ARM_M = 0.30 + 0.27  # the default body: upper arm + forearm
+#: The device: turned 30° about up and 10° about its X, its origin 1.4 m below and 0.2 m beside
+#: the operator's shoulder (a tracker's floor origin), and the operator's arm 0.62 m long.
+R_DEVICE_BODY = Rotation.from_euler("zx", [30, 10], degrees=True).as_matrix()
+SHOULDER_DEVICE = np.array([0.2, -0.1, 1.4])
+OPERATOR_ARM_M = 0.62
+
+# The tables of the body-frame postures, written out here rather than taken from the module:
+# straight-arm direction, hand u, hand v.
+KNOWN = {
+    "hanging": ([0, 0, -1], [0, 0, -1], [0, 1, 0]),
+    "forward": ([0, 1, 0], [0, 1, 0], [0, 0, 1]),
+    "side": ([1, 0, 0], [1, 0, 0], [0, 0, 1]),
+}
+
+
+def device_pose(name, rng, noise_m=0.001, mirror=False):
+    direction, u, v = (np.array(x, dtype=float) for x in KNOWN[name])
+    hand = np.column_stack([u, v, np.cross(u, v)])
+    position = SHOULDER_DEVICE + OPERATOR_ARM_M * (R_DEVICE_BODY @ direction)
+    R = R_DEVICE_BODY @ hand
+    if mirror:  # the operator's left arm: the device sees the mirror image of the right one
+        M = np.diag([-1.0, 1.0, 1.0])
+        position = M @ position
+        R = np.column_stack([M @ R[:, 0], M @ R[:, 1], -(M @ R[:, 2])])
+    return position + rng.normal(0.0, noise_m, 3), R
+
+
+def write_script(path, names, period_s, rng, lag_s=0.1, rate_hz=100.0, mirror=False):
+    """Each posture held for ``period_s``; the operator reaches the next ``lag_s`` late."""
+    lines = []
+    total = len(names) * period_s + lag_s
+    for k in range(int(total * rate_hz)):
+        t = k / rate_hz
+        index = min(len(names) - 1, max(0, int((t - lag_s) // period_s)))
+        position, R = device_pose(names[index], rng, mirror=mirror)
+        rows = np.round(R, 6).tolist()  # six decimals, as trackers print them
+        lines.append(
+            json.dumps({"t": t, "position": position.tolist(), "orientation": {"matrix": rows}})
+        )
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def expected_table():
+    scale = RIG_ARM_M / OPERATOR_ARM_M
+    return R_DEVICE_BODY.T, -scale * (R_DEVICE_BODY.T @ SHOULDER_DEVICE), scale
+
+
+def measure(path, names, settle_s=1.0, hold_s=2.0, mirror=False):
+    clock = ManualClock()
+    source = FilePoseSource(path, clock)
+    samples = [
+        hold_posture(source, POSTURES[n], settle_s=settle_s, hold_s=hold_s, clock=clock,
+                     sleep=clock.advance)
+        for n in names
+    ]  # fmt: skip
+    return solve_calibration(samples, RIG_ARM_M, mirror=mirror)
+
+
+@pytest.mark.parametrize("names", [["hanging", "forward", "side"], ["hanging", "forward"]])
+def test_the_known_turn_shoulder_and_scale_are_recovered(tmp_path, rng, names):
+    path = write_script(tmp_path / "device.jsonl", names, 3.0, rng)
+    calibration = measure(path, names)
+    R, offset, scale = expected_table()
+    angle = Rotation.from_matrix(calibration.R_body_device @ R.T).magnitude()
+    assert np.degrees(angle) < 0.3
+    assert np.linalg.norm(calibration.shoulder_m - SHOULDER_DEVICE) < 0.003
+    assert abs(calibration.operator_arm_m - OPERATOR_ARM_M) < 0.003
+    assert abs(calibration.scale - scale) < 0.005
+    assert np.linalg.norm(calibration.offset_m - offset) < 0.004
+    assert calibration.position_residual_m < 0.005
+
+
+def test_a_mirrored_table_calibrates_the_other_arm(tmp_path, rng):
+    names = ["hanging", "forward", "side"]
+    path = write_script(tmp_path / "left.jsonl", names, 3.0, rng, mirror=True)
+    calibration = measure(path, names, mirror=True)
+    R, offset, scale = expected_table()
+    assert np.degrees(Rotation.from_matrix(calibration.R_body_device @ R.T).magnitude()) < 0.3
+    assert abs(calibration.scale - scale) < 0.005
+
+
+def test_moving_during_a_hold_is_refused(tmp_path, rng):
+    clock = ManualClock()
+    lines = []
+    for k in range(400):  # the hand sweeps 0.5 m/s: never still
+        position = [0.4 + 0.005 * k, 0.0, 1.0]
+        lines.append(json.dumps({"t": k / 100, "position": position,
+                                 "orientation": {"quat_wxyz": [1, 0, 0, 0]}}))  # fmt: skip
+    path = tmp_path / "moving.jsonl"
+    path.write_text("\n".join(lines))
+    source = FilePoseSource(path, clock)
+    with pytest.raises(CalibrationError, match="moved"):
+        hold_posture(source, POSTURES["hanging"], settle_s=1.0, hold_s=2.0, clock=clock,
+                     sleep=clock.advance)  # fmt: skip
+
+
+def test_no_poses_is_a_clear_error(tmp_path):
+    clock = ManualClock()
+    path = tmp_path / "empty.jsonl"
+    path.write_text("")
+    with pytest.raises(CalibrationError, match="is the device streaming"):
+        hold_posture(FilePoseSource(path, clock), POSTURES["forward"], settle_s=0.5, hold_s=1.0,
+                     clock=clock, sleep=clock.advance)  # fmt: skip
+
+
+def test_the_same_posture_twice_is_refused(tmp_path, rng):
+    path = write_script(tmp_path / "device.jsonl", ["hanging", "hanging"], 3.0, rng)
+    clock = ManualClock()
+    source = FilePoseSource(path, clock)
+    samples = [
+        hold_posture(source, POSTURES["hanging"], settle_s=1.0, hold_s=2.0, clock=clock,
+                     sleep=clock.advance)
+        for _ in range(2)
+    ]  # fmt: skip
+    with pytest.raises(CalibrationError, match="different postures"):
+        solve_calibration(samples, RIG_ARM_M)
+
+
+def test_the_command_writes_operator_keeping_comments_and_the_map_lands_on_the_rig(tmp_path, rng):
+    rig = tmp_path / "rig.toml"
+    shutil.copy(shipped_config_path("rig.toml"), rig)
+    before = rig.read_text()
+    names = ["hanging", "forward", "side"]
+    path = write_script(tmp_path / "device.jsonl", names, 0.7, rng)
+    code = main(["operator-calibrate", "--source", str(path), "--rig", str(rig),
+                 "--settle", "0.3", "--hold", "0.4"])  # fmt: skip
+    assert code == 0
+    after = rig.read_text()
+    comments = [line for line in before.splitlines() if line.lstrip().startswith("#")]
+    assert all(line in after.splitlines() for line in comments)  # every comment kept
+    assert "mirror = false" in after
+    mapping = load_setup(rig).operator_map
+    for name in names:  # each held posture now puts the rig's wrist where that posture does
+        position, R = device_pose(name, rng, noise_m=0.0)
+        mapped = mapping.apply(HandPose(0.0, position, R))
+        direction = np.array(KNOWN[name][0], dtype=float)
+        assert np.linalg.norm(mapped.position_m - RIG_ARM_M * direction) < 0.01, name
+
+
+def test_dry_run_writes_nothing(tmp_path, rng, capsys):
+    rig = tmp_path / "rig.toml"
+    shutil.copy(shipped_config_path("rig.toml"), rig)
+    before = rig.read_text()
+    path = write_script(tmp_path / "device.jsonl", ["hanging", "forward"], 0.6, rng)
+    code = main(["operator-calibrate", "--source", str(path), "--rig", str(rig), "--postures",
+                 "hanging,forward", "--settle", "0.3", "--hold", "0.3", "--dry-run"])  # fmt: skip
+    assert code == 0 and rig.read_text() == before
+    assert "+offset_m" in capsys.readouterr().out
+
+
+def test_a_table_is_added_to_a_file_without_one():
+    from armik.bringup.operator_calibrate import OperatorCalibration
+
+    calibration = OperatorCalibration(
+        np.eye(3), np.zeros(3), 0.6, 0.95, np.array([0.0, 0.1, 0.3]), False, 0.0, 0.0
+    )
+    text = write_operator_table('# my rig\n[bus]\nport = "/dev/x"  # the adapter\n', calibration)
+    assert text.startswith('# my rig\n[bus]\nport = "/dev/x"  # the adapter\n')
+    table = OperatorMap.from_table(__import__("tomllib").loads(text)["operator"])
+    assert np.allclose(table.offset_m, [0.0, 0.1, 0.3]) and table.scale == 0.95
