@@ -302,6 +302,9 @@ class TeleopLoop:
         present = self.bus.read_present()
         self._goals = {j: present.positions_rad[j] for j in self.bus.joints}
         self._posture = self._present_posture(present.positions_rad)
+        if self.operator_map.engage == "relative":  # the first engage starts at the arm's hand
+            hand = points_for_side(self._posture, self.body, self.config.side)
+            self.clutch.reset(HandPose(0.0, hand.wrist, hand.R_shoulder_hand))
         next_deadline = start + period
         try:
             while True:

@@ -17,6 +17,7 @@ translation only, never rotation (research/teleop.md §2.2). The rig table::
     offset_m = [0.0, 0.0, 0.0]
     scale = 1.0
     mirror = false
+    engage = "absolute"   # or "relative"
 
 All keys optional (identity by default). A rotation matrix, not a quaternion or angles, because
 the usual content is an axis swap (e.g. Y-up trackers: ``[[1,0,0],[0,0,-1],[0,1,0]]``), which reads
@@ -53,7 +54,11 @@ from armik.teleop.pose import HandPose, matrix_from_rows, position_from_message
 
 FloatArray = NDArray[np.float64]
 
-OPERATOR_KEYS = ("rotation_matrix", "offset_m", "scale", "mirror")
+OPERATOR_KEYS = ("rotation_matrix", "offset_m", "scale", "mirror", "engage")
+#: ``absolute``: the first engagement goes where the mapped pose is (the loop aligns the arm to
+#: it). ``relative``: from the first engagement on, the operator's motion moves the arm's hand
+#: from where it is, as on every re-engage; a wrong offset then cannot leave the arm waiting.
+ENGAGE_MODES = ("absolute", "relative")
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -65,15 +70,18 @@ class OperatorMap:
         offset_m: Body-frame position of the operator frame's origin, metres, shape (3,).
         scale: Translation scale (body metres per operator metre), > 0.
         mirror: Negate the operator's X (a left arm or a mirrored operator).
+        engage: ``absolute`` or ``relative`` (``ENGAGE_MODES``): how the first engagement starts.
 
     Raises:
-        ConfigError: Not a rotation, a non-finite offset, or a scale that is not positive.
+        ConfigError: Not a rotation, a non-finite offset, a scale that is not positive, or an
+            unknown engage mode.
     """
 
     R_body_operator: FloatArray = field(default_factory=lambda: np.eye(3))
     offset_m: FloatArray = field(default_factory=lambda: np.zeros(3))
     scale: float = 1.0
     mirror: bool = False
+    engage: str = "absolute"
 
     def __post_init__(self) -> None:
         rotation = np.array(self.R_body_operator, dtype=np.float64)
@@ -86,6 +94,8 @@ class OperatorMap:
             raise ConfigError("[operator] offset_m: must be 3 finite numbers (metres)")
         if isinstance(self.scale, bool) or not (math.isfinite(self.scale) and self.scale > 0.0):
             raise ConfigError(f"[operator] scale = {self.scale!r}: must be a positive number")
+        if self.engage not in ENGAGE_MODES:
+            raise ConfigError(f"[operator] engage = {self.engage!r}: absolute or relative")
         rotation.flags.writeable = False
         offset.flags.writeable = False
         object.__setattr__(self, "R_body_operator", rotation)
@@ -120,7 +130,16 @@ class OperatorMap:
         mirror = table.get("mirror", False)
         if not isinstance(mirror, bool):
             raise ConfigError(f"[operator] mirror = {mirror!r}: must be true or false")
-        return cls(R_body_operator=rotation, offset_m=offset, scale=float(scale), mirror=mirror)
+        engage = table.get("engage", "absolute")
+        if not isinstance(engage, str):
+            raise ConfigError(f"[operator] engage = {engage!r}: absolute or relative")
+        return cls(
+            R_body_operator=rotation,
+            offset_m=offset,
+            scale=float(scale),
+            mirror=mirror,
+            engage=engage,
+        )
 
     def apply(self, pose: HandPose) -> HandPose:
         """Map an operator-frame pose to the body frame (same ``t_s`` and ``enabled``)."""
@@ -148,9 +167,9 @@ class Clutch:
     input is the dead-man switch. While disengaged the output holds the last target.
 
     Args:
-        held: Target to start from on the first engage (e.g. the robot's present hand pose from
-            forward kinematics). ``None``: the first engage is absolute (target = input), which
-            the loop's alignment step must then guard.
+        held: Target to start from on the first engage (the robot's present hand pose from
+            forward kinematics, with ``engage = "relative"``). ``None``: the first engage is
+            absolute (target = input), which the loop's alignment step must then guard.
     """
 
     def __init__(self, held: HandPose | None = None) -> None:
