@@ -4,7 +4,8 @@ The bus counters only grow; a status that turns "ERR" at the first lost reply an
 tells nothing. `BusWatch` reports what happened in the last few seconds, naming the servo and
 the counter ("ID 4 elbow_flexion: 2 timeouts"), and says "OK" again once it has passed.
 `DeadlineWatch` warns once per window when more than 1 % of a window's deadlines were missed: a
-loaded machine must not quietly run a real arm late.
+loaded machine must not quietly run a real arm late. `bus_totals` is the summary's bus row: the
+counters of the whole session, per servo.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from dataclasses import dataclass, field
 
 from armik_hardware.health import ServoHealthSnapshot
 
-__all__ = ["BusWatch", "DeadlineWatch"]
+__all__ = ["BusWatch", "DeadlineWatch", "bus_totals"]
 
 logger = logging.getLogger(__name__)
 
@@ -87,3 +88,27 @@ class DeadlineWatch:
                 100.0 * self._misses / self._cycles,
             )
         self._start_s, self._cycles, self._misses = now_s, 0, 0
+
+
+def bus_totals(health: Mapping[str, ServoHealthSnapshot]) -> str:
+    """The session's bus trouble per servo, or that there was none (the summary's bus row).
+
+    E.g. ``"ID 4 elbow_flexion: 2 timeouts, 1 corrupt (of 812 replies)"``, servos joined by
+    ``"; "``; ``"OK: 5684 replies, none lost or garbled"`` when every counter is zero.
+    """
+    parts = []
+    for joint, h in health.items():
+        words = [
+            f"{getattr(h, name)} {name.replace('_', ' ')}"
+            for name in _COUNTERS
+            if getattr(h, name) > 0
+        ]
+        words += list(h.hardware_errors)
+        if words:
+            parts.append(
+                f"ID {h.servo_id} {joint}: {', '.join(words)} (of {h.transactions} replies)"
+            )
+    if parts:
+        return "; ".join(parts)
+    total = sum(h.transactions for h in health.values())
+    return f"OK: {total} replies, none lost or garbled"

@@ -28,6 +28,7 @@ from armik.errors import ConfigError
 from armik.kinematics.body import ArmBody
 from armik.kinematics.limits import JointLimits
 from armik.kinematics.solver import warm_up
+from armik.teleop.bus_watch import bus_totals
 from armik.teleop.filters import PoseFilter, PoseFilterParams
 from armik.teleop.loop import LoopStatus, LoopSummary, TeleopConfig, TeleopLoop
 from armik.teleop.operator_map import OperatorMap
@@ -174,6 +175,7 @@ def run_session(
                 joint_ranges={s.joint: (s.min_rad, s.max_rad) for s in setup.rig.servos},
             )
             summary = loop.run(duration_s)
+            summary.bus = bus_totals(bus.health())
     except BusError as err:
         # After a servo fault the torque policy cannot reach the lost servo; the fault is what
         # the user must hear about (it names the servo), so keep it and log the rest.

@@ -123,6 +123,7 @@ class LoopSummary:
     source_received: int = 0
     source_dropped: int = 0
     source_unknown_fields: int = 0
+    bus: str = ""
 
     @property
     def rate_hz(self) -> float:

@@ -94,6 +94,8 @@ def summary_table(summary: LoopSummary) -> str:
     rows.append(
         ("input", f"{summary.source_received} poses, {summary.source_dropped} dropped{extra}")
     )
+    if summary.bus:
+        rows.append(("bus", summary.bus))
     if summary.fault:
         rows.append(("fault", summary.fault))
     width = max(len(name) for name, _ in rows)

@@ -34,3 +34,42 @@ def test_a_busy_machine_is_warned_about_once_per_window(caplog):
     for k in range(1000):
         calm.cycle(k * 0.01, missed=k % 200 == 0)  # 0.5 %: no warning
     assert calm.warnings == 0
+
+
+def test_the_summary_row_totals_the_session_per_servo():
+    from armik.teleop.bus_watch import bus_totals
+
+    assert bus_totals({"elbow_flexion": snapshot()}) == "OK: 10 replies, none lost or garbled"
+    row = bus_totals({"elbow_flexion": snapshot(timeouts=2, corrupt=1)})
+    assert row == "ID 4 elbow_flexion: 2 timeouts, 1 corrupt (of 10 replies)"
+
+
+def test_a_session_with_garbled_replies_names_the_servo_in_the_summary(tmp_path):
+    from armik_hardware.sim import ManualClock, sim_port_handler
+    from armik_hardware.sim.rig_chain import chain_from_rig
+
+    from armik.teleop.motions import MOTIONS
+    from armik.teleop.session import load_setup, run_session
+    from armik.teleop.sources import MotionSource
+    from armik.teleop.status import summary_table
+
+    setup = load_setup()
+    clock = ManualClock()
+    chain = chain_from_rig(setup.rig, clock=clock)
+
+    class GarbleOnce(MotionSource):
+        """The figure-eight; at its 50th pose, ID 5 garbles its next three replies."""
+
+        polls = 0
+
+        def poll(self):
+            self.polls += 1
+            if self.polls == 50:
+                chain.inject(5, "corrupt", count=3)
+            return super().poll()
+
+    source = GarbleOnce(MOTIONS["figure8"], clock, duration_s=1.0)
+    summary = run_session(setup, source, port_handler=sim_port_handler(chain), clock=clock,
+                          sleep=clock.advance)  # fmt: skip
+    row = [line for line in summary_table(summary).splitlines() if line.startswith("bus ")]
+    assert len(row) == 1 and "ID 5 " in row[0] and "3 corrupt" in row[0], summary.bus
