@@ -6,7 +6,8 @@
 //
 // URL options: ?hand=right|left (which controller), ?space=viewer (track the phone itself),
 // ?emulate (replay a built-in pose script instead of a headset: no XR device needed),
-// ?script=JSON (replay these frames: [{"t", "position", "quat_xyzw", "enabled"?, "gripper"?}]).
+// ?script=JSON or #script=JSON (replay these frames: [{"t", "position", "quat_xyzw", "enabled"?,
+// "gripper"?}]; in the fragment, a long script never reaches the server's request line).
 
 const params = new URLSearchParams(location.search);
 const hand = params.get("hand") === "left" ? "left" : "right";
@@ -148,10 +149,11 @@ async function emulate(frames) {
   document.title = `armik WebXR: sent ${sent}`;
 }
 
+const fragment = new URLSearchParams(location.hash.slice(1));
+const script = fragment.get("script") || params.get("script");
 connect();
-if (params.has("script") || params.has("emulate")) {
-  const frames = params.has("script") ? JSON.parse(params.get("script")) : DEMO_SCRIPT;
-  emulate(frames);
+if (script !== null || params.has("emulate")) {
+  emulate(script !== null ? JSON.parse(script) : DEMO_SCRIPT);
 } else {
   offerXr();
 }
