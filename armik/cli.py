@@ -260,10 +260,12 @@ def _run_scan(args: argparse.Namespace) -> int:
 
 def _add_teleop_commands(commands: argparse._SubParsersAction[_Parser]) -> None:
     from armik.teleop.command import add_demo_command, add_replay_command, add_teleop_command
+    from armik.teleop.operator_calibrate import add_operator_calibrate_command
 
     add_demo_command(commands)
     add_teleop_command(commands)
     add_replay_command(commands)
+    add_operator_calibrate_command(commands)
 
 
 def _add_validate(commands: argparse._SubParsersAction[_Parser]) -> None:
@@ -277,11 +279,9 @@ def _add_validate(commands: argparse._SubParsersAction[_Parser]) -> None:
 
 def _add_bringup(commands: argparse._SubParsersAction[_Parser]) -> None:
     from armik.bringup.command import add_calibrate_command, add_check_command
-    from armik.bringup.operator_calibrate import add_operator_calibrate_command
 
     add_check_command(commands)
     add_calibrate_command(commands)
-    add_operator_calibrate_command(commands)
 
 
 COMMANDS: tuple[Callable[[argparse._SubParsersAction[_Parser]], None], ...] = (

@@ -10,15 +10,15 @@ import pytest
 from armik_hardware.sim import ManualClock
 from scipy.spatial.transform import Rotation
 
-from armik.bringup.operator_calibrate import (
+from armik.cli import main
+from armik.config import shipped_config_path
+from armik.errors import CalibrationError
+from armik.teleop.operator_calibrate import (
     POSTURES,
     hold_posture,
     solve_calibration,
     write_operator_table,
 )
-from armik.cli import main
-from armik.config import shipped_config_path
-from armik.errors import CalibrationError
 from armik.teleop.operator_map import OperatorMap
 from armik.teleop.pose import HandPose
 from armik.teleop.session import load_setup
@@ -177,7 +177,7 @@ def test_dry_run_writes_nothing(tmp_path, rng, capsys):
 
 
 def test_a_table_is_added_to_a_file_without_one():
-    from armik.bringup.operator_calibrate import OperatorCalibration
+    from armik.teleop.operator_calibrate import OperatorCalibration
 
     calibration = OperatorCalibration(
         np.eye(3), np.zeros(3), 0.6, 0.95, np.array([0.0, 0.1, 0.3]), False, 0.0, 0.0

@@ -27,6 +27,7 @@ so every comment of the rig file stays.
 from __future__ import annotations
 
 import argparse
+import difflib
 import math
 import sys
 import time
@@ -373,11 +374,16 @@ def _run(args: argparse.Namespace) -> int:
     arm_m = setup.body.body.reach_m
     calibration = solve_calibration(samples, arm_m, setup.operator_map.mirror)
     new = write_operator_table(text, calibration)
-    from armik.bringup.rigfile import unified_diff
-
     out = Path(args.out) if args.out else rig_path
     sys.stdout.write(_report(calibration))
-    sys.stdout.write(unified_diff(text, new, str(rig_path), str(out)))
+    sys.stdout.writelines(
+        difflib.unified_diff(
+            text.splitlines(keepends=True),
+            new.splitlines(keepends=True),
+            fromfile=str(rig_path),
+            tofile=str(out),
+        )
+    )
     if not args.dry_run:
         out.write_text(new, encoding="utf-8")
         sys.stdout.write(f"wrote [operator] to {out}\n")
