@@ -14,7 +14,8 @@ headset on the LAN needs HTTPS: give a certificate and key (``--cert``/``--key``
 one made with ``openssl`` is accepted once in the headset's browser; docs/teleop.md).
 
 The server binds 127.0.0.1 unless told otherwise; anything else is logged as a warning, since
-whoever can open the page can move the arm.
+whoever can open the page can move the arm. One browser drives at a time: a newer connection (a
+reloaded page, a second headset) takes over and the older one is closed, with a warning.
 """
 
 from __future__ import annotations
@@ -57,6 +58,8 @@ PAGE_FILES = {
 MAX_FRAME_BYTES = 65536
 #: How long closing waits for a browser to answer: a session's end must not wait on a headset.
 CLOSE_TIMEOUT_S = 1.0
+#: The WebSocket close code telling a page that a newer one drives now (it then stays closed).
+TAKEN_OVER = 4001
 _SPACES: tuple[WebXrSpace, ...] = ("grip", "viewer")
 
 
@@ -124,6 +127,7 @@ class WebXrPoseSource(_CountingSource):
         self._inbox: list[tuple[tuple[WebXrSpace, str | bytes], float]] = []
         self._overflow = 0
         self._closed = False
+        self._driver: Any = None
         self.connections = 0
         self.scheme = "https" if tls is not None else "http"
         try:
@@ -201,10 +205,16 @@ class WebXrPoseSource(_CountingSource):
             return
         with self._lock:
             self.connections += 1
+            previous, self._driver = self._driver, connection
         logger.info("%s: a browser connected (%s)", self.name, space)
+        if previous is not None:  # one driver at a time: a reloaded page, or a second device
+            logger.warning("%s: another browser connected; it drives now", self.name)
+            previous.close(TAKEN_OVER, "another browser took over")
         for message in connection:
             arrived = self._clock()
             with self._lock:
+                if self._driver is not connection:
+                    break
                 self._inbox.append(((space, message), arrived))
                 if len(self._inbox) > MAX_DATAGRAMS_PER_POLL:
                     del self._inbox[0]

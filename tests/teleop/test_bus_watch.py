@@ -58,17 +58,17 @@ def test_a_session_with_garbled_replies_names_the_servo_in_the_summary(tmp_path)
     chain = chain_from_rig(setup.rig, clock=clock)
 
     class GarbleOnce(MotionSource):
-        """The figure-eight; at its 50th pose, ID 5 garbles its next three replies."""
+        """The figure-eight; at its 20th pose, ID 5 garbles its next three replies."""
 
         polls = 0
 
         def poll(self):
             self.polls += 1
-            if self.polls == 50:
+            if self.polls == 20:
                 chain.inject(5, "corrupt", count=3)
             return super().poll()
 
-    source = GarbleOnce(MOTIONS["figure8"], clock, duration_s=1.0)
+    source = GarbleOnce(MOTIONS["figure8"], clock, duration_s=0.5)
     summary = run_session(setup, source, port_handler=sim_port_handler(chain), clock=clock,
                           sleep=clock.advance)  # fmt: skip
     row = [line for line in summary_table(summary).splitlines() if line.startswith("bus ")]

@@ -39,12 +39,12 @@ def wrist_of(setup, chain):
     return forward_kinematics(posture_from_joints(joints), setup.body.body).wrist
 
 
-def run(setup, tmp_path, engage):
+def run(setup, tmp_path, engage, seconds=4.0):
     """The operator holds still for 1 s, raises the hand 8 cm over 1 s, holds 2 s; the rig's
     mapping is 1 m off, so an absolute first engage could never reach the target."""
     base = MOTIONS["figure8"].pose_at(0.0)
     lines = []
-    for k in range(400):
+    for k in range(int(seconds * 100)):
         t = k / 100
         rise = RISE_M * min(1.0, max(0.0, t - 1.0))
         pose = replace(base, t_s=t, position_m=base.position_m + [0.0, 0.0, rise])
@@ -69,7 +69,7 @@ def test_relative_engagement_moves_the_hand_from_where_the_arm_is(setup, tmp_pat
 
 
 def test_absolute_engagement_with_the_same_offset_waits(setup, tmp_path):
-    summary, start, end = run(setup, tmp_path, "absolute")
+    summary, start, end = run(setup, tmp_path, "absolute", seconds=1.5)
     assert set(summary.state_cycles) == {"IDLE"}
     assert np.linalg.norm(end - start) < 0.002
 

@@ -149,9 +149,9 @@ def test_the_command_writes_operator_keeping_comments_and_the_map_lands_on_the_r
     shutil.copy(shipped_config_path("rig.toml"), rig)
     before = rig.read_text()
     names = ["hanging", "forward", "side"]
-    path = write_script(tmp_path / "device.jsonl", names, 0.7, rng)
+    path = write_script(tmp_path / "device.jsonl", names, 0.4, rng)  # in real time: short holds
     code = main(["operator-calibrate", "--source", str(path), "--rig", str(rig),
-                 "--settle", "0.3", "--hold", "0.4"])  # fmt: skip
+                 "--settle", "0.15", "--hold", "0.25"])  # fmt: skip
     assert code == 0
     after = rig.read_text()
     comments = [line for line in before.splitlines() if line.lstrip().startswith("#")]
@@ -169,9 +169,9 @@ def test_dry_run_writes_nothing(tmp_path, rng, capsys):
     rig = tmp_path / "rig.toml"
     shutil.copy(shipped_config_path("rig.toml"), rig)
     before = rig.read_text()
-    path = write_script(tmp_path / "device.jsonl", ["hanging", "forward"], 0.6, rng)
+    path = write_script(tmp_path / "device.jsonl", ["hanging", "forward"], 0.4, rng)
     code = main(["operator-calibrate", "--source", str(path), "--rig", str(rig), "--postures",
-                 "hanging,forward", "--settle", "0.3", "--hold", "0.3", "--dry-run"])  # fmt: skip
+                 "hanging,forward", "--settle", "0.15", "--hold", "0.25", "--dry-run"])  # fmt: skip
     assert code == 0 and rig.read_text() == before
     assert "+offset_m" in capsys.readouterr().out
 

@@ -135,6 +135,19 @@ def test_malformed_and_oversized_messages_are_counted_and_the_socket_stays_open(
     assert len(poses) == 1 and np.allclose(poses[0].position_m, [0.1, 0.2, 1.08])
 
 
+def test_a_newer_browser_takes_over_and_the_older_one_is_closed(source):
+    with websockets_client.connect(ws_url(source)) as first:
+        first.send(message(0.0, [0.0, 1.0, 0.0]))
+        assert len(poll_until(source, 1, timeout_s=5.0)) == 1
+        with websockets_client.connect(ws_url(source)) as second:
+            with pytest.raises(Exception, match="4001"):
+                first.recv(timeout=5)
+            second.send(message(0.1, [0.3, 1.0, 0.0]))
+            poses = poll_until(source, 2, timeout_s=5.0)
+    assert source.connections == 2
+    assert len(poses) == 1 and np.allclose(poses[0].position_m, [0.3, 0.0, 1.08])
+
+
 def test_a_phone_connection_is_read_in_view_space(source):
     with websockets_client.connect(ws_url(source, "space=viewer")) as socket:
         socket.send(message(0.0, [0.2, 1.3, -0.4]))

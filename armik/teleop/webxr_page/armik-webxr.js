@@ -26,7 +26,11 @@ function connect() {
   const scheme = location.protocol === "https:" ? "wss" : "ws";
   socket = new WebSocket(`${scheme}://${location.host}/pose?space=${space}`);
   socket.onopen = () => say(`connected to armik (${space}, ${hand} hand)`);
-  socket.onclose = () => {
+  socket.onclose = (event) => {
+    if (event.code === 4001) {
+      say("another browser drives armik now: reload this page to take over");
+      return;
+    }
     say("not connected to armik: retrying…");
     setTimeout(connect, 1000);
   };
