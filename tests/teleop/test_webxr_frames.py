@@ -67,3 +67,16 @@ def test_the_result_is_a_right_handed_hand_frame(quat):
     assert isinstance(pose, HandPose)
     u, v, w = pose.R_body_hand.T
     assert np.allclose(np.cross(u, v), w)
+
+
+def test_without_websockets_the_command_says_what_to_install(monkeypatch, capsys):
+    import sys
+
+    from armik.cli import main
+    from armik.config import shipped_config_path
+
+    monkeypatch.setitem(sys.modules, "websockets.sync.server", None)  # as if not installed
+    code = main(["teleop", "--rig", str(shipped_config_path("rig.toml")), "--source", "webxr"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1
+    assert "pip install 'armik[webxr]'" in err[0]

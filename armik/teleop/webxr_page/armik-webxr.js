@@ -119,8 +119,11 @@ async function offerXr() {
     say("this browser has no WebXR (it needs https, or http://localhost)");
     return;
   }
-  for (const [id, mode] of [["start-vr", "immersive-vr"], ["start-ar", "immersive-ar"]]) {
+  // A controller is tracked in a headset session, the phone itself in an AR one (?space=viewer).
+  const offer = space === "viewer" ? [["start-ar", "immersive-ar"]] : [["start-vr", "immersive-vr"]];
+  for (const [id, mode] of offer) {
     const button = document.getElementById(id);
+    button.hidden = false;
     if (await navigator.xr.isSessionSupported(mode).catch(() => false)) {
       button.disabled = false;
       button.onclick = () => start(mode).catch((err) => say(`cannot start XR: ${err}`));
