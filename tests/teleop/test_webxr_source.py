@@ -61,18 +61,19 @@ def message(t, position, quat=(0, 0, 0, 1), **fields):
 @pytest.mark.skipif(CHROMIUM is None, reason="needs Debian's chromium (apt-get install chromium)")
 def test_the_page_in_headless_chromium_streams_poses_into_the_body_frame(source, tmp_path):
     # Eight frames as the XR loop would see them: the controller hanging (identity) rising 1 cm a
-    # frame, then turned forward, thumb up; frame 4 has a zero quaternion (a tracking glitch).
+    # frame, then turned forward, thumb up; frame 4 has a zero quaternion (a tracking glitch),
+    # and the pause after it lets a poll read it (newest wins: a newer frame would skip it).
     frames = [
         {"t": 0.03 * k, "position": [0.2, 1.1 + 0.01 * k, -0.4], "quat_xyzw": [0, 0, 0, 1]}
         for k in range(4)
     ]
     frames.append({"t": 0.12, "position": [0.2, 1.1, -0.4], "quat_xyzw": [0, 0, 0, 0]})
     frames += [
-        {"t": 0.03 * k, "position": [0.0, 1.0, -0.5], "quat_xyzw": [S, 0, 0, S]}
-        for k in range(5, 7)
+        {"t": 0.4 + 0.03 * k, "position": [0.0, 1.0, -0.5], "quat_xyzw": [S, 0, 0, S]}
+        for k in range(2)
     ]
     frames.append(
-        {"t": 0.21, "position": [0.0, 1.0, -0.5], "quat_xyzw": [S, 0, 0, S], "enabled": False,
+        {"t": 0.49, "position": [0.0, 1.0, -0.5], "quat_xyzw": [S, 0, 0, S], "enabled": False,
          "gripper": 0.5}
     )  # fmt: skip
     url = source.url + "?script=" + quote(json.dumps(frames))
