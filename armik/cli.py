@@ -260,6 +260,7 @@ def _run_scan(args: argparse.Namespace) -> int:
 
 def _add_teleop_commands(commands: argparse._SubParsersAction[_Parser]) -> None:
     from armik.teleop.command import add_demo_command, add_replay_command, add_teleop_command
+    from armik.teleop.operator_calibrate import add_operator_calibrate_command
     from armik.view.command import add_view_command, add_view_options
 
     add_demo_command(commands)
@@ -268,6 +269,7 @@ def _add_teleop_commands(commands: argparse._SubParsersAction[_Parser]) -> None:
     for name in ("demo", "teleop"):
         add_view_options(commands.choices[name])
     add_view_command(commands)
+    add_operator_calibrate_command(commands)
 
 
 def _add_validate(commands: argparse._SubParsersAction[_Parser]) -> None:
