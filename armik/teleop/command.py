@@ -146,7 +146,8 @@ def add_teleop_command(commands: argparse._SubParsersAction[Any]) -> None:
         "--source",
         required=True,
         help="udp://127.0.0.1:9870, zmq://127.0.0.1:5556 (pip install 'armik[zmq]'), "
-        "FILE.jsonl or motion:NAME",
+        "FILE.jsonl, motion:NAME or mediapipe[:CAMERA|FILE] (a webcam: pip install "
+        "'armik[webcam]')",
     )
     parser.add_argument("--rate", type=float, metavar="HZ", help="control rate (default: rig)")
     parser.add_argument("--seconds", type=float, help="stop after this long")

@@ -291,6 +291,10 @@ def source_from_spec(spec: str, clock: Clock | None = None) -> PoseSource:
                 f"source '{spec}': unknown motion {name!r} (choose from {', '.join(MOTIONS)})"
             )
         return MotionSource(MOTIONS[name], clock)
+    if spec == "mediapipe" or spec.startswith("mediapipe:"):  # a webcam: armik.teleop.webcam_source
+        from armik.teleop.webcam_source import source_from_mediapipe_spec
+
+        return source_from_mediapipe_spec(spec, clock)
     if "://" in spec:
         parts = urlsplit(spec)
         if parts.scheme not in ("udp", "zmq"):
