@@ -13,18 +13,22 @@ out of view, is dropped and counted (logged once), never the end of the session.
 dead-man switch: stepping out of view holds the arm (the loop's watchdog). Smoothing is the
 loop's pose filter's job, as for every source.
 
-MediaPipe 0.10.14 and later (1.x included) offer only the Tasks API, whose ``PoseLandmarker``
-needs a model bundle (``pose_landmarker_lite.task``, ``_full`` or ``_heavy``, from MediaPipe's
-pose landmarker page): armik reads it from ``$ARMIK_POSE_MODEL``, else ``DEFAULT_MODEL_PATH``.
+Current MediaPipe (1.x) offers only the Tasks API (the legacy ``mp.solutions``, whose wheels
+carried the models, is gone). Its ``PoseLandmarker`` needs a model bundle
+(``pose_landmarker_lite.task``, ``_full`` or ``_heavy``, from MediaPipe's pose landmarker page):
+armik reads it from ``$ARMIK_POSE_MODEL``, else ``DEFAULT_MODEL_PATH``.
 """
 
 from __future__ import annotations
 
 import collections
+import contextlib
 import logging
 import os
+import sys
 import threading
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -335,7 +339,12 @@ class MediaPipePoseSource(_LandmarkPoseSource):
             what = f"camera {device}" if is_camera else f"video file {device}"
             raise InputError(f"source '{name}': cannot open {what}")
         try:
-            self._landmarker = _pose_landmarker(mp, vision, name, model)
+            with _quiet_stderr():  # MediaPipe's C++ start-up chatter (dozens of lines)
+                self._landmarker = _pose_landmarker(mp, vision, name, model)
+                blank = mp.Image(
+                    image_format=mp.ImageFormat.SRGB, data=np.zeros((64, 64, 3), np.uint8)
+                )
+                self._landmarker.detect_for_video(blank, 0)  # its first-frame notices too
         except InputError:
             self._capture.release()
             raise
@@ -349,8 +358,8 @@ class MediaPipePoseSource(_LandmarkPoseSource):
         self._stop = threading.Event()
         self._done = threading.Event()
         self._overflowed = 0
+        # Started by the first poll: a video plays from the loop's start, not the set-up's.
         self._thread = threading.Thread(target=self._run, name=name, daemon=True)
-        self._thread.start()
 
     @property
     def exhausted(self) -> bool:
@@ -359,6 +368,8 @@ class MediaPipePoseSource(_LandmarkPoseSource):
             return self._done.is_set() and not self._frames
 
     def _take(self) -> list[tuple[LandmarkFrame | InputError, float]]:
+        if self._thread.ident is None and not self._stop.is_set():
+            self._thread.start()
         with self._lock:
             taken = list(self._frames)
             self._frames.clear()
@@ -376,7 +387,7 @@ class MediaPipePoseSource(_LandmarkPoseSource):
     def _run(self) -> None:
         """The capture thread: read a frame, run the model, queue the landmarks."""
         start_wall = time.monotonic()
-        last_ms = -1
+        last_ms = 0  # the warm-up frame's
         last_frame_s = time.monotonic()
         try:
             while not self._stop.is_set():
@@ -424,10 +435,34 @@ class MediaPipePoseSource(_LandmarkPoseSource):
         if self._stop.is_set():
             return
         self._stop.set()
-        self._thread.join(timeout=5.0)
+        if self._thread.ident is not None:
+            self._thread.join(timeout=5.0)
         self._capture.release()
-        self._landmarker.close()
+        with _quiet_stderr():  # the loop has ended: nothing else is writing
+            self._landmarker.close()
         self._log_summary()
+
+
+@contextlib.contextmanager
+def _quiet_stderr() -> Iterator[None]:
+    """Send file descriptor 2 to /dev/null meanwhile: MediaPipe's C++ logs cannot be turned off.
+
+    Only around start-up, before the loop runs: the descriptor is the whole process's.
+    """
+    sys.stderr.flush()
+    try:
+        saved = os.dup(2)
+    except OSError:
+        yield
+        return
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 2)
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        os.close(devnull)
 
 
 def _open_capture(cv2: Any, device: int | str | Path) -> Any:
