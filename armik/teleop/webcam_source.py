@@ -348,6 +348,9 @@ class MediaPipePoseSource(_LandmarkPoseSource):
         except InputError:
             self._capture.release()
             raise
+        except (RuntimeError, ValueError) as err:
+            self._capture.release()
+            raise InputError(f"source '{name}': MediaPipe cannot run the model: {err}") from err
         super().__init__(name, body, side, min_visibility)
         self._cv2, self._mp, self._clock = cv2, mp, clock
         self._is_camera = is_camera
@@ -411,6 +414,7 @@ class MediaPipePoseSource(_LandmarkPoseSource):
                     wait = start_wall + t_s - time.monotonic()  # play in real time
                     if wait > 0 and self._stop.wait(wait):
                         return
+                    captured_s = self._clock()  # the frame "arrives" when it is due
                 stamp_ms = max(stamp_ms, last_ms + 1)  # the model needs increasing stamps
                 last_ms = stamp_ms
                 self._put(self._detect(bgr, t_s, stamp_ms), captured_s)
