@@ -26,7 +26,11 @@ from armik.errors import InputError
 from armik.teleop.landmarks import body_axes
 from armik.teleop.session import load_setup, run_session
 from armik.teleop.sources import source_from_spec
-from armik.teleop.webcam_source import LandmarkFilePoseSource, MediaPipePoseSource
+from armik.teleop.webcam_source import (
+    LandmarkFilePoseSource,
+    MediaPipePoseSource,
+    frame_from_landmarks,
+)
 
 from .conftest import FakeClock
 from .test_landmarks import HANGING, skeleton
@@ -147,6 +151,17 @@ def test_malformed_frames_are_dropped_and_counted(tmp_path: Path, clock: FakeClo
     # The zero posture at the configured arm's lengths (hand-computed in test_landmarks).
     assert np.allclose(poses[0].position_m, [0, 0, -(BODY.upper_arm_m + BODY.forearm_m)])
     assert np.allclose(poses[0].R_body_hand, [[0, 0, 1], [0, 1, 0], [-1, 0, 0]])
+
+
+def test_the_tasks_apis_landmark_objects_are_read() -> None:
+    """MediaPipe's own ``Landmark`` dataclass, as ``PoseLandmarker`` returns it."""
+    landmark = pytest.importorskip("mediapipe.tasks.python.components.containers.landmark")
+    world = skeleton(HANGING)
+    poses = [[landmark.Landmark(x=x, y=y, z=z, visibility=0.9) for x, y, z in world.tolist()]]
+    frame = frame_from_landmarks(1.5, poses)
+    assert frame.t_s == 1.5 and np.array_equal(frame.world_m, world)
+    assert np.allclose(frame.visibility, 0.9)
+    assert frame_from_landmarks(2.0, []).world_m is None  # nobody in view
 
 
 def test_the_newest_frame_wins(tmp_path: Path, clock: FakeClock) -> None:
