@@ -154,6 +154,7 @@ def add_teleop_command(commands: argparse._SubParsersAction[Any]) -> None:
         required=True,
         help="udp://127.0.0.1:9870, zmq://127.0.0.1:5556 (pip install 'armik[zmq]'), "
         "webxr or webxr://HOST:PORT (a browser page; pip install 'armik[webxr]'), "
+        "mediapipe[:CAMERA|FILE] (a webcam; pip install 'armik[webcam]'), "
         "FILE.jsonl or motion:NAME",
     )
     add_tls_options(parser)
