@@ -191,7 +191,9 @@ class DynamixelBus:
                 SLOW_HEALTH_POLL_S,
             )
         self._health = {}
-        self._io = ServoIO(self._port, self._health, bus.retries, bus.rx_timeout_s)
+        self._io = ServoIO(
+            self._port, self._health, bus.retries, bus.rx_timeout_s, protocol=bus.protocol
+        )
         now = self._io.now_s()
         self._health.update({s.id: ServoHealth(s.id, s.joint, now) for s in self.rig.servos})
         self._reader = PresentReader(self.rig, self._io, self._tables, self._mappers, self._health)

@@ -4,6 +4,11 @@ The addresses and sizes come from `dynamixel_easy_sdk.control_table` (the `.mode
 official SDK), never typed by hand, so a new model is supported as soon as the SDK knows it.
 Register names use the ROBOTIS manual spelling with underscores (`"Goal_Position"`), as the
 LeRobot motors package does, so the eManual greps one to one.
+
+What the SDK lacks comes from one data file, ``models.toml`` (`armik_hardware.model_data`): the
+tables of Protocol 1.0 firmware (AX-12A/18A, MX-28/64/106 on 1.0 firmware, named ``ax_12a``,
+``mx_28_p1`` …), renames that make one family's spelling match the X series' (MX 2.0 firmware's
+``BUS_Watchdog``), and the families refused because their units differ (P, Y, PRO).
 """
 
 from __future__ import annotations
@@ -11,7 +16,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import cache
 
-from armik_hardware.errors import UnknownModelError
+from armik_hardware.errors import UnknownModelError, UnsupportedModelError
+from armik_hardware.model_data import legacy_models, refusal, renames
 from dynamixel_easy_sdk.control_table import ControlTable as _SdkControlTable
 
 __all__ = [
@@ -34,11 +40,12 @@ class Register:
     name: str
     address: int
     size: int
+    eeprom_end: int = EEPROM_END
 
     @property
     def eeprom(self) -> bool:
         """True in the EEPROM area (kept through power cycles, writable only with torque off)."""
-        return self.address < EEPROM_END
+        return self.address < self.eeprom_end
 
 
 @dataclass(frozen=True, slots=True)
@@ -49,11 +56,14 @@ class ModelTable:
         model_number: The value of the servo's Model_Number register (e.g. 1020 for XM430-W350).
         model_name: The SDK's model name, lower case with underscores (e.g. ``"xm430_w350"``).
         registers: Register by manual name with underscores.
+        protocols: Protocol versions the model's firmware speaks (X series: 2.0, and 1.0 once
+            its Protocol_Type register is 1; 1.0 firmware AX/MX: 1.0 only).
     """
 
     model_number: int
     model_name: str
     registers: dict[str, Register]
+    protocols: tuple[float, ...] = (2.0,)
 
     def __getitem__(self, name: str) -> Register:
         try:
@@ -71,13 +81,16 @@ class ModelTable:
 
 def _register_name(sdk_name: str) -> str:
     # "Secondary(Shadow) ID" -> "Secondary(Shadow)_ID": keep the manual's words, join with "_".
-    return "_".join(sdk_name.split())
+    name = "_".join(sdk_name.split())
+    return str(renames().get(name, name))
 
 
 @cache
 def _model_names_by_number() -> dict[int, str]:
     raw = _SdkControlTable.parsingModelList()
-    return {number: filename.removesuffix(".model") for number, filename in raw.items()}
+    names = {number: filename.removesuffix(".model") for number, filename in raw.items()}
+    names.update({number: model.name for number, model in legacy_models().items()})
+    return names
 
 
 def model_names() -> dict[int, str]:
@@ -111,16 +124,31 @@ def model_table(model: int | str) -> ModelTable:
     """The control table of a model, by model number or name.
 
     Raises:
-        UnknownModelError: The installed dynamixel-sdk has no table for that model.
+        UnknownModelError: Neither the installed dynamixel-sdk nor ``models.toml`` has a table
+            for that model.
+        UnsupportedModelError: The model is known but uses units armik does not map (P, Y, PRO).
     """
     number = model if isinstance(model, int) else model_number_from_name(model)
     names = _model_names_by_number()
     if number not in names:
         raise UnknownModelError(f"unknown Dynamixel model number {number}")
+    reason = refusal(names[number])
+    if reason is not None:
+        raise UnsupportedModelError(
+            f"model {names[number].replace('_', '-')} is not supported: {reason}"
+        )
+    legacy = legacy_models().get(number)
+    if legacy is not None:
+        regs = {
+            name: Register(name, address, size, legacy.eeprom_end)
+            for address, size, name, *_ in legacy.rows
+        }
+        return ModelTable(number, legacy.name, regs, protocols=(1.0,))
     sdk_items = _SdkControlTable.getControlTable(number)
     registers: dict[str, Register] = {}
     for sdk_name, item in sdk_items.items():
         reg_name = _register_name(sdk_name)
         # The SDK lists the indirect-address aliases twice at the same address; keep the first.
         registers.setdefault(reg_name, Register(reg_name, int(item.address), int(item.size)))
-    return ModelTable(model_number=number, model_name=names[number], registers=registers)
+    protocols = (2.0, 1.0) if "Protocol_Type" in registers else (2.0,)
+    return ModelTable(number, names[number], registers, protocols=protocols)

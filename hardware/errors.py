@@ -24,6 +24,10 @@ class UnknownModelError(BusError):
     """A servo model is not in the control tables that dynamixel-sdk ships."""
 
 
+class UnsupportedModelError(UnknownModelError):
+    """A servo model is known but armik cannot drive it (e.g. other position/velocity units)."""
+
+
 class PortOpenError(BusError):
     """The serial port could not be opened (missing, busy, or no permission)."""
 

@@ -149,6 +149,9 @@ class BusSpec:
         health_poll_s: Read every servo's Torque_Enable and Hardware_Error_Status at least this
             often (one extra Sync Read), seconds: how soon a reboot or a brown-out is found.
         read_velocity: Also read Present_Velocity each cycle.
+        protocol: Dynamixel protocol of every servo on the bus, 2.0 or 1.0 (X series with
+            Protocol_Type = 1; Protocol 1.0 has no Sync Read, so each cycle reads with one Bulk
+            Read).
     """
 
     port: str = "/dev/ttyUSB0"
@@ -161,10 +164,13 @@ class BusSpec:
     watchdog_timeout_s: float = 0.1
     health_poll_s: float = 0.1
     read_velocity: bool = False
+    protocol: float = 2.0
 
     def __post_init__(self) -> None:
         if not self.port:
             raise RigError(_RIG, "port", "must not be empty (e.g. '/dev/ttyUSB0')")
+        if self.protocol not in (1.0, 2.0):
+            raise RigError(_RIG, "protocol", f"{self.protocol} not supported; valid: 1.0, 2.0")
         if self.baud not in SUPPORTED_BAUDS:
             valid = ", ".join(str(b) for b in SUPPORTED_BAUDS)
             raise RigError(_RIG, "baud", f"{self.baud} not supported; valid: {valid}")

@@ -27,6 +27,7 @@ import serial
 from armik_hardware.control_table import Register
 from armik_hardware.errors import DEVICE_ERRORS, CommError, PortLost
 from armik_hardware.health import ServoHealth
+from armik_hardware.protocol1 import p2_error_from_p1
 from dynamixel_sdk import COMM_SUCCESS, GroupSyncWrite, PacketHandler, PortHandler
 
 __all__ = ["SyncReadResult", "ServoIO"]
@@ -109,6 +110,12 @@ class ServoIO:
         health: Counters by servo ID; transactions with unknown IDs are not counted.
         retries: Extra attempts for single reads and writes.
         rx_timeout_s: Wait for one status packet, seconds.
+        protocol: ``2.0`` or ``1.0``. Protocol 1.0 has no Sync Read: `sync_read` sends a Bulk
+            Read of the same block from every servo (one reply each, in order, like a Sync Read)
+            or, with ``bulk_read=False`` (AX series), reads each servo on its own. Its error
+            bits are translated to the Protocol 2.0 form (`p2_error_from_p1`) so the rest of
+            the bus layer reads one kind of error byte.
+        bulk_read: Protocol 1.0 only: every servo on the bus understands Bulk Read (MX, X).
     """
 
     def __init__(
@@ -117,9 +124,14 @@ class ServoIO:
         health: Mapping[int, ServoHealth],
         retries: int,
         rx_timeout_s: float,
+        *,
+        protocol: float = 2.0,
+        bulk_read: bool = True,
     ) -> None:
         self.port = port
-        self.ph = PacketHandler(2.0)
+        self.protocol = protocol
+        self.bulk_read = bulk_read
+        self.ph = PacketHandler(protocol)
         self.health = health
         self.retries = retries
         self.rx_timeout_ms = rx_timeout_s * 1e3
@@ -160,6 +172,10 @@ class ServoIO:
     def _wire_ms(self, n_bytes: int) -> float:
         return float(getattr(self.port, "tx_time_per_byte", 0.0)) * n_bytes
 
+    def status_bytes(self, n_params: int) -> int:
+        """Bytes of a status packet carrying ``n_params`` data bytes in this protocol."""
+        return (6 if self.protocol == 1.0 else 11) + n_params
+
     def _receive(self, servo_id: int, n_params: int) -> tuple[bytes, int, int]:
         """Wait for one servo's status packet with exactly ``n_params`` data bytes.
 
@@ -169,6 +185,8 @@ class ServoIO:
         Returns:
             (data, SDK result code, status error byte).
         """
+        if self.protocol == 1.0:
+            return self._receive_p1(servo_id, n_params)
         while True:
             packet, result = self.ph.rxPacket(self.port, False)
             if result != COMM_SUCCESS:
@@ -177,6 +195,17 @@ class ServoIO:
             if packet[4] == servo_id and length == n_params + 4:
                 return bytes(packet[9 : 9 + n_params]), COMM_SUCCESS, int(packet[8])
             logger.debug("skipped a stray status packet from ID %d", packet[4])
+
+    def _receive_p1(self, servo_id: int, n_params: int) -> tuple[bytes, int, int]:
+        # Protocol 1.0 status packet: FF FF ID LEN ERR DATA… CHK, LEN = n_params + 2.
+        while True:
+            packet, result = self.ph.rxPacket(self.port)
+            if result != COMM_SUCCESS:
+                return b"", int(result), 0
+            if packet[2] == servo_id and packet[3] == n_params + 2:
+                error = p2_error_from_p1(int(packet[4]))
+                return bytes(packet[5 : 5 + n_params]), COMM_SUCCESS, error
+            logger.debug("skipped a stray status packet from ID %d", packet[2])
 
     # -- single transactions -----------------------------------------------------------------
 
@@ -196,10 +225,17 @@ class ServoIO:
             self.port.setPacketTimeoutMillis(
                 late_ms + self.rx_timeout_ms + self._wire_ms(reply_bytes)
             )
-            packet, result = self.ph.rxPacket(self.port, False)
+            packet, result = (
+                self.ph.rxPacket(self.port)
+                if self.protocol == 1.0
+                else self.ph.rxPacket(self.port, False)
+            )
             if result != COMM_SUCCESS:
                 break
-            logger.debug("discarded a late status packet from ID %d", packet[4])
+            logger.debug(
+                "discarded a late status packet from ID %d",
+                packet[2 if self.protocol == 1.0 else 4],
+            )
         self.port.is_using = False
 
     @_port_failure_is_a_fault
@@ -213,7 +249,9 @@ class ServoIO:
         error = 0
         data = b""
         if result == COMM_SUCCESS:
-            self.port.setPacketTimeoutMillis(self.rx_timeout_ms + self._wire_ms(11 + reg.size))
+            self.port.setPacketTimeoutMillis(
+                self.rx_timeout_ms + self._wire_ms(self.status_bytes(reg.size))
+            )
             data, result, error = self._receive(servo_id, reg.size)
         self._record(servo_id, result, error)
         if result != COMM_SUCCESS:
@@ -236,7 +274,7 @@ class ServoIO:
             value, result, error = self.try_read(servo_id, reg)
             if value is not None:
                 if attempt:
-                    self._discard_late_replies(attempt, first_sent_s, 11 + reg.size)
+                    self._discard_late_replies(attempt, first_sent_s, self.status_bytes(reg.size))
                 return value, error
         raise CommError(
             f"servo ID {servo_id}: reading {reg.name} failed {1 + self.retries} times "
@@ -265,12 +303,14 @@ class ServoIO:
             result = int(self.ph.writeTxOnly(self.port, servo_id, reg.address, reg.size, payload))
             error = 0
             if result == COMM_SUCCESS:
-                self.port.setPacketTimeoutMillis(self.rx_timeout_ms + self._wire_ms(11))
+                self.port.setPacketTimeoutMillis(
+                    self.rx_timeout_ms + self._wire_ms(self.status_bytes(0))
+                )
                 _, result, error = self._receive(servo_id, 0)
             self._record(servo_id, result, error)
             if result == COMM_SUCCESS:
                 if attempt:
-                    self._discard_late_replies(attempt, first_sent_s, 11)
+                    self._discard_late_replies(attempt, first_sent_s, self.status_bytes(0))
                 return int(error)
         raise CommError(
             f"servo ID {servo_id}: writing {reg.name} = {value} failed {1 + self.retries} times "
@@ -286,7 +326,9 @@ class ServoIO:
         """
         payload = _le(value, reg.size)
         if self.ph.writeTxOnly(self.port, servo_id, reg.address, reg.size, payload) == COMM_SUCCESS:
-            self.port.setPacketTimeoutMillis(self.rx_timeout_ms + self._wire_ms(11))
+            self.port.setPacketTimeoutMillis(
+                self.rx_timeout_ms + self._wire_ms(self.status_bytes(0))
+            )
             self._receive(servo_id, 0)
         self.port.is_using = False
 
@@ -331,12 +373,20 @@ class ServoIO:
         """
         id_list = list(ids)
         out = SyncReadResult()
-        result = int(self.ph.syncReadTx(self.port, address, length, id_list, len(id_list), False))
+        if self.protocol == 1.0 and not self.bulk_read:
+            return self._read_each(id_list, address, length)
+        if self.protocol == 1.0:
+            param = [byte for i in id_list for byte in (length, i, address)]
+            result = int(self.ph.bulkReadTx(self.port, param, len(param)))
+        else:
+            result = int(
+                self.ph.syncReadTx(self.port, address, length, id_list, len(id_list), False)
+            )
         if result != COMM_SUCCESS:
             out.failed[id_list[0]] = result
             return out
         self.port.setPacketTimeoutMillis(
-            self.rx_timeout_ms + self._wire_ms(len(id_list) * (11 + length))
+            self.rx_timeout_ms + self._wire_ms(len(id_list) * self.status_bytes(length))
         )
         for servo_id in id_list:
             data, result, error = self._receive(servo_id, length)
@@ -348,6 +398,19 @@ class ServoIO:
             out.errors[servo_id] = error
         # rxPacket leaves the port free only after a reply or a timeout; make sure it is free.
         self.port.is_using = False
+        return out
+
+    def _read_each(self, id_list: list[int], address: int, length: int) -> SyncReadResult:
+        # Protocol 1.0 without Bulk Read: one Read per servo; a silent one stalls nobody.
+        out = SyncReadResult()
+        block = Register("block", address, length)
+        for servo_id in id_list:
+            value, result, error = self.try_read(servo_id, block)
+            if value is None:
+                out.failed.setdefault(servo_id, result)
+                continue
+            out.data[servo_id] = value.to_bytes(length, "little")
+            out.errors[servo_id] = error
         return out
 
     def read_block(self, ids: list[int], block: Register, retries: int) -> SyncReadResult:

@@ -33,6 +33,7 @@ from armik_hardware.sim.faults import HW_OVERHEAT as HW_OVERHEAT
 from armik_hardware.sim.faults import HW_OVERLOAD as HW_OVERLOAD
 from armik_hardware.sim.faults import HW_SHOCK as HW_SHOCK
 from armik_hardware.sim.faults import HW_VOLTAGE as HW_VOLTAGE
+from armik_hardware.sim.legacy import LegacyServo as LegacyServo
 from armik_hardware.sim.mock_serial import MockSerial as MockSerial
 from armik_hardware.sim.mock_serial import SimPortHandler as SimPortHandler
 from armik_hardware.sim.mock_serial import sim_port_handler as sim_port_handler
@@ -46,7 +47,9 @@ __all__ = [
     "Clock",
     "ManualClock",
     "SimServo",
+    "LegacyServo",
     "SimChain",
+    "new_servo",
     "Reply",
     "make_chain",
     "MockSerial",
@@ -67,6 +70,40 @@ __all__ = [
 ]
 
 
+def new_servo(
+    dxl_id: int,
+    model: int | str,
+    *,
+    protocol: float = 2.0,
+    clock: Clock = time.monotonic,
+    goal_limit_policy: str = "reject",
+) -> SimServo:
+    """One simulated servo of any model the simulator knows, set up for a protocol.
+
+    Protocol 1.0 firmware models (AX, MX ``-p1``) become a `LegacyServo`; X-series models a
+    `SimServo`, with Protocol_Type = 1 when ``protocol`` is 1.0.
+
+    Raises:
+        ValueError: The model does not speak that protocol, or the simulator cannot model it.
+        armik_hardware.errors.UnknownModelError: No table for `model`.
+    """
+    from armik_hardware.control_table import model_table
+
+    table = model_table(model)
+    if protocol not in table.protocols:
+        spoken = " or ".join(f"{p:.1f}" for p in table.protocols)
+        raise ValueError(
+            f"model {table.model_name.replace('_', '-')} speaks Protocol {spoken}, "
+            f"not {protocol:.1f}"
+        )
+    if table.protocols == (1.0,):
+        return LegacyServo(dxl_id, model, clock=clock, goal_limit_policy=goal_limit_policy)
+    servo = SimServo(dxl_id, model, clock=clock, goal_limit_policy=goal_limit_policy)
+    if protocol == 1.0:
+        servo.write("Protocol_Type", 1)
+    return servo
+
+
 def make_chain(
     ids: Sequence[int] = range(1, 8),
     model: int | str = "xm430-w350",
@@ -75,6 +112,7 @@ def make_chain(
     clock: Clock = time.monotonic,
     stall_policy: str = "stall",
     goal_limit_policy: str = "reject",
+    protocol: float = 2.0,
 ) -> SimChain:
     """A chain of identical servos with factory defaults, optionally pre-set per ID.
 
@@ -90,12 +128,15 @@ def make_chain(
         clock: Time source, seconds (`ManualClock` in tests).
         stall_policy: ``"stall"`` or ``"skip"`` for a silent servo in a Sync/Bulk Read.
         goal_limit_policy: ``"reject"`` or ``"clamp"`` for mode-3 goals beyond the limits.
+        protocol: ``2.0`` or ``1.0`` (AX/MX 1.0 firmware models, or X series switched by
+            Protocol_Type).
 
     Returns:
         The chain.
 
     Raises:
-        ValueError: Duplicate or out-of-range IDs, or `initial` names an ID not in `ids`.
+        ValueError: Duplicate or out-of-range IDs, `initial` names an ID not in `ids`, or the
+            model does not speak `protocol`.
         KeyError: `initial` names a register the model does not have.
         armik_hardware.errors.UnknownModelError: dynamixel-sdk has no table for `model`.
     """
@@ -106,8 +147,11 @@ def make_chain(
     unknown = sorted(set(initial) - set(id_list))
     if unknown:
         raise ValueError(f"initial registers given for IDs {unknown} not in the chain {id_list}")
-    servos = [SimServo(i, model, clock=clock, goal_limit_policy=goal_limit_policy) for i in id_list]
-    chain = SimChain(servos, clock, stall_policy=stall_policy)
+    servos = [
+        new_servo(i, model, protocol=protocol, clock=clock, goal_limit_policy=goal_limit_policy)
+        for i in id_list
+    ]
+    chain = SimChain(servos, clock, stall_policy=stall_policy, protocol=protocol)
     for servo, dxl_id in zip(servos, id_list, strict=True):
         values = dict(initial.get(dxl_id, {}))
         position = values.pop("Present_Position", None)

@@ -87,7 +87,7 @@ class SimServo:
         if goal_limit_policy not in ("reject", "clamp"):
             raise ValueError(f"goal_limit_policy {goal_limit_policy!r} not in reject|clamp")
         table = model_table(model)
-        missing = [name for name in _REQUIRED if not table.has(name)]
+        missing = [name for name in self._required if not table.has(name)]
         if missing:
             raise ValueError(
                 f"model {table.model_name} lacks {', '.join(missing)}: the simulator models "
@@ -98,7 +98,7 @@ class SimServo:
         self.goal_limit_policy = goal_limit_policy
         self._clock = clock
         self._lock = lock if lock is not None else threading.RLock()
-        self._shaft = Shaft(self.memory)
+        self._shaft = self._make_shaft()
         self._tripped = False
         self._registered: tuple[int, bytes] | None = None
         self._last_update = clock()
@@ -107,6 +107,17 @@ class SimServo:
         self._fall_speed_ticks_s = _positive_speed(fall_speed_ticks_s)
         self._torque_log: list[tuple[int, TorqueEvent]] = []
         self._boot()
+
+    _required: tuple[str, ...] = _REQUIRED
+
+    def _make_shaft(self) -> Shaft:
+        # The mechanics; a Protocol 1.0 firmware servo (`LegacyServo`) brings its own.
+        return Shaft(self.memory)
+
+    @property
+    def hardware_error_bits(self) -> int:
+        """Latched hardware-error bits (X series: the Hardware_Error_Status register)."""
+        return self.memory.get_or("Hardware_Error_Status", 0)
 
     def bind(self, clock: Clock, lock: threading.RLock) -> None:
         """Share a chain's clock and lock (called by `SimChain`); restarts the time base."""

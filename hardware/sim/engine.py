@@ -13,6 +13,10 @@ Bus semantics (dynamixel.md §5.2, §5.6, §5.7):
 
 Each reply carries the delay before its first byte (Return Delay Time, plus injected latency)
 so transports can reproduce wire timing; `SimChain.handle` simply concatenates them.
+
+A chain speaks one protocol (``protocol=2.0`` or ``1.0``): with 1.0, requests are parsed as
+Protocol 1.0 frames (`armik_hardware.sim.protocol1_bridge` serves them with the same rules) and
+replies go out as Protocol 1.0 status packets whose error byte is a set of bits.
 """
 
 from __future__ import annotations
@@ -33,10 +37,17 @@ from armik_hardware.protocol import (
     encode_fast_status,
     encode_status,
 )
+from armik_hardware.protocol1 import (
+    StreamParser1,
+    checksum,
+    encode_status1,
+    p1_error_bits,
+)
 from armik_hardware.sim.clock import ManualClock
 from armik_hardware.sim.device import Clock, SimServo
 from armik_hardware.sim.dispatch import dispatch
 from armik_hardware.sim.faults import GARBAGE, HARDWARE_FAULTS, Fault, FaultTable
+from armik_hardware.sim.protocol1_bridge import respond_p1
 from armik_hardware.sim.torque_log import TorqueEvent, merge_events
 
 __all__ = ["Reply", "SimChain"]
@@ -73,6 +84,10 @@ class SimChain:
         servos: The devices; each is re-bound to this chain's clock and lock.
         clock: Time source in seconds (`ManualClock` in tests, ``time.monotonic`` for a pty).
         stall_policy: ``"stall"`` or ``"skip"`` for a silent servo inside a Sync/Bulk Read.
+        protocol: ``2.0`` or ``1.0``: the packets the chain understands and answers with.
+
+    Raises:
+        ValueError: Unknown stall policy or protocol.
     """
 
     def __init__(
@@ -81,9 +96,13 @@ class SimChain:
         clock: Clock = time.monotonic,
         *,
         stall_policy: str = "stall",
+        protocol: float = 2.0,
     ) -> None:
         if stall_policy not in ("stall", "skip"):
             raise ValueError(f"stall_policy {stall_policy!r} not in stall|skip")
+        if protocol not in (1.0, 2.0):
+            raise ValueError(f"protocol {protocol!r} not in 1.0|2.0")
+        self.protocol = float(protocol)
         self.clock = clock
         self.lock = threading.RLock()
         self.stall_policy = stall_policy
@@ -91,7 +110,7 @@ class SimChain:
         self._servos = list(servos)
         for servo in self._servos:
             servo.bind(clock, self.lock)
-        self._parser = StreamParser()
+        self._parser = self.new_parser()
         self._by_id: dict[int, SimServo] | None = None  # ID lookup cache, one packet long
         self._in_packet = False
         self.stats = {
@@ -203,11 +222,17 @@ class SimChain:
                 servo.clear_torque_events()
 
     # ----------------------------------------------------------------- byte interface
+    def new_parser(self) -> StreamParser | StreamParser1:
+        """A request parser for this chain's protocol (each transport keeps its own)."""
+        return StreamParser1() if self.protocol == 1.0 else StreamParser()
+
     def handle(self, request: bytes) -> bytes:
         """Feed request bytes (any split) and return every reply byte they cause."""
         return b"".join(r.data for r in self.respond_bytes(request))
 
-    def respond_bytes(self, request: bytes, parser: StreamParser | None = None) -> list[Reply]:
+    def respond_bytes(
+        self, request: bytes, parser: StreamParser | StreamParser1 | None = None
+    ) -> list[Reply]:
         """Parse request bytes with `parser` (default: the chain's own) and serve each packet."""
         parser = parser if parser is not None else self._parser
         with self.lock:
@@ -221,9 +246,10 @@ class SimChain:
             return replies
 
     def _crc_error_reply(self, raw: bytes) -> list[Reply]:
-        if len(raw) < 8 or raw[4] == BROADCAST_ID:
+        id_at = 2 if self.protocol == 1.0 else 4
+        if len(raw) < 6 or raw[id_at] == BROADCAST_ID:
             return []
-        servo = self._find(raw[4])
+        servo = self._find(raw[id_at])
         if servo is None or self.faults.active(servo.id, "silent"):
             return []
         return self._reply(servo, ErrorCode.CRC)
@@ -240,6 +266,8 @@ class SimChain:
                 logger.debug("request to ID %d was not byte-stuffed", frame.packet_id)
             self._by_id, self._in_packet = None, True
             try:
+                if self.protocol == 1.0:
+                    return respond_p1(self, frame, self.clock())
                 return dispatch(self, frame, self.clock())
             finally:
                 self._by_id, self._in_packet = None, False  # a packet may have changed IDs
@@ -255,7 +283,11 @@ class SimChain:
         self, servo: SimServo, code: int, data: bytes = b"", as_id: int | None = None
     ) -> list[Reply]:
         reply_id = servo.id if as_id is None else as_id
-        packet = encode_status(reply_id, servo.error_byte(code), data)
+        if self.protocol == 1.0:
+            error = p1_error_bits(code, servo.hardware_error_bits)
+            packet = encode_status1(reply_id, error, data)
+        else:
+            packet = encode_status(reply_id, servo.error_byte(code), data)
         return self.finish(servo, packet, servo.return_delay_s, fault_id=reply_id)
 
     def finish(
@@ -268,16 +300,24 @@ class SimChain:
         if self.faults.take(sid, "corrupt") is not None:
             packet = packet[:-1] + bytes([packet[-1] ^ 0xFF])
         if self.faults.take(sid, "wrong_id") is not None:
-            frame = bytearray(packet[:-2])
-            frame[4] = (frame[4] + 1) % (BROADCAST_ID - 1)
-            crc = crc16(frame)
-            packet = bytes(frame) + bytes([crc & 0xFF, crc >> 8])
+            packet = self._wrong_id(packet)
         latency = self.faults.take(sid, "latency")
         injected = latency.latency_s if latency is not None else 0.0
         if self.faults.take(sid, "garbage") is not None:
             packet = GARBAGE + packet
         self.stats["replies"] += 1
         return [Reply(packet, delay_s + injected, injected)]
+
+    def _wrong_id(self, packet: bytes) -> bytes:
+        # The same packet from the next ID up, with a valid check field.
+        if self.protocol == 1.0:
+            body = bytearray(packet[2:-1])
+            body[0] = (body[0] + 1) % (BROADCAST_ID - 1)
+            return packet[:2] + bytes(body) + bytes([checksum(body)])
+        frame = bytearray(packet[:-2])
+        frame[4] = (frame[4] + 1) % (BROADCAST_ID - 1)
+        crc = crc16(frame)
+        return bytes(frame) + bytes([crc & 0xFF, crc >> 8])
 
     def collide(self, replies: list[Reply]) -> list[Reply]:
         """Replies sent at the same time by servos sharing an ID: one garbled packet."""

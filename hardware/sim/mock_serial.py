@@ -18,7 +18,6 @@ from __future__ import annotations
 
 from collections import deque
 
-from armik_hardware.protocol import StreamParser
 from armik_hardware.sim.clock import ManualClock
 from armik_hardware.sim.engine import SimChain
 from dynamixel_sdk import PortHandler
@@ -56,7 +55,7 @@ class MockSerial:
         self.port = port
         self.timeout: float | None = 0
         self.is_open = True
-        self._parser = StreamParser()
+        self._parser = chain.new_parser()
         self._ready = bytearray()
         self._pending: deque[tuple[float, bytes]] = deque()
         self._bus_free_at = 0.0

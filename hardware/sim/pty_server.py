@@ -26,7 +26,6 @@ import tty
 from collections.abc import Callable
 from types import FrameType, TracebackType
 
-from armik_hardware.protocol import StreamParser
 from armik_hardware.sim.engine import SimChain
 
 __all__ = ["PtyServer", "serve_forever"]
@@ -69,7 +68,7 @@ class PtyServer:
         self._path: str | None = None
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
-        self._parser = StreamParser()
+        self._parser = chain.new_parser()
         self._bus_free_at = 0.0
 
     @property

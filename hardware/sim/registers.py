@@ -19,6 +19,7 @@ from dataclasses import dataclass, replace
 from typing import TypeAlias
 
 from armik_hardware.control_table import ModelTable, Register
+from armik_hardware.model_data import legacy_models
 
 __all__ = ["Bound", "RegisterSpec", "SimRegister", "sim_registers", "OPERATING_MODES"]
 
@@ -163,11 +164,12 @@ class SimRegister:
     address: int
     size: int
     spec: RegisterSpec
+    eeprom_end: int = EEPROM_END
 
     @property
     def eeprom(self) -> bool:
         """True if the register lives in the EEPROM area (locked while torque is on)."""
-        return self.address < EEPROM_END
+        return self.address < self.eeprom_end
 
 
 def _indirect_registers(table: ModelTable) -> list[Register]:
@@ -203,6 +205,9 @@ def sim_registers(table: ModelTable) -> dict[str, SimRegister]:
     Returns:
         Register by name; the indirect-address blocks are expanded to one entry per slot.
     """
+    legacy = legacy_models().get(table.model_number)
+    if legacy is not None and table.model_name == legacy.name:
+        return _legacy_registers(legacy.rows, legacy.eeprom_end)
     overrides: Mapping[str, RegisterSpec] = _MODEL_OVERRIDES.get(table.model_name, {})
     plain = [
         r
@@ -226,4 +231,16 @@ def sim_registers(table: ModelTable) -> dict[str, SimRegister]:
             if data_reg is not None:
                 spec = replace(sim_reg.spec, default=data_reg.address)
                 regs[name] = SimRegister(name, sim_reg.address, sim_reg.size, spec)
+    return regs
+
+
+def _legacy_registers(
+    rows: tuple[tuple[int, int, str, str, int, int, int], ...], eeprom_end: int
+) -> dict[str, SimRegister]:
+    # A Protocol 1.0 firmware table from models.toml: every spec is in the row itself.
+    regs: dict[str, SimRegister] = {}
+    for address, size, name, access, default, low, high in rows:
+        checked = (low, high) != (-1, -1)
+        spec = RegisterSpec(access, default, low if checked else None, high if checked else None)
+        regs[name] = SimRegister(name, address, size, spec, eeprom_end)
     return regs
