@@ -175,18 +175,33 @@ def parse_ids(text: str) -> list[int]:
 def _add_sim(commands: argparse._SubParsersAction[_Parser]) -> None:
     parser = commands.add_parser(
         "sim",
-        help="serve simulated Dynamixel servos (Protocol 2.0) on a pseudo-terminal",
+        help="serve simulated Dynamixel servos (Protocol 2.0 or 1.0) on a pseudo-terminal",
         description="Serve simulated servos on a pseudo-terminal that dynamixel-sdk (or any "
         "Dynamixel program) opens like a USB adapter. Prints the device path on the first line; "
         "runs until Ctrl-C / SIGTERM.",
-        epilog="example:\n  armik sim --link /tmp/dxl &\n  armik scan --port /tmp/dxl",
+        epilog="examples:\n  armik sim --link /tmp/dxl &\n  armik scan --port /tmp/dxl\n"
+        "  armik sim --protocol 1.0 --model ax-12a --link /tmp/dxl &\n"
+        "  armik sim --out-of-the-box --ids 1-7 --link /tmp/dxl &  # kill -USR1 plugs the next",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--link", metavar="PATH", help="also make PATH a symlink to the device")
     parser.add_argument("--ids", default="1-7", help="servo IDs (default 1-7)")
     parser.add_argument("--model", default="xm430-w350", help="servo model (default xm430-w350)")
     parser.add_argument("--rig", metavar="FILE", help="imitate a rig: its IDs, models, rest pose")
-    parser.add_argument("--baud", type=int, default=1_000_000, help="baud rate for wire timing")
+    parser.add_argument(
+        "--baud",
+        type=int,
+        help="the servos' baud rate: they answer only at it (default: the rig's, else 1000000)",
+    )
+    parser.add_argument(
+        "--protocol", type=float, choices=(1.0, 2.0), help="protocol (default 2.0, or the rig's)"
+    )
+    parser.add_argument(
+        "--out-of-the-box",
+        action="store_true",
+        help="factory servos: every one ID 1 at its factory baud, one plugged in; SIGUSR1 "
+        "plugs in the next (as many servos as --ids lists)",
+    )
     parser.add_argument(
         "--wire-timing", action="store_true", help="delay replies by their time on the wire"
     )
@@ -204,15 +219,36 @@ def _add_sim(commands: argparse._SubParsersAction[_Parser]) -> None:
 def _run_sim(args: argparse.Namespace) -> int:
     from armik_hardware.rig_toml import load_rig
     from armik_hardware.sim import PtyServer, make_chain, serve_forever
+    from armik_hardware.sim.box import out_of_the_box_chain, plug_next, set_chain_baud
     from armik_hardware.sim.rig_chain import chain_from_rig
 
-    if args.rig:
-        chain = chain_from_rig(load_rig(args.rig), gravity=args.gravity)
-    elif args.gravity:
-        raise UsageError("--gravity needs --rig (the rest posture is where a limp arm hangs)")
-    else:
-        chain = make_chain(parse_ids(args.ids), args.model)
-    server = PtyServer(chain, link=args.link, wire_timing=args.wire_timing, baud=args.baud)
+    baud = args.baud or 1_000_000
+    try:
+        if args.rig:
+            rig = load_rig(args.rig)
+            if args.protocol and args.protocol != rig.bus.protocol:
+                raise UsageError(
+                    f"--protocol {args.protocol} but {args.rig} says {rig.bus.protocol}"
+                )
+            chain = chain_from_rig(rig, gravity=args.gravity)
+            baud = args.baud or rig.bus.baud
+        elif args.gravity:
+            raise UsageError("--gravity needs --rig (the rest posture is where a limp arm hangs)")
+        elif args.out_of_the_box:
+            chain = out_of_the_box_chain(
+                len(parse_ids(args.ids)), args.model, protocol=args.protocol or 2.0
+            )
+        else:
+            chain = make_chain(parse_ids(args.ids), args.model, protocol=args.protocol or 2.0)
+        if not args.out_of_the_box:
+            set_chain_baud(chain, baud)
+    except ValueError as err:
+        raise UsageError(str(err)) from err
+    if args.out_of_the_box:
+        import signal
+
+        signal.signal(signal.SIGUSR1, lambda *_: plug_next(chain))
+    server = PtyServer(chain, link=args.link, wire_timing=args.wire_timing, baud=baud)
     if args.torque_log is None:
         serve_forever(server, on_ready=lambda path: print(path, flush=True))
         return EXIT_OK
@@ -239,19 +275,31 @@ def _run_sim(args: argparse.Namespace) -> int:
 def _add_scan(commands: argparse._SubParsersAction[_Parser]) -> None:
     parser = commands.add_parser(
         "scan",
-        help="list the servos on a bus: ID, model, firmware",
-        epilog="example:\n  armik scan --port /dev/ttyUSB0 --baud 1000000",
+        help="list the servos on a bus: ID, model, firmware, protocol, baud",
+        description="List the servos on a bus. Without --baud/--protocol every standard baud "
+        "rate and both protocols are tried (servos out of the box answer at 57600, Protocol "
+        "2.0; AX/MX on 1.0 firmware in Protocol 1.0).",
+        epilog="examples:\n  armik scan --port /dev/ttyUSB0\n"
+        "  armik scan --port /dev/ttyUSB0 --baud 1000000 --protocol 2.0",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--port", required=True, help="serial device, e.g. /dev/ttyUSB0")
-    parser.add_argument("--baud", type=int, default=1_000_000, help="baud rate (default 1000000)")
+    parser.add_argument(
+        "--baud", type=int, help="only this baud rate (default: every standard one)"
+    )
+    parser.add_argument(
+        "--protocol", type=float, choices=(1.0, 2.0), help="only this protocol (default: both)"
+    )
     parser.set_defaults(run=_run_scan)
 
 
 def _run_scan(args: argparse.Namespace) -> int:
-    from armik_hardware.scan import format_scan, scan_port
+    from armik_hardware.baud import SCAN_BAUDS
+    from armik_hardware.scan import PROTOCOLS, format_scan, scan_all
 
-    print(format_scan(scan_port(args.port, args.baud)))
+    bauds = (args.baud,) if args.baud else SCAN_BAUDS
+    protocols = (args.protocol,) if args.protocol else PROTOCOLS
+    print(format_scan(scan_all(args.port, bauds, protocols)))
     return EXIT_OK
 
 

@@ -35,7 +35,7 @@ def test_scan_finds_the_simulated_servos(tmp_path, capsys):
     try:
         assert first_line.startswith("/dev/")
         assert os.path.realpath(link) == first_line
-        assert main(["scan", "--port", str(link)]) == 0
+        assert main(["scan", "--port", str(link), "--baud", "1000000", "--protocol", "2.0"]) == 0
         table = capsys.readouterr().out.splitlines()
         assert [line.split()[0] for line in table[1:]] == ["1", "2", "3", "7"]
         assert all(line.split()[1] == "xl430-w250" for line in table[1:])
@@ -49,7 +49,7 @@ def test_sim_from_the_rig_serves_its_mixed_models(tmp_path, capsys):
         tmp_path, "--rig", str(Path(__file__).resolve().parents[1] / "config" / "rig.toml")
     )
     try:
-        assert main(["scan", "--port", str(link)]) == 0
+        assert main(["scan", "--port", str(link), "--baud", "1000000", "--protocol", "2.0"]) == 0
         models = [line.split()[1] for line in capsys.readouterr().out.splitlines()[1:]]
         assert models[0] == "xm540-w270" and len(models) == 7
     finally:

@@ -113,6 +113,7 @@ def make_chain(
     stall_policy: str = "stall",
     goal_limit_policy: str = "reject",
     protocol: float = 2.0,
+    strict_baud: bool = False,
 ) -> SimChain:
     """A chain of identical servos with factory defaults, optionally pre-set per ID.
 
@@ -130,6 +131,7 @@ def make_chain(
         goal_limit_policy: ``"reject"`` or ``"clamp"`` for mode-3 goals beyond the limits.
         protocol: ``2.0`` or ``1.0`` (AX/MX 1.0 firmware models, or X series switched by
             Protocol_Type).
+        strict_baud: Servos answer only at the rate their Baud_Rate register selects.
 
     Returns:
         The chain.
@@ -151,7 +153,9 @@ def make_chain(
         new_servo(i, model, protocol=protocol, clock=clock, goal_limit_policy=goal_limit_policy)
         for i in id_list
     ]
-    chain = SimChain(servos, clock, stall_policy=stall_policy, protocol=protocol)
+    chain = SimChain(
+        servos, clock, stall_policy=stall_policy, protocol=protocol, strict_baud=strict_baud
+    )
     for servo, dxl_id in zip(servos, id_list, strict=True):
         values = dict(initial.get(dxl_id, {}))
         position = values.pop("Present_Position", None)

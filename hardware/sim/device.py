@@ -27,6 +27,7 @@ import time
 from collections.abc import Callable
 from typing import TypeAlias
 
+from armik_hardware.baud import baud_from_register
 from armik_hardware.control_table import model_table
 from armik_hardware.protocol import ERRBIT_ALERT, ErrorCode
 from armik_hardware.sim.access import ServoFlags, plan_write, read_range
@@ -106,6 +107,8 @@ class SimServo:
         self._hang_ticks = hang_ticks
         self._fall_speed_ticks_s = _positive_speed(fall_speed_ticks_s)
         self._torque_log: list[tuple[int, TorqueEvent]] = []
+        self.connected = True
+        """False: the servo's cable is unplugged (it hears nothing; registers are kept)."""
         self._boot()
 
     _required: tuple[str, ...] = _REQUIRED
@@ -146,6 +149,11 @@ class SimServo:
     def firmware(self) -> int:
         """Firmware Version register value."""
         return self.memory.get("Firmware_Version")
+
+    @property
+    def baud_bps(self) -> int:
+        """Bit rate the Baud_Rate register selects (0 if the value is undefined)."""
+        return int(baud_from_register(self.memory.table, self.memory.get_or("Baud_Rate", 1)))
 
     @property
     def status_return_level(self) -> int:

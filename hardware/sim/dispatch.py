@@ -27,7 +27,8 @@ def _targets(chain: SimChain, frame: Frame) -> list[SimServo]:
         return [s for s in chain.servos if chain.live(s.id) is not None]
     if chain.live(frame.packet_id) is None:
         return []
-    return [s for s in chain.servos if s.id == frame.packet_id]  # several after an ID clash
+    # Several after an ID clash (all out of the box at ID 1, say): every one that hears it.
+    return [s for s in chain.servos if s.id == frame.packet_id and chain.hears(s)]
 
 
 def _answer(

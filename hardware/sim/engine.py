@@ -27,6 +27,7 @@ import time
 from collections.abc import Iterable
 from dataclasses import dataclass
 
+from armik_hardware.baud import same_baud
 from armik_hardware.protocol import (
     BROADCAST_ID,
     ErrorCode,
@@ -85,6 +86,9 @@ class SimChain:
         clock: Time source in seconds (`ManualClock` in tests, ``time.monotonic`` for a pty).
         stall_policy: ``"stall"`` or ``"skip"`` for a silent servo inside a Sync/Bulk Read.
         protocol: ``2.0`` or ``1.0``: the packets the chain understands and answers with.
+        strict_baud: A servo hears only requests sent at the rate its Baud_Rate register
+            selects (transports pass the line's rate to `respond_bytes`); off by default, so a
+            chain with factory registers answers at any rate.
 
     Raises:
         ValueError: Unknown stall policy or protocol.
@@ -97,12 +101,15 @@ class SimChain:
         *,
         stall_policy: str = "stall",
         protocol: float = 2.0,
+        strict_baud: bool = False,
     ) -> None:
         if stall_policy not in ("stall", "skip"):
             raise ValueError(f"stall_policy {stall_policy!r} not in stall|skip")
         if protocol not in (1.0, 2.0):
             raise ValueError(f"protocol {protocol!r} not in 1.0|2.0")
         self.protocol = float(protocol)
+        self.strict_baud = strict_baud
+        self._line_baud: int | None = None
         self.clock = clock
         self.lock = threading.RLock()
         self.stall_policy = stall_policy
@@ -126,6 +133,11 @@ class SimChain:
     def servos(self) -> list[SimServo]:
         """Every servo, in ascending ID order."""
         return sorted(self._servos, key=lambda s: s.id)
+
+    @property
+    def all_servos(self) -> list[SimServo]:
+        """Every servo in the order the chain was built (the order `servos` sorts by ID)."""
+        return list(self._servos)
 
     @property
     def ids(self) -> list[int]:
@@ -231,11 +243,23 @@ class SimChain:
         return b"".join(r.data for r in self.respond_bytes(request))
 
     def respond_bytes(
-        self, request: bytes, parser: StreamParser | StreamParser1 | None = None
+        self,
+        request: bytes,
+        parser: StreamParser | StreamParser1 | None = None,
+        *,
+        line_baud: int | None = None,
     ) -> list[Reply]:
-        """Parse request bytes with `parser` (default: the chain's own) and serve each packet."""
+        """Parse request bytes with `parser` (default: the chain's own) and serve each packet.
+
+        Args:
+            request: Bytes as they arrived (any split).
+            parser: The transport's parser (`new_parser`).
+            line_baud: Bit rate the host sent at; with `strict_baud` only servos set to that
+                rate hear the request (the others see noise and stay silent).
+        """
         parser = parser if parser is not None else self._parser
         with self.lock:
+            self._line_baud = line_baud if self.strict_baud else None
             frames = parser.feed(request)
             replies: list[Reply] = []
             for raw in parser.take_rejected():
@@ -249,8 +273,8 @@ class SimChain:
         id_at = 2 if self.protocol == 1.0 else 4
         if len(raw) < 6 or raw[id_at] == BROADCAST_ID:
             return []
-        servo = self._find(raw[id_at])
-        if servo is None or self.faults.active(servo.id, "silent"):
+        servo = self.live(raw[id_at])
+        if servo is None:
             return []
         return self._reply(servo, ErrorCode.CRC)
 
@@ -272,12 +296,20 @@ class SimChain:
             finally:
                 self._by_id, self._in_packet = None, False  # a packet may have changed IDs
 
+    def hears(self, servo: SimServo) -> bool:
+        """True if the servo is connected and runs at the rate of the current request."""
+        if not servo.connected:
+            return False
+        return self._line_baud is None or same_baud(servo.baud_bps, self._line_baud)
+
     def live(self, dxl_id: int) -> SimServo | None:
-        """The servo with that ID unless it is missing or silent."""
-        servo = self._find(dxl_id)
-        if servo is None or self.faults.active(dxl_id, "silent"):
+        """The servo with that ID unless it is missing, silent, unplugged or at another baud."""
+        if self.faults.active(dxl_id, "silent"):
             return None
-        return servo
+        servo = self._find(dxl_id)
+        if servo is not None and self.hears(servo):
+            return servo
+        return next((s for s in self._servos if s.id == dxl_id and self.hears(s)), None)
 
     def _reply(
         self, servo: SimServo, code: int, data: bytes = b"", as_id: int | None = None

@@ -108,7 +108,7 @@ class MockSerial:
             # Sending takes wire time; without this a burst of writes on a clock that nobody
             # advances would pile up an ever-growing backlog in front of the next reply.
             clock.advance_to(t)
-        for reply in self.chain.respond_bytes(raw, self._parser):
+        for reply in self.chain.respond_bytes(raw, self._parser, line_baud=self.baudrate):
             t += reply.delay_s if self.wire_timing else reply.injected_s
             t += self._byte_time(len(reply.data))
             self._pending.append((t + self.usb_latency_s, reply.data))

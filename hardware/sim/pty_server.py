@@ -20,6 +20,7 @@ import logging
 import os
 import select
 import signal
+import termios
 import threading
 import time
 import tty
@@ -33,6 +34,11 @@ __all__ = ["PtyServer", "serve_forever"]
 logger = logging.getLogger(__name__)
 
 _POLL_S = 0.05
+_BAUD_FROM_SPEED = {
+    getattr(termios, f"B{b}"): b
+    for b in (9600, 57600, 115200, 1_000_000, 2_000_000, 3_000_000, 4_000_000)
+    if hasattr(termios, f"B{b}")
+}
 
 
 class PtyServer:
@@ -167,7 +173,7 @@ class PtyServer:
                 continue
             received_at = time.monotonic()
             try:
-                replies = self.chain.respond_bytes(data, self._parser)
+                replies = self.chain.respond_bytes(data, self._parser, line_baud=self._line_baud())
             except Exception:  # a simulator bug must not kill the bus thread silently
                 logger.exception("simulator failed on request %s", data.hex(" "))
                 continue
@@ -185,6 +191,14 @@ class PtyServer:
                     self._stop.wait(delay)
                 self._send(reply.data)
             self._bus_free_at = due
+
+    def _line_baud(self) -> int | None:
+        # The rate the client set on its end of the pty (pyserial's termios speed).
+        try:
+            speed = termios.tcgetattr(self._slave)[4]
+        except (termios.error, OSError):
+            return None
+        return _BAUD_FROM_SPEED.get(speed)
 
     def _send(self, data: bytes) -> None:
         view = memoryview(data)

@@ -13,7 +13,7 @@ from collections.abc import Mapping
 
 from armik_hardware.mapping import fold_ticks, ticks_from_rad
 from armik_hardware.rig import Rig, ServoSpec
-from armik_hardware.sim.device import Clock, SimServo
+from armik_hardware.sim.device import Clock
 from armik_hardware.sim.engine import SimChain
 
 
@@ -34,18 +34,22 @@ def chain_from_rig(
             rest posture, 0 for joints it does not list.
         gravity: Give each servo a `SimServo.hang_ticks` at that rest posture (whatever
             `joint_angles_rad` says), so a joint whose torque goes off falls there.
+
+    The chain speaks the rig's ``[bus] protocol``.
     """
     rest = rig.torque.rest
     angles = rest if joint_angles_rad is None else dict(joint_angles_rad)
+    from armik_hardware.sim import new_servo
+
     servos = []
     for spec in rig.servos:
-        servo = SimServo(spec.id, spec.model, clock=clock)
+        servo = new_servo(spec.id, spec.model, protocol=rig.bus.protocol, clock=clock)
         servo.write("Present_Position", _ticks_at(spec, angles.get(spec.joint, 0.0)))
         servo.memory.set("Goal_Position", servo.read("Present_Position"))
         if gravity:
             servo.hang_ticks = _ticks_at(spec, rest.get(spec.joint, 0.0))
         servos.append(servo)
-    return SimChain(servos, clock)
+    return SimChain(servos, clock, protocol=rig.bus.protocol)
 
 
 def _ticks_at(spec: ServoSpec, angle_rad: float) -> int:

@@ -259,8 +259,8 @@ def test_scan_lists_ids_models_and_firmware():
     assert {r.model_number for r in found} == {1020}
     assert found[0].firmware == chain.servo(1).firmware
     table = format_scan(found).splitlines()
-    assert table[0].split() == ["ID", "model", "firmware"]
-    assert table[4].split() == ["4", "xm430-w350", str(chain.servo(4).firmware)]
+    assert table[0].split() == ["ID", "model", "firmware", "protocol", "baud"]
+    assert table[4].split()[:4] == ["4", "xm430-w350", str(chain.servo(4).firmware), "2.0"]
     assert format_scan([]).startswith("no servos answered")
 
 

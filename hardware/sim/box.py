@@ -1,0 +1,67 @@
+"""Simulated servos as they leave the factory, and the bus rate a simulated chain runs at.
+
+Straight out of the box every Dynamixel has ID 1 and its factory baud rate (X series and MX:
+57 600; AX: 1 Mbps), so a box of them on one bus is a clash. Bringing them up means connecting
+one at a time: `out_of_the_box_chain` builds such a box with only the first servo plugged in,
+and `plug_next` connects the next one (``armik sim --out-of-the-box`` does it on SIGUSR1).
+"""
+
+from __future__ import annotations
+
+import time
+
+from armik_hardware.baud import register_from_baud
+from armik_hardware.sim.device import Clock
+from armik_hardware.sim.engine import SimChain
+
+__all__ = ["out_of_the_box_chain", "plug_next", "set_chain_baud"]
+
+
+def out_of_the_box_chain(
+    count: int,
+    model: int | str = "xm430-w350",
+    *,
+    protocol: float = 2.0,
+    clock: Clock = time.monotonic,
+) -> SimChain:
+    """`count` factory-fresh servos, all ID 1 at their factory baud; only the first plugged in.
+
+    The chain answers only at each servo's own rate (``strict_baud``).
+
+    Raises:
+        ValueError: `count` is not positive, or the model does not speak `protocol`.
+    """
+    from armik_hardware.sim import new_servo
+
+    if count < 1:
+        raise ValueError(f"need at least one servo, got {count}")
+    servos = [new_servo(1, model, protocol=protocol, clock=clock) for _ in range(count)]
+    for servo in servos[1:]:
+        servo.connected = False
+    return SimChain(servos, clock, protocol=protocol, strict_baud=True)
+
+
+def plug_next(chain: SimChain) -> bool:
+    """Connect the first unplugged servo (in the order the chain was built).
+
+    Returns:
+        False if every servo was already connected.
+    """
+    with chain.lock:
+        for servo in chain.all_servos:
+            if not servo.connected:
+                servo.connected = True
+                return True
+    return False
+
+
+def set_chain_baud(chain: SimChain, baud: int) -> None:
+    """Set every servo's Baud_Rate register to `baud` and make the chain answer only at it.
+
+    Raises:
+        ValueError: A servo's model cannot run at that rate.
+    """
+    with chain.lock:
+        for servo in chain.all_servos:
+            servo.memory.set("Baud_Rate", register_from_baud(servo.memory.table, baud))
+        chain.strict_baud = True

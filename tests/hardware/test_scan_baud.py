@@ -1,0 +1,76 @@
+"""Scanning every baud and protocol, servos that answer only at their own rate, the factory box."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+from armik_hardware.baud import baud_from_register, register_from_baud, same_baud
+from armik_hardware.control_table import model_table
+from armik_hardware.scan import format_scan, scan_handler
+from armik_hardware.sim import ManualClock, make_chain, sim_port_handler
+from armik_hardware.sim.box import out_of_the_box_chain, plug_next, set_chain_baud
+from dynamixel_sdk import COMM_RX_TIMEOUT, COMM_SUCCESS, PacketHandler
+
+
+@pytest.mark.parametrize(
+    ("model", "value", "bps"),
+    [
+        ("xm430-w350", 1, 57_600),
+        ("xm430-w350", 3, 1_000_000),
+        ("ax-12a", 1, 1_000_000),  # 2 Mbps / (1 + 1)
+        ("ax-12a", 34, 57_143),  # 2 Mbps / 35: talks to a 57 600 adapter
+        ("mx-28-p1", 252, 3_000_000),
+    ],
+    ids=["x_57600", "x_1M", "ax_1M", "ax_57600", "mx_3M"],
+)
+def test_baud_register_values(model, value, bps):
+    table = model_table(model)
+    assert baud_from_register(table, value) == bps
+    assert same_baud(baud_from_register(table, register_from_baud(table, bps)), bps)
+
+
+def test_a_rate_the_model_cannot_run():
+    with pytest.raises(ValueError, match="ax-12a cannot run at 4000000 bps"):
+        register_from_baud(model_table("ax-12a"), 4_000_000)
+
+
+def test_a_strict_chain_answers_only_at_its_own_baud():
+    clock = ManualClock()
+    chain = make_chain(range(1, 3), clock=clock)
+    set_chain_baud(chain, 57_600)
+    ph = PacketHandler(2.0)
+    assert ph.ping(sim_port_handler(chain, baudrate=1_000_000), 1)[1] == COMM_RX_TIMEOUT
+    assert ph.ping(sim_port_handler(chain, baudrate=57_600), 1)[1] == COMM_SUCCESS
+
+
+def test_full_scan_finds_both_protocols_at_their_rates():
+    # Two buses' worth on one scan: X series on 2.0 at 1 Mbps, and a P1.0 chain at 57 600.
+    clock = ManualClock()
+    x = make_chain([3, 5], clock=clock)
+    set_chain_baud(x, 1_000_000)
+    ax = make_chain([2], "ax-12a", clock=clock, protocol=1.0)
+    set_chain_baud(ax, 57_600)
+    start = time.perf_counter()
+    found_x = scan_handler(sim_port_handler(x))
+    found_ax = scan_handler(sim_port_handler(ax))
+    assert time.perf_counter() - start < 5.0  # virtual time: the SDK's waits cost nothing
+    assert [(r.id, r.model_name, r.protocol, r.baud) for r in found_x] == [
+        (3, "xm430-w350", 2.0, 1_000_000),
+        (5, "xm430-w350", 2.0, 1_000_000),
+    ]
+    assert [(r.id, r.model_name, r.protocol, r.baud, r.firmware) for r in found_ax] == [
+        (2, "ax-12a", 1.0, 57_600, 24)
+    ]
+    assert format_scan(found_ax).splitlines()[1].split() == ["2", "ax-12a", "24", "1.0", "57600"]
+
+
+def test_out_of_the_box_every_servo_is_id_1_at_57600_one_plugged_in():
+    clock = ManualClock()
+    chain = out_of_the_box_chain(3, clock=clock)
+    found = scan_handler(sim_port_handler(chain), protocols=(2.0,))
+    assert [(r.id, r.baud) for r in found] == [(1, 57_600)]
+    assert plug_next(chain) and plug_next(chain) and not plug_next(chain)
+    ph = PacketHandler(2.0)
+    # Three servos at ID 1 answer at once: their replies collide into a corrupt packet.
+    assert ph.ping(sim_port_handler(chain, baudrate=57_600), 1)[1] != COMM_SUCCESS
