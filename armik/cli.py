@@ -328,6 +328,10 @@ def _add_bringup(commands: argparse._SubParsersAction[_Parser]) -> None:
 
     add_check_command(commands)
     add_calibrate_command(commands)
+    from armik.bringup.setup_command import add_restore_command, add_setup_servos_command
+
+    add_setup_servos_command(commands)
+    add_restore_command(commands)
 
 
 COMMANDS: tuple[Callable[[argparse._SubParsersAction[_Parser]], None], ...] = (

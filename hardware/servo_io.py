@@ -25,6 +25,7 @@ from typing import ParamSpec, TypeVar
 
 import serial
 from armik_hardware.control_table import Register
+from armik_hardware.eeprom_backup import EepromGuard
 from armik_hardware.errors import DEVICE_ERRORS, CommError, PortLost
 from armik_hardware.health import ServoHealth
 from armik_hardware.protocol1 import p2_error_from_p1
@@ -132,6 +133,8 @@ class ServoIO:
         self.protocol = protocol
         self.bulk_read = bulk_read
         self.ph = PacketHandler(protocol)
+        self.eeprom_guard: EepromGuard | None = None
+        """Backs a servo up before its first EEPROM write and logs each one (None: nothing)."""
         self.health = health
         self.retries = retries
         self.rx_timeout_ms = rx_timeout_s * 1e3
@@ -296,6 +299,8 @@ class ServoIO:
         Raises:
             CommError: No good reply after ``1 + retries`` attempts.
         """
+        if reg.eeprom and self.eeprom_guard is not None:
+            self.eeprom_guard.before_write(self, servo_id, reg, value)
         payload = _le(value, reg.size)
         result = COMM_SUCCESS
         first_sent_s = self.now_s()
@@ -324,6 +329,8 @@ class ServoIO:
         A reply, if one comes within the timeout, is consumed so that it cannot be mistaken for
         the answer to the next instruction.
         """
+        if reg.eeprom and self.eeprom_guard is not None:
+            self.eeprom_guard.before_write(self, servo_id, reg, value)
         payload = _le(value, reg.size)
         if self.ph.writeTxOnly(self.port, servo_id, reg.address, reg.size, payload) == COMM_SUCCESS:
             self.port.setPacketTimeoutMillis(

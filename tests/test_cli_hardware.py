@@ -106,3 +106,63 @@ def test_bad_sim_arguments_exit_2(capsys):
 def test_parse_ids():
     assert parse_ids("1-7") == [1, 2, 3, 4, 5, 6, 7]
     assert parse_ids("1,3,5-6") == [1, 3, 5, 6]
+
+
+TWO_SERVO_RIG = """
+[bus]
+baud = 1000000
+protocol = {protocol}
+
+[servo.shoulder_flexion]
+id = 5
+model = "{model}"
+min_rad = -1.0
+max_rad = 1.0
+max_speed_rad_s = 1.0
+
+[servo.elbow_flexion]
+id = 6
+model = "{model}"
+min_rad = -1.0
+max_rad = 1.0
+max_speed_rad_s = 1.0
+"""
+
+
+def test_setup_servos_from_the_box_over_a_pty(tmp_path, capsys, monkeypatch):
+    # Two factory servos (ID 1, 57600) in `armik sim --out-of-the-box`; the owner plugs in the
+    # next one (SIGUSR1) before pressing Enter for the second joint.
+    rig = tmp_path / "rig.toml"
+    rig.write_text(TWO_SERVO_RIG.format(protocol="2.0", model="xl430-w250"))
+    process, link, _ = start_sim(
+        tmp_path, "--out-of-the-box", "--ids", "1-2", "--model", "xl430-w250"
+    )
+    prompts: list[str] = []
+
+    def enter(prompt: str = "") -> str:
+        prompts.append(prompt)
+        if len(prompts) == 2:
+            process.send_signal(signal.SIGUSR1)
+            time.sleep(0.2)
+        return ""
+
+    monkeypatch.setattr("builtins.input", enter)
+    monkeypatch.setenv("XDG_STATE_HOME", str(tmp_path / "state"))
+    try:
+        assert main(["setup-servos", "--rig", str(rig), "--port", str(link),
+                     "--from-baud", "57600"]) == 0  # fmt: skip
+        out = capsys.readouterr().out.splitlines()
+        assert out[0].startswith("shoulder_flexion: ID 1 at 57600 -> ID 5 at 1000000")
+        assert out[1].startswith("elbow_flexion: ID 1 at 57600 -> ID 6 at 1000000")
+        assert prompts[1].startswith("Connect only the elbow flexion servo (xl430-w250")
+        assert main(["scan", "--port", str(link), "--baud", "1000000", "--protocol", "2.0"]) == 0
+        table = capsys.readouterr().out.splitlines()
+        assert [line.split()[0] for line in table[1:]] == ["5", "6"]
+        backups = sorted((tmp_path / "state" / "armik" / "eeprom").glob("*.json"))
+        assert len(backups) == 2
+        # Put the first servo's factory EEPROM back (it answers at ID 5, 1 Mbps now).
+        assert main(["restore", str(backups[0]), "--port", str(link), "--id", "5",
+                     "--baud", "1000000"]) == 0  # fmt: skip
+        assert capsys.readouterr().out.splitlines()[:2] == ["ID: 5 -> 1", "Baud_Rate: 3 -> 1"]
+    finally:
+        stop(process)

@@ -1,0 +1,134 @@
+"""The ``armik setup-servos`` and ``armik restore`` commands: from the box to the rig, and back.
+
+`armik_hardware.setup_servos` does the work; this module owns the terminal (prompts on stdin,
+one line per servo on stdout). Exit codes follow DESIGN.md: 0 done, 1 a runtime failure (port,
+a servo holding torque or refusing a write), 2 bad usage or input (a bad rig or backup file,
+stdin ending before every servo was set up).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from armik_hardware.errors import RigError
+from armik_hardware.port import open_port
+from armik_hardware.rig_toml import load_rig
+
+from armik.errors import ConfigError, InputError
+
+__all__ = ["add_setup_servos_command", "add_restore_command"]
+
+SETUP_EXAMPLE = """example:
+  armik setup-servos --rig config/rig.toml --port /dev/ttyUSB0
+  # then, for each joint in rig order: connect only that servo, press Enter
+"""
+RESTORE_EXAMPLE = """example:
+  armik restore ~/.local/state/armik/eeprom/20261217T071200-id4-xm430-w350.json \\
+      --port /dev/ttyUSB0 --baud 1000000
+"""
+
+
+def _say(text: str) -> None:
+    sys.stdout.write(text + "\n")
+    sys.stdout.flush()
+
+
+def _ask(prompt: str) -> str:
+    return input(prompt + " ")
+
+
+def _run_setup(args: argparse.Namespace) -> int:
+    from armik_hardware.setup_servos import setup_servos
+
+    try:
+        rig = load_rig(args.rig)
+    except RigError as err:
+        raise ConfigError(str(err)) from err
+    handler = open_port(args.port, 57_600)
+    done: list[Any] = []
+    try:
+        done = setup_servos(
+            rig,
+            handler,
+            ask=_ask,
+            tell=_say,
+            backup_dir=Path(args.backup_dir) if args.backup_dir else None,
+            **({"bauds": (args.from_baud,)} if args.from_baud else {}),
+        )
+    except EOFError as err:
+        raise InputError(
+            f"input ended before all {len(rig.servos)} servos of {args.rig} were set up"
+        ) from err
+    finally:
+        handler.closePort()
+    _say(f"all {len(done)} servos answer at their rig IDs at {rig.bus.baud} baud")
+    return 0
+
+
+def add_setup_servos_command(commands: argparse._SubParsersAction[Any]) -> None:
+    """Register ``armik setup-servos``."""
+    parser = commands.add_parser(
+        "setup-servos",
+        help="give servos straight out of the box their rig ID and baud, one at a time",
+        description="For each joint of the rig, in order: connect only that servo and press "
+        "Enter; it is found at any standard baud (in the rig's protocol), its EEPROM is backed "
+        "up, and it gets the rig's ID and baud. Servos already set up may stay connected.",
+        epilog=SETUP_EXAMPLE,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--rig", required=True, metavar="FILE", help="rig file (TOML)")
+    parser.add_argument("--port", required=True, help="serial device, e.g. /dev/ttyUSB0")
+    parser.add_argument(
+        "--from-baud",
+        type=int,
+        metavar="B",
+        help="look for each new servo only at this rate (e.g. 57600 out of the box; default: "
+        "every standard rate, about 5 s per servo)",
+    )
+    parser.add_argument(
+        "--backup-dir", metavar="DIR", help="EEPROM backups (default $XDG_STATE_HOME/armik/eeprom)"
+    )
+    parser.set_defaults(run=_run_setup)
+
+
+def _run_restore(args: argparse.Namespace) -> int:
+    from armik_hardware.eeprom_backup import RestoreError, load_backup, restore_backup
+    from armik_hardware.servo_io import ServoIO
+
+    try:
+        backup = load_backup(args.file)
+    except RestoreError as err:
+        raise InputError(str(err)) from err
+    baud = args.baud or int(backup.get("baud", 1_000_000))
+    protocol = args.protocol or float(backup.get("protocol", 2.0))
+    handler = open_port(args.port, baud)
+    try:
+        io = ServoIO(handler, {}, 2, 0.02, protocol=protocol)
+        changes = restore_backup(io, backup, args.id)
+    finally:
+        handler.closePort()
+    for line in changes:
+        _say(line)
+    _say(f"restored {len(changes)} registers" if changes else "the servo already matches")
+    return 0
+
+
+def add_restore_command(commands: argparse._SubParsersAction[Any]) -> None:
+    """Register ``armik restore``."""
+    parser = commands.add_parser(
+        "restore",
+        help="put an EEPROM backup (made before armik's first write) back into its servo",
+        description="Write every EEPROM value of a backup back into the servo (ID and baud "
+        "last). A servo holding torque is refused: turn it off at rest first.",
+        epilog=RESTORE_EXAMPLE,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("file", metavar="BACKUP.json", help="a backup from the state directory")
+    parser.add_argument("--port", required=True, help="serial device, e.g. /dev/ttyUSB0")
+    parser.add_argument("--baud", type=int, help="the servo's rate now (default: the backup's)")
+    parser.add_argument("--protocol", type=float, choices=(1.0, 2.0), help="default: the backup's")
+    parser.add_argument("--id", type=int, help="the servo's ID now (default: the backup's)")
+    parser.set_defaults(run=_run_restore)

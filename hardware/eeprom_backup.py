@@ -1,0 +1,195 @@
+"""EEPROM backups before the first write, a log of every EEPROM write, and restoring a backup.
+
+A servo's EEPROM holds what another tool may have set on purpose: a calibration made with the
+Dynamixel Wizard or LeRobot lives in Homing_Offset, Drive_Mode and the position limits. Before
+armik writes the first EEPROM cell of a servo in a session, `EepromGuard` reads every EEPROM
+register of that servo into a JSON file (one per servo and session) in the state directory
+(``$XDG_STATE_HOME/armik/eeprom``, default ``~/.local/state/armik/eeprom``), and every EEPROM
+write is logged, as a warning-free ``INFO`` line and as one JSON line in ``eeprom-writes.jsonl``
+beside the backups. ``armik restore FILE --port PORT`` writes a backup back (`restore_backup`).
+
+Restoring never turns torque off: a servo that holds torque is refused, because EEPROM is
+writable only with torque off and a holding joint may be carrying a load.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from armik_hardware.control_table import ModelTable, Register, model_table
+from armik_hardware.errors import BusError
+
+__all__ = [
+    "READ_ONLY_EEPROM",
+    "state_dir",
+    "EepromGuard",
+    "read_eeprom",
+    "restore_backup",
+    "RestoreError",
+]
+
+logger = logging.getLogger(__name__)
+
+READ_ONLY_EEPROM = frozenset({"Model_Number", "Model_Information", "Firmware_Version"})
+"""EEPROM registers that are read-only on every model: backed up, never written back."""
+
+
+class RestoreError(BusError):
+    """A backup cannot be put back (unreadable file, another model, a servo holding torque)."""
+
+
+def state_dir() -> Path:
+    """Where backups and the EEPROM write log go: ``$XDG_STATE_HOME/armik/eeprom``."""
+    base = os.environ.get("XDG_STATE_HOME") or str(Path.home() / ".local" / "state")
+    return Path(base) / "armik" / "eeprom"
+
+
+def read_eeprom(io: Any, servo_id: int, table: ModelTable) -> dict[str, int]:
+    """Every EEPROM register of a servo, by name (unsigned raw values as read).
+
+    Raises:
+        CommError: The servo stopped answering.
+    """
+    values: dict[str, int] = {}
+    for reg in sorted(table.registers.values(), key=lambda r: r.address):
+        if reg.eeprom:
+            values[reg.name], _ = io.read(servo_id, reg)
+    return values
+
+
+@dataclass
+class EepromGuard:
+    """Backs up each servo before armik's first EEPROM write to it, and logs every such write.
+
+    `armik_hardware.servo_io.ServoIO` calls `before_write` for every write to an EEPROM
+    register when a guard is attached (``io.eeprom_guard = guard``).
+
+    Attributes:
+        table_for: The model table of a servo ID (None: unknown, nothing is backed up).
+        directory: Where backups and the log go (default `state_dir`).
+        context: Recorded in each backup: the port and baud, so a restore can find the servo.
+        backups: Backup file per servo ID written in this session.
+    """
+
+    table_for: Callable[[int], ModelTable | None]
+    directory: Path = field(default_factory=state_dir)
+    context: dict[str, Any] = field(default_factory=dict)
+    backups: dict[int, Path] = field(default_factory=dict)
+    _busy: bool = False
+
+    def before_write(self, io: Any, servo_id: int, reg: Register, value: int) -> None:
+        """Back the servo up if this is its first EEPROM write in the session; log the write.
+
+        Raises:
+            CommError: The backup could not be read (the write must not go ahead).
+            OSError: The backup could not be stored (idem).
+        """
+        if self._busy:
+            return
+        table = self.table_for(servo_id)
+        if servo_id not in self.backups and table is not None:
+            self._busy = True
+            try:
+                self.backups[servo_id] = self._backup(io, servo_id, table)
+            finally:
+                self._busy = False
+        if reg.name == "ID" and servo_id in self.backups:
+            self.backups.setdefault(value, self.backups[servo_id])  # the same servo, renamed
+        logger.info("EEPROM write: ID %d %s = %d", servo_id, reg.name, value)
+        self.directory.mkdir(parents=True, exist_ok=True)
+        entry = {"t": time.time(), "id": servo_id, "register": reg.name, "value": value}
+        with (self.directory / "eeprom-writes.jsonl").open("a", encoding="utf-8") as log:
+            log.write(json.dumps(entry | self.context) + "\n")
+
+    def _backup(self, io: Any, servo_id: int, table: ModelTable) -> Path:
+        values = read_eeprom(io, servo_id, table)
+        self.directory.mkdir(parents=True, exist_ok=True)
+        stamp = time.strftime("%Y%m%dT%H%M%S", time.gmtime())
+        model = table.model_name.replace("_", "-")
+        path = self.directory / f"{stamp}-id{servo_id}-{model}.json"
+        n = 1
+        while path.exists():
+            n += 1
+            path = self.directory / f"{stamp}-id{servo_id}-{model}-{n}.json"
+        record = {
+            "id": servo_id,
+            "model_number": table.model_number,
+            "model": model,
+            "protocol": float(getattr(io, "protocol", 2.0)),
+            "saved_utc": stamp,
+            "eeprom": values,
+        } | self.context
+        path.write_text(json.dumps(record, indent=2) + "\n", encoding="utf-8")
+        logger.info("EEPROM of ID %d backed up to %s", servo_id, path)
+        return path
+
+
+def load_backup(path: str | Path) -> dict[str, Any]:
+    """Read a backup file.
+
+    Raises:
+        RestoreError: Missing, not JSON, or not an armik EEPROM backup.
+    """
+    try:
+        data = json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, ValueError) as err:
+        raise RestoreError(f"cannot read backup {path}: {err}") from err
+    if not isinstance(data, dict) or not isinstance(data.get("eeprom"), dict):
+        raise RestoreError(f"{path} is not an armik EEPROM backup (no 'eeprom' table)")
+    return data
+
+
+def restore_backup(io: Any, backup: dict[str, Any], servo_id: int | None = None) -> list[str]:
+    """Write a backup's EEPROM values back into the servo they came from.
+
+    Args:
+        io: A `ServoIO` on the servo's bus, at its current baud and protocol.
+        backup: From `load_backup`.
+        servo_id: The servo's ID now (default: the ID in the backup).
+
+    Returns:
+        What changed, one line per register (ID and then Baud_Rate last: after them the servo
+        answers at its old ID and rate).
+
+    Raises:
+        RestoreError: The servo is another model, or holds torque.
+        CommError: The servo stopped answering.
+    """
+    current = int(backup["id"]) if servo_id is None else servo_id
+    table = model_table(int(backup["model_number"]))
+    model, _ = io.read(current, table["Model_Number"])
+    if model != table.model_number:
+        raise RestoreError(
+            f"ID {current} is model number {model}, the backup is of a {backup['model']}"
+        )
+    if table.has("Torque_Enable") and io.read(current, table["Torque_Enable"])[0]:
+        raise RestoreError(
+            f"ID {current} holds torque; EEPROM is writable only with torque off, and armik "
+            "never drops a holding joint: lower the arm to rest and turn torque off first"
+        )
+    saved: dict[str, int] = {str(k): int(v) for k, v in backup["eeprom"].items()}
+    order = [n for n in saved if n not in READ_ONLY_EEPROM and n not in ("ID", "Baud_Rate")]
+    order += [n for n in ("ID", "Baud_Rate") if n in saved]
+    changes: list[str] = []
+    for name in order:
+        if not table.has(name):
+            continue
+        reg = table[name]
+        now, _ = io.read(current, reg)
+        if now == saved[name]:
+            continue
+        error = io.write(current, reg, saved[name])
+        if error & 0x7F:
+            changes.append(f"{name}: {now} -> {saved[name]} refused (error {error:#x})")
+            continue
+        changes.append(f"{name}: {now} -> {saved[name]}")
+        if name == "ID":
+            current = saved[name]
+    return changes

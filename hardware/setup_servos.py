@@ -1,0 +1,176 @@
+"""Servos straight out of the box get their rig ID and baud, one at a time (``armik setup-servos``).
+
+Every new Dynamixel answers at ID 1 and its factory rate (57 600 for X and MX, 1 Mbps for AX),
+so a box of them on one bus clash. As LeRobot's motor set-up does, the owner connects one servo
+at a time when asked ("connect only the elbow servo, press Enter"); this module then finds it
+wherever it answers (every standard rate, in the rig's protocol), checks its model against the
+rig, backs up its EEPROM (`EepromGuard`), writes its ID and then its Baud_Rate, and checks it
+answers as the rig expects. Servos set up earlier in the session may stay connected: they are
+recognised at their new ID and rate and left alone.
+
+A servo that holds torque is refused rather than torqued off: EEPROM is writable only with
+torque off, and a holding joint may carry a load.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from armik_hardware.baud import SCAN_BAUDS, baud_from_register, register_from_baud
+from armik_hardware.control_table import Register, model_table
+from armik_hardware.eeprom_backup import EepromGuard
+from armik_hardware.errors import BusError
+from armik_hardware.rig import Rig, ServoSpec
+from armik_hardware.scan import ScanResult, scan_handler
+from armik_hardware.servo_io import ServoIO
+from dynamixel_sdk import PortHandler
+
+__all__ = ["SetupResult", "SetupError", "setup_servos"]
+
+
+class SetupError(BusError):
+    """A servo cannot be set up (it holds torque, or refuses a write)."""
+
+
+@dataclass(frozen=True, slots=True)
+class SetupResult:
+    """What one servo was given.
+
+    Attributes:
+        joint: Rig joint name.
+        model_name: Its model.
+        old_id: ID it answered at.
+        old_baud: Rate it answered at.
+        new_id: The rig's ID.
+        new_baud: The rig's rate.
+        backup: Its EEPROM backup file (None if nothing had to be written).
+    """
+
+    joint: str
+    model_name: str
+    old_id: int
+    old_baud: int
+    new_id: int
+    new_baud: int
+    backup: Path | None
+
+
+def _find_one(
+    spec: ServoSpec,
+    handler: PortHandler,
+    rig: Rig,
+    done: set[tuple[int, int]],
+    ask: Callable[[str], str],
+    tell: Callable[[str], None],
+    bauds: Sequence[int],
+) -> ScanResult:
+    want = model_table(spec.model)
+    prompt = (
+        f"Connect only the {spec.joint.replace('_', ' ')} servo ({spec.model}; it becomes "
+        f"ID {spec.id} at {rig.bus.baud} baud), then press Enter"
+    )
+    while True:
+        ask(prompt)
+        found = scan_handler(handler, bauds, (rig.bus.protocol,))
+        new = [r for r in found if (r.id, r.baud) not in done]
+        if len(new) == 1 and new[0].model_number == want.model_number:
+            return new[0]
+        if not new:
+            tell(
+                f"no new servo answered (Protocol {rig.bus.protocol:.1f}, any baud): check its "
+                "cable and power"
+            )
+        elif len(new) > 1:
+            where = ", ".join(f"ID {r.id} at {r.baud}" for r in new)
+            tell(f"{len(new)} servos answer ({where}): connect only the one to set up")
+        else:
+            tell(
+                f"that servo is a {new[0].model_name}; the rig says {spec.joint} is a "
+                f"{spec.model}: connect the right one, or fix the rig file"
+            )
+
+
+def setup_servos(
+    rig: Rig,
+    handler: PortHandler,
+    *,
+    ask: Callable[[str], str],
+    tell: Callable[[str], None],
+    backup_dir: Path | None = None,
+    bauds: Sequence[int] = SCAN_BAUDS,
+) -> list[SetupResult]:
+    """Give every servo of the rig its ID and baud, one connected at a time, in joint order.
+
+    Args:
+        rig: The rig (its IDs, models, ``[bus] baud`` and ``protocol``).
+        handler: The open port.
+        ask: Shows a prompt and waits for Enter (``input``; raises EOFError when stdin ends).
+        tell: Prints one line for the owner.
+        backup_dir: Where EEPROM backups go (default: the state directory).
+        bauds: Rates to look for a new servo at.
+
+    Returns:
+        One result per servo, in rig order.
+
+    Raises:
+        SetupError: A servo holds torque or refuses a write.
+        CommError: A servo stopped answering.
+        EOFError: `ask` ran out of input.
+    """
+    rates = tuple(bauds)
+    done: set[tuple[int, int]] = set()
+    results: list[SetupResult] = []
+    for spec in rig.servos:
+        found = _find_one(spec, handler, rig, done, ask, tell, rates)
+        table = model_table(found.model_number)
+        guard = EepromGuard(lambda _id, t=table: t, context={"port": handler.getPortName()})
+        if backup_dir is not None:
+            guard.directory = backup_dir
+        handler.setBaudRate(found.baud)
+        io = ServoIO(handler, {}, 2, rig.bus.rx_timeout_s, protocol=rig.bus.protocol)
+        io.eeprom_guard = guard
+        if table.has("Torque_Enable") and io.read(found.id, table["Torque_Enable"])[0]:
+            raise SetupError(
+                f"ID {found.id} ({spec.joint}) holds torque: armik does not turn a holding "
+                "servo off to write its EEPROM; power it down and up, then run setup-servos again"
+            )
+        guard.context["baud"] = found.baud
+        current_id = found.id
+        if found.id != spec.id:
+            _write(io, current_id, table["ID"], spec.id, spec)
+            current_id = spec.id
+        code = register_from_baud(table, rig.bus.baud)
+        if baud_from_register(table, io.read(current_id, table["Baud_Rate"])[0]) != (
+            baud_from_register(table, code)
+        ):
+            _write(io, current_id, table["Baud_Rate"], code, spec)
+        handler.setBaudRate(rig.bus.baud)
+        model, _ = io.read(spec.id, table["Model_Number"])
+        if model != table.model_number:
+            raise SetupError(f"{spec.joint}: after setup, ID {spec.id} reads model {model}")
+        done.add((spec.id, rig.bus.baud))
+        result = SetupResult(
+            spec.joint,
+            found.model_name,
+            found.id,
+            found.baud,
+            spec.id,
+            rig.bus.baud,
+            guard.backups.get(found.id),
+        )
+        tell(
+            f"{spec.joint}: ID {found.id} at {found.baud} -> ID {spec.id} at {rig.bus.baud}"
+            + (f" (EEPROM backed up to {result.backup})" if result.backup else "")
+        )
+        results.append(result)
+    return results
+
+
+def _write(io: ServoIO, servo_id: int, reg: Register, value: int, spec: ServoSpec) -> None:
+    error = io.write(servo_id, reg, value)
+    if error & 0x7F:
+        raise SetupError(
+            f"{spec.joint}: ID {servo_id} refused {reg.name} = {value} (error {error:#x})"
+        )

@@ -1,0 +1,154 @@
+"""From a box of servos to a rig: setup-servos one at a time, EEPROM backups, restore."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from armik_hardware.eeprom_backup import EepromGuard, RestoreError, load_backup, restore_backup
+from armik_hardware.rig import JOINT_NAMES, BusSpec, Rig, ServoSpec
+from armik_hardware.scan import scan_handler
+from armik_hardware.servo_io import ServoIO
+from armik_hardware.setup_servos import SetupError, setup_servos
+from armik_hardware.sim import ManualClock, make_chain, sim_port_handler
+from armik_hardware.sim.box import out_of_the_box_chain
+
+
+def rig_of(model: str, protocol: float = 2.0, n: int = 7) -> Rig:
+    servos = tuple(
+        ServoSpec(j, 10 + i, model, -1.0, 1.0, 2.0) for i, j in enumerate(JOINT_NAMES[:n])
+    )
+    return Rig(servos=servos, bus=BusSpec(protocol=protocol))
+
+
+class Owner:
+    """Plays the rig owner: at each prompt, connects one more servo from the box."""
+
+    def __init__(self, chain, *, unplug_previous: bool):
+        self.chain, self.unplug, self.prompts, self.next = chain, unplug_previous, [], 0
+
+    def ask(self, prompt: str) -> str:
+        self.prompts.append(prompt)
+        servos = self.chain.all_servos
+        if self.unplug:
+            for servo in servos:
+                servo.connected = False
+        servos[self.next].connected = True
+        self.next += 1
+        return ""
+
+
+@pytest.mark.parametrize(
+    ("model", "protocol", "unplug"),
+    [("xm430-w350", 2.0, True), ("xl430-w250", 2.0, False), ("ax-12a", 1.0, False)],
+    ids=["x_one_at_a_time", "x_left_connected", "ax_p1_left_connected"],
+)
+def test_box_to_rig_one_servo_at_a_time(tmp_path, model, protocol, unplug):
+    n = 3
+    clock = ManualClock()
+    chain = out_of_the_box_chain(n, model, protocol=protocol, clock=clock)
+    chain.all_servos[0].connected = False  # the owner plugs each in when asked
+    port = sim_port_handler(chain, baudrate=57_600)
+    owner, told = Owner(chain, unplug_previous=unplug), []
+    rig = rig_of(model, protocol, n)
+    results = setup_servos(
+        rig, port, ask=owner.ask, tell=told.append, backup_dir=tmp_path, bauds=(57_600, 1_000_000)
+    )
+    assert owner.prompts[0].startswith("Connect only the shoulder flexion servo")
+    assert [(r.old_id, r.new_id, r.new_baud) for r in results] == [
+        (1, 10, 1_000_000),
+        (1, 11, 1_000_000),
+        (1, 12, 1_000_000),
+    ]
+    factory = 1_000_000 if model == "ax-12a" else 57_600
+    assert {r.old_baud for r in results} == {factory}
+    for servo in chain.all_servos:
+        servo.connected = True
+    assert [s.id for s in chain.all_servos] == [10, 11, 12]
+    found = scan_handler(port, (1_000_000,), (protocol,))
+    assert [(r.id, r.baud) for r in found] == [(10, 1_000_000), (11, 1_000_000), (12, 1_000_000)]
+    backups = sorted(tmp_path.glob("*-id1-*.json"))
+    assert len(backups) == n
+    saved = json.loads(backups[0].read_text())
+    assert saved["eeprom"]["ID"] == 1 and saved["model"] == model
+    log = [json.loads(line) for line in (tmp_path / "eeprom-writes.jsonl").read_text().splitlines()]
+    # AX servos leave the factory at 1 Mbps already: only their ID is written.
+    per_servo = ["ID"] if factory == 1_000_000 else ["ID", "Baud_Rate"]
+    assert [e["register"] for e in log] == per_servo * n
+    assert [e["value"] for e in log if e["register"] == "ID"] == [10, 11, 12]
+
+
+def test_a_wrong_or_missing_servo_is_asked_for_again(tmp_path):
+    clock = ManualClock()
+    chain = make_chain([1], "xl430-w250", clock=clock, strict_baud=True)
+    port = sim_port_handler(chain, baudrate=57_600)
+    told: list[str] = []
+    prompts: list[str] = []
+
+    def ask(prompt: str) -> str:
+        prompts.append(prompt)
+        if len(prompts) > 2:
+            raise EOFError  # stdin ends: the command stops with one line
+        if len(prompts) == 2:
+            chain.servo(1).connected = False  # unplugged: nothing answers
+        return ""
+
+    with pytest.raises(EOFError):
+        setup_servos(
+            rig_of("xm430-w350", n=1),
+            port,
+            ask=ask,
+            tell=told.append,
+            backup_dir=tmp_path,
+            bauds=(57_600,),
+        )
+    assert told == [
+        "that servo is a xl430-w250; the rig says shoulder_flexion is a xm430-w350: connect the "
+        "right one, or fix the rig file",
+        "no new servo answered (Protocol 2.0, any baud): check its cable and power",
+    ]
+    assert len(prompts) == 3 and chain.servo(1).id == 1  # nothing was written
+
+
+def test_a_servo_holding_torque_is_refused_not_dropped(tmp_path):
+    clock = ManualClock()
+    chain = make_chain([1], clock=clock, strict_baud=True)
+    chain.servo(1).write("Torque_Enable", 1)
+    port = sim_port_handler(chain, baudrate=57_600)
+    with pytest.raises(SetupError, match="holds torque"):
+        setup_servos(
+            rig_of("xm430-w350", n=1),
+            port,
+            ask=lambda _: "",
+            tell=print,
+            backup_dir=tmp_path,
+            bauds=(57_600,),
+        )
+    assert chain.servo(1).torque_enabled and chain.torque_offs() == ()
+    assert not list(tmp_path.glob("*.json"))
+
+
+def test_restore_puts_a_backup_back(tmp_path):
+    clock = ManualClock()
+    chain = make_chain([3], clock=clock)
+    chain.servo(3).write("Homing_Offset", -300)  # a calibration made with another tool
+    chain.servo(3).write("Drive_Mode", 1)
+    port = sim_port_handler(chain)
+    io = ServoIO(port, {}, 1, 0.02)
+    from armik_hardware.control_table import model_table
+
+    table = model_table("xm430-w350")
+    io.eeprom_guard = EepromGuard(lambda _id: table, directory=tmp_path)
+    io.write(3, table["Homing_Offset"], 0)
+    io.write(3, table["Drive_Mode"], 0)
+    assert (chain.servo(3).read("Homing_Offset"), chain.servo(3).read("Drive_Mode")) == (0, 0)
+    (backup,) = io.eeprom_guard.backups.values()
+    changes = restore_backup(ServoIO(port, {}, 1, 0.02), load_backup(backup))
+    assert changes == ["Drive_Mode: 0 -> 1", f"Homing_Offset: 0 -> {(-300) & 0xFFFFFFFF}"]
+    assert (chain.servo(3).read("Homing_Offset"), chain.servo(3).read("Drive_Mode")) == (-300, 1)
+    chain.servo(3).write("Torque_Enable", 1)
+    with pytest.raises(RestoreError, match="holds torque"):
+        restore_backup(ServoIO(port, {}, 1, 0.02), load_backup(backup))
+    with pytest.raises(RestoreError, match="not an armik EEPROM backup"):
+        (tmp_path / "x.json").write_text("{}")
+        load_backup(tmp_path / "x.json")
