@@ -104,6 +104,7 @@ class DynamixelBus:
         self._port = port_handler
         self._own_port = port_handler is None
         self._sigterm = SigtermGuard(enabled=handle_sigterm)
+        rig.check_drivable()
         self._tables = {s.id: model_table(s.model) for s in rig.servos}
         self._goal_reg = shared_register(self._tables, "Goal_Position", rig.source)
         self._mappers = {s.joint: JointMapper(s) for s in rig.servos}

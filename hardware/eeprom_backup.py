@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from armik_hardware.control_table import ModelTable, Register, model_table
-from armik_hardware.errors import BusError
+from armik_hardware.errors import RestoreError
 
 __all__ = [
     "READ_ONLY_EEPROM",
@@ -39,10 +39,6 @@ logger = logging.getLogger(__name__)
 
 READ_ONLY_EEPROM = frozenset({"Model_Number", "Model_Information", "Firmware_Version"})
 """EEPROM registers that are read-only on every model: backed up, never written back."""
-
-
-class RestoreError(BusError):
-    """A backup cannot be put back (unreadable file, another model, a servo holding torque)."""
 
 
 def state_dir() -> Path:

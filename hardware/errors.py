@@ -28,6 +28,14 @@ class UnsupportedModelError(UnknownModelError):
     """A servo model is known but armik cannot drive it (e.g. other position/velocity units)."""
 
 
+class SetupError(BusError):
+    """A servo cannot be set up (it holds torque, or refuses a write)."""
+
+
+class RestoreError(BusError):
+    """A backup cannot be put back (unreadable file, another model, a servo holding torque)."""
+
+
 class PortOpenError(BusError):
     """The serial port could not be opened (missing, busy, or no permission)."""
 

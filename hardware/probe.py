@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from armik_hardware.control_table import ModelTable, model_names, model_table
 from armik_hardware.errors import UnknownModelError
 from armik_hardware.mapping import fold_ticks
+from armik_hardware.protocol1 import p2_error_from_p1
 from dynamixel_sdk import COMM_SUCCESS, PacketHandler, PortHandler
 
 __all__ = [
@@ -127,17 +128,19 @@ def probe_servo(
         servo_id: Bus ID.
         registers: Extra register names to read (e.g. the EEPROM settings of a rig).
         model: The configured model, name or number.
-        packet_handler: Protocol 2.0 packet handler (default: a new one).
+        packet_handler: The packet handler (default: a new Protocol 2.0 one); a Protocol 1.0
+            handler's error bits are read in the Protocol 2.0 form (alert = a hardware bit).
 
     Returns:
         The probe; ``model_number`` is None if the servo did not answer the Ping.
     """
     ph = packet_handler if packet_handler is not None else PacketHandler(2.0)
+    p1 = ph.getProtocolVersion() == 1.0
     number, result, error = ph.ping(port, servo_id)
     if result != COMM_SUCCESS:
         logger.debug("ID %d: no reply to ping (%s)", servo_id, ph.getTxRxResult(result))
         return ServoProbe(servo_id, None)
-    alert = bool(error & 0x80)
+    alert = bool((p2_error_from_p1(error) if p1 else error) & 0x80)
     table = _table(int(number), model)
     values: dict[str, int] = {}
     failed: dict[str, str] = {}
@@ -151,7 +154,7 @@ def probe_servo(
             if result != COMM_SUCCESS:
                 failed[name] = str(ph.getTxRxResult(result))
                 continue
-            alert = alert or bool(error & 0x80)
+            alert = alert or bool((p2_error_from_p1(error) if p1 else error) & 0x80)
             values[name] = _decode(name, data)
     return ServoProbe(servo_id, int(number), values, failed, alert)
 
@@ -160,6 +163,8 @@ def probe_servos(
     port: PortHandler,
     servos: Mapping[int, int | str],
     registers: Iterable[str] = (),
+    *,
+    protocol: float = 2.0,
 ) -> dict[int, ServoProbe]:
     """Probe several servos (see `probe_servo`).
 
@@ -167,25 +172,28 @@ def probe_servos(
         port: An open `dynamixel_sdk.PortHandler`.
         servos: Bus ID -> configured model.
         registers: Extra register names to read from each.
+        protocol: The bus's protocol (the rig's ``[bus] protocol``).
 
     Returns:
         Bus ID -> probe, in the order given.
     """
     names = tuple(registers)
-    ph = PacketHandler(2.0)
+    ph = PacketHandler(protocol)
     return {
         i: probe_servo(port, i, names, model=model, packet_handler=ph)
         for i, model in servos.items()
     }
 
 
-def read_positions(port: PortHandler, servos: Mapping[int, int | str]) -> dict[int, ServoProbe]:
+def read_positions(
+    port: PortHandler, servos: Mapping[int, int | str], *, protocol: float = 2.0
+) -> dict[int, ServoProbe]:
     """Read only what a calibration step needs: torque, modes, offsets and present position.
 
     Returns:
         Bus ID -> probe with `STATE_REGISTERS`.
     """
-    return probe_servos(port, servos)
+    return probe_servos(port, servos, protocol=protocol)
 
 
 def bus_ticks(probe: ServoProbe) -> int | None:

@@ -13,7 +13,7 @@ import math
 from dataclasses import dataclass, field, replace
 from typing import Literal, TypeAlias
 
-from armik_hardware.control_table import model_number_from_name
+from armik_hardware.control_table import model_table
 from armik_hardware.errors import RigError, UnknownModelError
 from armik_hardware.mapping import TICK_MAX, TICK_MIN, ticks_from_rad
 
@@ -97,8 +97,8 @@ class ServoSpec:
             )
         _check_range("id", self.id, 0, 252)
         try:
-            model_number_from_name(self.model)
-        except UnknownModelError as err:
+            model_table(self.model)
+        except UnknownModelError as err:  # unknown, or refused (other units): one line
             raise RigError(_RIG, "model", str(err)) from err
         _check_range("zero_ticks", self.zero_ticks, TICK_MIN, TICK_MAX)
         if self.direction not in (1, -1):
@@ -242,6 +242,17 @@ class TorquePolicy:
         return dict(self.rest_rad)
 
 
+_BUS_REGISTERS = (
+    "Operating_Mode",
+    "Homing_Offset",
+    "Min_Position_Limit",
+    "Max_Position_Limit",
+    "Velocity_Limit",
+    "Goal_Position",
+    "Present_Position",
+)  # what connect and the cycle use (`armik_hardware.configure`)
+
+
 @dataclass(frozen=True, slots=True)
 class Rig:
     """A whole servo rig: the bus, its servos (in `JOINT_NAMES` order) and the torque policy.
@@ -270,6 +281,15 @@ class Rig:
         if dup:
             owners = [f"{s.joint}={s.id}" for s in self.servos if s.id in dup]
             raise RigError(self.source, "servo.*.id", f"duplicate IDs: {', '.join(owners)}")
+        for spec in self.servos:
+            spoken = model_table(spec.model).protocols
+            if self.bus.protocol not in spoken:
+                raise RigError(
+                    self.source,
+                    f"servo.{spec.joint}.model",
+                    f"{spec.model} speaks Protocol {' or '.join(f'{p:.1f}' for p in spoken)}, "
+                    f"but [bus] protocol = {self.bus.protocol:.1f}",
+                )
         ordered = tuple(sorted(self.servos, key=lambda s: JOINT_NAMES.index(s.joint)))
         object.__setattr__(self, "servos", ordered)
         by_joint = {s.joint: s for s in self.servos}
@@ -288,6 +308,28 @@ class Rig:
     def joints(self) -> tuple[str, ...]:
         """Joint names driven by this rig, in `JOINT_NAMES` order."""
         return tuple(s.joint for s in self.servos)
+
+    def check_drivable(self) -> None:
+        """Check every servo has the control table the bus drives (X-series layout).
+
+        AX and MX servos on 1.0 firmware, and XL-320, can be simulated, scanned and given IDs
+        (``armik sim``/``scan``/``setup-servos``), but connect, the cycle and the torque paths
+        use X-series registers.
+
+        Raises:
+            RigError: A servo's model lacks them (one line naming the model and the registers).
+        """
+        for spec in self.servos:
+            table = model_table(spec.model)
+            missing = [name for name in _BUS_REGISTERS if not table.has(name)]
+            if missing:
+                raise RigError(
+                    self.source,
+                    f"servo.{spec.joint}.model",
+                    f"{spec.model} has no {', '.join(missing)}: the bus drives servos with the "
+                    "X-series control table (X series, MX on 2.0 firmware, Protocol 2.0 or "
+                    "1.0); this model can be scanned and set up but not driven yet",
+                )
 
     def on_port(self, port: str) -> Rig:
         """The same rig reached through another serial device (``--port``, a simulator's pty)."""

@@ -21,17 +21,13 @@ from pathlib import Path
 from armik_hardware.baud import SCAN_BAUDS, baud_from_register, register_from_baud
 from armik_hardware.control_table import Register, model_table
 from armik_hardware.eeprom_backup import EepromGuard
-from armik_hardware.errors import BusError
+from armik_hardware.errors import SetupError
 from armik_hardware.rig import Rig, ServoSpec
 from armik_hardware.scan import ScanResult, scan_handler
 from armik_hardware.servo_io import ServoIO
 from dynamixel_sdk import PortHandler
 
 __all__ = ["SetupResult", "SetupError", "setup_servos"]
-
-
-class SetupError(BusError):
-    """A servo cannot be set up (it holds torque, or refuses a write)."""
 
 
 @dataclass(frozen=True, slots=True)

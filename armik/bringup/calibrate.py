@@ -167,7 +167,9 @@ class _Reader:
         self.port = port
 
     def read(self) -> dict[int, ServoProbe]:
-        probes = read_positions(self.port, {s.id: s.model for s in self.rig.servos})
+        probes = read_positions(
+            self.port, {s.id: s.model for s in self.rig.servos}, protocol=self.rig.bus.protocol
+        )
         for spec in self.rig.servos:
             probe = probes[spec.id]
             who = f"ID {spec.id} ({spec.joint})"

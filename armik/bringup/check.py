@@ -267,7 +267,9 @@ def run_check(
     findings = [Finding("port", port_name, "OK", f"open at {port_handler.getBaudRate()} baud")]
     findings.append(_latency(port_name, rig.bus.latency_timer_max_ms, sysfs_root))
     extra = sorted({name for s in rig.servos for name, _ in register_plan(s, model_table(s.model))})
-    probes = probe_servos(port_handler, {s.id: s.model for s in rig.servos}, extra)
+    probes = probe_servos(
+        port_handler, {s.id: s.model for s in rig.servos}, extra, protocol=rig.bus.protocol
+    )
     if not any(p.answered for p in probes.values()):
         findings.append(
             Finding(

@@ -234,3 +234,16 @@ def test_a_protocol_1_rig_names_a_silent_servo(clock):
         assert state.positions_rad["wrist_abduction"] == pytest.approx(
             (START[7] - 2048) * 2 * math.pi / 4096, abs=1e-3
         )
+
+
+def test_rig_refuses_what_the_bus_cannot_drive():
+    from armik_hardware.errors import RigError
+
+    with pytest.raises(RigError, match="ph42-020-s300 is not supported"):
+        ServoSpec("elbow_flexion", 1, "ph42-020-s300", -1.0, 1.0, 1.0)
+    ax = Rig(servos=(ServoSpec("elbow_flexion", 1, "ax-12a", -1.0, 1.0, 1.0),),
+             bus=BusSpec(protocol=1.0))  # fmt: skip
+    with pytest.raises(RigError, match="ax-12a has no Operating_Mode.*scanned and set up"):
+        DynamixelBus(ax)
+    with pytest.raises(RigError, match=r"ax-12a speaks Protocol 1\.0, but \[bus\] protocol = 2\.0"):
+        Rig(servos=(ServoSpec("elbow_flexion", 1, "ax-12a", -1.0, 1.0, 1.0),))
