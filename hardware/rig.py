@@ -281,13 +281,13 @@ class Rig:
         if dup:
             owners = [f"{s.joint}={s.id}" for s in self.servos if s.id in dup]
             raise RigError(self.source, "servo.*.id", f"duplicate IDs: {', '.join(owners)}")
-        for spec in self.servos:
-            spoken = model_table(spec.model).protocols
+        for servo in self.servos:
+            spoken = model_table(servo.model).protocols
             if self.bus.protocol not in spoken:
                 raise RigError(
                     self.source,
-                    f"servo.{spec.joint}.model",
-                    f"{spec.model} speaks Protocol {' or '.join(f'{p:.1f}' for p in spoken)}, "
+                    f"servo.{servo.joint}.model",
+                    f"{servo.model} speaks Protocol {' or '.join(f'{p:.1f}' for p in spoken)}, "
                     f"but [bus] protocol = {self.bus.protocol:.1f}",
                 )
         ordered = tuple(sorted(self.servos, key=lambda s: JOINT_NAMES.index(s.joint)))
