@@ -37,6 +37,7 @@ from typing import TYPE_CHECKING
 
 from armik_hardware.configure import check_models, configure_servo, eeprom_changes
 from armik_hardware.control_table import Register, model_table
+from armik_hardware.eeprom_backup import EepromGuard
 from armik_hardware.errors import (
     BusError,
     CommError,
@@ -194,6 +195,10 @@ class DynamixelBus:
         self._health = {}
         self._io = ServoIO(
             self._port, self._health, bus.retries, bus.rx_timeout_s, protocol=bus.protocol
+        )
+        # Non-destructive connect: each servo's EEPROM is backed up before the first write.
+        self._io.eeprom_guard = EepromGuard(
+            self._tables.get, context={"port": str(self._port.getPortName()), "baud": bus.baud}
         )
         now = self._io.now_s()
         self._health.update({s.id: ServoHealth(s.id, s.joint, now) for s in self.rig.servos})

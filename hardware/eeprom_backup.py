@@ -3,7 +3,8 @@
 A servo's EEPROM holds what another tool may have set on purpose: a calibration made with the
 Dynamixel Wizard or LeRobot lives in Homing_Offset, Drive_Mode and the position limits. Before
 armik writes the first EEPROM cell of a servo in a session, `EepromGuard` reads every EEPROM
-register of that servo into a JSON file (one per servo and session) in the state directory
+register of that servo into a JSON file (named by servo, model and content, so an unchanged
+servo reuses its file) in the state directory
 (``$XDG_STATE_HOME/armik/eeprom``, default ``~/.local/state/armik/eeprom``), and every EEPROM
 write is logged, as a warning-free ``INFO`` line and as one JSON line in ``eeprom-writes.jsonl``
 beside the backups. ``armik restore FILE --port PORT`` writes a backup back (`restore_backup`).
@@ -14,6 +15,7 @@ writable only with torque off and a holding joint may be carrying a load.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import logging
 import os
@@ -36,6 +38,8 @@ __all__ = [
 ]
 
 logger = logging.getLogger(__name__)
+
+_LOG_MAX_BYTES = 1_000_000
 
 READ_ONLY_EEPROM = frozenset({"Model_Number", "Model_Information", "Firmware_Version"})
 """EEPROM registers that are read-only on every model: backed up, never written back."""
@@ -101,27 +105,31 @@ class EepromGuard:
         logger.info("EEPROM write: ID %d %s = %d", servo_id, reg.name, value)
         self.directory.mkdir(parents=True, exist_ok=True)
         entry = {"t": time.time(), "id": servo_id, "register": reg.name, "value": value}
-        with (self.directory / "eeprom-writes.jsonl").open("a", encoding="utf-8") as log:
+        log_path = self.directory / "eeprom-writes.jsonl"
+        if log_path.exists() and log_path.stat().st_size > _LOG_MAX_BYTES:
+            log_path.replace(log_path.with_suffix(".jsonl.1"))  # keep one older generation
+        with log_path.open("a", encoding="utf-8") as log:
             log.write(json.dumps(entry | self.context) + "\n")
 
     def _backup(self, io: Any, servo_id: int, table: ModelTable) -> Path:
         values = read_eeprom(io, servo_id, table)
         self.directory.mkdir(parents=True, exist_ok=True)
-        stamp = time.strftime("%Y%m%dT%H%M%S", time.gmtime())
         model = table.model_name.replace("_", "-")
-        path = self.directory / f"{stamp}-id{servo_id}-{model}.json"
-        n = 1
-        while path.exists():
-            n += 1
-            path = self.directory / f"{stamp}-id{servo_id}-{model}-{n}.json"
         record = {
             "id": servo_id,
             "model_number": table.model_number,
             "model": model,
             "protocol": float(getattr(io, "protocol", 2.0)),
-            "saved_utc": stamp,
             "eeprom": values,
         } | self.context
+        # Named by content: the same servo with the same EEPROM (a simulator, a rig connected
+        # again before anything changed) reuses its backup instead of piling up copies.
+        digest = hashlib.sha256(json.dumps(record, sort_keys=True).encode()).hexdigest()[:10]
+        path = self.directory / f"id{servo_id}-{model}-{digest}.json"
+        if path.exists():
+            logger.info("EEPROM of ID %d unchanged since backup %s", servo_id, path)
+            return path
+        record["saved_utc"] = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
         path.write_text(json.dumps(record, indent=2) + "\n", encoding="utf-8")
         logger.info("EEPROM of ID %d backed up to %s", servo_id, path)
         return path

@@ -158,8 +158,8 @@ def test_setup_servos_from_the_box_over_a_pty(tmp_path, capsys, monkeypatch):
         assert main(["scan", "--port", str(link), "--baud", "1000000", "--protocol", "2.0"]) == 0
         table = capsys.readouterr().out.splitlines()
         assert [line.split()[0] for line in table[1:]] == ["5", "6"]
-        backups = sorted((tmp_path / "state" / "armik" / "eeprom").glob("*.json"))
-        assert len(backups) == 2
+        backups = sorted((tmp_path / "state" / "armik" / "eeprom").glob("id1-*.json"))
+        assert len(backups) == 1  # two factory-fresh servos: the same content, one file
         # Put the first servo's factory EEPROM back (it answers at ID 5, 1 Mbps now).
         assert main(["restore", str(backups[0]), "--port", str(link), "--id", "5",
                      "--baud", "1000000"]) == 0  # fmt: skip

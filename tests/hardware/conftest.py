@@ -7,6 +7,12 @@ from armik_hardware.sim import ManualClock, SimChain, make_chain, sim_port_handl
 from dynamixel_sdk import PacketHandler, PortHandler
 
 
+@pytest.fixture(autouse=True)
+def _state_dir(tmp_path_factory: pytest.TempPathFactory, monkeypatch: pytest.MonkeyPatch) -> None:
+    # EEPROM backups and the write log go to $XDG_STATE_HOME/armik: never the real one here.
+    monkeypatch.setenv("XDG_STATE_HOME", str(tmp_path_factory.mktemp("state")))
+
+
 @pytest.fixture
 def clock() -> ManualClock:
     return ManualClock()

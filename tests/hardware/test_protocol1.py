@@ -247,3 +247,13 @@ def test_rig_refuses_what_the_bus_cannot_drive():
         DynamixelBus(ax)
     with pytest.raises(RigError, match=r"ax-12a speaks Protocol 1\.0, but \[bus\] protocol = 2\.0"):
         Rig(servos=(ServoSpec("elbow_flexion", 1, "ax-12a", -1.0, 1.0, 1.0),))
+
+
+def test_mx_on_2_0_firmware_is_simulated_with_its_watchdog():
+    clock = ManualClock()
+    chain = make_chain([1], "mx-64", clock=clock)
+    port = sim_port_handler(chain)
+    ph = PacketHandler(2.0)
+    assert ph.ping(port, 1) == (311, COMM_SUCCESS, 0)
+    assert ph.write1ByteTxRx(port, 1, 98, 5) == (COMM_SUCCESS, 0)
+    assert chain.servo(1).read("Bus_Watchdog") == 5

@@ -67,8 +67,9 @@ def test_box_to_rig_one_servo_at_a_time(tmp_path, model, protocol, unplug):
     assert [s.id for s in chain.all_servos] == [10, 11, 12]
     found = scan_handler(port, (1_000_000,), (protocol,))
     assert [(r.id, r.baud) for r in found] == [(10, 1_000_000), (11, 1_000_000), (12, 1_000_000)]
-    backups = sorted(tmp_path.glob("*-id1-*.json"))
-    assert len(backups) == n
+    # Factory-fresh servos are indistinguishable: one backup (named by content) serves them all.
+    backups = sorted(tmp_path.glob("id1-*.json"))
+    assert len(backups) == 1 and {r.backup for r in results} == {backups[0]}
     saved = json.loads(backups[0].read_text())
     assert saved["eeprom"]["ID"] == 1 and saved["model"] == model
     log = [json.loads(line) for line in (tmp_path / "eeprom-writes.jsonl").read_text().splitlines()]
@@ -152,3 +153,39 @@ def test_restore_puts_a_backup_back(tmp_path):
     with pytest.raises(RestoreError, match="not an armik EEPROM backup"):
         (tmp_path / "x.json").write_text("{}")
         load_backup(tmp_path / "x.json")
+
+
+def test_connect_backs_up_another_tools_calibration_and_restore_brings_it_back(tmp_path):
+    # A servo calibrated elsewhere (Wizard, LeRobot): connect zeroes its offset and drive mode
+    # (the rig's mapping lives host side), but only after saving them.
+    import os
+    from pathlib import Path
+
+    from armik_hardware.bus import DynamixelBus
+    from armik_hardware.rig import TorquePolicy
+
+    clock = ManualClock()
+    chain = make_chain(range(1, 3), clock=clock,
+                       initial={2: {"Homing_Offset": -200, "Drive_Mode": 1}})  # fmt: skip
+    port = sim_port_handler(chain)
+    servos = tuple(
+        ServoSpec(j, i + 1, "xm430-w350", -1.0, 1.0, 2.0) for i, j in enumerate(JOINT_NAMES[:2])
+    )
+    rig = Rig(servos=servos, torque=TorquePolicy("off"))
+    with DynamixelBus(rig, port_handler=port, sleep=clock.advance):
+        pass
+    assert (chain.servo(2).read("Homing_Offset"), chain.servo(2).read("Drive_Mode")) == (0, 0)
+    state = Path(os.environ["XDG_STATE_HOME"]) / "armik" / "eeprom"
+    (backup,) = state.glob("id2-*.json")
+    saved = load_backup(backup)
+    assert (
+        saved["eeprom"]["Drive_Mode"] == 1
+        and saved["eeprom"]["Homing_Offset"] == (-200) & 0xFFFFFFFF
+    )
+    log = [
+        json.loads(line)["register"]
+        for line in (state / "eeprom-writes.jsonl").read_text().splitlines()
+    ]
+    assert "Homing_Offset" in log and "Drive_Mode" in log
+    restore_backup(ServoIO(port, {}, 1, 0.02), saved)
+    assert (chain.servo(2).read("Homing_Offset"), chain.servo(2).read("Drive_Mode")) == (-200, 1)
