@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from armik_hardware.control_table import ModelTable, Register, model_table
-from armik_hardware.errors import RestoreError
+from armik_hardware.errors import BackupError, RestoreError
 
 __all__ = [
     "READ_ONLY_EEPROM",
@@ -35,6 +35,7 @@ __all__ = [
     "read_eeprom",
     "restore_backup",
     "RestoreError",
+    "BackupError",
 ]
 
 logger = logging.getLogger(__name__)
@@ -89,7 +90,7 @@ class EepromGuard:
 
         Raises:
             CommError: The backup could not be read (the write must not go ahead).
-            OSError: The backup could not be stored (idem).
+            BackupError: The backup could not be stored (idem).
         """
         if self._busy:
             return
@@ -98,6 +99,12 @@ class EepromGuard:
             self._busy = True
             try:
                 self.backups[servo_id] = self._backup(io, servo_id, table)
+            except OSError as err:
+                raise BackupError(
+                    f"cannot back up the EEPROM of ID {servo_id} to {self.directory} "
+                    f"({err.strerror or err}); armik writes no EEPROM without a backup: set "
+                    "XDG_STATE_HOME to a writable directory"
+                ) from err
             finally:
                 self._busy = False
         if reg.name == "ID" and servo_id in self.backups:

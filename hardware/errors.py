@@ -32,6 +32,10 @@ class SetupError(BusError):
     """A servo cannot be set up (it holds torque, or refuses a write)."""
 
 
+class BackupError(BusError):
+    """An EEPROM backup could not be stored, so the EEPROM write it guards does not happen."""
+
+
 class RestoreError(BusError):
     """A backup cannot be put back (unreadable file, another model, a servo holding torque)."""
 

@@ -59,6 +59,7 @@ def _run_setup(args: argparse.Namespace) -> int:
             **({"bauds": (args.from_baud,)} if args.from_baud else {}),
         )
     except EOFError as err:
+        _say("")  # end the unanswered prompt's line
         raise InputError(
             f"input ended before all {len(rig.servos)} servos of {args.rig} were set up"
         ) from err

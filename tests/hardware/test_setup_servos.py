@@ -189,3 +189,19 @@ def test_connect_backs_up_another_tools_calibration_and_restore_brings_it_back(t
     assert "Homing_Offset" in log and "Drive_Mode" in log
     restore_backup(ServoIO(port, {}, 1, 0.02), saved)
     assert (chain.servo(2).read("Homing_Offset"), chain.servo(2).read("Drive_Mode")) == (-200, 1)
+
+
+def test_no_eeprom_write_without_a_backup(tmp_path):
+    from armik_hardware.control_table import model_table
+    from armik_hardware.errors import BackupError
+
+    clock = ManualClock()
+    chain = make_chain([1], clock=clock)
+    io = ServoIO(sim_port_handler(chain), {}, 1, 0.02)
+    blocked = tmp_path / "file"
+    blocked.write_text("not a directory")
+    table = model_table("xm430-w350")
+    io.eeprom_guard = EepromGuard(lambda _id: table, directory=blocked / "eeprom")
+    with pytest.raises(BackupError, match="armik writes no EEPROM without a backup"):
+        io.write(1, table["Return_Delay_Time"], 0)
+    assert chain.servo(1).read("Return_Delay_Time") == 250
