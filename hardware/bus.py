@@ -35,6 +35,7 @@ from collections.abc import Callable, Iterable, Mapping
 from types import TracebackType
 from typing import TYPE_CHECKING
 
+from armik_hardware.adopt import REVERSE_BIT, adopted_spec
 from armik_hardware.configure import check_models, configure_servo, eeprom_changes
 from armik_hardware.control_table import Register, model_table
 from armik_hardware.eeprom_backup import EepromGuard
@@ -108,6 +109,7 @@ class DynamixelBus:
         rig.check_drivable()
         self._tables = {s.id: model_table(s.model) for s in rig.servos}
         self._goal_reg = shared_register(self._tables, "Goal_Position", rig.source)
+        self._specs = {s.id: s for s in rig.servos}  # in the servos' terms (see `_adopt`)
         self._mappers = {s.joint: JointMapper(s) for s in rig.servos}
         self._health: dict[int, ServoHealth] = {}
         self._io: ServoIO | None = None
@@ -315,9 +317,13 @@ class DynamixelBus:
                     if words
                 ],
             )
+        keep = self._adopt()
         torque = self._reg(self.rig.servos[0], "Torque_Enable")
         holding = [s for s in self.rig.servos if self.io.read(s.id, torque)[0]]
-        changes = {s.id: eeprom_changes(self.io, s, self._tables[s.id]) for s in holding}
+        changes = {
+            s.id: eeprom_changes(self.io, self._specs[s.id], self._tables[s.id], **keep[s.id])
+            for s in holding
+        }
         blocked = [s for s in holding if changes[s.id]]
         if blocked and not self.lower_to_configure:
             raise ServoMismatchError(
@@ -341,7 +347,11 @@ class DynamixelBus:
         held = {s.id for s in holding}
         for spec in self.rig.servos:
             problems += configure_servo(
-                self.io, spec, self._tables[spec.id], holding=spec.id in held
+                self.io,
+                self._specs[spec.id],
+                self._tables[spec.id],
+                holding=spec.id in held,
+                **keep[spec.id],
             )
         if problems:
             raise ServoMismatchError("servo configuration failed", problems)
@@ -354,7 +364,36 @@ class DynamixelBus:
     def _fresh_mappers(self) -> None:
         # Unseeded mappers, replaced in place: the reader and the switch share the dict.
         for spec in self.rig.servos:
-            self._mappers[spec.joint] = JointMapper(spec)
+            self._mappers[spec.joint] = JointMapper(self._specs[spec.id])
+
+    def _adopt(self) -> dict[int, dict[str, int]]:
+        """With ``[bus] adopt_calibration``: keep each servo's offset and reverse bit.
+
+        Reads Homing_Offset and Drive_Mode, and puts the rig's entries in the servo's terms
+        (`armik_hardware.adopt.adopted_spec`) for the mappers and the register plan.
+
+        Returns:
+            Per servo ID, the ``homing`` and ``drive_mode`` the plan keeps (0 without adopt).
+
+        Raises:
+            AdoptError: A servo's calibration cannot be folded into the mapping (one line).
+        """
+        self._specs = {s.id: s for s in self.rig.servos}
+        keep = {s.id: {"homing": 0, "drive_mode": 0} for s in self.rig.servos}
+        if not self.rig.bus.adopt_calibration:
+            return keep
+        for spec in self.rig.servos:
+            homing = signed32(self.io.read(spec.id, self._reg(spec, "Homing_Offset"))[0])
+            drive = self.io.read(spec.id, self._reg(spec, "Drive_Mode"))[0] & REVERSE_BIT
+            self._specs[spec.id] = adopted_spec(spec, homing, drive)
+            keep[spec.id] = {"homing": homing, "drive_mode": drive}
+            if homing or drive:
+                logger.info(
+                    "ID %d (%s): adopted Homing_Offset %d, Drive_Mode %d (zero_ticks %d -> %d)",
+                    spec.id, spec.joint, homing, drive, spec.zero_ticks,
+                    self._specs[spec.id].zero_ticks,
+                )  # fmt: skip
+        return keep
 
     def _lower_holding_joints(self, holding: list[ServoSpec]) -> None:
         """Take control of the holding servos, lower them to rest, turn their torque off there.

@@ -60,19 +60,23 @@ def accel_units(spec: ServoSpec) -> int:
     return min(max(units, 1), 32767)
 
 
-def register_plan(spec: ServoSpec, table: ModelTable) -> list[tuple[str, int]]:
+def register_plan(
+    spec: ServoSpec, table: ModelTable, *, homing: int = 0, drive_mode: int = 0
+) -> list[tuple[str, int]]:
     """The (register, value) pairs for one servo, in write order.
 
     Args:
-        spec: The servo's rig entry.
+        spec: The servo's rig entry (in the servo's terms: see `armik_hardware.adopt`).
         table: Its model's control table.
+        homing: Homing_Offset to keep (0 unless another tool's calibration is adopted).
+        drive_mode: Drive_Mode to keep (0, or the adopted reverse bit).
     """
     lo, hi = JointMapper(spec).joint_limits_ticks
     vel = velocity_units(spec)
     plan = [
         ("Operating_Mode", 3),
-        ("Homing_Offset", 0),
-        ("Drive_Mode", 0),
+        ("Homing_Offset", homing),
+        ("Drive_Mode", drive_mode),
         ("Return_Delay_Time", 0),
         ("Min_Position_Limit", lo),
         ("Max_Position_Limit", hi),
@@ -107,14 +111,16 @@ class EepromChange:
         return f"{self.name} {self.have} -> {self.want}"
 
 
-def eeprom_changes(io: ServoIO, spec: ServoSpec, table: ModelTable) -> list[EepromChange]:
+def eeprom_changes(
+    io: ServoIO, spec: ServoSpec, table: ModelTable, *, homing: int = 0, drive_mode: int = 0
+) -> list[EepromChange]:
     """Read the EEPROM part of a servo's plan: what would have to change.
 
     Raises:
         CommError: The servo stopped answering.
     """
     changes = []
-    for name, want in register_plan(spec, table):
+    for name, want in register_plan(spec, table, homing=homing, drive_mode=drive_mode):
         reg = table[name]
         if not reg.eeprom:
             continue
@@ -126,7 +132,13 @@ def eeprom_changes(io: ServoIO, spec: ServoSpec, table: ModelTable) -> list[Eepr
 
 
 def configure_servo(
-    io: ServoIO, spec: ServoSpec, table: ModelTable, *, holding: bool = False
+    io: ServoIO,
+    spec: ServoSpec,
+    table: ModelTable,
+    *,
+    holding: bool = False,
+    homing: int = 0,
+    drive_mode: int = 0,
 ) -> list[str]:
     """Write the register plan into one servo and read every value back.
 
@@ -138,6 +150,8 @@ def configure_servo(
             clearing its bus watchdog (a tripped one refuses goals) and setting its goal to where
             it is, so that it keeps holding without a twitch. Its EEPROM must already match the
             plan (`eeprom_changes`); torque is never touched.
+        homing: Homing_Offset to keep (see `register_plan`).
+        drive_mode: Drive_Mode to keep (see `register_plan`).
 
     Returns:
         Problems, one line each (empty if the servo now matches the plan).
@@ -155,7 +169,7 @@ def configure_servo(
         error = io.write(spec.id, table["Goal_Position"], signed32(present))
         if error & 0x7F:
             problems.append(f"{who}: holding, but Goal_Position = present was refused ({error:#x})")
-    for name, want in register_plan(spec, table):
+    for name, want in register_plan(spec, table, homing=homing, drive_mode=drive_mode):
         reg = table[name]
         if holding and reg.eeprom:
             continue

@@ -152,6 +152,9 @@ class BusSpec:
         protocol: Dynamixel protocol of every servo on the bus, 2.0 or 1.0 (X series with
             Protocol_Type = 1; Protocol 1.0 has no Sync Read, so each cycle reads with one Bulk
             Read).
+        adopt_calibration: Keep each servo's Homing_Offset and Drive_Mode reverse bit (another
+            tool's calibration) and fold them into the joint mapping, instead of zeroing them
+            at connect (`armik_hardware.adopt`).
     """
 
     port: str = "/dev/ttyUSB0"
@@ -165,6 +168,7 @@ class BusSpec:
     health_poll_s: float = 0.1
     read_velocity: bool = False
     protocol: float = 2.0
+    adopt_calibration: bool = False
 
     def __post_init__(self) -> None:
         if not self.port:

@@ -205,3 +205,54 @@ def test_no_eeprom_write_without_a_backup(tmp_path):
     with pytest.raises(BackupError, match="armik writes no EEPROM without a backup"):
         io.write(1, table["Return_Delay_Time"], 0)
     assert chain.servo(1).read("Return_Delay_Time") == 250
+
+
+def test_adopt_keeps_another_tools_offset_and_the_shaft_goes_where_it_would_without():
+    """Seen from the servos: the adopted servo's shaft moves exactly as a plain one's."""
+    import math
+
+    from armik_hardware.bus import DynamixelBus
+    from armik_hardware.rig import TorquePolicy
+
+    clock = ManualClock()
+    init = {1: {"Present_Position": 2048}, 2: {"Homing_Offset": -200, "Drive_Mode": 1}}
+    chain = make_chain(range(1, 3), clock=clock, initial=init)
+    chain.servo(2).write("Present_Position", 1848)  # the same shaft angle as servo 1, its terms
+    servos = tuple(
+        ServoSpec(j, i + 1, "xm430-w350", -1.0, 1.0, 2.0) for i, j in enumerate(JOINT_NAMES[:2])
+    )
+    rig = Rig(servos=servos, bus=BusSpec(adopt_calibration=True), torque=TorquePolicy("off"))
+    goals = {JOINT_NAMES[0]: 0.3, JOINT_NAMES[1]: 0.3}
+    with DynamixelBus(rig, port_handler=sim_port_handler(chain), sleep=clock.advance) as bus:
+        assert (chain.servo(2).read("Homing_Offset"), chain.servo(2).read("Drive_Mode")) == (
+            -200,
+            1,
+        )
+        bus.torque_on()
+        for _ in range(150):
+            bus.write_goals(goals, dt_s=0.01)
+            clock.advance(0.01)
+            state = bus.read_present()
+        for joint in goals:
+            assert state.positions_rad[joint] == pytest.approx(0.3, abs=2 * math.pi / 4096)
+        shafts = [chain.servo(i)._shaft.motion.position_ticks % 4096 for i in (1, 2)]
+        assert shafts[0] == pytest.approx(2048 + 0.3 * 4096 / (2 * math.pi), abs=1)
+        assert shafts[1] == pytest.approx(shafts[0], abs=1)
+        # The adopted limits are in the servo's own terms: 1848 -/+ 651.9 ticks, reversed.
+        assert (
+            chain.servo(2).read("Min_Position_Limit"),
+            chain.servo(2).read("Max_Position_Limit"),
+        ) == (1197, 2499)
+
+
+def test_adopt_refuses_an_offset_single_turn_mode_ignores():
+    from armik_hardware.adopt import AdoptError
+    from armik_hardware.bus import DynamixelBus
+
+    clock = ManualClock()
+    chain = make_chain([1], clock=clock, initial={1: {"Homing_Offset": 3000}})
+    rig = Rig(servos=(ServoSpec(JOINT_NAMES[0], 1, "xm430-w350", -1.0, 1.0, 2.0),),
+              bus=BusSpec(adopt_calibration=True))  # fmt: skip
+    with pytest.raises(AdoptError, match=r"Homing_Offset 3000 is beyond ±1024"):
+        DynamixelBus(rig, port_handler=sim_port_handler(chain)).connect()
+    assert chain.servo(1).read("Homing_Offset") == 3000  # nothing was zeroed
