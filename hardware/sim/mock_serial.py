@@ -18,7 +18,6 @@ from __future__ import annotations
 
 from collections import deque
 
-from armik_hardware.protocol import StreamParser
 from armik_hardware.sim.clock import ManualClock
 from armik_hardware.sim.engine import SimChain
 from dynamixel_sdk import PortHandler
@@ -56,7 +55,7 @@ class MockSerial:
         self.port = port
         self.timeout: float | None = 0
         self.is_open = True
-        self._parser = StreamParser()
+        self._parser = chain.new_parser()
         self._ready = bytearray()
         self._pending: deque[tuple[float, bytes]] = deque()
         self._bus_free_at = 0.0
@@ -109,7 +108,7 @@ class MockSerial:
             # Sending takes wire time; without this a burst of writes on a clock that nobody
             # advances would pile up an ever-growing backlog in front of the next reply.
             clock.advance_to(t)
-        for reply in self.chain.respond_bytes(raw, self._parser):
+        for reply in self.chain.respond_bytes(raw, self._parser, line_baud=self.baudrate):
             t += reply.delay_s if self.wire_timing else reply.injected_s
             t += self._byte_time(len(reply.data))
             self._pending.append((t + self.usb_latency_s, reply.data))

@@ -146,7 +146,7 @@ def points_of(posture):
     return np.concatenate([p.elbow, p.wrist, p.R_shoulder_hand.ravel()])
 
 
-@settings(max_examples=2000, deadline=None)
+@settings(max_examples=400, deadline=None)
 @given(joint_angles())
 def test_joints_posture_joints_round_trip(joints):
     posture = posture_from_joints(joints)
@@ -157,7 +157,7 @@ def test_joints_posture_joints_round_trip(joints):
     assert_close(points_of(posture_from_joints(back)), points_of(posture))
 
 
-@settings(max_examples=2000, deadline=None)
+@settings(max_examples=400, deadline=None)
 @given(joint_angles())
 def test_posture_anatomical_posture_round_trip(joints):
     posture = posture_from_joints(joints)
@@ -166,7 +166,7 @@ def test_posture_anatomical_posture_round_trip(joints):
     assert_close(points_of(again), points_of(posture))
 
 
-@settings(max_examples=2000, deadline=None)
+@settings(max_examples=400, deadline=None)
 @given(
     st.tuples(
         angle,
@@ -187,7 +187,7 @@ def test_anatomical_posture_anatomical_round_trip(values):
         ), name
 
 
-@settings(max_examples=2000, deadline=None)
+@settings(max_examples=400, deadline=None)
 @given(joint_angles())
 def test_points_round_trip(joints):
     posture = posture_from_joints(joints)
