@@ -27,6 +27,22 @@ def _compiled_kernels_loaded() -> None:
     warm_up(config.body, config.limits)
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _state_kept_out_of_home(tmp_path_factory: pytest.TempPathFactory) -> Iterator[None]:
+    """EEPROM backups (``armik_hardware.eeprom_backup``) go to a temporary state directory.
+
+    Set in the environment, so the ``armik`` commands the tests start inherit it too: a test
+    run never writes into the user's own ``~/.local/state/armik``.
+    """
+    before = os.environ.get("XDG_STATE_HOME")
+    os.environ["XDG_STATE_HOME"] = str(tmp_path_factory.mktemp("state"))
+    yield
+    if before is None:
+        os.environ.pop("XDG_STATE_HOME", None)
+    else:
+        os.environ["XDG_STATE_HOME"] = before
+
+
 @pytest.fixture
 def body() -> ArmBody:
     return load_body().body
