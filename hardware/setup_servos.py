@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from armik_hardware.baud import SCAN_BAUDS, baud_from_register, register_from_baud
-from armik_hardware.control_table import Register, model_table
+from armik_hardware.control_table import ModelTable, Register, model_table
 from armik_hardware.eeprom_backup import EepromGuard
 from armik_hardware.errors import SetupError
 from armik_hardware.rig import Rig, ServoSpec
@@ -51,6 +51,11 @@ class SetupResult:
     new_id: int
     new_baud: int
     backup: Path | None
+
+
+def _one_table(table: ModelTable) -> Callable[[int], ModelTable | None]:
+    """The same model table for every ID: set-up talks to one servo at a time."""
+    return lambda _servo_id: table
 
 
 def _find_one(
@@ -121,7 +126,7 @@ def setup_servos(
     for spec in rig.servos:
         found = _find_one(spec, handler, rig, done, ask, tell, rates)
         table = model_table(found.model_number)
-        guard = EepromGuard(lambda _id, t=table: t, context={"port": handler.getPortName()})
+        guard = EepromGuard(_one_table(table), context={"port": handler.getPortName()})
         if backup_dir is not None:
             guard.directory = backup_dir
         handler.setBaudRate(found.baud)

@@ -507,7 +507,9 @@ def _pose_landmarker(mp: Any, vision: Any, name: str, model: str | Path | None) 
         ) from err
 
 
-def source_from_mediapipe_spec(spec: str, clock: Clock) -> _LandmarkPoseSource:
+def source_from_mediapipe_spec(
+    spec: str, clock: Clock
+) -> LandmarkFilePoseSource | MediaPipePoseSource:
     """Open ``mediapipe[:CAMERA|FILE]`` (module docstring).
 
     Raises:

@@ -37,7 +37,7 @@ _MAGNITUDE = 0x3FF
 _HOLDING_LOAD = 8  # 0.8 % of maximum torque while holding: plausible, not physical
 
 
-class LegacyShaft(Shaft):  # type: ignore[misc]  # (mypy sees Shaft as Any: import path)
+class LegacyShaft(Shaft):
     """The shaft of a Protocol 1.0 firmware servo (no reverse bit, homing offset or folding).
 
     Args:
@@ -138,7 +138,7 @@ class LegacyShaft(Shaft):  # type: ignore[misc]  # (mypy sees Shaft as Any: impo
         mem.set_if("Registered", int(registered))
 
 
-class LegacyServo(SimServo):  # type: ignore[misc]  # (mypy sees SimServo as Any: import path)
+class LegacyServo(SimServo):
     """A stateful AX or MX servo on Protocol 1.0 firmware (model from ``models.toml``).
 
     Takes `SimServo`'s arguments; the model must be one of the Protocol 1.0 firmware models
