@@ -211,53 +211,183 @@ def draw_steering_joints(sequence: SteeringSequence, path: Path) -> Path:
     return _save(fig, path)
 
 
-def draw_measured(comparison: MeasuredComparison, path: Path, title: str = "") -> Path:
-    """Mean elbow error and swivel bias per task and predictor, with the 95 % intervals.
+#: Face colour and hatch of a baseline's box: grey, so armik's methods stand out in colour.
+BASELINE_FACE = "0.85"
+BASELINE_HATCH = "///"
+#: Colours of armik's methods, in the order the comparison lists them.
+_METHOD_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:red")
 
-    Intervals are the bootstrap over people of ``scores``; hatched bars are baselines.
+
+@dataclass(frozen=True, slots=True)
+class _Distribution:
+    """One predictor's values in one panel, with the statistic and interval marked on top."""
+
+    name: str
+    values: FloatArray
+    estimate: float
+    interval: Interval
+    baseline: bool
+    colour: object
+
+
+def _distributions(
+    comparison: MeasuredComparison, task: str, field: str, scale: float
+) -> list[_Distribution]:
+    """Per predictor: its row values on ``task`` and the ``GroupSummary`` interval ``field``."""
+    value_of = "elbow_error_m" if field == "median_m" else "swivel_error_rad"
+    method_index = 0
+    out = []
+    for predictor in comparison.predictors:
+        values = np.array(
+            [
+                getattr(r, value_of)
+                for r in comparison.scored
+                if r.predictor == predictor.name and task in (ALL_TASKS, r.task)
+            ]
+        )
+        cell: Interval = getattr(comparison.summary(task, predictor.name), field)
+        baseline = predictor.role == "baseline"
+        colour: object = BASELINE_FACE
+        if not baseline:
+            colour = _METHOD_COLOURS[method_index % len(_METHOD_COLOURS)]
+            method_index += 1
+        scaled = Interval(cell.estimate * scale, cell.low * scale, cell.high * scale, cell.people)
+        out.append(
+            _Distribution(predictor.name, values * scale, scaled.estimate, scaled, baseline, colour)
+        )
+    return out
+
+
+def _draw_distributions(
+    ax: Axes, items: Sequence[_Distribution], panel: str, number: str, rng: np.random.Generator
+) -> None:
+    """Horizontal box + strip per predictor, best (first) on top, statistic and interval marked.
+
+    Artists carry ``gid`` ``"box:<panel>:<name>"`` (the box) and ``"estimate:<panel>:<name>"``
+    (the marked statistic, its x data the value) so that tests can read back what is drawn.
+    Each tick label is the name and the marked statistic, formatted with ``number``.
     """
-    fig, (errors, bias) = plt.subplots(1, 2, figsize=(13.0, 4.4))
-    tasks = [*comparison.tasks, ALL_TASKS]
-    names = comparison.names
-    width = 0.8 / len(names)
-    x = np.arange(len(tasks))
-    colours = plt.get_cmap("tab10")(np.arange(len(names)) % 10)
-    for index, predictor in enumerate(comparison.predictors):
-        offset = x + (index - (len(names) - 1) / 2) * width
-        hatch = "//" if predictor.role == "baseline" else None
-        for ax, field, scale in (
-            (errors, "mean_m", 1e3),
-            (bias, "swivel_bias_rad", 180.0 / math.pi),
-        ):
-            summaries = [comparison.summary(task, predictor.name) for task in tasks]
-            cells: list[Interval] = [getattr(s, field) for s in summaries]
-            value = np.array([c.estimate for c in cells]) * scale
-            spread = np.array([[c.estimate - c.low, c.high - c.estimate] for c in cells]).T
-            spread = np.maximum(spread, 0.0) * scale  # a percentile interval can miss the estimate
-            ax.bar(
-                offset,
-                value,
-                width,
-                yerr=spread,
-                capsize=2,
-                color=colours[index],
-                hatch=hatch,
-                edgecolor="white" if hatch else None,
-                label=predictor.name,
-                error_kw={"lw": 0.8},
-            )
-    for ax, label in ((errors, "mean elbow error (mm)"), (bias, "swivel bias (°), > 0 = out/up")):
-        ax.set_xticks(x, tasks)
-        ax.set_ylabel(label)
-        ax.grid(axis="y", alpha=0.3)
-    bias.axhline(0.0, color="k", lw=0.8)
-    errors.legend(fontsize=7, ncol=2)
-    correction = "with" if comparison.correct_landmarks else "without"
-    errors.set_title(
-        f"{comparison.rows} measured rows, {len(comparison.people)} people, leave-one-person-out"
+    rows = np.arange(len(items))[::-1]  # first item at the top
+    boxes = ax.boxplot(
+        [d.values for d in items],
+        positions=rows,
+        orientation="horizontal",
+        widths=0.62,
+        patch_artist=True,
+        showfliers=False,
+        whis=(5.0, 95.0),
+        medianprops={"color": "0.3", "lw": 1.0},
+        whiskerprops={"color": "0.5"},
+        capprops={"color": "0.5"},
     )
-    bias.set_title(f"predicted − measured swivel ({correction} the landmark correction)")
-    if title:
-        fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    return _save(fig, path)
+    for patch, d in zip(boxes["boxes"], items, strict=True):
+        patch.set_facecolor(d.colour)
+        patch.set_alpha(0.55 if not d.baseline else 1.0)
+        patch.set_edgecolor("0.45")
+        if d.baseline:
+            patch.set_hatch(BASELINE_HATCH)
+        patch.set_gid(f"box:{panel}:{d.name}")
+    for row, d in zip(rows, items, strict=True):
+        jitter = rng.uniform(-0.2, 0.2, len(d.values))
+        ax.scatter(d.values, row + jitter, s=4, color="0.25", alpha=0.35, lw=0, zorder=3)
+        ax.plot([d.interval.low, d.interval.high], [row, row], color="k", lw=2.6, zorder=4)
+        (marker,) = ax.plot(
+            [d.estimate], [row], "D", color="k", mfc="white", ms=5.5, mew=1.5, zorder=5
+        )
+        marker.set_gid(f"estimate:{panel}:{d.name}")
+    labels = [f"{d.name}  {round(d.estimate, 1) or 0.0:{number}}" for d in items]  # no "-0.0"
+    ax.set_yticks(rows, labels, fontsize=8)
+    for label, d in zip(ax.get_yticklabels(), items, strict=True):
+        if not d.baseline:
+            label.set_fontweight("bold")
+    ax.set_ylim(-0.6, len(items) - 0.4)
+    ax.grid(axis="x", alpha=0.3)
+
+
+def _reach(d: _Distribution) -> float:
+    """How far from zero a panel must reach to show the whisker ends and the interval."""
+    ends = np.percentile(d.values, [5.0, 95.0])
+    return float(max(np.abs(ends).max(), abs(d.interval.low), abs(d.interval.high)))
+
+
+def _clip_dots(axes: Sequence[Axes], low: float, high: float) -> None:
+    """Set the shared x range of a row; dots beyond it are redrawn as ◂/▸ at the edge."""
+    axes[0].set_xlim(low, high)
+    for ax in axes:
+        for dots in list(ax.collections):
+            offsets = np.asarray(dots.get_offsets())
+            if offsets.size == 0:
+                continue
+            for side, bound, marker in (
+                (offsets[:, 0] > high, high, ">"),
+                (offsets[:, 0] < low, low, "<"),
+            ):
+                if side.any():
+                    ax.scatter(
+                        np.full(int(side.sum()), bound),
+                        offsets[side, 1],
+                        s=12,
+                        marker=marker,
+                        color="0.25",
+                        lw=0,
+                        zorder=3,
+                        clip_on=False,
+                    )
+            dots.set_offsets(offsets[(offsets[:, 0] <= high) & (offsets[:, 0] >= low)])
+
+
+def measured_figure(comparison: MeasuredComparison, title: str = "") -> Figure:
+    """Per task and all rows: elbow-error and swivel-error distributions of every predictor.
+
+    Top row: elbow error |E_pred − E_meas| (mm) per row, predictors sorted by median error (best
+    on top), the median (◇) and its 95 % bootstrap interval over people (black bar) marked.
+    Bottom row: swivel error (°) per row around zero, sorted by |mean| (the swivel bias), the
+    mean and its interval marked. Boxes span the quartiles, whiskers the 5th–95th percentiles,
+    dots are rows. armik's methods are coloured with bold names; baselines are grey, hatched.
+    """
+    tasks = [*comparison.tasks, ALL_TASKS]
+    fig, grid = plt.subplots(
+        2, len(tasks), figsize=(3.6 * len(tasks) + 1.0, 8.2), sharex="row", squeeze=False
+    )
+    rng = np.random.default_rng(0)
+    largest = widest = 0.0
+    for column, task in enumerate(tasks):
+        rows = comparison.summary(task, comparison.names[0]).rows
+        errors = sorted(_distributions(comparison, task, "median_m", 1e3), key=lambda d: d.estimate)
+        _draw_distributions(grid[0, column], errors, f"error:{task}", ".1f", rng)
+        grid[0, column].set_title(f"{task} ({rows} rows)", fontsize=10)
+        swivel = sorted(
+            _distributions(comparison, task, "swivel_bias_rad", 180.0 / math.pi),
+            key=lambda d: abs(d.estimate),
+        )
+        _draw_distributions(grid[1, column], swivel, f"swivel:{task}", "+.1f", rng)
+        grid[1, column].axvline(0.0, color="k", lw=0.9, zorder=2)
+        largest = max(largest, *(_reach(d) for d in errors))
+        widest = max(widest, *(_reach(d) for d in swivel))
+    # Rows share an axis; a few far rows would squash every box, so they sit at the edge (▸).
+    _clip_dots(grid[0], 0.0, 1.1 * largest)
+    _clip_dots(grid[1], -1.1 * widest, 1.1 * widest)
+    for ax in grid[0]:
+        ax.set_xlabel("elbow error (mm)")
+    for ax in grid[1]:
+        ax.set_xlabel("swivel error (°), > 0 = elbow more out/up")
+    grid[0, 0].set_ylabel("sorted by median error")
+    grid[1, 0].set_ylabel("sorted by |swivel bias|")
+    correction = "with" if comparison.correct_landmarks else "without"
+    heading = (
+        f"Measured elbows: {comparison.rows} rows, {len(comparison.people)} people, "
+        f"leave-one-person-out, {correction} the landmark correction; "
+        "bold coloured = armik's methods, grey hatched = baselines\n"
+        "◇ and the number by the name: median elbow error, mm (top), mean swivel error = "
+        "swivel bias, ° (bottom); black bar: its 95 % interval over people; "
+        "box: quartiles, whiskers: 5–95 %, dots: rows (▸ beyond the axis)"
+    )
+    fig.suptitle(title or heading, fontsize=9.5)
+    # Fixed margins: tight_layout would measure every tick label of the 2 × 4 panels (≈ 2 s).
+    fig.subplots_adjust(left=0.1, right=0.99, bottom=0.065, top=0.88, wspace=0.5, hspace=0.25)
+    return fig
+
+
+def draw_measured(comparison: MeasuredComparison, path: Path, title: str = "") -> Path:
+    """Write ``measured_figure`` (error and swivel distributions per task) to ``path``."""
+    return _save(measured_figure(comparison, title), path)
