@@ -33,10 +33,16 @@ from armik.kinematics.posture import (  # noqa: E402
 )
 from armik.validate.bootstrap import Interval  # noqa: E402
 from armik.validate.experiments import (  # noqa: E402
+    MAX_STEP_OVER_MEDIAN,
     CylinderExperiment,
     StartDependence,
     SteeringSequence,
     lateral_start,
+)
+from armik.validate.figure_methods import (  # noqa: E402
+    MethodNumber,
+    MethodsAlongTurn,
+    MethodsAtStarts,
 )
 from armik.validate.scores import ALL_TASKS, MeasuredComparison  # noqa: E402
 
@@ -46,6 +52,11 @@ _DPI = 110
 # Projections of the 2-D panels: (title, horizontal axis index, vertical axis index).
 _VIEWS = (("front view (X–Z)", 0, 2), ("top view (X–Y)", 0, 1), ("side view (Y–Z)", 1, 2))
 _LABELS = ("X lateral (mm)", "Y anterior (mm)", "Z up (mm)")
+#: Face colour and hatch of a baseline's box: grey, so armik's methods stand out in colour.
+BASELINE_FACE = "0.85"
+BASELINE_HATCH = "///"
+#: Colours of armik's methods, in the order the comparison lists them.
+_METHOD_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:red")
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -132,6 +143,74 @@ def _arm_figure(arms: Sequence[_Arm], title: str) -> Figure:
     return fig
 
 
+@dataclass(frozen=True, slots=True)
+class _NumberPanel:
+    """The side panel of a §4 figure: one number per method, the baseline greyed."""
+
+    numbers: Sequence[MethodNumber]
+    title: str
+    xlabel: str
+    scale: float
+    unit: str
+    threshold: float | None = None
+
+
+def _draw_numbers(ax: Axes, panel: _NumberPanel) -> None:
+    """Horizontal bars, armik's methods coloured, the baseline grey and hatched; values printed.
+
+    Bars carry ``gid`` ``"number:<name>"`` (their width the plotted value) for the tests.
+    """
+    rows = np.arange(len(panel.numbers))[::-1]
+    method_index = 0
+    values = [n.value * panel.scale for n in panel.numbers]
+    for row, number, value in zip(rows, panel.numbers, values, strict=True):
+        colour: object = BASELINE_FACE
+        if not number.baseline:
+            colour = _METHOD_COLOURS[method_index % len(_METHOD_COLOURS)]
+            method_index += 1
+        (bar,) = ax.barh(
+            row,
+            value,
+            0.6,
+            color=colour,
+            edgecolor="0.45",
+            hatch=BASELINE_HATCH if number.baseline else None,
+        )
+        bar.set_gid(f"number:{number.name}")
+        note = "" if number.converged else " (not converged)"
+        ax.text(value, row, f" {value:.1f}{panel.unit}{note}", va="center", fontsize=8)
+    ax.set_yticks(rows, [n.name for n in panel.numbers], fontsize=8)
+    for label, number in zip(ax.get_yticklabels(), panel.numbers, strict=True):
+        if not number.baseline:
+            label.set_fontweight("bold")
+    if panel.threshold is not None:
+        ax.axvline(panel.threshold, color="tab:red", ls="--", lw=1.0)
+    high = max([*values, panel.threshold or 0.0])
+    longest_note = 1.0 if all(n.converged for n in panel.numbers) else 1.7
+    ax.set_xlim(0.0, (1.3 + 0.4 * longest_note) * high if high > 0 else 1.0)  # room for text
+    ax.set_xlabel(panel.xlabel, fontsize=8)
+    ax.set_title(panel.title, fontsize=9)
+    ax.grid(axis="x", alpha=0.3)
+
+
+def _section4_figure(arms: Sequence[_Arm], title: str, panel: _NumberPanel) -> Figure:
+    """Three projections of the postures and the per-method number panel, legend below.
+
+    No 3-D view: with a dozen postures its labels and lines overlap; the projections say it.
+    """
+    fig = plt.figure(figsize=(14.0, 4.6))
+    grid = fig.add_gridspec(1, 4, width_ratios=(1.0, 1.0, 1.0, 0.85))
+    for index, view in enumerate(_VIEWS):
+        _draw_2d(fig.add_subplot(grid[0, index]), arms, view)
+    _draw_numbers(fig.add_subplot(grid[0, 3]), panel)
+    handles, labels = fig.axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=min(6, len(labels)), fontsize=8)
+    fig.suptitle(title + "\n(hand axes: u fingers red, v thumb green, w blue)", fontsize=10)
+    rows = math.ceil(len(labels) / 6)
+    fig.subplots_adjust(left=0.05, right=0.98, bottom=0.16 + 0.05 * rows, top=0.85, wspace=0.45)
+    return fig
+
+
 def _save(fig: Figure, path: Path) -> Path:
     fig.savefig(path, dpi=_DPI)
     plt.close(fig)
@@ -153,8 +232,24 @@ def draw_cylinder(experiment: CylinderExperiment, body: ArmBody, path: Path) -> 
     return _save(_arm_figure(arms, title), path)
 
 
-def draw_start_dependence(result: StartDependence, body: ArmBody, path: Path) -> Path:
-    """Fig. 3: the final postures from rest and from the lateral start, starts drawn faint."""
+def draw_start_dependence(
+    result: StartDependence,
+    body: ArmBody,
+    path: Path,
+    methods: MethodsAtStarts | None = None,
+) -> Path:
+    """Write ``start_dependence_figure`` to ``path``."""
+    return _save(start_dependence_figure(result, body, methods), path)
+
+
+def start_dependence_figure(
+    result: StartDependence, body: ArmBody, methods: MethodsAtStarts | None = None
+) -> Figure:
+    """Fig. 3: the final postures from rest and from the lateral start, starts drawn faint.
+
+    With ``methods``, the DLS baseline's final postures are drawn faint and dashed behind
+    armik's, and a side panel gives every method's distance between its two final elbows.
+    """
     arms = [
         _Arm(forward_kinematics(rest_posture(), body), "tab:gray", "start: rest", 0.35, ":"),
         _Arm(
@@ -164,31 +259,94 @@ def draw_start_dependence(result: StartDependence, body: ArmBody, path: Path) ->
             0.35,
             ":",
         ),
-        _Arm(result.from_rest.points, "tab:gray", "final, from rest"),
-        _Arm(result.from_lateral.points, "tab:orange", "final, from abducted 90°"),
+    ]
+    if methods is not None:
+        arms += [
+            _Arm(methods.baseline_from_rest, "0.55", "dls baseline, from rest", 0.5, "--", False),
+            _Arm(
+                methods.baseline_from_lateral,
+                "tab:brown",
+                "dls baseline, from abducted 90°",
+                0.5,
+                "--",
+                False,
+            ),
+        ]
+    arms += [
+        _Arm(result.from_rest.points, "k", "optimization, from rest"),
+        _Arm(result.from_lateral.points, "tab:orange", "optimization, from abducted 90°"),
     ]
     wrist_mm = ", ".join(f"{c * 1e3:.0f}" for c in result.target.position_m)
     title = (
         f"Fig. 3: wrist ({wrist_mm}) mm, fingers forward, thumb up, from two starts: "
-        f"final elbows {result.elbow_distance_m * 1e3:.0f} mm apart"
+        f"optimization's final elbows {result.elbow_distance_m * 1e3:.0f} mm apart"
     )
-    return _save(_arm_figure(arms, title), path)
+    if methods is None:
+        return _arm_figure(arms, title)
+    panel = _NumberPanel(
+        methods.numbers,
+        "final elbows apart (mm)",
+        "|E from rest − E from abducted 90°| (mm)",
+        1e3,
+        " mm",
+    )
+    return _section4_figure(arms, title, panel)
 
 
-def draw_steering_postures(sequence: SteeringSequence, path: Path) -> Path:
-    """Fig. 4: every sixth posture along the wheel turn."""
+def draw_steering_postures(
+    sequence: SteeringSequence, path: Path, methods: MethodsAlongTurn | None = None
+) -> Path:
+    """Write ``steering_postures_figure`` to ``path``."""
+    return _save(steering_postures_figure(sequence, methods), path)
+
+
+def steering_postures_figure(
+    sequence: SteeringSequence, methods: MethodsAlongTurn | None = None
+) -> Figure:
+    """Fig. 4: every sixth posture along the wheel turn.
+
+    With ``methods``, the DLS baseline's postures at the same turns are drawn faint and dashed
+    behind armik's, and a side panel gives every method's jump ratio (largest elbow step over
+    the median step) against the finding's threshold.
+    """
     count = len(sequence.results)
     colours = plt.get_cmap("plasma")(np.linspace(0.0, 0.85, count))
-    arms = [
+    shown = range(0, count, 6)
+    turns = [math.degrees(t) for t in sequence.turns_rad]
+    peak = int(np.argmax(turns))
+    arms = []
+    if methods is not None:
+        arms += [
+            _Arm(
+                methods.baseline_points[i],
+                "0.55",
+                "dls baseline, same turns" if i == 0 else None,
+                0.45,
+                "--",
+                False,
+            )
+            for i in shown
+        ]
+    arms += [
         _Arm(
             sequence.results[i].points,
             colours[i],
-            f"turn {math.degrees(sequence.turns_rad[i]):.0f}°",
+            f"{'out' if i <= peak else 'back'} {turns[i]:.0f}°",
         )
-        for i in range(0, count, 6)
+        for i in shown
     ]
-    fig = _arm_figure(arms, "Fig. 4: postures along the wheel turn (colour = time)")
-    return _save(fig, path)
+    title = "Fig. 4: optimization postures along the wheel turn (colour = time)"
+    if methods is None:
+        return _arm_figure(arms, title)
+    panel = _NumberPanel(
+        methods.numbers,
+        "jumps along the turn",
+        f"largest / median elbow step (red: {MAX_STEP_OVER_MEDIAN:g}×, the limit)",
+        1.0,
+        "×",
+        MAX_STEP_OVER_MEDIAN,
+    )
+    return _section4_figure(arms, title, panel)
 
 
 def draw_steering_joints(sequence: SteeringSequence, path: Path) -> Path:
@@ -205,17 +363,10 @@ def draw_steering_joints(sequence: SteeringSequence, path: Path) -> Path:
     joints.set_xlabel("step along the turn (5° of wheel per step)")
     joints.set_ylabel("angle (°)")
     joints.grid(alpha=0.3)
-    joints.legend(fontsize=7, ncol=3, loc="upper right")
+    joints.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     joints.set_title("Fig. 4: joint angles over the wheel turn")
     fig.tight_layout()
     return _save(fig, path)
-
-
-#: Face colour and hatch of a baseline's box: grey, so armik's methods stand out in colour.
-BASELINE_FACE = "0.85"
-BASELINE_HATCH = "///"
-#: Colours of armik's methods, in the order the comparison lists them.
-_METHOD_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:red")
 
 
 @dataclass(frozen=True, slots=True)
@@ -370,7 +521,7 @@ def measured_figure(comparison: MeasuredComparison, title: str = "") -> Figure:
     for ax in grid[0]:
         ax.set_xlabel("elbow error (mm)")
     for ax in grid[1]:
-        ax.set_xlabel("swivel error (°), > 0 = elbow more out/up")
+        ax.set_xlabel("swivel error (°), > 0 = more out/up")
     grid[0, 0].set_ylabel("sorted by median error")
     grid[1, 0].set_ylabel("sorted by |swivel bias|")
     correction = "with" if comparison.correct_landmarks else "without"
@@ -384,7 +535,7 @@ def measured_figure(comparison: MeasuredComparison, title: str = "") -> Figure:
     )
     fig.suptitle(title or heading, fontsize=9.5)
     # Fixed margins: tight_layout would measure every tick label of the 2 × 4 panels (≈ 2 s).
-    fig.subplots_adjust(left=0.1, right=0.99, bottom=0.065, top=0.88, wspace=0.5, hspace=0.25)
+    fig.subplots_adjust(left=0.1, right=0.985, bottom=0.065, top=0.88, wspace=0.56, hspace=0.25)
     return fig
 
 

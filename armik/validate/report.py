@@ -17,7 +17,7 @@ from pathlib import Path
 
 from armik import __version__
 from armik.config import load_body
-from armik.validate import figures
+from armik.validate import figure_methods, figures
 from armik.validate.experiments import (
     Finding,
     run_cylinder_experiment,
@@ -97,10 +97,14 @@ def run_validate(
     uncorrected = compare_measured(measured_rows, limits, correct_landmarks=False)
     logger.info("experiments done in %.1f s", time.perf_counter() - started)
 
+    at_starts = figure_methods.start_dependence_by_method(body, limits)
+    along_turn = figure_methods.steering_by_method(body, limits, wheel.turns_rad)
     paths = (
         figures.draw_cylinder(cylinder, body, out_dir / "cylinder.png"),
-        figures.draw_start_dependence(start, body, out_dir / "fig3_start_dependence.png"),
-        figures.draw_steering_postures(wheel, out_dir / "fig4_wheel_postures.png"),
+        figures.draw_start_dependence(
+            start, body, out_dir / "fig3_start_dependence.png", at_starts
+        ),
+        figures.draw_steering_postures(wheel, out_dir / "fig4_wheel_postures.png", along_turn),
         figures.draw_steering_joints(wheel, out_dir / "fig4_wheel_joints.png"),
         figures.draw_measured(comparison, out_dir / "measured_elbows.png"),
         figures.draw_measured(uncorrected, out_dir / "measured_elbows_uncorrected.png"),

@@ -274,6 +274,10 @@ def measured_section(
         *_findings(measured_findings(comparison)),
         f"![measured elbows]({figure})",
         "",
+        "Per task, every row's elbow error (top) and swivel error (bottom) per predictor, sorted "
+        "by median error (by |swivel bias| below); ◇ and the bold black bar: the median (the "
+        "mean swivel error below) and its 95 % interval over people; baselines grey, hatched.",
+        "",
     ]
     if converged_method is not None:
         lines += [

@@ -240,6 +240,10 @@ def start_section(result: StartDependence, figure: str) -> list[str]:
         *_findings([result.finding]),
         f"![Fig. 3]({figure})",
         "",
+        "Dashed: the `dls` baseline's final postures from the same two starts. Right: each "
+        "method's distance between its two final elbows (`figure_methods`; 0 = the start does "
+        "not matter).",
+        "",
     ]
 
 
@@ -273,6 +277,10 @@ def steering_section(sequence: SteeringSequence, postures: str, joints: str) -> 
         *_table(["wheel turn", "elbow (mm)", "wrist (mm)", "converged", "fallback"], rows),
         *_findings([sequence.finding]),
         f"![Fig. 4 postures]({postures})",
+        "",
+        "Dashed grey: the `dls` baseline at the same turns, warm-started the same way. Right: "
+        "each method's largest elbow step over its median step along the turn, against the "
+        "finding's threshold (`figure_methods`).",
         "",
         f"![Fig. 4 joint angles]({joints})",
         "",
