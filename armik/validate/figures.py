@@ -341,7 +341,7 @@ def steering_postures_figure(
     panel = _NumberPanel(
         methods.numbers,
         "jumps along the turn",
-        f"largest / median elbow step (red: {MAX_STEP_OVER_MEDIAN:g}×, the limit)",
+        f"largest / median elbow step; red: {MAX_STEP_OVER_MEDIAN:g}× limit",
         1.0,
         "×",
         MAX_STEP_OVER_MEDIAN,
