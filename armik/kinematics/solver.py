@@ -88,7 +88,8 @@ class Solver:
     prior_step_rad: float | None = STREAM_PRIOR_STEP_RAD
     _state: ChainState | None = field(default=None, init=False, repr=False)
     _state_of: ArmPosture | None = field(default=None, init=False, repr=False)
-    _start_out: float | None = field(default=None, init=False, repr=False)
+    _first_posture: ArmPosture | None = field(default=None, init=False, repr=False)
+    _start_out: tuple[float | None] | None = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
         check_method_and_side(self.method, self.side)  # fail here, not mid-stream
@@ -96,8 +97,19 @@ class Solver:
             raise InputError(
                 "method 'human' needs its swivel prior: prior=armik.config.load_swivel_prior()"
             )
-        begin = forward_kinematics(self.posture, self.body)
-        self._start_out = swivel_out_of(begin.elbow, begin.wrist)
+        self._first_posture = self.posture
+
+    def _start_swivel_out(self) -> float | None:
+        """The prior's start input: the swivel of the posture the solver started from.
+
+        Computed on first need (forward kinematics cost more than a warm solve), always of the
+        first posture, so a stream's prior input stays fixed as its answers move on.
+        """
+        if self._start_out is None:
+            posture = self._first_posture if self._first_posture is not None else self.posture
+            begin = forward_kinematics(posture, self.body)
+            self._start_out = (swivel_out_of(begin.elbow, begin.wrist),)
+        return self._start_out[0]
 
     def solve(
         self,
@@ -224,7 +236,7 @@ class Solver:
         if human:
             assert self.prior is not None  # narrowing: checked at construction
             result = toward_prior(
-                result, target(), self._start_out, self.body, self.limits, self.params,
+                result, target(), self._start_swivel_out(), self.body, self.limits, self.params,
                 self.prior, self.prior_step_rad,
             )  # fmt: skip
             final = None  # the posture moved: the next pose starts from it, not the loop's state
