@@ -3,7 +3,9 @@
 Each servo gets, with torque off:
 
 * Operating_Mode 3 (single-turn position: the firmware's own Min/Max_Position_Limit apply);
-  written first, because changing the mode resets the profile registers;
+  written first, because changing the mode resets the profile registers; a servo with a
+  ``current_limit_a`` (a gripper) gets mode 5, current-based position, with Current_Limit and
+  Goal_Current from it (the host's clamp then bounds its goals: mode 5 ignores the position limits);
 * Homing_Offset 0 (the joint zero lives in the rig, host side) and Drive_Mode 0 (normal direction,
   velocity-based profile, and *no* "torque on by goal update": a goal must never enable torque);
 * Return_Delay_Time 0 (the factory 500 µs per servo costs 3.5 ms per 7-servo sync read);
@@ -24,6 +26,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 
 from armik_hardware.control_table import ModelTable, model_number_from_name
+from armik_hardware.current import CURRENT_POSITION_MODE, current_units
 from armik_hardware.mapping import JointMapper, signed32
 from armik_hardware.rig import ServoSpec
 from armik_hardware.servo_io import ServoIO
@@ -69,8 +72,11 @@ def register_plan(spec: ServoSpec, table: ModelTable) -> list[tuple[str, int]]:
     """
     lo, hi = JointMapper(spec).joint_limits_ticks
     vel = velocity_units(spec)
+    current = (
+        None if spec.current_limit_a is None else current_units(spec.model, spec.current_limit_a)
+    )
     plan = [
-        ("Operating_Mode", 3),
+        ("Operating_Mode", 3 if current is None else CURRENT_POSITION_MODE),
         ("Homing_Offset", 0),
         ("Drive_Mode", 0),
         ("Return_Delay_Time", 0),
@@ -78,6 +84,8 @@ def register_plan(spec: ServoSpec, table: ModelTable) -> list[tuple[str, int]]:
         ("Max_Position_Limit", hi),
         ("Velocity_Limit", vel),
     ]
+    if current is not None:  # a gripper's squeeze (armik_hardware.current)
+        plan.append(("Current_Limit", current))
     if table.has("Startup_Configuration"):
         plan.append(("Startup_Configuration", 0))
     plan += [
@@ -86,6 +94,8 @@ def register_plan(spec: ServoSpec, table: ModelTable) -> list[tuple[str, int]]:
         ("Profile_Velocity", vel),
         ("Bus_Watchdog", 0),
     ]
+    if current is not None:
+        plan.append(("Goal_Current", current))
     return plan
 
 

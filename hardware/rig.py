@@ -14,11 +14,14 @@ from dataclasses import dataclass, field, replace
 from typing import Literal, TypeAlias
 
 from armik_hardware.control_table import model_number_from_name
+from armik_hardware.current import current_unit_a, has_current_control
 from armik_hardware.errors import RigError, UnknownModelError
 from armik_hardware.mapping import TICK_MAX, TICK_MIN, ticks_from_rad
 
 __all__ = [
     "JOINT_NAMES",
+    "GRIPPER",
+    "SERVO_NAMES",
     "TorquePolicyName",
     "SUPPORTED_BAUDS",
     "WATCHDOG_STEP_S",
@@ -38,6 +41,12 @@ JOINT_NAMES: tuple[str, ...] = (
     "wrist_abduction",
 )
 """The joint names of DESIGN.md, in their fixed order."""
+
+GRIPPER = "gripper"
+"""The name of the hand's servo: one more servo on the bus, after the arm's joints. Its angle is
+the closing angle from open (0 = open), so 0 is also its rest."""
+SERVO_NAMES: tuple[str, ...] = (*JOINT_NAMES, GRIPPER)
+"""Every servo name a rig may use, in bus order."""
 
 TorquePolicyName: TypeAlias = Literal["hold", "rest_then_off", "off"]
 _POLICIES = ("hold", "rest_then_off", "off")
@@ -62,6 +71,16 @@ def _check_range(key: str, value: float, lo: float, hi: float, unit: str = "") -
         raise RigError(_RIG, key, f"{value!r}{unit} outside [{lo}{unit}, {hi}{unit}]")
 
 
+def _check_current(model: str, current_a: float) -> None:
+    _check_range("current_limit_a", current_a, 0.001, 10.0, " A")
+    if not has_current_control(model):
+        raise RigError(_RIG, "current_limit_a", f"{model} has no current control; leave it out")
+    if current_unit_a(model) is None:
+        raise RigError(
+            _RIG, "current_limit_a", f"the current unit of {model} is not known; leave it out"
+        )
+
+
 @dataclass(frozen=True, slots=True)
 class ServoSpec:
     """One servo and the joint it drives.
@@ -77,6 +96,8 @@ class ServoSpec:
         max_rad: Upper joint limit, radians.
         max_speed_rad_s: Joint speed limit, rad/s (host rate limit and servo Velocity_Limit).
         max_accel_rad_s2: Joint acceleration for the servo's Profile_Acceleration, rad/s².
+        current_limit_a: If set, the servo runs current-based position control with this
+            current limit, amperes (a gripper's squeeze); only models with current control.
     """
 
     joint: str
@@ -89,11 +110,12 @@ class ServoSpec:
     direction: int = 1
     gear_ratio: float = 1.0
     max_accel_rad_s2: float = 20.0
+    current_limit_a: float | None = None
 
     def __post_init__(self) -> None:
-        if self.joint not in JOINT_NAMES:
+        if self.joint not in SERVO_NAMES:
             raise RigError(
-                _RIG, "joint", f"unknown joint {self.joint!r}; valid: {', '.join(JOINT_NAMES)}"
+                _RIG, "joint", f"unknown joint {self.joint!r}; valid: {', '.join(SERVO_NAMES)}"
             )
         _check_range("id", self.id, 0, 252)
         try:
@@ -120,6 +142,8 @@ class ServoSpec:
                 "(the servo's Velocity_Limit range at this gear ratio)",
             )
         _check_range("max_accel_rad_s2", self.max_accel_rad_s2, 0.1, 1000.0, " rad/s²")
+        if self.current_limit_a is not None:
+            _check_current(self.model, self.current_limit_a)
         ends = [
             ticks_from_rad(a, self.zero_ticks, self.direction, self.gear_ratio)
             for a in (self.min_rad, self.max_rad)
@@ -221,7 +245,7 @@ class TorquePolicy:
             )
         seen: set[str] = set()
         for joint, angle in self.rest_rad:
-            if joint not in JOINT_NAMES:
+            if joint not in SERVO_NAMES:
                 raise RigError(_RIG, f"rest_rad.{joint}", f"unknown joint {joint!r}")
             if joint in seen:
                 raise RigError(_RIG, f"rest_rad.{joint}", "listed twice")
@@ -238,10 +262,11 @@ class TorquePolicy:
 
 @dataclass(frozen=True, slots=True)
 class Rig:
-    """A whole servo rig: the bus, its servos (in `JOINT_NAMES` order) and the torque policy.
+    """A whole servo rig: the bus, its servos (in `SERVO_NAMES` order) and the torque policy.
 
     Attributes:
-        servos: One entry per servo; a rig may drive a subset of the seven joints.
+        servos: One entry per servo; a rig may drive a subset of the seven joints, and a
+            `GRIPPER`.
         bus: Bus settings.
         torque: Torque policy on close.
         source: Where the rig came from (a file path, or ``"<rig>"``), for messages.
@@ -264,7 +289,7 @@ class Rig:
         if dup:
             owners = [f"{s.joint}={s.id}" for s in self.servos if s.id in dup]
             raise RigError(self.source, "servo.*.id", f"duplicate IDs: {', '.join(owners)}")
-        ordered = tuple(sorted(self.servos, key=lambda s: JOINT_NAMES.index(s.joint)))
+        ordered = tuple(sorted(self.servos, key=lambda s: SERVO_NAMES.index(s.joint)))
         object.__setattr__(self, "servos", ordered)
         by_joint = {s.joint: s for s in self.servos}
         for joint, angle in self.torque.rest_rad:
@@ -282,6 +307,11 @@ class Rig:
     def joints(self) -> tuple[str, ...]:
         """Joint names driven by this rig, in `JOINT_NAMES` order."""
         return tuple(s.joint for s in self.servos)
+
+    @property
+    def arm_servos(self) -> tuple[ServoSpec, ...]:
+        """The servos of the arm's joints: every servo but the `GRIPPER`."""
+        return tuple(s for s in self.servos if s.joint != GRIPPER)
 
     def on_port(self, port: str) -> Rig:
         """The same rig reached through another serial device (``--port``, a simulator's pty)."""

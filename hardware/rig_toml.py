@@ -9,7 +9,8 @@ import tomllib
 from typing import Any
 
 from armik_hardware.errors import RigError
-from armik_hardware.rig import JOINT_NAMES, BusSpec, Rig, ServoSpec, TorquePolicy
+from armik_hardware.gripper_toml import gripper_from_table
+from armik_hardware.rig import GRIPPER, JOINT_NAMES, BusSpec, Rig, ServoSpec, TorquePolicy
 
 __all__ = ["load_rig", "rig_from_dict"]
 
@@ -66,7 +67,10 @@ def _build(cls: Any, table: object, source: str, prefix: str, given: dict[str, A
 
 
 def rig_from_dict(data: dict[str, Any], source: str = "<rig>") -> Rig:
-    """Build a `Rig` from parsed TOML (the ``[bus]``, ``[torque]`` and ``[servo.*]`` sections).
+    """Build a `Rig` from parsed TOML (``[bus]``, ``[torque]``, ``[servo.*]``, ``[gripper]``).
+
+    An optional ``[gripper]`` table adds one more servo, `GRIPPER`, whose rest is open
+    (`armik_hardware.gripper_toml`).
 
     Other top-level sections belong to the armik side and are ignored.
 
@@ -101,6 +105,9 @@ def rig_from_dict(data: dict[str, Any], source: str = "<rig>") -> Rig:
     for joint, angle in rest.items():
         if not _kind_ok(angle, "float"):
             raise RigError(source, f"torque.rest_rad.{joint}", f"must be a number, got {angle!r}")
+    if "gripper" in data:
+        servos.append(gripper_from_table(data["gripper"], source))
+        rest = {**rest, GRIPPER: rest.get(GRIPPER, 0.0)}  # its rest is open (no gravity load)
     rest_rad = tuple((str(j), float(a)) for j, a in rest.items())
     torque = _build(TorquePolicy, torque_table, source, "torque", {"rest_rad": rest_rad})
     return Rig(servos=tuple(servos), bus=bus, torque=torque, source=source)
