@@ -142,7 +142,7 @@ class CalibrationResult:
 def calibration_steps(rig: Rig, *, ranges: bool = True) -> list[CalibrationStep]:
     """Every step of a calibration of `rig`, in the order they are asked."""
     steps = [CalibrationStep("zero", None, ZERO_INSTRUCTION)]
-    for spec in rig.servos:
+    for spec in rig.arm_servos:  # a gripper's open/closed angles are set in [gripper]
         _, text = POSITIVE_MOVES_DEG[spec.joint]
         steps.append(CalibrationStep(f"{spec.joint}.positive", spec.joint, f"{spec.joint}: {text}"))
         if ranges:
@@ -284,7 +284,7 @@ def run_calibration(
     }
     findings: list[Finding] = []
     joints: list[JointCalibration] = []
-    for spec in rig.servos:
+    for spec in rig.arm_servos:
         zero = zeros[spec.id]
         _ask(prompt, steps[f"{spec.joint}.positive"])
         found = _positive(spec, zero, reader.ticks(spec), findings)

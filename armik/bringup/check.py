@@ -290,7 +290,7 @@ def run_check(
         findings += _state(spec, probe)
         finding, angle = _position(spec, probe)
         findings.append(finding)
-        if angle is not None:
+        if angle is not None and spec in rig.arm_servos:  # the posture is the arm's
             joints_rad[spec.joint] = angle
         seam = seam_problem(spec, spec.zero_ticks, spec.direction)
         if seam is not None:

@@ -58,7 +58,7 @@ def description_from_files(rig_path: str | None, body_path: str | None) -> Any:
     side = teleop.get("side", "right") if isinstance(teleop, dict) else "right"
     if side not in ("right", "left"):
         raise ConfigError(f"{rig.source} [teleop] side = {side!r}: must be 'right' or 'left'")
-    ranges = {s.joint: (s.min_rad, s.max_rad, s.max_speed_rad_s) for s in rig.servos}
+    ranges = {s.joint: (s.min_rad, s.max_rad, s.max_speed_rad_s) for s in rig.arm_servos}
     source = f"rig {rig.source}, body {body_path or 'armik_config/body.toml'}"
     return describe_arm(body.body, ranges, side=side, source=source)
 

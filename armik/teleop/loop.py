@@ -26,6 +26,7 @@ from dataclasses import replace
 from typing import Any
 
 from armik_hardware.errors import ServoFault
+from armik_hardware.rig import GRIPPER
 from armik_hardware.servo_bus import ServoBus
 
 from armik.config import load_swivel_prior
@@ -42,6 +43,7 @@ from armik.kinematics.solve_steps import points_for_side
 from armik.kinematics.solver import HandTarget, IKResult, Solver
 from armik.teleop.bus_watch import BusWatch, DeadlineWatch
 from armik.teleop.filters import PoseFilter
+from armik.teleop.gripper import GripperCommand
 from armik.teleop.operator_map import Clutch, OperatorMap
 from armik.teleop.pose import HandPose, message_from_pose
 from armik.teleop.recording import RecordingWriter
@@ -78,6 +80,8 @@ class TeleopLoop:
         on_cycle: Observer called with each cycle's record (the dict a recording line holds,
             before JSON conversion) after it is recorded, e.g. a live viewer. It runs inside
             the cycle, so it must be quick and must not raise.
+        gripper: The command of the rig's gripper servo (`armik.teleop.gripper`), if it has
+            one: a pose's ``gripper`` value moves it while ENGAGED; otherwise it holds.
     """
 
     def __init__(
@@ -96,8 +100,11 @@ class TeleopLoop:
         on_status: Callable[[LoopStatus], None] | None = None,
         joint_ranges: Mapping[str, tuple[float, float]] | None = None,
         on_cycle: Callable[[Mapping[str, Any]], None] | None = None,
+        gripper: GripperCommand | None = None,
     ) -> None:
         self.source, self.bus, self.body, self.limits = source, bus, body, limits
+        self.gripper = gripper
+        self._gripper_value: float | None = None  # the value of the pose polled this cycle
         self.config = config or TeleopConfig()
         self.operator_map = operator_map or OperatorMap()
         self.pose_filter = pose_filter or PoseFilter()
@@ -182,6 +189,7 @@ class TeleopLoop:
             return self._body_target if not self.watchdog.stale(now) else None
         self.watchdog.feed(now)
         self._raw_pose = pose
+        self._gripper_value = pose.gripper
         self._arrived_s = pose.received_s if pose.received_s is not None else now
         self.summary.stats.add_arrival(self._arrived_s, pose.t_s)
         self._body_target = target if target is not None and target.enabled else None
@@ -294,8 +302,13 @@ class TeleopLoop:
         period = self.config.period_s
         start = self.clock()
         present = self.bus.read_present()
-        self._goals = {j: present.positions_rad[j] for j in self.bus.joints}
-        self._posture = self._present_posture(present.positions_rad)
+        arm = [j for j in self.bus.joints if j != GRIPPER]
+        self._goals = {j: present.positions_rad[j] for j in arm}
+        self._posture = self._present_posture({j: present.positions_rad[j] for j in arm})
+        if self.gripper is not None:  # it holds where it stands until an engaged pose says
+            self.gripper = GripperCommand(
+                self.gripper.stroke_rad, present.positions_rad.get(GRIPPER, 0.0)
+            )
         if self.operator_map.engage == "relative":  # the first engage starts at the arm's hand
             hand = points_for_side(self._posture, self.body, self.config.side)
             self.clutch.reset(HandPose(0.0, hand.wrist, hand.R_shoulder_hand))
@@ -304,6 +317,7 @@ class TeleopLoop:
             while True:
                 t0 = self.clock()
                 self._arrived_s = None
+                self._gripper_value = None
                 if duration_s is not None and t0 - start >= duration_s:
                     summary.stop_reason = f"ran {duration_s:g} s"
                     break
@@ -311,7 +325,7 @@ class TeleopLoop:
                 t_input = self.clock()
                 result = self._step(t0, target)
                 t1 = self.clock()
-                sent = self.bus.write_goals(self._goals, period)
+                sent = self.bus.write_goals(self._cycle_goals(), period)
                 t2 = self.clock()
                 present = self.bus.read_present()
                 t3 = self.clock()
@@ -356,6 +370,13 @@ class TeleopLoop:
             summary.source_dropped += stats.dropped
             summary.source_unknown_fields = stats.unknown_fields
         return summary
+
+    def _cycle_goals(self) -> dict[str, float]:
+        """The arm's goals and, with a gripper, its goal: a new value counts only while ENGAGED."""
+        if self.gripper is None:
+            return self._goals
+        value = self._gripper_value if self.state is LoopState.ENGAGED else None
+        return {**self._goals, GRIPPER: self.gripper.update(value)}
 
     def _report(self, summary: LoopSummary, clamped: tuple[str, ...], latency_s: float) -> None:
         if self.on_status is None:

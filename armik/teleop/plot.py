@@ -57,14 +57,14 @@ def trace_from_recording(path: str | Path, rig: Rig) -> RunTrace:
     """Read a recording and turn its ticks back into joint angles with the rig's mapping."""
     _, cycles = read_recording(path)
     t, states, targets = [], [], []
-    commanded: dict[str, list[float]] = {s.joint: [] for s in rig.servos}
-    present: dict[str, list[float]] = {s.joint: [] for s in rig.servos}
+    commanded: dict[str, list[float]] = {s.joint: [] for s in rig.arm_servos}
+    present: dict[str, list[float]] = {s.joint: [] for s in rig.arm_servos}
     for cycle in cycles:
         t.append(float(cycle["t"]))
         states.append(str(cycle["state"]))
         target = cycle.get("target")
         targets.append(target["position"] if target else [math.nan] * 3)
-        for spec in rig.servos:
+        for spec in rig.arm_servos:
             for source, sink in (("commanded_ticks", commanded), ("present_ticks", present)):
                 ticks = cycle[source].get(spec.joint)
                 value = (
@@ -79,7 +79,7 @@ def trace_from_recording(path: str | Path, rig: Rig) -> RunTrace:
         {j: np.asarray(v) for j, v in commanded.items()},
         {j: np.asarray(v) for j, v in present.items()},
         np.asarray(targets, dtype=float).reshape(-1, 3),
-        {s.joint: (s.min_rad, s.max_rad) for s in rig.servos},
+        {s.joint: (s.min_rad, s.max_rad) for s in rig.arm_servos},
     )
 
 

@@ -30,6 +30,7 @@ from armik.kinematics.limits import JointLimits
 from armik.kinematics.solver import warm_up
 from armik.teleop.bus_watch import bus_totals
 from armik.teleop.filters import PoseFilter, PoseFilterParams
+from armik.teleop.gripper import GripperCommand
 from armik.teleop.loop import LoopStatus, LoopSummary, TeleopConfig, TeleopLoop
 from armik.teleop.operator_map import OperatorMap
 from armik.teleop.recording import RecordingWriter
@@ -75,7 +76,7 @@ def load_setup(rig_path: str | Path | None = None, port: str | None = None) -> S
 
 
 #: The tables of a rig file: the servo side's and armik's.
-RIG_TABLES = ("bus", "torque", "servo", "teleop", "operator", "filter", "safety")
+RIG_TABLES = ("bus", "torque", "servo", "gripper", "teleop", "operator", "filter", "safety")
 
 
 def _check_tables(raw: dict[str, Any], path: Path) -> None:
@@ -176,6 +177,7 @@ def run_session(
                 on_status=on_status,
                 joint_ranges={s.joint: (s.min_rad, s.max_rad) for s in setup.rig.servos},
                 on_cycle=on_cycle,
+                gripper=GripperCommand.for_rig(setup.rig),
             )
             summary = loop.run(duration_s)
             summary.bus = bus_totals(bus.health())

@@ -92,7 +92,7 @@ class SceneBuilder:
     def joints_from_ticks(self, ticks: Mapping[str, Any] | None) -> dict[str, float]:
         """Joint angles (rad) of a ticks mapping; joints without a finite value are left out."""
         joints: dict[str, float] = {}
-        for spec in self.rig.servos:
+        for spec in self.rig.arm_servos:  # the gripper is no arm joint
             value = (ticks or {}).get(spec.joint)
             if isinstance(value, (int, float)) and math.isfinite(value):
                 joints[spec.joint] = rad_from_ticks(
