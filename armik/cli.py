@@ -12,7 +12,7 @@ import logging
 import sys
 import time
 from collections.abc import Callable, Sequence
-from typing import NoReturn, TextIO
+from typing import TYPE_CHECKING, NoReturn, TextIO
 
 from armik_hardware.errors import DEVICE_ERRORS, BusError, RigError, UnknownModelError
 
@@ -26,6 +26,9 @@ from armik.errors import (
     InputError,
     UsageError,
 )
+
+if TYPE_CHECKING:
+    from armik_hardware.sim import SimChain
 
 logger = logging.getLogger("armik")
 
@@ -179,13 +182,20 @@ def _add_sim(commands: argparse._SubParsersAction[_Parser]) -> None:
         description="Serve simulated servos on a pseudo-terminal that dynamixel-sdk (or any "
         "Dynamixel program) opens like a USB adapter. Prints the device path on the first line; "
         "runs until Ctrl-C / SIGTERM.",
-        epilog="example:\n  armik sim --link /tmp/dxl &\n  armik scan --port /tmp/dxl",
+        epilog="examples:\n  armik sim --link /tmp/dxl &\n  armik scan --port /tmp/dxl\n"
+        "  armik sim --rig --link /tmp/dxl &      # the shipped rig's servos, at its rest pose",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--link", metavar="PATH", help="also make PATH a symlink to the device")
     parser.add_argument("--ids", default="1-7", help="servo IDs (default 1-7)")
     parser.add_argument("--model", default="xm430-w350", help="servo model (default xm430-w350)")
-    parser.add_argument("--rig", metavar="FILE", help="imitate a rig: its IDs, models, rest pose")
+    parser.add_argument(
+        "--rig",
+        nargs="?",
+        const="",
+        metavar="FILE",
+        help="imitate a rig: its IDs, models, rest pose (--rig alone: the shipped rig)",
+    )
     parser.add_argument("--baud", type=int, default=1_000_000, help="baud rate for wire timing")
     parser.add_argument(
         "--wire-timing", action="store_true", help="delay replies by their time on the wire"
@@ -201,17 +211,34 @@ def _add_sim(commands: argparse._SubParsersAction[_Parser]) -> None:
     parser.set_defaults(run=_run_sim)
 
 
-def _run_sim(args: argparse.Namespace) -> int:
+def sim_chain(args: argparse.Namespace) -> SimChain:
+    """The simulated servos ``armik sim`` serves: a rig's (``--rig`` alone: the shipped one).
+
+    Raises:
+        UsageError: ``--gravity`` without a rig, or bad ``--ids``.
+    """
     from armik_hardware.rig_toml import load_rig
-    from armik_hardware.sim import PtyServer, make_chain, serve_forever
+    from armik_hardware.sim import make_chain
     from armik_hardware.sim.rig_chain import chain_from_rig
 
-    if args.rig:
-        chain = chain_from_rig(load_rig(args.rig), gravity=args.gravity)
-    elif args.gravity:
-        raise UsageError("--gravity needs --rig (the rest posture is where a limp arm hangs)")
-    else:
-        chain = make_chain(parse_ids(args.ids), args.model)
+    from armik.config import shipped_rig_notice
+
+    if args.rig == "":
+        print(shipped_rig_notice("sim"), file=sys.stderr)
+    if args.rig is not None:
+        return chain_from_rig(load_rig(args.rig or None), gravity=args.gravity)
+    if args.gravity:
+        raise UsageError(
+            "--gravity needs --rig (the rest posture is where a limp arm hangs; "
+            "--rig alone: the shipped rig)"
+        )
+    return make_chain(parse_ids(args.ids), args.model)
+
+
+def _run_sim(args: argparse.Namespace) -> int:
+    from armik_hardware.sim import PtyServer, serve_forever
+
+    chain = sim_chain(args)
     server = PtyServer(chain, link=args.link, wire_timing=args.wire_timing, baud=args.baud)
     if args.torque_log is None:
         serve_forever(server, on_ready=lambda path: print(path, flush=True))
@@ -261,6 +288,7 @@ def _run_scan(args: argparse.Namespace) -> int:
 def _add_teleop_commands(commands: argparse._SubParsersAction[_Parser]) -> None:
     from armik.teleop.command import add_demo_command, add_replay_command, add_teleop_command
     from armik.teleop.operator_calibrate import add_operator_calibrate_command
+    from armik.teleop.send_test import add_send_test_command
     from armik.view.command import add_view_command, add_view_options
 
     add_demo_command(commands)
@@ -270,6 +298,7 @@ def _add_teleop_commands(commands: argparse._SubParsersAction[_Parser]) -> None:
         add_view_options(commands.choices[name])
     add_view_command(commands)
     add_operator_calibrate_command(commands)
+    add_send_test_command(commands)
 
 
 def _add_validate(commands: argparse._SubParsersAction[_Parser]) -> None:
@@ -283,7 +312,9 @@ def _add_validate(commands: argparse._SubParsersAction[_Parser]) -> None:
 
 def _add_bringup(commands: argparse._SubParsersAction[_Parser]) -> None:
     from armik.bringup.command import add_calibrate_command, add_check_command
+    from armik.bringup.init_rig import add_init_rig_command
 
+    add_init_rig_command(commands)
     add_check_command(commands)
     add_calibrate_command(commands)
 

@@ -43,6 +43,18 @@ def shipped_config_path(name: str) -> Path:
     return Path(str(resources.files("armik_config") / name))
 
 
+def shipped_rig_notice(command: str) -> str:
+    """The one line a command prints when it falls back to the shipped rig (no ``--rig``).
+
+    The shipped rig sits inside the installed package; saying so, and how to get an editable
+    copy, is what tells a new user where the servo IDs and the port come from.
+    """
+    return (
+        f"armik {command}: no --rig given: using the shipped rig "
+        f"{shipped_config_path('rig.toml')} (`armik init-rig my_rig.toml` writes a copy to edit)"
+    )
+
+
 def read_toml(path: Path) -> dict[str, Any]:
     """A TOML file as a dict.
 

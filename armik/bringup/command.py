@@ -28,6 +28,7 @@ from armik.bringup.calibrate import CalibrationStep, run_calibration
 from armik.bringup.check import CheckReport, run_check
 from armik.bringup.findings import Finding, format_findings
 from armik.bringup.rigfile import replace_servo_values, unified_diff
+from armik.config import shipped_config_path, shipped_rig_notice
 from armik.errors import ArmikError, CalibrationError, ConfigError, InputError
 
 __all__ = [
@@ -40,11 +41,12 @@ __all__ = [
 ]
 
 CHECK_EXAMPLE = """example:
-  armik check --rig config/rig.toml --port /dev/ttyUSB0 --plot preflight.png
+  armik check --rig my_rig.toml --port /dev/ttyUSB0 --plot preflight.png
+  armik check --port /tmp/dxl        # the shipped rig (armik init-rig writes a copy to edit)
 """
 CALIBRATE_EXAMPLE = """example:
-  armik calibrate --rig config/rig.toml --port /dev/ttyUSB0 --out my_rig.toml
-  armik calibrate --rig config/rig.toml --answers steps.toml   # scripted: answers = ["ready", ...]
+  armik calibrate --rig my_rig.toml --port /dev/ttyUSB0 --out my_rig.new.toml
+  armik calibrate --rig my_rig.toml --answers steps.toml   # scripted: answers = ["ready", ...]
 """
 
 
@@ -53,11 +55,19 @@ def _say(text: str = "") -> None:
     sys.stdout.flush()
 
 
-def _load(path: str) -> Rig:
+def _load(path: str | None) -> Rig:
     try:
         return load_rig(path)
     except RigError as err:
         raise ConfigError(str(err)) from err
+
+
+def _rig_path(args: argparse.Namespace) -> str:
+    """``--rig``, or the shipped rig file (said on stderr) when it is not given."""
+    if args.rig is not None:
+        return str(args.rig)
+    sys.stderr.write(shipped_rig_notice(args.command) + "\n")
+    return str(shipped_config_path("rig.toml"))
 
 
 def plot_posture(joints_rad: Mapping[str, float], path: str | Path) -> None:
@@ -110,7 +120,7 @@ def _open(rig: Rig, port: str) -> PortHandler:
 
 
 def _run_check(args: argparse.Namespace) -> int:
-    rig = _load(args.rig)
+    rig = _load(_rig_path(args))
     port_name = args.port or rig.bus.port
     try:
         port = _open(rig, port_name)
@@ -146,7 +156,7 @@ def add_check_command(commands: argparse._SubParsersAction[Any]) -> None:
         epilog=CHECK_EXAMPLE,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("--rig", required=True, metavar="FILE", help="rig TOML file")
+    parser.add_argument("--rig", metavar="FILE", help="rig TOML file (default: the shipped one)")
     parser.add_argument("--port", help="serial device (default: the rig's [bus] port)")
     parser.add_argument("--plot", metavar="FILE", help="draw the present posture to a PNG")
     parser.set_defaults(run=_run_check)
@@ -239,14 +249,17 @@ class ScriptedPrompt:
         return answer
 
 
-def _default_out(rig_path: str) -> str:
+def _default_out(rig_path: str, shipped: bool = False) -> str:
     path = Path(rig_path)
+    if shipped:  # never next to the installed package's file: in the current folder
+        return path.stem + ".calibrated.toml"
     return str(path.with_name(path.stem + ".calibrated.toml"))
 
 
 def _run_calibrate(args: argparse.Namespace) -> int:
-    rig = _load(args.rig)
-    text = Path(args.rig).read_text(encoding="utf-8")
+    rig_path = _rig_path(args)
+    rig = _load(rig_path)
+    text = Path(rig_path).read_text(encoding="utf-8")
     prompt = ScriptedPrompt(load_answers(args.answers)) if args.answers else terminal_prompt
     port_name = args.port or rig.bus.port
     try:
@@ -262,7 +275,7 @@ def _run_calibrate(args: argparse.Namespace) -> int:
     if not result.ok:
         _say("\ncalibration FAILED: the rig file was not written (fix the FAIL lines above)")
         return 1
-    out = args.out or _default_out(args.rig)
+    out = args.out or _default_out(rig_path, shipped=args.rig is None)
     new_text = replace_servo_values(text, result.edits())
     try:
         rig_from_dict(tomllib.loads(new_text), out)
@@ -273,7 +286,7 @@ def _run_calibrate(args: argparse.Namespace) -> int:
         Path(out).write_text(new_text, encoding="utf-8")
     except OSError as err:
         raise ArmikError(f"cannot write {out}: {err.strerror}") from err
-    diff = unified_diff(text, new_text, args.rig, out)
+    diff = unified_diff(text, new_text, rig_path, out)
     _say("\n" + (diff or "no change: the rig was already calibrated\n") + f"written: {out}")
     return 0
 
@@ -289,7 +302,7 @@ def add_calibrate_command(commands: argparse._SubParsersAction[Any]) -> None:
         epilog=CALIBRATE_EXAMPLE,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("--rig", required=True, metavar="FILE", help="rig TOML file")
+    parser.add_argument("--rig", metavar="FILE", help="rig TOML file (default: the shipped one)")
     parser.add_argument("--port", help="serial device (default: the rig's [bus] port)")
     parser.add_argument("--out", metavar="FILE", help="output rig (default: <rig>.calibrated.toml)")
     parser.add_argument("--answers", metavar="FILE", help="scripted answers (TOML or JSON)")

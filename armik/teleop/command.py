@@ -130,8 +130,9 @@ def _loop_exit_code(summary: LoopSummary) -> int:
 
 
 TELEOP_EXAMPLE = """examples:
-  armik sim --rig config/rig.toml --link /tmp/dxl &     # or a real rig on /dev/ttyUSB0
-  armik teleop --rig config/rig.toml --port /tmp/dxl --source motion:figure8
+  armik sim --rig --link /tmp/dxl &     # the shipped rig, simulated (a real one: /dev/ttyUSB0)
+  armik teleop --port /tmp/dxl --source udp://127.0.0.1:9870   # then: armik send-test
+  armik teleop --port /tmp/dxl --source motion:figure8         # --rig: the shipped rig
   armik teleop --rig myrig.toml --source udp://127.0.0.1:9870 --record run.jsonl
   armik teleop --rig myrig.toml --source poses.jsonl --rate 200
   armik teleop --rig myrig.toml --source webxr          # then open http://localhost:8765/
@@ -147,7 +148,7 @@ def add_teleop_command(commands: argparse._SubParsersAction[Any]) -> None:
         epilog=TELEOP_EXAMPLE,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("--rig", required=True, metavar="FILE", help="rig file (TOML)")
+    parser.add_argument("--rig", metavar="FILE", help="rig file (TOML; default: the shipped one)")
     parser.add_argument("--port", help="serial device (default: the rig's [bus] port)")
     parser.add_argument(
         "--source",
@@ -215,6 +216,10 @@ def _run_rig_session(args: argparse.Namespace, source: PoseSource) -> int:
     from armik.teleop.session import load_setup, run_session
     from armik.teleop.status import StatusPrinter, summary_table
 
+    if args.rig is None:
+        from armik.config import shipped_rig_notice
+
+        print(shipped_rig_notice(args.command), file=sys.stderr)
     setup = load_setup(args.rig, args.port)
     teleop = setup.teleop
     if args.rate is not None:
@@ -241,11 +246,11 @@ def add_replay_command(commands: argparse._SubParsersAction[Any]) -> None:
     parser = commands.add_parser(
         "replay",
         help="play a recording's hand poses back into a rig",
-        epilog="example:\n  armik replay run.jsonl --rig config/rig.toml --port /tmp/dxl",
+        epilog="example:\n  armik replay run.jsonl --rig my_rig.toml --port /tmp/dxl",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("recording", help="a file written by --record")
-    parser.add_argument("--rig", required=True, metavar="FILE", help="rig file (TOML)")
+    parser.add_argument("--rig", metavar="FILE", help="rig file (TOML; default: the shipped one)")
     parser.add_argument("--port", help="serial device (default: the rig's [bus] port)")
     parser.add_argument("--rate", type=float, metavar="HZ", help="control rate (default: rig)")
     parser.add_argument("--seconds", type=float, help="stop after this long")

@@ -1,0 +1,103 @@
+"""``armik init-rig FILE``: a commented copy of the shipped rig file, for the user to edit.
+
+The shipped ``rig.toml`` lives inside the installed package (``armik_config``), where nobody
+should edit it. A new user starts from a copy in their own folder: the same text with every
+comment kept, under a short header saying what to change first and which commands come next.
+An existing file is never overwritten unless ``--force`` says so.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from armik_hardware.rig_toml import rig_from_dict
+
+from armik.config import read_toml, shipped_config_path
+from armik.errors import ArmikError, UsageError
+
+__all__ = ["add_init_rig_command", "rig_copy_text", "write_rig_copy"]
+
+INIT_RIG_EXAMPLE = """examples:
+  armik init-rig my_rig.toml                     # then edit [bus] port and each [servo.*] id
+  armik sim --rig my_rig.toml --link /tmp/dxl &  # try it on a simulated rig first
+  armik teleop --rig my_rig.toml --port /tmp/dxl --source udp://127.0.0.1:9870
+"""
+
+
+def _header(name: str) -> str:
+    return (
+        f"# {name}: your rig, written by `armik init-rig` from the shipped rig file.\n"
+        "# Edit it for your arm, top to bottom:\n"
+        "#   [bus] port      the USB adapter (/dev/ttyUSB0, COM3); `armik scan --port PORT` lists\n"
+        "#                   the servos on it (ID, model, firmware)\n"
+        "#   [servo.<joint>] each joint's id and model; leave out a joint your arm does not have\n"
+        "#   [gripper]       a hand servo, if the arm has one (the commented example below)\n"
+        f"# Then: `armik check --rig {name}` (read-only), `armik calibrate --rig {name}` (zero\n"
+        "# ticks and directions, the arm moved by hand), and `armik teleop --rig "
+        f"{name} --source ...`.\n"
+        f"# Without hardware: `armik sim --rig {name} --link /tmp/dxl &`, then `--port /tmp/dxl`.\n"
+        "#\n"
+    )
+
+
+def rig_copy_text(name: str) -> str:
+    """The text ``armik init-rig`` writes: the header for ``name``, then the shipped rig file."""
+    shipped = shipped_config_path("rig.toml").read_text(encoding="utf-8")
+    return _header(name) + shipped
+
+
+def write_rig_copy(path: str | Path, *, force: bool = False) -> Path:
+    """Write the commented copy of the shipped rig to ``path`` (atomically).
+
+    Raises:
+        UsageError: The file exists and ``force`` is false, or its folder does not exist.
+        ArmikError: The file could not be written.
+    """
+    target = Path(path)
+    if target.exists() and not force:
+        raise UsageError(f"{target} exists; pass --force to overwrite it")
+    if target.is_dir():
+        raise UsageError(f"{target} is a folder; give a file name such as my_rig.toml")
+    folder = target.parent if str(target.parent) else Path(".")
+    if not folder.is_dir():
+        raise UsageError(f"{target}: the folder {folder} does not exist")
+    text = rig_copy_text(target.name)
+    try:
+        handle, temporary = tempfile.mkstemp(dir=folder, prefix=f".{target.name}.", suffix=".tmp")
+        with os.fdopen(handle, "w", encoding="utf-8") as out:
+            out.write(text)
+        os.replace(temporary, target)
+    except OSError as err:
+        raise ArmikError(f"cannot write {target}: {err.strerror}") from err
+    rig_from_dict(read_toml(target), str(target))  # what was written loads as a rig
+    return target
+
+
+def _run_init_rig(args: argparse.Namespace) -> int:
+    target = write_rig_copy(args.file, force=args.force)
+    sys.stdout.write(
+        f"wrote {target}: edit [bus] port and the [servo.*] ids, then\n"
+        f"  armik check --rig {target}\n"
+    )
+    return 0
+
+
+def add_init_rig_command(commands: argparse._SubParsersAction[Any]) -> None:
+    """Register ``armik init-rig`` on the CLI's subcommands."""
+    parser = commands.add_parser(
+        "init-rig",
+        help="write a commented copy of the shipped rig file to edit",
+        description="Write the shipped rig file (the default 7-servo arm) with all its comments "
+        "to FILE, under a header saying what to edit first. Refuses to overwrite FILE unless "
+        "--force.",
+        epilog=INIT_RIG_EXAMPLE,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("file", metavar="FILE", help="the rig file to write, e.g. my_rig.toml")
+    parser.add_argument("--force", action="store_true", help="overwrite FILE if it exists")
+    parser.set_defaults(run=_run_init_rig)
