@@ -305,10 +305,6 @@ class TeleopLoop:
         arm = [j for j in self.bus.joints if j != GRIPPER]
         self._goals = {j: present.positions_rad[j] for j in arm}
         self._posture = self._present_posture({j: present.positions_rad[j] for j in arm})
-        if self.gripper is not None:  # it holds where it stands until an engaged pose says
-            self.gripper = GripperCommand(
-                self.gripper.stroke_rad, present.positions_rad.get(GRIPPER, 0.0)
-            )
         if self.operator_map.engage == "relative":  # the first engage starts at the arm's hand
             hand = points_for_side(self._posture, self.body, self.config.side)
             self.clutch.reset(HandPose(0.0, hand.wrist, hand.R_shoulder_hand))
@@ -376,7 +372,8 @@ class TeleopLoop:
         if self.gripper is None:
             return self._goals
         value = self._gripper_value if self.state is LoopState.ENGAGED else None
-        return {**self._goals, GRIPPER: self.gripper.update(value)}
+        goal = self.gripper.update(value)
+        return self._goals if goal is None else {**self._goals, GRIPPER: goal}
 
     def _report(self, summary: LoopSummary, clamped: tuple[str, ...], latency_s: float) -> None:
         if self.on_status is None:

@@ -169,8 +169,8 @@ def test_a_bad_gripper_table_names_the_key(tmp_path, extra, key):
 
 
 def test_the_command_clamps_and_keeps_the_last_value():
-    command = GripperCommand(math.radians(60.0), start_rad=math.radians(10.0))
-    assert command.update(None) == pytest.approx(math.radians(10.0))
+    command = GripperCommand(math.radians(60.0))
+    assert command.update(None) is None  # no value yet: the bus holds the servo where it is
     assert command.update(1.0) == pytest.approx(math.radians(60.0))
     assert command.update(None) == pytest.approx(math.radians(60.0))
     assert command.update(7.0) == pytest.approx(math.radians(60.0))  # clamped to closed
