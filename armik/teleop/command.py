@@ -132,7 +132,7 @@ def _loop_exit_code(summary: LoopSummary) -> int:
 TELEOP_EXAMPLE = """examples:
   armik sim --rig --link /tmp/dxl &     # the shipped rig, simulated (a real one: /dev/ttyUSB0)
   armik teleop --port /tmp/dxl --source udp://127.0.0.1:9870   # then: armik send-test
-  armik teleop --port /tmp/dxl --source motion:figure8         # --rig: the shipped rig
+  armik teleop --port /tmp/dxl --source motion:figure8         # no --rig: the shipped rig
   armik teleop --rig myrig.toml --source udp://127.0.0.1:9870 --record run.jsonl
   armik teleop --rig myrig.toml --source poses.jsonl --rate 200
   armik teleop --rig myrig.toml --source webxr          # then open http://localhost:8765/
