@@ -3,9 +3,7 @@
 Each servo gets, with torque off:
 
 * Operating_Mode 3 (single-turn position: the firmware's own Min/Max_Position_Limit apply);
-  written first, because changing the mode resets the profile registers; a servo with a
-  ``current_limit_a`` (a gripper) gets mode 5, current-based position, with Current_Limit and
-  Goal_Current from it (the host's clamp then bounds its goals: mode 5 ignores the position limits);
+  written first, because changing the mode resets the profile registers;
 * Homing_Offset 0 (the joint zero lives in the rig, host side) and Drive_Mode 0 (normal direction,
   velocity-based profile, and *no* "torque on by goal update": a goal must never enable torque);
 * Return_Delay_Time 0 (the factory 500 µs per servo costs 3.5 ms per 7-servo sync read);
@@ -66,6 +64,10 @@ def accel_units(spec: ServoSpec) -> int:
 def register_plan(spec: ServoSpec, table: ModelTable) -> list[tuple[str, int]]:
     """The (register, value) pairs for one servo, in write order.
 
+    A servo with a ``current_limit_a`` (a gripper) gets Operating_Mode 5, current-based position,
+    with Current_Limit and Goal_Current from it; mode 5 ignores Min/Max_Position_Limit, so the
+    host's clamp is what bounds its goals.
+
     Args:
         spec: The servo's rig entry.
         table: Its model's control table.
@@ -76,7 +78,7 @@ def register_plan(spec: ServoSpec, table: ModelTable) -> list[tuple[str, int]]:
         None if spec.current_limit_a is None else current_units(spec.model, spec.current_limit_a)
     )
     plan = [
-        ("Operating_Mode", 3 if current is None else CURRENT_POSITION_MODE),
+        ("Operating_Mode", 3),
         ("Homing_Offset", 0),
         ("Drive_Mode", 0),
         ("Return_Delay_Time", 0),
@@ -85,6 +87,7 @@ def register_plan(spec: ServoSpec, table: ModelTable) -> list[tuple[str, int]]:
         ("Velocity_Limit", vel),
     ]
     if current is not None:  # a gripper's squeeze (armik_hardware.current)
+        plan[0] = ("Operating_Mode", CURRENT_POSITION_MODE)
         plan.append(("Current_Limit", current))
     if table.has("Startup_Configuration"):
         plan.append(("Startup_Configuration", 0))

@@ -13,7 +13,13 @@ from __future__ import annotations
 
 from armik_hardware.control_table import model_table
 
-__all__ = ["CURRENT_POSITION_MODE", "current_unit_a", "current_units", "has_current_control"]
+__all__ = [
+    "CURRENT_POSITION_MODE",
+    "check_current_control",
+    "current_unit_a",
+    "current_units",
+    "has_current_control",
+]
 
 CURRENT_POSITION_MODE = 5
 """Operating_Mode of Current-based Position Control."""
@@ -35,6 +41,15 @@ def current_unit_a(model: str) -> float | None:
     """Amperes per unit of the model's current registers, or None if not known here."""
     name = model_table(model).model_name
     return _UNIT_A_BY_SERIES.get(name.split("_")[0])
+
+
+def check_current_control(model: str) -> str | None:
+    """Why ``model`` cannot take a current limit, or None if it can."""
+    if not has_current_control(model):
+        return f"{model} has no current control; leave it out"
+    if current_unit_a(model) is None:
+        return f"the current unit of {model} is not known; leave it out"
+    return None
 
 
 def current_units(model: str, current_a: float) -> int:

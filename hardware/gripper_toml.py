@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 
+from armik_hardware.current import check_current_control
 from armik_hardware.errors import RigError
 from armik_hardware.mapping import TICK_MAX, TICKS_PER_REV
 from armik_hardware.rig import GRIPPER, ServoSpec
@@ -72,6 +73,9 @@ def gripper_from_table(table: object, source: str) -> ServoSpec:
     current = None
     if "current_limit_a" in table:
         current = _number(table, "current_limit_a", source)
+        problem = check_current_control(model)
+        if problem is not None:
+            raise RigError(source, "gripper.current_limit_a", problem)
     try:
         return ServoSpec(
             joint=GRIPPER,

@@ -14,7 +14,6 @@ from dataclasses import dataclass, field, replace
 from typing import Literal, TypeAlias
 
 from armik_hardware.control_table import model_number_from_name
-from armik_hardware.current import current_unit_a, has_current_control
 from armik_hardware.errors import RigError, UnknownModelError
 from armik_hardware.mapping import TICK_MAX, TICK_MIN, ticks_from_rad
 
@@ -69,16 +68,6 @@ def _check_range(key: str, value: float, lo: float, hi: float, unit: str = "") -
     _check_finite(key, value)
     if not lo <= value <= hi:
         raise RigError(_RIG, key, f"{value!r}{unit} outside [{lo}{unit}, {hi}{unit}]")
-
-
-def _check_current(model: str, current_a: float) -> None:
-    _check_range("current_limit_a", current_a, 0.001, 10.0, " A")
-    if not has_current_control(model):
-        raise RigError(_RIG, "current_limit_a", f"{model} has no current control; leave it out")
-    if current_unit_a(model) is None:
-        raise RigError(
-            _RIG, "current_limit_a", f"the current unit of {model} is not known; leave it out"
-        )
 
 
 @dataclass(frozen=True, slots=True)
@@ -142,8 +131,8 @@ class ServoSpec:
                 "(the servo's Velocity_Limit range at this gear ratio)",
             )
         _check_range("max_accel_rad_s2", self.max_accel_rad_s2, 0.1, 1000.0, " rad/s²")
-        if self.current_limit_a is not None:
-            _check_current(self.model, self.current_limit_a)
+        if self.current_limit_a is not None:  # the model's support: armik_hardware.current
+            _check_range("current_limit_a", self.current_limit_a, 0.001, 10.0, " A")
         ends = [
             ticks_from_rad(a, self.zero_ticks, self.direction, self.gear_ratio)
             for a in (self.min_rad, self.max_rad)
@@ -308,11 +297,6 @@ class Rig:
         """Joint names driven by this rig, in `JOINT_NAMES` order."""
         return tuple(s.joint for s in self.servos)
 
-    @property
-    def arm_servos(self) -> tuple[ServoSpec, ...]:
-        """The servos of the arm's joints: every servo but the `GRIPPER`."""
-        return tuple(s for s in self.servos if s.joint != GRIPPER)
-
     def on_port(self, port: str) -> Rig:
         """The same rig reached through another serial device (``--port``, a simulator's pty)."""
         return replace(self, bus=replace(self.bus, port=port))
@@ -338,3 +322,8 @@ class Rig:
             if spec.id == servo_id:
                 return spec
         raise KeyError(f"no servo with ID {servo_id} in this rig")
+
+    @property
+    def arm_servos(self) -> tuple[ServoSpec, ...]:
+        """The servos of the arm's joints: every servo but the `GRIPPER`."""
+        return tuple(s for s in self.servos if s.joint != GRIPPER)
