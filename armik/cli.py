@@ -12,7 +12,7 @@ import logging
 import sys
 import time
 from collections.abc import Callable, Sequence
-from typing import NoReturn, TextIO
+from typing import TYPE_CHECKING, NoReturn, TextIO
 
 from armik_hardware.errors import DEVICE_ERRORS, BusError, RigError, UnknownModelError
 
@@ -26,6 +26,9 @@ from armik.errors import (
     InputError,
     UsageError,
 )
+
+if TYPE_CHECKING:
+    from armik_hardware.sim import SimChain
 
 logger = logging.getLogger("armik")
 
@@ -180,6 +183,7 @@ def _add_sim(commands: argparse._SubParsersAction[_Parser]) -> None:
         "Dynamixel program) opens like a USB adapter. Prints the device path on the first line; "
         "runs until Ctrl-C / SIGTERM.",
         epilog="examples:\n  armik sim --link /tmp/dxl &\n  armik scan --port /tmp/dxl\n"
+        "  armik sim --rig --link /tmp/dxl &      # the shipped rig's servos, at its rest pose\n"
         "  armik sim --protocol 1.0 --model ax-12a --link /tmp/dxl &\n"
         "  armik sim --out-of-the-box --ids 1-7 --link /tmp/dxl &  # kill -USR1 plugs the next",
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -187,7 +191,13 @@ def _add_sim(commands: argparse._SubParsersAction[_Parser]) -> None:
     parser.add_argument("--link", metavar="PATH", help="also make PATH a symlink to the device")
     parser.add_argument("--ids", default="1-7", help="servo IDs (default 1-7)")
     parser.add_argument("--model", default="xm430-w350", help="servo model (default xm430-w350)")
-    parser.add_argument("--rig", metavar="FILE", help="imitate a rig: its IDs, models, rest pose")
+    parser.add_argument(
+        "--rig",
+        nargs="?",
+        const="",
+        metavar="FILE",
+        help="imitate a rig: its IDs, models, rest pose (--rig alone: the shipped rig)",
+    )
     parser.add_argument(
         "--baud",
         type=int,
@@ -216,24 +226,43 @@ def _add_sim(commands: argparse._SubParsersAction[_Parser]) -> None:
     parser.set_defaults(run=_run_sim)
 
 
-def _run_sim(args: argparse.Namespace) -> int:
+def sim_chain(args: argparse.Namespace) -> SimChain:
+    """The simulated servos ``armik sim`` serves: a rig's (``--rig`` alone: the shipped one).
+
+    Raises:
+        UsageError: ``--gravity`` without a rig, a ``--protocol`` the rig does not speak, or bad
+            ``--ids``.
+    """
+    return _sim_setup(args)[0]
+
+
+def _sim_setup(args: argparse.Namespace) -> tuple[SimChain, int]:
+    """The chain ``armik sim`` serves and the baud its servos answer at."""
     from armik_hardware.rig_toml import load_rig
-    from armik_hardware.sim import PtyServer, make_chain, serve_forever
-    from armik_hardware.sim.box import out_of_the_box_chain, plug_next, set_chain_baud
+    from armik_hardware.sim import make_chain
+    from armik_hardware.sim.box import out_of_the_box_chain, set_chain_baud
     from armik_hardware.sim.rig_chain import chain_from_rig
 
+    from armik.config import shipped_rig_notice
+
+    if args.rig == "":
+        print(shipped_rig_notice("sim"), file=sys.stderr)
     baud = args.baud or 1_000_000
     try:
-        if args.rig:
-            rig = load_rig(args.rig)
+        if args.rig is not None:
+            rig = load_rig(args.rig or None)
             if args.protocol and args.protocol != rig.bus.protocol:
                 raise UsageError(
-                    f"--protocol {args.protocol} but {args.rig} says {rig.bus.protocol}"
+                    f"--protocol {args.protocol} but {args.rig or 'the shipped rig'} says "
+                    f"{rig.bus.protocol}"
                 )
             chain = chain_from_rig(rig, gravity=args.gravity)
             baud = args.baud or rig.bus.baud
         elif args.gravity:
-            raise UsageError("--gravity needs --rig (the rest posture is where a limp arm hangs)")
+            raise UsageError(
+                "--gravity needs --rig (the rest posture is where a limp arm hangs; "
+                "--rig alone: the shipped rig)"
+            )
         elif args.out_of_the_box:
             chain = out_of_the_box_chain(
                 len(parse_ids(args.ids)), args.model, protocol=args.protocol or 2.0
@@ -244,6 +273,14 @@ def _run_sim(args: argparse.Namespace) -> int:
             set_chain_baud(chain, baud)
     except ValueError as err:
         raise UsageError(str(err)) from err
+    return chain, baud
+
+
+def _run_sim(args: argparse.Namespace) -> int:
+    from armik_hardware.sim import PtyServer, serve_forever
+    from armik_hardware.sim.box import plug_next
+
+    chain, baud = _sim_setup(args)
     if args.out_of_the_box:
         import signal
 
@@ -309,6 +346,7 @@ def _run_scan(args: argparse.Namespace) -> int:
 def _add_teleop_commands(commands: argparse._SubParsersAction[_Parser]) -> None:
     from armik.teleop.command import add_demo_command, add_replay_command, add_teleop_command
     from armik.teleop.operator_calibrate import add_operator_calibrate_command
+    from armik.teleop.send_test import add_send_test_command
     from armik.view.command import add_view_command, add_view_options
 
     add_demo_command(commands)
@@ -318,6 +356,7 @@ def _add_teleop_commands(commands: argparse._SubParsersAction[_Parser]) -> None:
         add_view_options(commands.choices[name])
     add_view_command(commands)
     add_operator_calibrate_command(commands)
+    add_send_test_command(commands)
 
 
 def _add_validate(commands: argparse._SubParsersAction[_Parser]) -> None:
@@ -331,7 +370,9 @@ def _add_validate(commands: argparse._SubParsersAction[_Parser]) -> None:
 
 def _add_bringup(commands: argparse._SubParsersAction[_Parser]) -> None:
     from armik.bringup.command import add_calibrate_command, add_check_command
+    from armik.bringup.init_rig import add_init_rig_command
 
+    add_init_rig_command(commands)
     add_check_command(commands)
     add_calibrate_command(commands)
     from armik.bringup.setup_command import add_restore_command, add_setup_servos_command

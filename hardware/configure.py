@@ -24,6 +24,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 
 from armik_hardware.control_table import ModelTable, model_number_from_name
+from armik_hardware.current import CURRENT_POSITION_MODE, current_units
 from armik_hardware.mapping import JointMapper, signed32
 from armik_hardware.rig import ServoSpec
 from armik_hardware.servo_io import ServoIO
@@ -65,6 +66,10 @@ def register_plan(
 ) -> list[tuple[str, int]]:
     """The (register, value) pairs for one servo, in write order.
 
+    A servo with a ``current_limit_a`` (a gripper) gets Operating_Mode 5, current-based position,
+    with Current_Limit and Goal_Current from it; mode 5 ignores Min/Max_Position_Limit, so the
+    host's clamp is what bounds its goals.
+
     Args:
         spec: The servo's rig entry (in the servo's terms: see `armik_hardware.adopt`).
         table: Its model's control table.
@@ -73,6 +78,9 @@ def register_plan(
     """
     lo, hi = JointMapper(spec).joint_limits_ticks
     vel = velocity_units(spec)
+    current = (
+        None if spec.current_limit_a is None else current_units(spec.model, spec.current_limit_a)
+    )
     plan = [
         ("Operating_Mode", 3),
         ("Homing_Offset", homing),
@@ -82,6 +90,9 @@ def register_plan(
         ("Max_Position_Limit", hi),
         ("Velocity_Limit", vel),
     ]
+    if current is not None:  # a gripper's squeeze (armik_hardware.current)
+        plan[0] = ("Operating_Mode", CURRENT_POSITION_MODE)
+        plan.append(("Current_Limit", current))
     if table.has("Startup_Configuration"):
         plan.append(("Startup_Configuration", 0))
     plan += [
@@ -90,6 +101,8 @@ def register_plan(
         ("Profile_Velocity", vel),
         ("Bus_Watchdog", 0),
     ]
+    if current is not None:
+        plan.append(("Goal_Current", current))
     return plan
 
 

@@ -19,6 +19,8 @@ from armik_hardware.mapping import TICK_MAX, TICK_MIN, ticks_from_rad
 
 __all__ = [
     "JOINT_NAMES",
+    "GRIPPER",
+    "SERVO_NAMES",
     "TorquePolicyName",
     "SUPPORTED_BAUDS",
     "WATCHDOG_STEP_S",
@@ -38,6 +40,12 @@ JOINT_NAMES: tuple[str, ...] = (
     "wrist_abduction",
 )
 """The joint names of DESIGN.md, in their fixed order."""
+
+GRIPPER = "gripper"
+"""The name of the hand's servo: one more servo on the bus, after the arm's joints. Its angle is
+the closing angle from open (0 = open), so 0 is also its rest."""
+SERVO_NAMES: tuple[str, ...] = (*JOINT_NAMES, GRIPPER)
+"""Every servo name a rig may use, in bus order."""
 
 TorquePolicyName: TypeAlias = Literal["hold", "rest_then_off", "off"]
 _POLICIES = ("hold", "rest_then_off", "off")
@@ -77,6 +85,8 @@ class ServoSpec:
         max_rad: Upper joint limit, radians.
         max_speed_rad_s: Joint speed limit, rad/s (host rate limit and servo Velocity_Limit).
         max_accel_rad_s2: Joint acceleration for the servo's Profile_Acceleration, rad/s².
+        current_limit_a: If set, the servo runs current-based position control with this
+            current limit, amperes (a gripper's squeeze); only models with current control.
     """
 
     joint: str
@@ -89,11 +99,12 @@ class ServoSpec:
     direction: int = 1
     gear_ratio: float = 1.0
     max_accel_rad_s2: float = 20.0
+    current_limit_a: float | None = None
 
     def __post_init__(self) -> None:
-        if self.joint not in JOINT_NAMES:
+        if self.joint not in SERVO_NAMES:
             raise RigError(
-                _RIG, "joint", f"unknown joint {self.joint!r}; valid: {', '.join(JOINT_NAMES)}"
+                _RIG, "joint", f"unknown joint {self.joint!r}; valid: {', '.join(SERVO_NAMES)}"
             )
         _check_range("id", self.id, 0, 252)
         try:
@@ -120,6 +131,8 @@ class ServoSpec:
                 "(the servo's Velocity_Limit range at this gear ratio)",
             )
         _check_range("max_accel_rad_s2", self.max_accel_rad_s2, 0.1, 1000.0, " rad/s²")
+        if self.current_limit_a is not None:  # the model's support: armik_hardware.current
+            _check_range("current_limit_a", self.current_limit_a, 0.001, 10.0, " A")
         ends = [
             ticks_from_rad(a, self.zero_ticks, self.direction, self.gear_ratio)
             for a in (self.min_rad, self.max_rad)
@@ -231,7 +244,7 @@ class TorquePolicy:
             )
         seen: set[str] = set()
         for joint, angle in self.rest_rad:
-            if joint not in JOINT_NAMES:
+            if joint not in SERVO_NAMES:
                 raise RigError(_RIG, f"rest_rad.{joint}", f"unknown joint {joint!r}")
             if joint in seen:
                 raise RigError(_RIG, f"rest_rad.{joint}", "listed twice")
@@ -259,10 +272,11 @@ _BUS_REGISTERS = (
 
 @dataclass(frozen=True, slots=True)
 class Rig:
-    """A whole servo rig: the bus, its servos (in `JOINT_NAMES` order) and the torque policy.
+    """A whole servo rig: the bus, its servos (in `SERVO_NAMES` order) and the torque policy.
 
     Attributes:
-        servos: One entry per servo; a rig may drive a subset of the seven joints.
+        servos: One entry per servo; a rig may drive a subset of the seven joints, and a
+            `GRIPPER`.
         bus: Bus settings.
         torque: Torque policy on close.
         source: Where the rig came from (a file path, or ``"<rig>"``), for messages.
@@ -294,7 +308,7 @@ class Rig:
                     f"{servo.model} speaks Protocol {' or '.join(f'{p:.1f}' for p in spoken)}, "
                     f"but [bus] protocol = {self.bus.protocol:.1f}",
                 )
-        ordered = tuple(sorted(self.servos, key=lambda s: JOINT_NAMES.index(s.joint)))
+        ordered = tuple(sorted(self.servos, key=lambda s: SERVO_NAMES.index(s.joint)))
         object.__setattr__(self, "servos", ordered)
         by_joint = {s.joint: s for s in self.servos}
         for joint, angle in self.torque.rest_rad:
@@ -360,3 +374,8 @@ class Rig:
             if spec.id == servo_id:
                 return spec
         raise KeyError(f"no servo with ID {servo_id} in this rig")
+
+    @property
+    def arm_servos(self) -> tuple[ServoSpec, ...]:
+        """The servos of the arm's joints: every servo but the `GRIPPER`."""
+        return tuple(s for s in self.servos if s.joint != GRIPPER)
