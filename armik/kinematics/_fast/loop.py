@@ -103,11 +103,12 @@ def run_loop(
         float(start.wrist_abduction), target, H_target, float(upper_arm_m), float(forearm_m),
         path_buffer,
     )  # fmt: skip
-    out: LoopResult = LOOP.run(
+    raw = LOOP.run(
         (packed_tables(limits), packed, *arguments),
         (limit_tables(limits), settings, *arguments),
         use_compiled=use_compiled,
     )
+    out = raw if isinstance(raw, LoopResult) else LoopResult._make(raw)
     state = ChainState(out.R_h, out.elbow, out.pronation, out.wrist_flexion, out.wrist_abduction)
     path = None
     if record_path:

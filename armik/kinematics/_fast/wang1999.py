@@ -455,13 +455,20 @@ def packed_loop(
     upper_arm_m: float,
     forearm_m: float,
     path: Any,
-) -> LoopResult:
+) -> tuple[Any, ...]:
     """``behaviour_loop`` on ``packed_tables`` and ``packed_settings``: numba's entry point.
 
     Flat arrays cross into compiled code far faster than named tuples, which numba types field
-    by field on every call.
+    by field on every call; for the same reason the result leaves as a plain tuple, in
+    ``LoopResult`` order (boxing the named tuple cost a tenth of a warm solve), and
+    ``loop.run_loop`` names it.
     """
-    return behaviour_loop(
+    r = behaviour_loop(
         unpack_tables(tables), unpack_settings(settings), R_h, elbow, pronation, wrist_flexion,
         wrist_abduction, target, H_target, upper_arm_m, forearm_m, path,
+    )  # fmt: skip
+    return (
+        r.R_h, r.elbow, r.pronation, r.wrist_flexion, r.wrist_abduction, r.converged,
+        r.iterations, r.position_error_m, r.orientation_error_rad, r.limits_ok, r.active,
+        r.stalled, r.path_rows, r.violations,
     )  # fmt: skip
