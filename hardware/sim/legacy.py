@@ -84,16 +84,6 @@ class LegacyShaft(Shaft):
     def fold(self) -> None:
         """Nothing to fold: the position is absolute over the range."""
 
-    def stop(self) -> None:
-        """Zero the velocity."""
-        self.motion.velocity_ticks_s = 0.0
-        self.motion.accel_ticks_s2 = 0.0
-
-    def hold_here(self) -> None:
-        """Stop and hold the current position."""
-        self.stop()
-        self.hold = self.motion.position_ticks
-
     def target(self) -> float:
         """Where the shaft is heading (joint mode), as a position register value."""
         if self.hold is not None:
