@@ -357,36 +357,55 @@ class StreamParser:
         frames: list[Frame] = []
         buf = self._buffer
         while True:
-            start = _find_header(buf)
+            start = self._header_at(buf)
             if start < 0:
-                # Keep a possible partial header (up to 3 bytes) at the tail.
-                keep = _partial_header_tail(buf)
+                keep = self._header_tail(buf)  # a possible partial header at the tail
                 self.discarded_bytes += len(buf) - keep
                 del buf[: len(buf) - keep]
                 break
             if start:
                 self.discarded_bytes += start
                 del buf[:start]
-            if len(buf) < 7:
+            size = self._frame_size(buf)
+            if size is None:
                 break
-            length = buf[5] | (buf[6] << 8)
-            if length < 3 or length > self._max_length:
+            if size == 0:  # a false header: resume one byte later
                 self.discarded_bytes += 1
                 del buf[:1]
                 continue
-            if len(buf) < 7 + length:
+            if len(buf) < size:
                 break
-            raw = bytes(buf[: 7 + length])
+            raw = bytes(buf[:size])
             try:
-                frames.append(decode_frame(raw, destuff=self._destuff))
+                frames.append(self._decode(raw))
             except FrameError:
                 self.crc_errors += 1
                 self._rejected.append(raw)
                 self.discarded_bytes += 1
                 del buf[:1]
                 continue
-            del buf[: 7 + length]
+            del buf[:size]
         return frames
+
+    # --- the framing of Protocol 2.0 (`protocol1.StreamParser1` gives Protocol 1.0's) ----------
+
+    def _header_at(self, buf: bytearray) -> int:
+        """Index of the first header in ``buf``, or −1."""
+        return _find_header(buf)
+
+    def _header_tail(self, buf: bytearray) -> int:
+        """How many bytes at the end of ``buf`` may begin a header."""
+        return _partial_header_tail(buf)
+
+    def _frame_size(self, buf: bytearray) -> int | None:
+        """The whole frame's length at a header; None: too few bytes yet; 0: impossible."""
+        if len(buf) < 7:
+            return None
+        length = buf[5] | (buf[6] << 8)
+        return 7 + length if 3 <= length <= self._max_length else 0
+
+    def _decode(self, raw: bytes) -> Frame:
+        return decode_frame(raw, destuff=self._destuff)
 
 
 def _find_header(buf: bytearray) -> int:

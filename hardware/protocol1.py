@@ -17,10 +17,9 @@ and the hardware-error state into them.
 
 from __future__ import annotations
 
-from collections import deque
 from enum import IntEnum, IntFlag
 
-from armik_hardware.protocol import ErrorCode, Frame, FrameError
+from armik_hardware.protocol import ErrorCode, Frame, FrameError, StreamParser
 
 __all__ = [
     "HEADER1",
@@ -153,11 +152,11 @@ def decode_frame1(frame: bytes | bytearray, *, status: bool = False) -> Frame:
     return Frame(raw[2], raw[4], raw[5:-1])
 
 
-class StreamParser1:
+class StreamParser1(StreamParser):
     """Cut a Protocol 1.0 byte stream into frames, resynchronising on garbage.
 
-    Same interface as `armik_hardware.protocol.StreamParser`: `feed` returns complete frames,
-    frames with a bad checksum are dropped, counted and kept for `take_rejected`.
+    `armik_hardware.protocol.StreamParser` with Protocol 1.0's framing: `feed` returns complete
+    frames, frames with a bad checksum are dropped, counted and kept for `take_rejected`.
 
     Args:
         status: Parse status packets (what a host receives) instead of instruction packets.
@@ -168,66 +167,25 @@ class StreamParser1:
     """
 
     def __init__(self, *, status: bool = False) -> None:
-        self._buffer = bytearray()
+        super().__init__()
         self._status = status
-        self.crc_errors = 0
-        self.discarded_bytes = 0
-        self._rejected: deque[bytes] = deque(maxlen=32)
 
-    @property
-    def pending(self) -> int:
-        """Bytes held back waiting for the rest of a frame."""
-        return len(self._buffer)
+    def _header_at(self, buf: bytearray) -> int:
+        return buf.find(HEADER1)
 
-    def take_rejected(self) -> list[bytes]:
-        """Frames dropped for a bad checksum since the last call (at most the last 32)."""
-        rejected = list(self._rejected)
-        self._rejected.clear()
-        return rejected
+    def _header_tail(self, buf: bytearray) -> int:
+        return 1 if buf[-1:] == b"\xff" else 0
 
-    def clear(self) -> None:
-        """Forget any partial frame."""
-        self._buffer.clear()
+    def _frame_size(self, buf: bytearray) -> int | None:
+        if len(buf) < 4:
+            return None
+        if buf[2] == 0xFF:  # FF FF FF: the header starts one byte later
+            return 0
+        length = buf[3]
+        return 4 + length if length >= 2 else 0
 
-    def feed(self, data: bytes | bytearray) -> list[Frame]:
-        """Add bytes; return every frame that is now complete, in order."""
-        buf = self._buffer
-        buf += data
-        frames: list[Frame] = []
-        while True:
-            start = buf.find(HEADER1)
-            if start < 0:
-                keep = 1 if buf[-1:] == b"\xff" else 0
-                self.discarded_bytes += len(buf) - keep
-                del buf[: len(buf) - keep]
-                break
-            if start:
-                self.discarded_bytes += start
-                del buf[:start]
-            if len(buf) < 4:
-                break
-            if buf[2] == 0xFF:  # FF FF FF: the header starts one byte later
-                self.discarded_bytes += 1
-                del buf[:1]
-                continue
-            length = buf[3]
-            if length < 2:
-                self.discarded_bytes += 1
-                del buf[:1]
-                continue
-            if len(buf) < 4 + length:
-                break
-            raw = bytes(buf[: 4 + length])
-            try:
-                frames.append(decode_frame1(raw, status=self._status))
-            except FrameError:
-                self.crc_errors += 1
-                self._rejected.append(raw)
-                self.discarded_bytes += 1
-                del buf[:1]
-                continue
-            del buf[: 4 + length]
-        return frames
+    def _decode(self, raw: bytes) -> Frame:
+        return decode_frame1(raw, status=self._status)
 
 
 def p2_error_from_p1(bits: int) -> int:
