@@ -31,6 +31,7 @@ from armik.kinematics._fast.limits import (
     limit_tables,
     range_violation,
     violations_from_tables,
+    wrist_axes,
     wrist_violation,
 )
 from armik.kinematics.posture import AnatomicalAngles, ArmPosture, anatomical_from_posture
@@ -92,10 +93,14 @@ class WristEllipse:
             raise ConfigError("wrist ellipse: semi-axes must be positive and finite")
 
     def _axes(self, adduction_rad: float, extension_rad: float) -> tuple[float, float]:
-        dx = adduction_rad - self.adduction_centre_rad
-        dy = extension_rad - self.extension_centre_rad
-        c, s = math.cos(self.alpha_rad), math.sin(self.alpha_rad)
-        return dx * c + dy * s, -dx * s + dy * c
+        return wrist_axes(
+            math.cos(self.alpha_rad),
+            math.sin(self.alpha_rad),
+            self.adduction_centre_rad,
+            self.extension_centre_rad,
+            adduction_rad,
+            extension_rad,
+        )
 
     def value(self, adduction_rad: float, extension_rad: float) -> float:
         """The ellipse function E = (p/a)² + (q/b)²: ≤ 1 inside."""

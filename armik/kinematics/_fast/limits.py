@@ -229,6 +229,20 @@ def axial_violation(low: float, high: float, axial_rotation: float) -> float:
 
 
 @jitable
+def wrist_axes(
+    cos_alpha: float,
+    sin_alpha: float,
+    adduction_centre: float,
+    extension_centre: float,
+    adduction: float,
+    extension: float,
+) -> tuple[float, float]:
+    """(p, q): the wrist angles in the ellipse's own axes, from its centre, radians."""
+    dx, dy = adduction - adduction_centre, extension - extension_centre
+    return dx * cos_alpha + dy * sin_alpha, dy * cos_alpha - dx * sin_alpha
+
+
+@jitable
 def wrist_violation(
     cos_alpha: float,
     sin_alpha: float,
@@ -240,8 +254,9 @@ def wrist_violation(
     extension: float,
 ) -> float:
     """Signed distance to the wrist ellipse's boundary along the ray from its centre, radians."""
-    dx, dy = adduction - adduction_centre, extension - extension_centre
-    p, q = dx * cos_alpha + dy * sin_alpha, dy * cos_alpha - dx * sin_alpha
+    p, q = wrist_axes(
+        cos_alpha, sin_alpha, adduction_centre, extension_centre, adduction, extension
+    )
     radius = math.sqrt(p * p + q * q)
     if radius < 1e-12:
         return -1.0 / (inverse_a if inverse_a > inverse_b else inverse_b)
