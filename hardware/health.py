@@ -136,10 +136,12 @@ class ServoHealth:
         self.hardware_error_status = 0
         self.last_ok_s = now_s
         self.last_failure = 0
+        self._failing = False  # the latest transaction failed
 
     def record(self, result: int, error: int, now_s: float) -> None:
         """Count one transaction's SDK result code and status error byte."""
         self.transactions += 1
+        self._failing = result != COMM_SUCCESS
         if result == COMM_SUCCESS:
             self.last_ok_s = now_s
             if error & 0x7F:
@@ -156,8 +158,13 @@ class ServoHealth:
             self.other_failures += 1
 
     def silent_s(self, now_s: float) -> float:
-        """Seconds since the last good reply."""
-        return max(0.0, now_s - self.last_ok_s)
+        """Seconds since the last good reply, while the latest transaction failed; else 0.
+
+        A servo whose latest reply was good is not silent, however long ago that reply was: a
+        host too busy to poll the bus for a while (the process not scheduled between a read and
+        the check) must not read as a servo that stopped answering.
+        """
+        return max(0.0, now_s - self.last_ok_s) if self._failing else 0.0
 
     def snapshot(self, now_s: float) -> ServoHealthSnapshot:
         """A frozen copy of the counters."""

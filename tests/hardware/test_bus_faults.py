@@ -14,9 +14,10 @@ from armik_hardware.errors import (
     ServoNotResponding,
     ServoWatchdogTripped,
 )
-from armik_hardware.health import hardware_error_words, status_error_text
+from armik_hardware.health import ServoHealth, hardware_error_words, status_error_text
 from armik_hardware.rig import JOINT_NAMES, BusSpec, Rig, ServoSpec, TorquePolicy
 from armik_hardware.sim import ManualClock, make_chain, sim_port_handler
+from dynamixel_sdk import COMM_RX_TIMEOUT, COMM_SUCCESS
 
 
 def make_bus(policy="off", **bus):
@@ -351,3 +352,15 @@ def test_a_slow_health_poll_is_warned_about(caplog):
     with caplog.at_level(logging.WARNING), quiet:
         pass
     assert "health_poll_s" not in caplog.text
+
+
+def test_a_servo_whose_latest_reply_was_good_is_not_silent_however_long_ago():
+    # A host too busy to poll (the loop not scheduled for 0.3 s after a good reply) is not a
+    # servo that stopped answering; a failure after the good reply is, timed from that reply.
+    health = ServoHealth(4, "elbow_flexion", now_s=0.0)
+    health.record(COMM_SUCCESS, 0, now_s=1.0)
+    assert health.silent_s(1.3) == 0.0
+    health.record(COMM_RX_TIMEOUT, 0, now_s=1.3)
+    assert health.silent_s(1.35) == pytest.approx(0.35)
+    health.record(COMM_SUCCESS, 0, now_s=1.4)
+    assert health.silent_s(2.0) == 0.0
