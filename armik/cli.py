@@ -1,6 +1,6 @@
 """The ``armik`` command line: the composition root of every command.
 
-Exit codes (DESIGN.md): 0 success; 2 bad usage or bad input, with one line on stderr saying what
+Exit codes (README, Usage): 0 success; 2 bad usage or bad input, with one line on stderr saying what
 and where; 1 a runtime failure (port missing, servo not answering). Never a traceback.
 """
 
@@ -35,7 +35,7 @@ logger = logging.getLogger("armik")
 
 
 class _Parser(argparse.ArgumentParser):
-    """argparse with one-line errors (DESIGN.md: one line on stderr, exit 2)."""
+    """argparse with one-line errors (one line on stderr, exit 2)."""
 
     def error(self, message: str) -> NoReturn:
         raise UsageError(f"{self.prog}: {message} (see --help)")
@@ -54,7 +54,7 @@ def _add_solve(commands: argparse._SubParsersAction[_Parser]) -> None:
         "solve",
         help="predict human-like arm postures for hand targets (JSON Lines in, JSON Lines out)",
         description="Read one hand target per line (JSON), write one posture per line (JSON). "
-        "Targets are in the body frame of DESIGN.md: origin at the shoulder, X lateral, "
+        "Targets are in the body frame (docs/algorithm.md): origin at the shoulder, X lateral, "
         "Y anterior, Z up, metres; the hand frame's columns are u (fingers), v (thumb), w = u×v.",
         epilog=SOLVE_EXAMPLE,
         formatter_class=argparse.RawDescriptionHelpFormatter,

@@ -1,4 +1,4 @@
-"""JSON Lines in and out for ``armik solve`` (the contract of DESIGN.md).
+"""JSON Lines in and out for ``armik solve`` (the contract of the README's `armik solve`).
 
 A target line: ``{"position": [x, y, z], "orientation": {"matrix" | "quat_wxyz" | "quat_xyzw"},
 "start"?: {"joints_deg": {...}} | {"elbow": [..], "wrist": [..], "hand_matrix": [[..]]},
@@ -133,7 +133,7 @@ def _rounded(values: Any, digits: int = 6) -> Any:
 
 
 def message_from_result(result: IKResult) -> dict[str, Any]:
-    """The DESIGN.md result object of one solve (plus diagnostics: fallback, violations)."""
+    """The result object of one solve (plus diagnostics: fallback, violations)."""
     points = result.points
     return {
         "converged": result.converged,

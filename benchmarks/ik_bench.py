@@ -3,7 +3,7 @@
 Two workloads, every contender on the same inputs:
 
 * **cold** — N reachable hand poses (forward kinematics of seeded random postures inside armik's
-  human limits), each solved from the rest posture (arm hanging, DESIGN.md);
+  human limits), each solved from the rest posture (arm hanging, docs/algorithm.md);
 * **stream** — a smooth in-limit joint trajectory mapped by forward kinematics to hand poses 5 ms
   apart (peak hand speed under 1 m/s and 3 rad/s), each solved warm from the contender's previous
   answer, as the teleoperation loop does.

@@ -45,7 +45,7 @@ JOINT_NAMES: tuple[str, ...] = (
     "wrist_flexion",
     "wrist_abduction",
 )
-"""The joint names of DESIGN.md, in their fixed order."""
+"""The joint names of armik's docs/algorithm.md, in their fixed order."""
 
 GRIPPER = "gripper"
 """The name of the hand's servo: one more servo on the bus, after the arm's joints. Its angle is

@@ -1,4 +1,4 @@
-"""`armik solve`: the JSON Lines contract of DESIGN.md, and its one-line input errors."""
+"""`armik solve`: the JSON Lines contract of the README, and its one-line input errors."""
 
 from __future__ import annotations
 

@@ -3,7 +3,7 @@
 Torque stays off throughout: every reading first verifies it is off, and nothing is ever written
 to a servo. The operator is asked (through an injectable `Prompt`) to:
 
-1. place the arm in the zero posture of DESIGN.md; every servo's ticks are recorded;
+1. place the arm in the zero posture (docs/algorithm.md); every servo's ticks are recorded;
 2. joint by joint, move to a named positive position (`POSITIVE_MOVES_DEG`): the sign of the tick
    change is the direction, its size checks the gear ratio (warned when > 25 % off);
 3. optionally move each joint to both ends of its travel: the recorded range is compared with

@@ -2,7 +2,7 @@
 
 This module owns the terminal for both commands (the table, the posture, the prompts, the
 diff); the checks and the calibration themselves live in `armik.bringup.check` and
-`armik.bringup.calibrate` and only log. Exit codes follow DESIGN.md: 0 ready / written, 1 a
+`armik.bringup.calibrate` and only log. Exit codes (README): 0 ready / written, 1 a
 runtime failure or a failed check (each with what to do next), 2 bad usage or a bad rig or
 answers file (one line on stderr).
 """

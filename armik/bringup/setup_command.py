@@ -1,7 +1,7 @@
 """The ``armik setup-servos`` and ``armik restore`` commands: from the box to the rig, and back.
 
 `armik_hardware.setup_servos` does the work; this module owns the terminal (prompts on stdin,
-one line per servo on stdout). Exit codes follow DESIGN.md: 0 done, 1 a runtime failure (port,
+one line per servo on stdout). Exit codes (README): 0 done, 1 a runtime failure (port,
 a servo holding torque or refusing a write), 2 bad usage or input (a bad rig or backup file,
 stdin ending before every servo was set up).
 """

@@ -1,6 +1,6 @@
 """One kinematic tree of the arm, the common source of the URDF and the MJCF.
 
-The tree follows ``armik.kinematics.posture`` exactly (DESIGN.md body frame, origin at the
+The tree follows ``armik.kinematics.posture`` exactly (docs/algorithm.md's body frame, origin at the
 shoulder centre S)::
 
     body ─shoulder_flexion (Rx)─► ─shoulder_abduction (R(−y))─► ─shoulder_rotation (Rz)─► upper_arm
@@ -9,7 +9,7 @@ shoulder centre S)::
     wrist_distal ─fixed HAND_FROM_CHAIN─► hand ─fixed (hand_m, 0, 0)─► grip
 
 so ``upper_arm`` is the humerus frame at S, ``forearm`` the forearm frame at the elbow E, ``hand``
-the DESIGN.md hand frame ``[u, v, w]`` at the wrist centre W, and ``grip`` the grip centre. A left
+the hand frame ``[u, v, w]`` at the wrist centre W, and ``grip`` the grip centre. A left
 arm is the sagittal mirror of the right one: every frame ``R`` becomes ``M R M`` (``M`` negates X),
 each joint axis ``a`` becomes ``−M a`` (a reflection reverses the sense of rotation), and the hand
 frame gets ``w`` flipped back to ``u × v`` (``mirror_hand_frame``), so the same joint angles give

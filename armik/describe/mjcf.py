@@ -4,7 +4,7 @@ MuJoCo composes several joints in one body in order, each about its axis in the 
 previous ones left (the intrinsic composition of ``posture.py``), so the tree needs only the
 segments: ``upper_arm`` at the shoulder (the three shoulder joints), ``forearm`` at the elbow
 (flexion, then pronation) and ``hand`` at the wrist (flexion, then abduction). Sites mark the
-frames a user asks for: ``elbow``, ``wrist``, ``hand`` (the DESIGN.md hand frame ``[u, v, w]``) and
+frames a user asks for: ``elbow``, ``wrist``, ``hand`` (the hand frame ``[u, v, w]``) and
 ``grip``. Capsule geoms give the bodies a mass (MuJoCo's default density); the rig's servo ranges
 are the joints' ranges.
 """
@@ -61,7 +61,7 @@ def mjcf_from_description(description: ArmDescription) -> str:
     root.append(
         ET.Comment(
             " World frame: the body frame, origin at the shoulder centre, X lateral, Y anterior, "
-            "Z up; metres, radians. Joint angles are armik's (DESIGN.md), in its order. "
+            "Z up; metres, radians. Joint angles are armik's (docs/algorithm.md), in its order. "
         )
     )
     root.append(ET.Comment(f" {COUPLED_LIMITS_NOTE} "))

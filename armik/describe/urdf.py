@@ -77,7 +77,7 @@ def urdf_from_description(description: ArmDescription) -> str:
     robot.append(
         ET.Comment(
             " Body frame (link 'body'): origin at the shoulder centre, X lateral, Y anterior, "
-            "Z up; metres, radians. Joint angles are armik's (DESIGN.md), in its order. "
+            "Z up; metres, radians. Joint angles are armik's (docs/algorithm.md), in its order. "
         )
     )
     robot.append(ET.Comment(f" {COUPLED_LIMITS_NOTE} "))

@@ -1,7 +1,7 @@
 """Where each arm of a rig sits on the body, for pictures of both arms (the view, the demo plot).
 
-Each arm is solved in its own body frame, origin at its own shoulder centre (DESIGN.md), in the
-same axes for both arms: X to the person's right, Y anterior, Z up; a left arm's targets and
+Each arm is solved in its own body frame (docs/algorithm.md), origin at its own shoulder centre, in
+the same axes for both arms: X to the person's right, Y anterior, Z up; a left arm's targets and
 points are given in those axes with the origin at the left shoulder (docs/algorithm.md, "Left
 arm": armik mirrors them, solves a right arm, mirrors the points back). A picture of both arms
 needs one frame: the **scene frame** is the right arm's body frame, so the right arm is drawn

@@ -3,8 +3,8 @@
 Naming rule (stated once, here): ``R_<to>_<from>`` is a 3×3 rotation matrix whose columns are the
 axes of frame ``<from>`` expressed in frame ``<to>``, and ``T_<to>_<from>`` the 4×4 homogeneous
 equivalent, so compositions cancel the inner index: ``R_shoulder_hand = R_shoulder_humerus @
-R_humerus_hand``. The frame ``"shoulder"`` is the body frame of DESIGN.md: origin at the shoulder
-centre S, X lateral, Y anterior, Z superior (the frame of Wang 1999, Fig. 2).
+R_humerus_hand``. The frame ``"shoulder"`` is the body frame (docs/algorithm.md): origin at the
+shoulder centre S, X lateral, Y anterior, Z superior (the frame of Wang 1999, Fig. 2).
 
 All angles are radians; all lengths metres.
 """

@@ -10,7 +10,7 @@ stays defined when the arm is straight:
   wrist flexion and wrist abduction (> 0 flexion, > 0 abduction = radial deviation).
 
 The chain is ``R_forearm = R_humerus · Rx(φ_ef) · Rz(ρ)`` (columns: dorsal, radial = thumb side,
-proximal) and ``R_hand' = R_forearm · Ry(wrist_flexion) · Rx(wrist_abduction)``. The DESIGN.md hand
+proximal) and ``R_hand' = R_forearm · Ry(wrist_flexion) · Rx(wrist_abduction)``. The hand
 frame ``[u, v, w]`` (u = long axis towards the fingers, v = thumb, w = u × v) is that frame with its
 columns reordered by the constant ``HAND_FROM_CHAIN``; at the zero posture u = −Z, v = +Y, w = +X.
 
@@ -57,8 +57,8 @@ JOINT_POSITIVE_DIRECTION: dict[str, str] = {
     "wrist_abduction": "radial deviation: hand tilts towards the thumb (0 = neutral)",
 }
 
-#: Columns of the chain hand frame (derivations.md §1) (dorsal, radial, proximal) → the DESIGN.md
-#: frame (u, v, w).
+#: Columns of the chain hand frame (derivations.md §1) (dorsal, radial, proximal) → the hand frame
+#: (u, v, w) of docs/algorithm.md.
 HAND_FROM_CHAIN: FloatArray = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])
 
 # Below this sine the elbow is taken as straight and its axis comes from elsewhere.
@@ -139,7 +139,7 @@ class ArmPosture:
         )
 
     def R_shoulder_hand(self) -> FloatArray:
-        """Hand frame ``[u, v, w]`` of DESIGN.md in the body frame, shape (3, 3)."""
+        """Hand frame ``[u, v, w]`` (docs/algorithm.md) in the body frame, shape (3, 3)."""
         return (
             self.R_shoulder_forearm()
             @ rot_y(self.wrist_flexion_rad)
@@ -366,5 +366,5 @@ def posture_from_points(
 
 
 def rest_posture() -> ArmPosture:
-    """The zero posture of DESIGN.md: arm hanging, elbow straight, thumb forward, wrist neutral."""
+    """The zero posture (docs/algorithm.md): arm hanging, elbow straight, thumb forward."""
     return ArmPosture()

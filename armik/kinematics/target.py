@@ -33,7 +33,7 @@ class HandTarget:
 
     Attributes:
         position_m: Wrist centre W, shape (3,), metres.
-        R_shoulder_hand: Hand frame ``[u, v, w]`` (DESIGN.md), shape (3, 3).
+        R_shoulder_hand: Hand frame ``[u, v, w]`` (docs/algorithm.md, Conventions), shape (3, 3).
     """
 
     position_m: FloatArray

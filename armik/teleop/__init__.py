@@ -1,6 +1,6 @@
 """Teleoperation: pose sources, operator mapping and clutch, filters, built-in motions, recording.
 
-Data flow (DESIGN.md): a ``PoseSource`` yields operator ``HandPose``s → ``OperatorMap.apply``
+Data flow (docs/teleop.md): a ``PoseSource`` yields operator ``HandPose``s → ``OperatorMap.apply``
 puts them in the body frame → ``PoseFilter`` smooths them → ``Clutch`` makes the motion relative
 to the pose at engagement → the IK. ``RecordingWriter`` logs each cycle as JSON Lines.
 """

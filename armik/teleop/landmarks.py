@@ -2,9 +2,9 @@
 
 MediaPipe's pose landmarker gives 33 *world* landmarks per person (BlazePose topology), in metres,
 origin between the hips, axes those of the camera image: x to the image's right, y down, z away
-from the camera (right-handed). armik does not trust the camera's placement: the body frame of
-DESIGN.md is built from the operator's own trunk, so a tilted or off-centre webcam changes
-nothing::
+from the camera (right-handed). armik does not trust the camera's placement: the body frame
+(docs/algorithm.md) is built from the operator's own trunk, so a tilted or off-centre webcam
+changes nothing::
 
     X = unit(right shoulder − left shoulder)                 lateral (for the right arm)
     Z = unit(shoulder centre − hip centre, made ⟂ X)         superior
@@ -16,8 +16,8 @@ The arm is then retargeted segment by segment to the rig's arm (``ArmBody``): th
 so the rig sees the operator's upper-arm and forearm directions (hence the same elbow angle) at
 its own lengths, and the elbow hint lies exactly on the rig's arm.
 
-Hand frame (DESIGN.md: u wrist → fingertips, v thumb direction, w = u × v), from the wrist W and
-the index and pinky knuckles I, P that the pose model tracks::
+Hand frame (docs/algorithm.md: u wrist → fingertips, v thumb direction, w = u × v), from the
+wrist W and the index and pinky knuckles I, P that the pose model tracks::
 
     u = unit((I + P)/2 − W)
     v = unit(b − (b·u) u),  b = I − P       (pinky → index: the axis of a power grip)

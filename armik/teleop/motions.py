@@ -1,11 +1,11 @@
 """Built-in hand motions: functions of time giving a ``HandPose`` in the body frame.
 
-Body frame (DESIGN.md): origin at the right shoulder centre, X lateral, Y anterior, Z up, metres;
-the hand frame columns are u (wrist → fingertips), v (thumb, the axis of a cylinder held in a power
-grip), w = u × v. Every motion takes an ``ArmBody`` (default: upper arm 0.30 m, forearm 0.27 m,
-hand 0.08 m) and keeps the wrist comfortably inside reach: ``|W| ≤ 0.5 m`` for the default arm and
-never near straight up — except the rest pose, which is the zero posture (arm hanging straight,
-``|W| = L1 + L2``) because the paper's trials start there.
+Body frame (docs/algorithm.md): origin at the right shoulder centre, X lateral, Y anterior, Z up,
+metres; the hand frame columns are u (wrist → fingertips), v (thumb, the axis of a cylinder held in
+a power grip), w = u × v. Every motion takes an ``ArmBody`` (default: upper arm 0.30 m, forearm
+0.27 m, hand 0.08 m) and keeps the wrist comfortably inside reach: ``|W| ≤ 0.5 m`` for the default
+arm and never near straight up — except the rest pose, which is the zero posture (arm hanging
+straight, ``|W| = L1 + L2``) because the paper's trials start there.
 
 - ``cylinder_reach``: Wang 1999 §3. A cylinder at shoulder level in front of the shoulder at about
   50 % of the upper-limb length; the wrist target is ``(0, 0.5 (L1 + L2 + hand), 0)``. Five

@@ -1,9 +1,9 @@
 """``armik operator-calibrate``: the device-to-body mapping measured from reference postures.
 
 The operator holds two or three postures with the arm straight, each for about two seconds, while
-the pose source streams. In the operator's own body frame (DESIGN.md: origin at the shoulder, X
-lateral, Y forward, Z up) each posture puts the wrist at a known direction from the shoulder and
-the hand in a known frame:
+the pose source streams. In the operator's own body frame (docs/algorithm.md: origin at the
+shoulder, X lateral, Y forward, Z up) each posture puts the wrist at a known direction from the
+shoulder and the hand in a known frame:
 
 * ``hanging``: the arm hanging at the side, thumb forward (the zero posture: u = −Z, v = +Y);
 * ``forward``: the arm straight forward at shoulder height, thumb up (u = +Y, v = +Z);

@@ -1,4 +1,4 @@
-"""The hand pose value object and the parser of the pose stream message (DESIGN.md).
+"""The hand pose value object and the parser of the pose stream message (docs/teleop.md).
 
 Message (a UDP datagram, or one line of a JSON Lines file)::
 
@@ -23,9 +23,9 @@ to scipy's ``xyzw``. A matrix within ``NEAR_ROTATION_TOLERANCE`` (1e-3) of ortho
 printing 6 decimals — is replaced by the nearest rotation (polar decomposition); a worse one, or a
 reflection, means a wrong convention upstream and is rejected.
 
-``HandPose.R_body_hand`` is a 3×3 matrix (columns u, v, w of DESIGN.md's hand frame in the body
-frame), not a scipy ``Rotation``: the hand frame ``H`` is a matrix everywhere else in the project
-(IK targets, ``hand_matrix`` in JSON), and the validation contract is stated on the matrix.
+``HandPose.R_body_hand`` is a 3×3 matrix (columns u, v, w of the hand frame of docs/algorithm.md in
+the body frame), not a scipy ``Rotation``: the hand frame ``H`` is a matrix everywhere else in the
+project (IK targets, ``hand_matrix`` in JSON), and the validation contract is stated on the matrix.
 ``HandPose.rotation`` gives the ``Rotation`` when one is needed.
 """
 

@@ -2,7 +2,7 @@
 
 A new user's first live run needs a sender; this is one. It samples a built-in motion
 (`armik.teleop.motions.MOTIONS`) at a fixed rate and sends each pose as one JSON datagram (the
-pose message of DESIGN.md, body frame, ``"enabled": true``) to ``udp://127.0.0.1:9870`` by
+pose message of docs/teleop.md, body frame, ``"enabled": true``) to ``udp://127.0.0.1:9870`` by
 default, where ``armik teleop --source udp://127.0.0.1:9870`` listens. The hand first waits at
 the motion's start (``LEAD_IN_S``) while the arm aligns to it; a ``"gripper"`` value closes and
 opens the hand once every ``GRIPPER_PERIOD_S``, for a rig with a ``[gripper]``.

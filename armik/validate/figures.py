@@ -1,8 +1,8 @@
 """PNG figures of the validation report (matplotlib, Agg backend: no display needed).
 
-Every figure is drawn in the body frame of DESIGN.md (X lateral, Y anterior, Z up, shoulder at the
-origin), in millimetres on the axes. Arms are stick figures: shoulder–elbow–wrist, plus the hand
-frame's axes at the wrist (u = fingers red, v = thumb green, w = u × v blue).
+Every figure is drawn in the body frame of docs/algorithm.md (X lateral, Y anterior, Z up,
+shoulder at the origin), in millimetres on the axes. Arms are stick figures: shoulder–elbow–wrist,
+plus the hand frame's axes at the wrist (u = fingers red, v = thumb green, w = u × v blue).
 """
 
 from __future__ import annotations

@@ -6,10 +6,11 @@ State University) ship as package data. The file is in millimetres and degrees; 
 every value into metres and radians once, on load, and checks each cell (a bad cell is a one-line
 `ReferenceDataError` naming the file, line and column).
 
-Points are in the body frame of `DESIGN.md` (X lateral, Y anterior, Z up), origin at that instant's
-estimated gleno-humeral centre; left-arm rows are already mirrored in the file (X negated), so every
-row reads as a right arm and `side` only records which arm it was. `swivel_out_rad` and
-`elbow_flexion_from_points_rad` recompute the README's derived columns from the points.
+Points are in the body frame of docs/algorithm.md (X lateral, Y anterior, Z up), origin at that
+instant's estimated gleno-humeral centre; left-arm rows are already mirrored in the file (X
+negated), so every row reads as a right arm and `side` only records which arm it was.
+`swivel_out_rad` and `elbow_flexion_from_points_rad` recompute the README's derived columns from the
+points.
 """
 
 from __future__ import annotations
@@ -236,7 +237,7 @@ def _unit(vector: NDArray[np.float64], what: str) -> NDArray[np.float64]:
 
 
 def hand_frame_from_landmarks(landmarks: Landmarks) -> NDArray[np.float64]:
-    """Build the measured hand frame `H` (DESIGN.md), columns u, v, w in the body frame.
+    """Build the measured hand frame `H` (docs/algorithm.md), columns u, v, w in the body frame.
 
     Best effort, the same recipe for the key and the start frame (the start frame has no thumb):
 

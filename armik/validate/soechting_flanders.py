@@ -12,7 +12,7 @@ and χ its azimuth, both seen from the shoulder; θ, η the upper arm's elevatio
 vertical and its yaw from anterior; β, α the forearm's elevation from the upward vertical and its
 yaw. These are a baseline never fitted to armik's data.
 
-Conventions here (body frame of DESIGN.md: X lateral, Y anterior, Z up, right arm):
+Conventions here (body frame of docs/algorithm.md: X lateral, Y anterior, Z up, right arm):
 
 * **Azimuth and yaw are positive towards lateral (+X, to the right of a right arm).** The issue
   text does not say which way SF count them. With this sign the intercepts say that, pointing

@@ -43,7 +43,7 @@ def assert_close(a, b, tol=1e-9):
     np.testing.assert_allclose(np.asarray(a, float), np.asarray(b, float), atol=tol, rtol=0)
 
 
-# --- the zero posture of DESIGN.md -------------------------------------------------------------
+# --- the zero posture of docs/algorithm.md ----------------------------------------------------------
 
 
 def test_zero_posture_hangs_with_thumb_forward():

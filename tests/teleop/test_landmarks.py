@@ -1,6 +1,6 @@
 """MediaPipe world landmarks → body-frame arm, against skeletons built by hand.
 
-Each skeleton is laid out in the body frame of DESIGN.md (X lateral right, Y anterior, Z up) with
+Each skeleton is laid out in the body frame of docs/algorithm.md (X lateral right, Y anterior, Z up) with
 numbers chosen so the expected answer can be written down, then placed in MediaPipe's camera
 frame (x image right, y down, z away from the camera) by a known rotation and offset. The answers
 below are those hand-written numbers, not the code's output.
@@ -33,7 +33,7 @@ TRUNK = {
 RIGHT = {"shoulder": 12, "elbow": 14, "wrist": 16, "pinky": 18, "index": 20}
 LEFT = {"shoulder": 11, "elbow": 13, "wrist": 15, "pinky": 17, "index": 19}
 
-# The zero posture (DESIGN.md) of an operator with a 0.28 m upper arm and a 0.25 m forearm:
+# The zero posture (docs/algorithm.md) of an operator with a 0.28 m upper arm and a 0.25 m forearm:
 # hanging, thumb forward. Offsets from the shoulder, body frame.
 HANGING = {
     "elbow": (0.0, 0.0, -0.28),
@@ -80,7 +80,7 @@ def test_the_zero_posture_is_the_rig_zero_posture() -> None:
     target = arm_target(skeleton(HANGING), BODY)
     assert np.allclose(target.elbow_m, [0.0, 0.0, -0.30], atol=1e-12)
     assert np.allclose(target.wrist_m, [0.0, 0.0, -0.57], atol=1e-12)
-    # DESIGN.md: zero posture u = −Z, v = +Y, w = +X.
+    # docs/algorithm.md: zero posture u = −Z, v = +Y, w = +X.
     assert np.allclose(target.R_body_hand, [[0, 0, 1], [0, 1, 0], [-1, 0, 0]], atol=1e-12)
 
 

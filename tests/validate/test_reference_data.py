@@ -161,7 +161,7 @@ def test_hand_frames_orthonormal_right_handed(reaches: list[MeasuredReach], inst
 
 
 def test_hand_frame_of_the_zero_posture() -> None:
-    # DESIGN.md zero posture: u = −Z, v = +Y (thumb forward), w = +X.
+    # docs/algorithm.md zero posture: u = −Z, v = +Y (thumb forward), w = +X.
     w = np.array([0.0, 0.0, -0.57])
     marks = Landmarks(
         elbow_m=np.array([0.0, 0.0, -0.3]),

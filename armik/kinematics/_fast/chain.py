@@ -83,7 +83,7 @@ class ChainState:
 
 
 def chain_hand_from_design(R_shoulder_hand: FloatArray) -> Mat:
-    """A DESIGN.md hand frame ``[u, v, w]`` as the solver's ``H' = [dorsal, radial, proximal]``.
+    """A hand frame ``[u, v, w]`` as the solver's ``H' = [dorsal, radial, proximal]``.
 
     ``H' = R · HAND_FROM_CHAINᵀ = [w, v, −u]``: a signed column permutation (tested against the
     product), taken without one.
@@ -97,7 +97,7 @@ def chain_hand_from_values(r: list[float]) -> Mat:
 
 
 def design_hand_from_chain(H: Mat) -> FloatArray:
-    """The solver's hand frame back as the DESIGN.md ``[u, v, w]``, shape (3, 3)."""
+    """The solver's hand frame back as the ``[u, v, w]`` of docs/algorithm.md, shape (3, 3)."""
     return array_from_mat(matmul(H, _HAND_FROM_CHAIN))
 
 
