@@ -50,7 +50,7 @@ def shipped_rig_notice(command: str) -> str:
     copy, is what tells a new user where the servo IDs and the port come from.
     """
     return (
-        f"armik {command}: no --rig given: using the shipped rig "
+        f"armik {command}: no rig file given: using the shipped rig "
         f"{shipped_config_path('rig.toml')} (`armik init-rig my_rig.toml` writes a copy to edit)"
     )
 

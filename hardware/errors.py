@@ -64,7 +64,8 @@ class RigError(BusError):
 
     Attributes:
         path: The rig file, or ``"<rig>"`` when the rig was built in code.
-        key: The dotted key that is wrong (e.g. ``"servo.elbow_flexion.max_rad"``).
+        key: The dotted key that is wrong (e.g. ``"servo.elbow_flexion.max_rad"``); ``""``
+            when the file as a whole is (unreadable, not TOML).
         problem: What is wrong with it, including the valid range.
     """
 
@@ -72,7 +73,7 @@ class RigError(BusError):
         self.path = path
         self.key = key
         self.problem = problem
-        super().__init__(f"{path}: {key}: {problem}")
+        super().__init__(f"{path}: {key}: {problem}" if key else f"{path}: {problem}")
 
 
 class ServoMismatchError(BusError):

@@ -213,8 +213,8 @@ def _read(path: str | os.PathLike[str] | None) -> tuple[dict[str, Any], str]:
             with open(source, encoding="utf-8") as fh:
                 text = fh.read()
         except OSError as err:
-            raise RigError(source, "-", f"cannot read the rig file ({err.strerror})") from err
+            raise RigError(source, "", f"cannot read the rig file ({err.strerror})") from err
     try:
         return tomllib.loads(text), source
     except tomllib.TOMLDecodeError as err:
-        raise RigError(source, "-", f"not valid TOML: {err}") from err
+        raise RigError(source, "", f"not valid TOML: {err}") from err

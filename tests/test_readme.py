@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import io
+import json
 import math
 import re
 from pathlib import Path
 
+from armik.cli import main
 from armik.kinematics._fast.wang1999 import WangParameters
 from armik.kinematics.posture import JOINT_NAMES, JOINT_POSITIVE_DIRECTION
 
@@ -66,3 +69,20 @@ def test_the_python_examples_run():
     assert result.converged  # type: ignore[attr-defined]
     assert namespace["answer"].converged  # type: ignore[attr-defined] -- the stream's last pose
     assert namespace["result"].method == "human"  # type: ignore[attr-defined]
+
+
+def test_the_solve_example_prints_what_the_readme_shows(monkeypatch, capsys):
+    section = README.split("### `armik solve`", 1)[1].split("\n### ", 1)[0]
+    target_block, result_block = re.findall(r"```json\n(.*?)```", section, flags=re.DOTALL)[:2]
+    monkeypatch.setattr("sys.stdin", io.StringIO(target_block))
+    assert main(["solve", "-", "--method", "optimization"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    found = {**result, **result["joints_deg"], **result["points_m"]}
+    # every "key": value the README prints in full (the elided [..] and "..." are skipped)
+    pattern = r'"(\w+)": (true|false|null|-?[\d.]+|"\w+"|\[[^\]\[.]*\]|\{\})'
+    shown = dict(re.findall(pattern, result_block))
+    assert {"iterations", "fallback", "discontinuity", "active_limits", "shoulder_flexion"} <= set(
+        shown
+    )
+    for key, text in shown.items():
+        assert found[key] == json.loads(text), key

@@ -26,7 +26,7 @@ SETUP_EXAMPLE = """example:
   # then, for each joint in rig order: connect only that servo, press Enter
 """
 RESTORE_EXAMPLE = """example:
-  armik restore ~/.local/state/armik/eeprom/20261217T071200-id4-xm430-w350.json \\
+  armik restore ~/.local/state/armik/eeprom/id4-xm430-w350-1a2b3c4d5e.json \\
       --port /dev/ttyUSB0 --baud 1000000
 """
 

@@ -191,7 +191,7 @@ def add_teleop_command(commands: argparse._SubParsersAction[Any]) -> None:
     """Register ``armik teleop``."""
     parser = commands.add_parser(
         "teleop",
-        help="drive a rig from a pose stream (UDP, a JSON Lines file or a built-in motion)",
+        help="drive a rig from a pose stream (UDP, WebXR, ZeroMQ, a webcam, a file, a motion)",
         epilog=TELEOP_EXAMPLE,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )

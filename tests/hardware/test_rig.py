@@ -163,8 +163,10 @@ def test_bad_rig_files_name_file_key_and_range(tmp_path, old, new, key, fragment
 
 
 def test_missing_file_and_bad_toml(tmp_path):
-    with pytest.raises(RigError, match="cannot read the rig file"):
-        load_rig(tmp_path / "nope.toml")
+    missing = tmp_path / "nope.toml"
+    with pytest.raises(RigError, match="cannot read the rig file") as info:
+        load_rig(missing)
+    assert str(info.value).startswith(f"{missing}: cannot read")  # no empty key between
     with pytest.raises(RigError, match="not valid TOML"):
         load_rig(write_rig(tmp_path, "[bus\nport = 1"))
 

@@ -72,7 +72,7 @@ def test_init_rig_into_a_missing_folder_is_one_line_exit_2(tmp_path, capsys):
 def test_without_rig_the_shipped_rig_is_used_and_said(argv, capsys):
     assert main(argv) == 1  # the shipped rig loaded; only the port is missing
     err = capsys.readouterr().err
-    said = [line for line in err.splitlines() if "no --rig given" in line]
+    said = [line for line in err.splitlines() if "no rig file given" in line]
     assert len(said) == 1 and str(SHIPPED) in said[0] and "armik init-rig" in said[0]
 
 
@@ -88,7 +88,7 @@ def test_sim_rig_alone_serves_the_shipped_rig(capsys):
     assert args.rig == "" and args.link == "/tmp/x"
     chain = sim_chain(args)
     assert [s.id for s in chain.servos] == [s.id for s in load_rig(SHIPPED).servos]
-    assert "no --rig given" in capsys.readouterr().err
+    assert "no rig file given" in capsys.readouterr().err
     plain = sim_chain(build_parser().parse_args(["sim", "--ids", "1-3"]))
     assert [s.id for s in plain.servos] == [1, 2, 3]
 
@@ -155,11 +155,12 @@ def test_init_rig_teleop_and_send_test_from_an_empty_folder(tmp_path):
     port = _free_udp_port()
     to = f"udp://127.0.0.1:{port}"
     with PtyServer(chain_from_rig(rig), wire_timing=True) as server:
+        # 6 s of loop: a busy host runs it at 40 Hz, and at least 80 cycles must follow the hand
         teleop = _armik(
             "teleop", "--rig", "my_rig.toml", "--port", server.device_path, "--source", to,
-            "--seconds", "3", "--record", "run.jsonl", cwd=tmp_path,
+            "--seconds", "6", "--record", "run.jsonl", cwd=tmp_path,
         )  # fmt: skip
-        sender = _armik("send-test", "--to", to, "--seconds", "12", cwd=tmp_path)
+        sender = _armik("send-test", "--to", to, "--seconds", "15", cwd=tmp_path)
         try:
             out, err = teleop.communicate(timeout=60)
         finally:
