@@ -1,8 +1,10 @@
-"""Turn SIGTERM into an exception while a bus is open, so that its exit path (torque policy) runs.
+"""Turn SIGTERM and SIGHUP into an exception while a bus is open, so its exit path runs.
 
-Python's default SIGTERM action kills the process without unwinding, so a ``with`` block's
-``__exit__`` never runs and the arm keeps whatever torque it had. Signal handlers can only be
-installed from the main thread; elsewhere the guard does nothing.
+Python's default action for either signal kills the process without unwinding, so a ``with``
+block's ``__exit__`` (the torque policy) never runs and the arm keeps whatever torque it had.
+SIGTERM is what a supervisor sends; SIGHUP is what a closing terminal or SSH session sends to
+the program running in it. Signal handlers can only be installed from the main thread; elsewhere
+the guard does nothing.
 """
 
 from __future__ import annotations
@@ -13,15 +15,30 @@ import threading
 from collections.abc import Callable
 from types import FrameType
 
-__all__ = ["SigtermGuard"]
+__all__ = ["SignalExit", "SigtermGuard", "STOP_SIGNALS"]
 
 logger = logging.getLogger(__name__)
 
 _Handler = Callable[[int, FrameType | None], object] | int | None
 
+#: The signals that stop a session through its exit path.
+STOP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
+
+
+class SignalExit(SystemExit):
+    """`SystemExit` (code 128 + the signal's number) raised by a stop signal.
+
+    Attributes:
+        signal_name: ``"SIGTERM"`` or ``"SIGHUP"``, for the session's stop reason.
+    """
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(128 + signum)
+        self.signal_name = signal.Signals(signum).name
+
 
 class SigtermGuard:
-    """Install a SIGTERM handler that raises `SystemExit` (exit code 143); restore the old one.
+    """Install handlers of `STOP_SIGNALS` that raise `SignalExit`; restore the old ones.
 
     Args:
         enabled: False makes `install` a no-op.
@@ -30,28 +47,32 @@ class SigtermGuard:
     def __init__(self, enabled: bool = True) -> None:
         self.enabled = enabled
         self._installed = False
-        self._old: _Handler = None
+        self._old: dict[int, _Handler] = {}
 
     def install(self) -> None:
-        """Install the handler (main thread only)."""
+        """Install the handlers (main thread only)."""
         if not self.enabled or threading.current_thread() is not threading.main_thread():
             return
 
         def _raise(signum: int, frame: FrameType | None) -> None:
-            # A second SIGTERM must not interrupt the exit path that this one starts.
-            signal.signal(signal.SIGTERM, _log_only)
-            raise SystemExit(128 + signum)
+            # A second stop signal must not interrupt the exit path that this one starts.
+            for stop in STOP_SIGNALS:
+                signal.signal(stop, _log_only)
+            raise SignalExit(signum)
 
-        self._old = signal.signal(signal.SIGTERM, _raise)
+        self._old = {stop: signal.signal(stop, _raise) for stop in STOP_SIGNALS}
         self._installed = True
 
     def restore(self) -> None:
-        """Put the previous handler back (idempotent)."""
+        """Put the previous handlers back (idempotent)."""
         if self._installed:
-            # None means "installed outside Python": the closest restore is the default.
-            signal.signal(signal.SIGTERM, signal.SIG_DFL if self._old is None else self._old)
+            for stop, old in self._old.items():
+                # None means "installed outside Python": the closest restore is the default.
+                signal.signal(stop, signal.SIG_DFL if old is None else old)
             self._installed = False
 
 
 def _log_only(signum: int, frame: FrameType | None) -> None:
-    logger.warning("SIGTERM again while stopping: finishing the torque policy first")
+    logger.warning(
+        "%s while stopping: finishing the torque policy first", signal.Signals(signum).name
+    )

@@ -12,8 +12,8 @@ positions → record → status. States (the same names in logs, status and reco
 * ENGAGED: following the operator.
 * HOLD: holding the last good posture — stale input (watchdog), dead-man released, or the IK did
   not converge; the status says which.
-* STOPPED: end of input, Ctrl-C or SIGTERM. FAULT: a servo fault (the caller applies the torque
-  policy and exits 1 naming the servo).
+* STOPPED: end of input, Ctrl-C, SIGTERM or SIGHUP. FAULT: a servo fault (the caller applies the
+  torque policy and exits 1 naming the servo).
 """
 
 from __future__ import annotations
@@ -53,6 +53,7 @@ from armik.teleop.states import LoopState as LoopState
 from armik.teleop.states import LoopStatus as LoopStatus
 from armik.teleop.states import LoopSummary as LoopSummary
 from armik.teleop.states import TeleopConfig as TeleopConfig
+from armik.teleop.states import stop_signal_name
 
 logger = logging.getLogger(__name__)
 
@@ -357,7 +358,7 @@ class TeleopLoop:
             summary.stop_reason = "servo fault"
         except (KeyboardInterrupt, SystemExit) as stop:
             self._enter(LoopState.STOPPED, "interrupted")
-            summary.stop_reason = "SIGTERM" if isinstance(stop, SystemExit) else "Ctrl-C"
+            summary.stop_reason = stop_signal_name(stop)
         finally:
             summary.duration_s = self.clock() - start
             summary.final_state = self.state

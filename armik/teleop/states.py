@@ -135,3 +135,15 @@ class LoopSummary:
     def rate_hz(self) -> float:
         """Achieved cycle rate."""
         return self.cycles / self.duration_s if self.duration_s > 0 else 0.0
+
+
+def stop_signal_name(stop: BaseException) -> str:
+    """A loop's stop reason when it was interrupted: ``"Ctrl-C"``, or the stop signal's name.
+
+    The bus turns SIGTERM and SIGHUP into ``armik_hardware.sigterm.SignalExit`` (its exit path,
+    the torque policy, then runs); any other ``SystemExit`` is an exit the program asked for.
+    """
+    if isinstance(stop, KeyboardInterrupt):
+        return "Ctrl-C"
+    name = getattr(stop, "signal_name", None)
+    return name if isinstance(name, str) else "exit requested"

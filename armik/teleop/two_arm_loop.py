@@ -29,6 +29,7 @@ from armik.teleop.arm_routing import ArmRouter
 from armik.teleop.bus_watch import BusWatch, DeadlineWatch
 from armik.teleop.loop import LoopState, LoopStatus, LoopSummary, TeleopLoop
 from armik.teleop.sources import Clock
+from armik.teleop.states import stop_signal_name
 
 __all__ = ["ArmBusView", "TwoArmLoop", "session_state"]
 
@@ -218,7 +219,7 @@ class TwoArmLoop:
             summary.stop_reason = "servo fault"
         except (KeyboardInterrupt, SystemExit) as stop:
             self._enter_all(LoopState.STOPPED, "interrupted")
-            summary.stop_reason = "SIGTERM" if isinstance(stop, SystemExit) else "Ctrl-C"
+            summary.stop_reason = stop_signal_name(stop)
         finally:
             summary.duration_s = self.clock() - start
             summary.final_state = session_state([loop.state for loop in self.arms])

@@ -221,16 +221,18 @@ def test_ctrl_c_between_request_and_reply_still_moves_to_rest():
     assert abs(chain.servo(4).read("Present_Position") - 2374) <= 23
 
 
-def test_sigterm_runs_the_exit_path_and_restores_the_handler():
+@pytest.mark.parametrize("stop", [signal.SIGTERM, signal.SIGHUP], ids=["SIGTERM", "SIGHUP"])
+def test_a_stop_signal_runs_the_exit_path_and_restores_the_handler(stop):
     chain, clock, port = make_sim()
-    before = signal.getsignal(signal.SIGTERM)
+    before = {s: signal.getsignal(s) for s in (signal.SIGTERM, signal.SIGHUP)}
     with pytest.raises(SystemExit) as info, DynamixelBus(make_rig("off"), port_handler=port) as bus:
         bus.torque_on()
-        os.kill(os.getpid(), signal.SIGTERM)
+        os.kill(os.getpid(), stop)
         time.sleep(1.0)  # the handler raises before this returns
-    assert info.value.code == 128 + signal.SIGTERM
+    assert info.value.code == 128 + stop
+    assert info.value.signal_name == stop.name
     assert regs(chain, "Torque_Enable") == [0] * 7
-    assert signal.getsignal(signal.SIGTERM) is before
+    assert {s: signal.getsignal(s) for s in before} == before
 
 
 def test_missing_port_says_what_to_do():

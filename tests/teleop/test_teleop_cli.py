@@ -39,15 +39,17 @@ def wait_for_torque(chain, timeout_s=20.0):
     raise AssertionError("torque never came on")
 
 
-def test_sigterm_stops_cleanly_with_the_torque_policy(simulated_rig):
+@pytest.mark.parametrize("stop", [signal.SIGTERM, signal.SIGHUP], ids=["SIGTERM", "SIGHUP"])
+def test_a_stop_signal_stops_cleanly_with_the_torque_policy(simulated_rig, stop):
+    # SIGHUP: the terminal or SSH session the operator ran it in closed.
     chain, port = simulated_rig
     process = teleop(port, "--source", "motion:figure8", "--seconds", "30")
     wait_for_torque(chain)
     time.sleep(1.0)
-    process.send_signal(signal.SIGTERM)
+    process.send_signal(stop)
     out, err = process.communicate(timeout=30)
     assert process.returncode == 0, err
-    assert "STOPPED: SIGTERM" in out
+    assert f"STOPPED: {stop.name}" in out
     assert "Traceback" not in err
     # rest_then_off: every servo ends with torque off.
     assert all(servo.read("Torque_Enable") == 0 for servo in chain.servos)
