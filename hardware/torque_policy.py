@@ -158,6 +158,7 @@ def apply_torque_policy(bus: DynamixelBus) -> None:
         bus.torque_off(bus.active_servos())
         logger.info("torque policy off: torque off")
         return
+    faulted_before = set(bus.faulted)
     try:
         outcome = move_to_rest(bus)
     except PortLost:
@@ -178,5 +179,12 @@ def apply_torque_policy(bus: DynamixelBus) -> None:
         bus.notify(
             f"{', '.join(outcome.unlisted)}: no rest angle in [torque.rest_rad], so left holding "
             "where it is (torque on); add one to lower it"
+        )
+    lost = {j: why for j, why in bus.faulted.items() if j not in faulted_before}
+    if lost:  # the others are at rest with torque off; these never got there
+        raise BusError(
+            f"{', '.join(lost)} stopped answering while moving to rest "
+            f"({'; '.join(lost.values())}): left as it was (torque on, holding its last goal); "
+            "support it before turning torque off"
         )
     logger.info("torque policy rest_then_off: torque off at rest")

@@ -8,6 +8,7 @@ import time
 import pytest
 from armik_hardware.bus import DynamixelBus
 from armik_hardware.errors import (
+    BusError,
     PortLost,
     ServoFault,
     ServoHardwareError,
@@ -364,3 +365,39 @@ def test_a_servo_whose_latest_reply_was_good_is_not_silent_however_long_ago():
     assert health.silent_s(1.35) == pytest.approx(0.35)
     health.record(COMM_SUCCESS, 0, now_s=1.4)
     assert health.silent_s(2.0) == 0.0
+
+
+def test_a_servo_lost_while_lowering_is_reported_and_left_holding():
+    # Seen from the simulator: the elbow is lowered and let go at rest; the wrist servo stops
+    # answering half-way down, keeps its torque (and its last goal), and the exit says so.
+    servos = tuple(
+        ServoSpec(j, i + 1, "xm430-w350", -1.0, 1.0, 2.0) for i, j in enumerate(JOINT_NAMES)
+    )
+    rest = (("elbow_flexion", 0.5), ("wrist_flexion", -0.5))
+    rig = Rig(
+        servos=servos,
+        bus=BusSpec(rx_timeout_s=0.02, comm_fault_timeout_s=0.1, retries=1),
+        torque=TorquePolicy("rest_then_off", rest_rad=rest, rest_timeout_s=3.0),
+    )
+    clock = ManualClock()
+    chain = make_chain(
+        range(1, 8), clock=clock, initial={i: {"Present_Position": 2048} for i in range(1, 8)}
+    )
+    sleeps = []
+
+    def sleep(dt):
+        sleeps.append(dt)
+        if len(sleeps) == 30:  # part-way through the move to rest
+            chain.inject(6, "silent")
+        clock.advance(dt)
+
+    with (
+        pytest.raises(BusError, match=r"wrist_flexion stopped answering while moving to rest"),
+        DynamixelBus(rig, port_handler=sim_port_handler(chain), sleep=sleep) as bus,
+    ):
+        bus.torque_on()
+        cycle(bus, clock)
+    assert chain.servo(4).read("Torque_Enable") == 0  # at rest: let go
+    assert abs(chain.servo(4).read("Present_Position") - 2374) <= 23
+    assert chain.servo(6).read("Torque_Enable") == 1  # never got there: still holding
+    assert 1722 < chain.servo(6).read("Present_Position") < 2048  # stopped on the way
