@@ -94,3 +94,12 @@ def prior_step(
     R_h = humerus_at(circle, psi)
     flexion = circle[5]
     return ChainState(R_h, flexion, *distal_for_hand(R_h, flexion, H)), values
+
+
+def warm_up(W: Vec, H: Mat, body: ArmBody, limits: JointLimits) -> None:
+    """Load (or compile) the step kernel on the circle of ``W`` (a reachable wrist position)."""
+    circle = circle_of_wrist(W, body.upper_arm_m, body.forearm_m)
+    if circle is None:
+        return
+    arguments = (circle, H, 0.0, 0.1, ARC_GRID_RAD, ARC_TOLERANCE_RAD)  # as prior_step
+    STEP.run((packed_tables(limits), *arguments), (limit_tables(limits), *arguments))

@@ -39,6 +39,7 @@ from armik.kinematics.frames import FloatArray, checked_rotation, mirror_point, 
 from armik.kinematics.limits import JointLimits
 from armik.kinematics.posture import ArmPosture, forward_kinematics, rest_posture
 from armik.kinematics.prior_step import prior_step
+from armik.kinematics.prior_step import warm_up as prior_warm_up
 from armik.kinematics.solve_steps import IKResult as IKResult
 from armik.kinematics.solve_steps import Method as Method
 from armik.kinematics.solve_steps import Side as Side
@@ -416,10 +417,15 @@ def warm_up(body: ArmBody, limits: JointLimits) -> None:
     """Load the compiled solver loop now, before time matters (a control loop's first cycle).
 
     The first solve of a process loads numba's cached machine code (about 0.2 s), or compiles it
-    on the first run after an install (several seconds); without numba this costs nothing.
+    on the first run after an install (several seconds); without numba this costs nothing. Every
+    compiled kernel is loaded, the fallbacks' and the human prior's too: a kernel first needed
+    by a pose the loop cannot finish would otherwise compile inside a control cycle.
     """
     points = forward_kinematics(rest_posture(), body)
     target = HandTarget(points.wrist, points.R_shoulder_hand)
     solve(target, body=body, limits=limits)
     circle, _ = reachable_circle(target, body, limits)
     swivel_warm_up(circle, chain_hand(target.R_shoulder_hand), limits)
+    x, y, z = (0.9 * float(c) for c in points.wrist)  # a wrist reached with the elbow bent
+    H = chain_hand_from_values([float(v) for v in target.R_shoulder_hand.ravel()])
+    prior_warm_up((x, y, z), H, body, limits)

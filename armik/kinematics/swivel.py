@@ -203,10 +203,11 @@ def _refine(
 
 
 def warm_up(circle: SwivelCircle, H_chain: FloatArray, limits: JointLimits) -> None:
-    """Load (or compile) the scan and bisection kernels on a two-point grid and one bracket."""
+    """Load (or compile) the scan, bisection and violation kernels on a two-point grid."""
     psi = np.array([0.0, 0.1])
     _scan(limits, circle, H_chain, psi)
     _refine(limits, circle, H_chain, psi[:1], psi[1:], 0.1, 0.05)
+    violations_at(circle, H_chain, psi, limits)
 
 
 def _tables(limits: JointLimits, packed: bool) -> Any:

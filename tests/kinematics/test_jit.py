@@ -545,3 +545,61 @@ def test_packed_settings_unpack_to_every_field_with_its_type(compiled_available)
             unpacked = round_trip(packed_settings(settings))
             assert tuple(unpacked) == tuple(settings)
         assert [type(v) for v in compiled(packed_settings(settings))] == [type(v) for v in settings]
+
+
+_AFTER_WARM_UP = """
+import importlib, json, pkgutil
+import numpy as np
+import armik.kinematics._fast as fast
+from armik.config import load_body, load_swivel_prior
+from armik.kinematics import HandTarget, Solver, warm_up
+from armik.kinematics._fast.jit import CompiledKernel
+
+kernels = {}
+for info in pkgutil.iter_modules(fast.__path__):
+    module = importlib.import_module(f"{fast.__name__}.{info.name}")
+    for name, value in vars(module).items():
+        if isinstance(value, CompiledKernel):
+            kernels[f"{info.name}.{name}"] = value
+
+def loaded():
+    return {name: len(k.get().signatures) for name, k in kernels.items()}
+
+config = load_body()
+body, limits = config.body, config.limits
+warm_up(body, limits)
+before = loaded()
+forward = np.array([[0, 0, 1], [1, 0, 0], [0, 1, 0]], float)
+targets = [
+    HandTarget(np.array([0.05, 0.3, -0.2]), np.eye(3)),  # the loop stalls: the swivel fallback
+    HandTarget(np.array([0.0, 0.9, 0.0]), np.eye(3)),  # out of reach: closest_in_limits
+    HandTarget(np.array([0.1, 0.35, -0.15]), forward),
+]
+for method in ("optimization", "rules", "middle", "human"):
+    prior = load_swivel_prior() if method == "human" else None
+    solver = Solver(body, limits, method=method, prior=prior)
+    for target in targets:
+        solver.solve(target)
+        solver.update(target.position_m, target.R_shoulder_hand)
+        solver.solve(target, elbow_hint=np.array([0.1, 0.1, -0.2]), hint_step_rad=0.05)
+print(json.dumps({"before": before, "after": loaded()}))
+"""
+
+
+def test_after_warm_up_no_solve_loads_or_compiles_a_kernel(compiled_available):
+    # A kernel first needed inside a control cycle compiles there (seconds on a fresh install:
+    # the servos' watchdog trips) or loads from the cache (0.1 s). A fresh process counts each
+    # kernel's loaded variants after warm_up, then solves what a session meets: stalls, poses
+    # out of reach, every method, streams, elbow hints.
+    import json
+    import subprocess
+    import sys
+
+    done = subprocess.run(
+        [sys.executable, "-c", _AFTER_WARM_UP], capture_output=True, text=True, timeout=300
+    )
+    assert done.returncode == 0, done.stderr
+    counts = json.loads(done.stdout.strip().splitlines()[-1])
+    assert len(counts["before"]) >= 5  # the loop, scan, refine, step, violations kernels
+    assert all(n >= 1 for n in counts["before"].values()), counts
+    assert counts["after"] == counts["before"]
