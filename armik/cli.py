@@ -7,6 +7,7 @@ and where; 1 a runtime failure (port missing, servo not answering). Never a trac
 from __future__ import annotations
 
 import argparse
+import io
 import json
 import logging
 import sys
@@ -84,10 +85,16 @@ def _add_solve(commands: argparse._SubParsersAction[_Parser]) -> None:
 
 
 def _open_input(name: str) -> TextIO:
+    """The JSON Lines input, with bytes that are not UTF-8 read as U+FFFD.
+
+    Their line is then an input error naming it (earlier lines answered), not a decoding crash.
+    """
     if name == "-":
+        if isinstance(sys.stdin, io.TextIOWrapper):
+            sys.stdin.reconfigure(errors="replace")
         return sys.stdin
     try:
-        return open(name, encoding="utf-8")  # noqa: SIM115 - closed by the caller
+        return open(name, encoding="utf-8", errors="replace")  # noqa: SIM115 - closed by caller
     except OSError as err:
         raise InputError(f"cannot read {name}: {err.strerror}") from err
 

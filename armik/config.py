@@ -66,6 +66,10 @@ def read_toml(path: Path) -> dict[str, Any]:
             return tomllib.load(handle)
     except FileNotFoundError as err:
         raise ConfigError(f"config file {path} not found") from err
+    except OSError as err:  # a directory, no permission
+        raise ConfigError(f"config file {path}: cannot read it ({err.strerror})") from err
+    except UnicodeDecodeError as err:
+        raise ConfigError(f"{path}: not a text file (TOML is UTF-8; byte {err.start})") from err
     except tomllib.TOMLDecodeError as err:
         raise ConfigError(f"{path}: invalid TOML: {err}") from err
 
@@ -75,6 +79,15 @@ class _Section:
 
     def __init__(self, data: dict[str, Any], where: str) -> None:
         self.data, self.where = data, where
+
+    def only(self, *keys: str) -> _Section:
+        """This table, checked to hold no key but ``keys``: a typo is an error, not a default."""
+        unknown = sorted(set(self.data) - set(keys))
+        if unknown:
+            raise ConfigError(
+                f"{self.where}: unknown key {unknown[0]!r} (valid keys: {', '.join(keys)})"
+            )
+        return self
 
     def table(self, key: str) -> _Section:
         value = self.data.get(key)
@@ -105,14 +118,24 @@ class _Section:
         return tuple(math.radians(v) for v in self.numbers(key))
 
 
+#: The tables of a body file's ``[limits]``.
+LIMIT_TABLES = (
+    "shoulder_cone",
+    "axial_rotation",
+    "elbow_flexion",
+    "forearm_pronation",
+    "wrist_ellipse",
+)
+
+
 def body_config_from_dict(data: dict[str, Any], where: str = "body config") -> BodyConfig:
     """Build lengths and limits from the parsed body file.
 
     Raises:
         ConfigError: A table or key is missing or invalid (the message names it).
     """
-    root = _Section(data, where)
-    body_table = root.table("body")
+    root = _Section(data, where).only("body", "limits")
+    body_table = root.table("body").only("stature_m", "upper_arm_m", "forearm_m", "hand_m")
     if "stature_m" in body_table.data:
         body = ArmBody.from_stature(body_table.number("stature_m"))
     else:
@@ -121,12 +144,16 @@ def body_config_from_dict(data: dict[str, Any], where: str = "body config") -> B
             body_table.number("forearm_m"),
             body_table.number("hand_m"),
         )
-    limits = root.table("limits")
-    cone = limits.table("shoulder_cone")
-    axial = limits.table("axial_rotation")
-    elbow = limits.table("elbow_flexion")
-    pronation = limits.table("forearm_pronation")
-    wrist = limits.table("wrist_ellipse")
+    limits = root.table("limits").only(*LIMIT_TABLES)
+    cone = limits.table("shoulder_cone").only("plane_deg", "max_elevation_deg", "overhead_cap_deg")
+    axial = limits.table("axial_rotation").only(
+        "elevation_deg", "internal_deg", "external_deg", "overhead_plane_deg", "overhead_blend_deg"
+    )
+    elbow = limits.table("elbow_flexion").only("min_deg", "max_deg")
+    pronation = limits.table("forearm_pronation").only("min_deg", "max_deg")
+    wrist = limits.table("wrist_ellipse").only(
+        "a_deg", "b_deg", "alpha_deg", "adduction_centre_deg", "extension_centre_deg"
+    )
     try:
         joint_limits = JointLimits(
             shoulder_cone=ShoulderCone(

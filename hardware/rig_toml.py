@@ -214,6 +214,9 @@ def _read(path: str | os.PathLike[str] | None) -> tuple[dict[str, Any], str]:
                 text = fh.read()
         except OSError as err:
             raise RigError(source, "", f"cannot read the rig file ({err.strerror})") from err
+        except UnicodeDecodeError as err:
+            problem = f"not a text file (TOML is UTF-8; byte {err.start})"
+            raise RigError(source, "", problem) from err
     try:
         return tomllib.loads(text), source
     except tomllib.TOMLDecodeError as err:

@@ -212,3 +212,13 @@ def test_a_short_job_answers_in_python_with_the_compiled_answers():
     assert answers["0"][1] == "numba loaded: True"
     assert answers["60"][0] == answers["0"][0]
     assert len(answers["0"][0].splitlines()) == 3
+
+
+def test_a_line_that_is_not_utf8_is_a_one_line_error_after_the_earlier_answers(tmp_path, capsys):
+    path = tmp_path / "targets.jsonl"
+    path.write_bytes(json.dumps(CYLINDER).encode() + b"\n" + b'{"position": [0.1, \xff0.3]}\n')
+    assert main(["solve", str(path)]) == 2
+    captured = capsys.readouterr()
+    assert len(captured.out.splitlines()) == 1  # the first line answered
+    err = captured.err.strip().splitlines()
+    assert len(err) == 1 and "line 2" in err[0] and "JSON" in err[0]

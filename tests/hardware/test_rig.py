@@ -204,3 +204,11 @@ def test_rig_orders_servos_and_looks_them_up():
     with pytest.raises(KeyError, match="no servo drives"):
         rig.servo("shoulder_flexion")
     assert BusSpec(watchdog_timeout_s=0.1).watchdog_counts == 5
+
+
+def test_a_rig_file_that_is_not_utf8_is_a_rig_error_naming_it(tmp_path):
+    path = tmp_path / "rig.toml"
+    path.write_bytes(b"\xff\xfe[bus]\n")
+    with pytest.raises(RigError, match="not a text file") as info:
+        load_rig(path)
+    assert str(info.value).startswith(f"{path}: ")

@@ -376,3 +376,43 @@ def test_a_body_file_without_the_overhead_keys_keeps_the_plain_tables():
     data["limits"]["axial_rotation"]["overhead_blend_deg"] = [90]
     with pytest.raises(ConfigError, match="overhead_blend_deg"):
         body_config_from_dict(data)
+
+
+@pytest.mark.parametrize(
+    ("table", "typo"),
+    [
+        ((), "limit"),
+        (("body",), "stature"),
+        (("limits", "shoulder_cone"), "overhead_cap"),
+        (("limits", "axial_rotation"), "overhead_blend"),
+        (("limits", "wrist_ellipse"), "a"),
+    ],
+)
+def test_a_body_file_with_a_misspelt_key_is_refused_naming_it(table, typo):
+    # Before, "stature = 1.75" kept the default lengths and "overhead_cap = 10" a cap of 0°.
+    import tomllib
+
+    from armik.config import body_config_from_dict, shipped_config_path
+    from armik.errors import ConfigError
+
+    data = tomllib.loads(shipped_config_path("body.toml").read_text(encoding="utf-8"))
+    where = data
+    for name in table:
+        where = where[name]
+    where[typo] = 1.75
+    with pytest.raises(ConfigError, match=f"unknown key '{typo}' \\(valid keys: "):
+        body_config_from_dict(data, "my_body.toml")
+
+
+@pytest.mark.parametrize("content", [b"\xff\xfe[body]\n", None], ids=["not UTF-8", "a folder"])
+def test_an_unreadable_body_file_is_a_config_error_naming_it(tmp_path, content):
+    from armik.config import load_body
+    from armik.errors import ConfigError
+
+    path = tmp_path / "body.toml"
+    if content is None:
+        path.mkdir()
+    else:
+        path.write_bytes(content)
+    with pytest.raises(ConfigError, match=str(path)):
+        load_body(path)
