@@ -160,10 +160,12 @@ def _check_run_options(args: argparse.Namespace) -> None:
     Raises:
         UsageError: A non-positive run length or a rate outside (0, 1000] Hz.
     """
+    from armik.teleop.states import MAX_RATE_HZ
+
     if args.seconds is not None and not args.seconds > 0:
         raise UsageError("--seconds must be positive")
-    if args.rate is not None and not 0 < args.rate <= 1000:
-        raise UsageError("--rate must be within (0, 1000] Hz")
+    if args.rate is not None and not 0 < args.rate <= MAX_RATE_HZ:
+        raise UsageError(f"--rate must be within (0, {MAX_RATE_HZ:g}] Hz")
     _check_writable(args.record, "--record")
 
 

@@ -22,6 +22,10 @@ class LoopState(enum.Enum):
     FAULT = "FAULT"
 
 
+#: The fastest control rate a rig may ask for (``[teleop] rate_hz``, ``--rate``).
+MAX_RATE_HZ = 1000.0
+
+
 @dataclass(frozen=True, slots=True)
 class TeleopConfig:
     """Loop settings (the rig's ``[teleop]`` table); safety features are on by default.
@@ -63,6 +67,16 @@ class TeleopConfig:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ConfigError(f"[teleop] {name} = {value!r}: must be a positive number")
+        if self.rate_hz > MAX_RATE_HZ:
+            raise ConfigError(f"[teleop] rate_hz = {self.rate_hz!r}: at most {MAX_RATE_HZ:g} Hz")
+        if self.max_joint_jump_rad > math.pi:  # goals are taken in the nearest turn: ≤ π apart
+            raise ConfigError(
+                f"[teleop] max_joint_jump_rad = {self.max_joint_jump_rad!r}: at most π "
+                "(a larger one would never refuse a jump)"
+            )
+        value = self.align_min_s
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+            raise ConfigError(f"[teleop] align_min_s = {value!r}: must be a number ≥ 0")
         if self.method not in ("optimization", "rules", "middle", "human"):
             raise ConfigError(
                 f"[teleop] method {self.method!r}: optimization, rules, middle or human"

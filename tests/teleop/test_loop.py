@@ -19,6 +19,7 @@ from armik_hardware.sim import ManualClock, sim_port_handler
 from armik_hardware.sim.process import SimulatorProcess
 from armik_hardware.sim.rig_chain import chain_from_rig
 
+from armik.errors import ConfigError
 from armik.teleop.loop import LoopState, TeleopConfig
 from armik.teleop.motions import MOTIONS
 from armik.teleop.pose import message_from_pose
@@ -496,3 +497,17 @@ def test_the_loop_can_follow_with_the_human_method(setup, virtual):
     )
     assert summary.final_state is LoopState.STOPPED and summary.ik_not_converged == 0
     assert summary.state_cycles.get("ENGAGED", 0) > 100
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "says"),
+    [
+        ("rate_hz", 1e9, "at most 1000 Hz"),  # accepted before: 100 % missed deadlines
+        ("max_joint_jump_rad", 1e9, "at most π"),  # accepted before: no jump ever refused
+        ("align_min_s", -1.0, "≥ 0"),
+        ("align_min_s", math.nan, "≥ 0"),
+    ],
+)
+def test_a_teleop_table_outside_what_a_loop_can_do_is_refused(key, value, says):
+    with pytest.raises(ConfigError, match=f"\\[teleop\\] {key} = .*{says}"):
+        TeleopConfig.from_table({key: value})
