@@ -16,7 +16,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, TypeVar
 
-from armik.errors import ConfigError
+from armik.errors import ConfigError, UsageError
 from armik.kinematics.body import ArmBody
 from armik.kinematics.limits import (
     AxialRotationRange,
@@ -301,3 +301,22 @@ def load_swivel_prior(path: str | Path | None = None) -> SwivelPrior:
 @cache
 def _shipped_prior() -> SwivelPrior:
     return _read_config(None, "swivel_prior.toml", swivel_prior_from_dict)
+
+
+def check_writable(path: str | None, option: str) -> None:
+    """Fail before a command runs, not after, when an output file it names cannot be written.
+
+    Raises:
+        UsageError: The folder is missing or not writable, or the path is a folder.
+    """
+    if not path:
+        return
+    target = Path(path)
+    existed = target.exists()
+    try:
+        with target.open("a"):
+            pass
+    except OSError as err:
+        raise UsageError(f"{option} {path}: cannot write it ({err.strerror})") from err
+    if not existed:
+        target.unlink()

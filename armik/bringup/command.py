@@ -31,7 +31,7 @@ from armik.bringup.check import CheckReport, run_check
 from armik.bringup.findings import Finding, format_findings
 from armik.bringup.posture_plot import plot_posture
 from armik.bringup.rigfile import replace_servo_values, unified_diff
-from armik.config import shipped_config_path, shipped_rig_notice
+from armik.config import check_writable, shipped_config_path, shipped_rig_notice
 from armik.errors import ArmikError, CalibrationError, ConfigError, InputError
 
 __all__ = [
@@ -96,6 +96,7 @@ def _open(rig: Rig, port: str) -> PortHandler:
 
 
 def _run_check(args: argparse.Namespace) -> int:
+    check_writable(args.plot, "--plot")
     rig = _load(_rig_path(args))
     port_name = args.port or rig.bus.port
     try:

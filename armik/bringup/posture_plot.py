@@ -78,6 +78,6 @@ def plot_posture(joints_by_arm: Mapping[str | None, Mapping[str, float]], path: 
         ax.legend(loc="upper left", fontsize=8)
     fig.subplots_adjust(left=0.0, right=0.86, bottom=0.05, top=0.95)
     try:
-        fig.savefig(path, dpi=100)
+        fig.savefig(path, dpi=100, format="png")  # exactly to path, whatever its suffix
     except OSError as err:
         raise ArmikError(f"cannot write the plot {path}: {err.strerror}") from err

@@ -10,6 +10,7 @@ import argparse
 import sys
 from typing import TYPE_CHECKING, Any
 
+from armik.config import check_writable
 from armik.errors import EXIT_OK, EXIT_RUNTIME, UsageError
 
 if TYPE_CHECKING:
@@ -66,8 +67,8 @@ def _run_demo(args: argparse.Namespace) -> int:
 
     if args.seconds is not None and not args.seconds > 0:
         raise UsageError("--seconds must be positive")
-    _check_writable(args.plot, "--plot")
-    _check_writable(args.record, "--record")
+    check_writable(args.plot, "--plot")
+    check_writable(args.record, "--record")
     # The hand waits at the motion's first pose while the arm aligns to it, then moves.
     motion = with_lead_in(MOTIONS[args.motion], DEMO_LEAD_IN_S)
     seconds = args.seconds if args.seconds is not None else motion.duration_s
@@ -132,28 +133,6 @@ def _demo_bindings(rig_path: Any, source: PoseSource, motion: Any, seconds: floa
     return [Binding(source, "right"), Binding(left, "left")]
 
 
-def _check_writable(path: str | None, option: str) -> None:
-    """Fail before a run, not after it, when an output file cannot be written.
-
-    Raises:
-        UsageError: The folder is missing or not writable.
-    """
-    import os
-    from pathlib import Path
-
-    if not path:
-        return
-    target = Path(path)
-    existed = target.exists()
-    try:
-        with target.open("a"):
-            pass
-    except OSError as err:
-        raise UsageError(f"{option} {path}: cannot write it ({err.strerror})") from err
-    if not existed:
-        os.unlink(target)
-
-
 def _check_run_options(args: argparse.Namespace) -> None:
     """--seconds and --rate of teleop and replay.
 
@@ -166,7 +145,7 @@ def _check_run_options(args: argparse.Namespace) -> None:
         raise UsageError("--seconds must be positive")
     if args.rate is not None and not 0 < args.rate <= MAX_RATE_HZ:
         raise UsageError(f"--rate must be within (0, {MAX_RATE_HZ:g}] Hz")
-    _check_writable(args.record, "--record")
+    check_writable(args.record, "--record")
 
 
 def _loop_exit_code(summary: LoopSummary) -> int:

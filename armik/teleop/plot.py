@@ -204,7 +204,7 @@ def plot_run(
     joint_panels(figure, grid, arms, t0, motion_s)
     figure.subplots_adjust(left=0.045, right=0.99, top=0.865, bottom=0.06)
     path = Path(out)
-    figure.savefig(path, dpi=100)
+    figure.savefig(path, dpi=100, format="png")  # exactly to path, whatever its suffix
     plt.close(figure)
     return path
 

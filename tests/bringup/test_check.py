@@ -18,7 +18,7 @@ from armik.bringup.check import CheckReport, Finding, run_check
 from armik.bringup.command import add_check_command
 from armik.bringup.findings import format_findings
 from armik.cli import _Parser
-from armik.errors import ConfigError
+from armik.errors import ConfigError, UsageError
 
 RIG_PATH = Path(__file__).resolve().parents[2] / "config" / "rig.toml"
 
@@ -239,3 +239,29 @@ def test_public_names_import() -> None:
     import armik.bringup as bringup
 
     assert all(getattr(bringup, name) for name in bringup.__all__)
+
+
+@pytest.mark.parametrize("where", ["folder", "missing folder"])
+def test_a_plot_that_cannot_be_written_is_refused_before_any_check(
+    where: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # Before: a folder was drawn to FOLDER.png ("drawn to FOLDER", exit 0), a missing folder
+    # failed only after every check, with exit 1.
+    opened = []
+    monkeypatch.setattr(command, "_open", lambda rig, port: opened.append(port))
+    plot = tmp_path if where == "folder" else tmp_path / "nowhere" / "x.png"
+    args = _parse(["check", "--rig", str(RIG_PATH), "--plot", str(plot)])
+    with pytest.raises(UsageError, match="--plot .*cannot write it"):
+        args.run(args)
+    assert opened == [] and not (tmp_path.parent / f"{tmp_path.name}.png").exists()
+
+
+def test_a_plot_is_written_to_exactly_the_path_given(
+    rig: Rig, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.setattr(command, "_open", lambda rig, port: sim_port_handler(rig_chain(rig, {})))
+    plot = tmp_path / "posture"  # no suffix: matplotlib alone would write posture.png
+    args = _parse(["check", "--rig", str(RIG_PATH), "--plot", str(plot)])
+    assert args.run(args) == 0
+    assert f"drawn to {plot}\n" in capsys.readouterr().out
+    assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
