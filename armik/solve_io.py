@@ -29,6 +29,7 @@ from armik.kinematics.posture import (
 from armik.kinematics.solver import HandTarget, IKResult
 from armik.teleop.pose import (
     MessageFieldError,
+    elbow_from_message,
     matrix_from_rows,
     number_from_message,
     orientation_from_message,
@@ -124,7 +125,7 @@ def request_from_message(obj: object, default_body: ArmBody, side: str) -> Solve
     )
     start = _parse_start(obj["start"], side) if "start" in obj else None
     body = _parse_body(obj["body"], default_body) if "body" in obj else default_body
-    hint = position_from_message(obj["elbow"], "elbow") if "elbow" in obj else None
+    hint = elbow_from_message(obj["elbow"]) if "elbow" in obj else None
     return SolveRequest(target, start, body, hint)
 
 

@@ -22,6 +22,8 @@ import math
 from collections.abc import Callable
 from typing import Literal, NamedTuple
 
+import numpy as np
+
 from armik.errors import InputError
 from armik.kinematics._fast.chain import (
     ChainState,
@@ -76,6 +78,9 @@ Side = Literal["right", "left"]
 METHODS: tuple[str, ...] = ("optimization", "rules", "middle", "human")
 _PAPER_PARAMETERS = WangParameters()
 HUMAN_ORIENTATION_SLACK_RAD = math.radians(20.0)
+
+#: A measured elbow nearer the shoulder–wrist line than this names no swivel (``toward_hint``).
+MIN_HINT_OFF_AXIS_M = 0.01
 """How much more hand-orientation error ``"human"`` accepts, when no in-limit posture holds the
 hand pose, to put the elbow where the prior says rather than where the limits are least broken."""
 
@@ -224,8 +229,16 @@ def toward_hint(
     params: WangParameters,
     step_rad: float | None,
 ) -> IKResult:
-    """The in-limit swivel nearest a measured elbow: on any arc, or a step along the current one."""
+    """The in-limit swivel nearest a measured elbow: on any arc, or a step along the current one.
+
+    A hint within ``MIN_HINT_OFF_AXIS_M`` of the shoulder–wrist line names no swivel (every elbow
+    of the circle is as near it, and a millimetre's noise would swing the answer across the
+    circle): the answer is left as the method gave it.
+    """
     circle, _ = reachable_circle(target, body, limits)
+    off = np.asarray(hint, dtype=float) - circle.centre
+    if math.hypot(float(off @ circle.u), float(off @ circle.v)) < MIN_HINT_OFF_AXIS_M:
+        return result
     psi_hint = circle.psi_of(hint)
     if step_rad is None:
         posture = posture_at_swivel(target, body, limits, psi_hint)

@@ -26,8 +26,6 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 
-import numpy as np
-
 from armik.errors import InputError
 from armik.kinematics._fast.chain import ChainState, chain_hand_from_values
 from armik.kinematics._fast.frames import Mat, Vec
@@ -35,7 +33,7 @@ from armik.kinematics._fast.loop import BoundLoop, active_names
 from armik.kinematics._fast.wang1999 import LoopResult
 from armik.kinematics.body import ArmBody
 from armik.kinematics.fallback import chain_hand, reachable_circle
-from armik.kinematics.frames import FloatArray, checked_rotation, mirror_point, numeric_array
+from armik.kinematics.frames import FloatArray, checked_rotation, mirror_point
 from armik.kinematics.limits import JointLimits
 from armik.kinematics.posture import ArmPosture, forward_kinematics, rest_posture
 from armik.kinematics.prior_step import prior_step
@@ -55,7 +53,7 @@ from armik.kinematics.swivel import reach_range
 from armik.kinematics.swivel import warm_up as swivel_warm_up
 from armik.kinematics.swivel_prior import SwivelPrior, swivel_out_of
 from armik.kinematics.target import HandTarget as HandTarget
-from armik.kinematics.target import checked_position
+from armik.kinematics.target import checked_elbow_hint, checked_position
 from armik.kinematics.wang_parameters import WangParameters
 
 #: How far a stream's ``"human"`` answer swivels towards the prior per pose.
@@ -157,9 +155,7 @@ class Solver:
         else:
             result = self._follow(*right.loop_terms(), lambda: right, record_path)
         if elbow_hint is not None:
-            hint = numeric_array(elbow_hint, "elbow hint")
-            if hint.shape != (3,) or not np.isfinite(hint).all():
-                raise InputError("elbow hint must be 3 finite numbers (metres)")
+            hint = checked_elbow_hint(elbow_hint)
             hint = mirror_point(hint) if self.side == "left" else hint
             result = toward_hint(
                 result, right, hint, self.body, self.limits, self.params, hint_step_rad

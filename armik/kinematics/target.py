@@ -2,13 +2,16 @@
 
 `HandTarget` checks itself on construction (finite, within reach of any arm, a proper rotation),
 so a target that exists is one the solver can work with; `checked_position` is the same check for
-the streaming path, which skips building the object.
+the streaming path, which skips building the object, and `checked_elbow_hint` the check of a
+measured elbow that may come with a target.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+
+import numpy as np
 
 from armik.errors import InputError
 from armik.kinematics._fast.chain import chain_hand_from_design
@@ -21,10 +24,20 @@ from armik.kinematics.frames import (
     numeric_array,
 )
 
-__all__ = ["MAX_TARGET_DISTANCE_M", "HandTarget", "checked_position"]
+__all__ = [
+    "MAX_ELBOW_HINT_M",
+    "MAX_TARGET_DISTANCE_M",
+    "HandTarget",
+    "checked_elbow_hint",
+    "checked_position",
+]
 
 #: Farther than this from the shoulder a "hand target" is a unit or frame mistake, not a reach.
 MAX_TARGET_DISTANCE_M = 100.0
+
+#: Farther than this from the shoulder a measured elbow is a unit or frame mistake (an upper arm
+#: is 0.2–0.4 m long).
+MAX_ELBOW_HINT_M = 2.0
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -73,3 +86,21 @@ def checked_position(position_m: object) -> tuple[FloatArray, list[float]]:
             f"{MAX_TARGET_DISTANCE_M:g} m of the shoulder (check the units: metres)"
         )
     return position, values
+
+
+def checked_elbow_hint(elbow_m: object) -> FloatArray:
+    """A measured elbow (an elbow hint) as a (3,) float array, body frame, metres.
+
+    Raises:
+        InputError: Not 3 finite numbers, or farther than ``MAX_ELBOW_HINT_M`` from the shoulder.
+    """
+    hint = numeric_array(elbow_m, "elbow hint")
+    if hint.shape != (3,) or not np.isfinite(hint).all():
+        raise InputError("elbow hint must be 3 finite numbers (metres)")
+    distance = math.hypot(*hint.tolist())  # no overflow for 1e300
+    if distance > MAX_ELBOW_HINT_M:
+        raise InputError(
+            f"elbow hint {distance:.3g} m from the shoulder: an elbow lies within "
+            f"{MAX_ELBOW_HINT_M:g} m of it (check the units: metres)"
+        )
+    return hint

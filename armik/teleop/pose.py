@@ -50,6 +50,7 @@ from armik.kinematics.frames import (
     orthonormality_error,
     orthonormality_error_of,
 )
+from armik.kinematics.target import checked_elbow_hint
 
 FloatArray = NDArray[np.float64]
 
@@ -211,6 +212,20 @@ def position_from_message(value: object, field: str = "position") -> FloatArray:
     return _numbers(value, field, 3)
 
 
+def elbow_from_message(value: object) -> FloatArray:
+    """Parse a measured elbow ``[x, y, z]`` (metres, the position's frame), shape (3,).
+
+    Raises:
+        MessageFieldError: Not 3 finite numbers, or too far from the shoulder to be an elbow
+            (``armik.kinematics.target.MAX_ELBOW_HINT_M``).
+    """
+    elbow = _numbers(value, "elbow", 3)
+    try:
+        return checked_elbow_hint(elbow)
+    except InputError as err:
+        raise MessageFieldError("elbow", str(err)) from err
+
+
 def matrix_from_rows(value: object, field: str) -> FloatArray:
     """Parse a rotation matrix given as 3 rows of 3 numbers, shape (3, 3).
 
@@ -314,7 +329,7 @@ def pose_from_message(obj: object) -> HandPose:
         position_m=position_from_message(obj["position"]),
         R_body_hand=orientation_from_message(obj["orientation"]),
         enabled=enabled,
-        elbow_m=None if elbow is None else position_from_message(elbow, "elbow"),
+        elbow_m=None if elbow is None else elbow_from_message(elbow),
         gripper=gripper,
         seq=seq,
         arm=arm,

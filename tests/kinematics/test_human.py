@@ -137,9 +137,34 @@ def test_a_left_arm_hint_is_mirrored_with_the_target():
     np.testing.assert_allclose(left.points.elbow, right.points.elbow * [-1, 1, 1], atol=1e-9)
 
 
-def test_a_bad_hint_is_an_input_error():
+@pytest.mark.parametrize(
+    "hint", [[0.1, math.nan, 0.0], [100.0, 100.0, 100.0], [1e300, 0.0, 0.0]], ids=str
+)
+def test_a_bad_or_far_hint_is_an_input_error(hint):
     with pytest.raises(InputError, match="elbow hint"):
-        solve(FRONT, body=BODY, limits=LIMITS, elbow_hint=np.array([0.1, math.nan, 0.0]))
+        solve(FRONT, body=BODY, limits=LIMITS, elbow_hint=np.array(hint))
+
+
+@pytest.mark.parametrize("fraction", [0.0, 0.5, 1.0])
+@pytest.mark.parametrize("off_m", [0.0, 1e-7, 0.009])
+def test_a_hint_on_the_shoulder_wrist_line_names_no_swivel_and_is_left_out(fraction, off_m):
+    # Every elbow of the circle is as near such a hint: before, a hint 1e-7 m either side of
+    # the line swung the answer across the circle. Now the answer is the method's own.
+    W = FRONT.position_m
+    side = np.cross(W, [0.0, 0.0, 1.0])
+    hint = fraction * W + off_m * side / np.linalg.norm(side)
+    plain = solve(FRONT, body=BODY, limits=LIMITS)
+    hinted = solve(FRONT, body=BODY, limits=LIMITS, elbow_hint=hint)
+    np.testing.assert_allclose(hinted.points.elbow, plain.points.elbow, atol=1e-12)
+
+
+def test_a_hint_just_off_the_line_is_followed():
+    W = FRONT.position_m
+    side = np.cross(W, [0.0, 0.0, 1.0])
+    hint = 0.5 * W + 0.05 * side / np.linalg.norm(side)  # 5 cm off: a swivel it names
+    plain = solve(FRONT, body=BODY, limits=LIMITS)
+    hinted = solve(FRONT, body=BODY, limits=LIMITS, elbow_hint=hint)
+    assert np.linalg.norm(hinted.points.elbow - plain.points.elbow) > 0.01
 
 
 @pytest.mark.parametrize("swivel_out_deg", [5.0, 25.0, 45.0])

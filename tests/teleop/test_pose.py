@@ -246,7 +246,12 @@ def test_extra_fields_are_ignored_but_read_where_armik_knows_them():
 
 @pytest.mark.parametrize(
     ("extra", "field"),
-    [({"gripper": 1.5}, "gripper"), ({"seq": "x"}, "seq"), ({"elbow": [0, 0]}, "elbow")],
+    [
+        ({"gripper": 1.5}, "gripper"),
+        ({"seq": "x"}, "seq"),
+        ({"elbow": [0, 0]}, "elbow"),
+        ({"elbow": [100, 100, 100]}, "elbow"),  # 173 m from the shoulder: not an elbow
+    ],
 )
 def test_bad_optional_fields_name_themselves(extra, field):
     with pytest.raises(MessageFieldError) as info:
