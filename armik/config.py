@@ -103,6 +103,32 @@ class _Section:
             raise ConfigError(f"{self.where}: '{key}' must be finite")
         return float(value)
 
+    def degrees(self, key: str, low: float, high: float) -> float:
+        """A number of degrees within [low, high] (what a joint can mean), in radians."""
+        value = self.number(key)
+        if not low <= value <= high:
+            raise ConfigError(f"{self.where}: '{key}' = {value:g}° outside {low:g}..{high:g}°")
+        return math.radians(value)
+
+    def degrees_list(self, key: str, low: float, high: float) -> tuple[float, ...]:
+        """A list of degrees, each within [low, high], in radians."""
+        values = self.numbers(key)
+        for value in values:
+            if not low <= value <= high:
+                raise ConfigError(
+                    f"{self.where}: '{key}' holds {value:g}°, outside {low:g}..{high:g}°"
+                )
+        return tuple(math.radians(v) for v in values)
+
+    def degree_range(self, low: float, high: float) -> RangeLimit:
+        """The table's ``min_deg``..``max_deg``, each within [low, high], min ≤ max."""
+        lo, hi = self.degrees("min_deg", low, high), self.degrees("max_deg", low, high)
+        if lo > hi:
+            raise ConfigError(
+                f"{self.where}: min_deg {math.degrees(lo):g}° > max_deg {math.degrees(hi):g}°"
+            )
+        return RangeLimit(lo, hi)
+
     def optional_number(self, key: str, default: float) -> float:
         return self.number(key) if key in self.data else default
 
@@ -158,26 +184,23 @@ def body_config_from_dict(data: dict[str, Any], where: str = "body config") -> B
         joint_limits = JointLimits(
             shoulder_cone=ShoulderCone(
                 cone.radians("plane_deg"),
-                cone.radians("max_elevation_deg"),
+                cone.degrees_list("max_elevation_deg", 0.0, 180.0),
                 math.radians(cone.optional_number("overhead_cap_deg", 0.0)),
             ),
             axial_rotation=_axial_rotation(axial),
-            elbow_flexion=RangeLimit(
-                math.radians(elbow.number("min_deg")), math.radians(elbow.number("max_deg"))
-            ),
-            forearm_pronation=RangeLimit(
-                math.radians(pronation.number("min_deg")), math.radians(pronation.number("max_deg"))
-            ),
+            elbow_flexion=elbow.degree_range(-30.0, 180.0),  # hyperextension to straight back
+            forearm_pronation=pronation.degree_range(-180.0, 180.0),
             wrist=WristEllipse(
-                math.radians(wrist.number("a_deg")),
-                math.radians(wrist.number("b_deg")),
-                math.radians(wrist.number("alpha_deg")),
-                math.radians(wrist.number("adduction_centre_deg")),
-                math.radians(wrist.number("extension_centre_deg")),
+                wrist.degrees("a_deg", 0.5, 90.0),
+                wrist.degrees("b_deg", 0.5, 90.0),
+                wrist.degrees("alpha_deg", -360.0, 360.0),
+                wrist.degrees("adduction_centre_deg", -90.0, 90.0),
+                wrist.degrees("extension_centre_deg", -90.0, 90.0),
             ),
         )
-    except ConfigError as err:
-        raise ConfigError(f"{where}: {err}") from err
+    except ConfigError as err:  # the limit classes' own checks do not know the file
+        message = str(err)
+        raise ConfigError(message if message.startswith(where) else f"{where}: {message}") from err
     return BodyConfig(body, joint_limits)
 
 
@@ -188,9 +211,9 @@ def _axial_rotation(axial: _Section) -> AxialRotationRange:
         raise ConfigError(f"{axial.where}: 'overhead_blend_deg' must be [from, to]")
     start, end = blend if blend is not None else (math.inf, math.inf)
     return AxialRotationRange(
-        axial.radians("elevation_deg"),
-        axial.radians("internal_deg"),
-        axial.radians("external_deg"),
+        axial.degrees_list("elevation_deg", 0.0, 180.0),
+        axial.degrees_list("internal_deg", 0.0, 180.0),
+        axial.degrees_list("external_deg", 0.0, 180.0),
         overhead_plane_rad=math.radians(axial.optional_number("overhead_plane_deg", 45.0)),
         overhead_from_rad=start,
         overhead_to_rad=end,

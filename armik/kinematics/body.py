@@ -37,9 +37,11 @@ class ArmBody:
         for name in ("upper_arm_m", "forearm_m", "hand_m"):
             value = getattr(self, name)
             plausible = isinstance(value, (int, float)) and math.isfinite(value)
-            if not (plausible and 0.0 < value <= 5.0):
+            link = name != "hand_m"  # the arm's two links are at least a centimetre long
+            if not (plausible and (value >= 0.01 if link else value > 0.0) and value <= 5.0):
                 raise ConfigError(
-                    f"body {name} = {value!r}: must be a positive length in metres, at most 5 m"
+                    f"body {name} = {value!r}: must be a length in metres, "
+                    f"{'at least 1 cm' if link else 'above 0'} and at most 5 m"
                 )
 
     @classmethod

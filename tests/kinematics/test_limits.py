@@ -416,3 +416,38 @@ def test_an_unreadable_body_file_is_a_config_error_naming_it(tmp_path, content):
         path.write_bytes(content)
     with pytest.raises(ConfigError, match=str(path)):
         load_body(path)
+
+
+@pytest.mark.parametrize(
+    ("table", "key", "value", "says"),
+    [
+        ("elbow_flexion", "max_deg", 1420.0, "'max_deg' = 1420° outside -30..180°"),
+        ("elbow_flexion", "min_deg", -50.0, "'min_deg' = -50° outside"),
+        ("elbow_flexion", "min_deg", 150.0, "min_deg 150° > max_deg 142°"),
+        ("forearm_pronation", "max_deg", 400.0, "outside -180..180°"),
+        ("wrist_ellipse", "a_deg", 0.0, "'a_deg' = 0° outside"),
+        ("shoulder_cone", "max_elevation_deg", [45, 60, 90, 180, 180, 180, 120, -40], "-40°"),
+        ("axial_rotation", "internal_deg", [80, 65, 300], "300°"),
+    ],
+)
+def test_a_body_limit_no_joint_can_mean_is_refused_in_degrees(table, key, value, says):
+    # Before, an elbow max of 1420° solved to 160.7° of flexion with limits_ok true.
+    import tomllib
+
+    from armik.config import body_config_from_dict, shipped_config_path
+    from armik.errors import ConfigError
+
+    data = tomllib.loads(shipped_config_path("body.toml").read_text(encoding="utf-8"))
+    data["limits"][table][key] = value
+    with pytest.raises(ConfigError, match=f"my_body.toml \\[limits\\] \\[{table}\\]") as info:
+        body_config_from_dict(data, "my_body.toml")
+    assert says in str(info.value)
+
+
+def test_an_arm_link_shorter_than_a_centimetre_is_refused():
+    from armik.errors import ConfigError
+    from armik.kinematics.body import ArmBody
+
+    with pytest.raises(ConfigError, match="forearm_m = 1e-09: .*at least 1 cm"):
+        ArmBody(0.3, 1e-9, 0.08)
+    assert ArmBody(0.3, 0.01, 0.08).forearm_m == 0.01
