@@ -335,6 +335,13 @@ def _run_sim(args: argparse.Namespace) -> int:
     from armik_hardware.sim.box import plug_next
 
     chain, baud = _sim_setup(args)
+    if args.link is not None:
+        import os
+
+        folder = os.path.dirname(os.path.abspath(args.link))
+        if not os.path.isdir(folder) or not os.access(folder, os.W_OK):
+            raise UsageError(f"--link {args.link}: cannot make a link in {folder} (no such "
+                             "folder, or not writable)")  # fmt: skip
     if args.out_of_the_box:
         import signal
 
@@ -385,9 +392,12 @@ def _add_scan(commands: argparse._SubParsersAction[_Parser]) -> None:
 
 
 def _run_scan(args: argparse.Namespace) -> int:
-    from armik_hardware.baud import SCAN_BAUDS
+    from armik_hardware.baud import SCAN_BAUDS, STANDARD_BAUDS
     from armik_hardware.scan import PROTOCOLS, format_scan, scan_all
 
+    if args.baud and args.baud not in STANDARD_BAUDS:
+        choices = ", ".join(str(b) for b in sorted(STANDARD_BAUDS))
+        raise UsageError(f"--baud {args.baud}: not a Dynamixel baud rate ({choices})")
     bauds = (args.baud,) if args.baud else SCAN_BAUDS
     protocols = (args.protocol,) if args.protocol else PROTOCOLS
     print(format_scan(scan_all(args.port, bauds, protocols)))

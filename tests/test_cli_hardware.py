@@ -103,6 +103,14 @@ def test_bad_sim_arguments_exit_2(capsys):
     assert len(err) == 2 and "--ids" in err[0] and "unknown Dynamixel model" in err[1]
 
 
+def test_a_baud_no_dynamixel_speaks_and_a_link_in_no_folder_exit_2(tmp_path, capsys):
+    assert main(["scan", "--port", "/dev/armik-no-such-port", "--baud", "12345"]) == 2
+    assert main(["sim", "--ids", "1-2", "--link", str(tmp_path / "nowhere" / "dxl")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and "not a Dynamixel baud rate" in err[0] and "[Errno" not in err[1]
+    assert "cannot make a link in" in err[1]
+
+
 def test_parse_ids():
     assert parse_ids("1-7") == [1, 2, 3, 4, 5, 6, 7]
     assert parse_ids("1,3,5-6") == [1, 3, 5, 6]
