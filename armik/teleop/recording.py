@@ -21,6 +21,7 @@ against power loss, not crashes, and costs milliseconds per cycle.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import datetime as dt
 import hashlib
@@ -36,7 +37,7 @@ from typing import Any, TextIO
 import numpy as np
 
 import armik
-from armik.errors import InputError
+from armik.errors import ArmikError, InputError
 from armik.teleop.pose import HandPose, message_from_pose
 
 logger = logging.getLogger(__name__)
@@ -47,6 +48,10 @@ FORMAT_VERSION = 1
 
 class RecordingError(InputError):
     """A recording cannot be written (unserialisable value) or read (bad header, corrupt line)."""
+
+
+class RecordingLost(ArmikError):
+    """The recording's file stopped taking lines mid-session (disk full, a closed pipe)."""
 
 
 def jsonable(value: object, where: str = "cycle") -> Any:
@@ -163,8 +168,15 @@ class RecordingWriter:
         self._write_line(self.header.to_json())
 
     def _write_line(self, obj: Any) -> None:
-        self._file.write(json.dumps(obj, allow_nan=False, ensure_ascii=False) + "\n")
-        self._file.flush()
+        line = json.dumps(obj, allow_nan=False, ensure_ascii=False) + "\n"
+        try:
+            self._file.write(line)
+            self._file.flush()
+        except OSError as err:  # a full disk, a pipe whose reader went away
+            raise RecordingLost(
+                f"the recording '{self.path}' could not be written on ({err.strerror}): "
+                "stopping, as a session that was asked to record"
+            ) from err
 
     def write(self, cycle: Mapping[str, object]) -> None:
         """Append one cycle and flush it.
@@ -176,9 +188,10 @@ class RecordingWriter:
         self.cycles += 1
 
     def close(self) -> None:
-        """Close the file; idempotent."""
+        """Close the file; idempotent (a file that can no longer be written is closed too)."""
         if not self._file.closed:
-            self._file.close()
+            with contextlib.suppress(OSError):  # its last write failed (RecordingLost said so)
+                self._file.close()
 
     def __enter__(self) -> RecordingWriter:
         return self

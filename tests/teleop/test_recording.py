@@ -150,3 +150,22 @@ def test_not_a_recording(tmp_path: Path, content: str, words: str) -> None:
     path.write_text(content, encoding="utf-8")
     with pytest.raises(InputError, match=words):
         read_recording(path)
+
+
+def test_a_recording_whose_reader_goes_away_is_lost_loudly(tmp_path):
+    # A --record into a pipe whose reader closed: before, BrokenPipeError reached the command,
+    # which took it for `armik ... | head` and exited 0 without a summary.
+    import os
+
+    from armik.errors import ArmikError, InputError
+    from armik.teleop.recording import RecordingLost
+
+    fifo = tmp_path / "run.jsonl"
+    os.mkfifo(fifo)
+    reader = os.open(fifo, os.O_RDONLY | os.O_NONBLOCK)
+    rec = RecordingWriter(fifo, rig_name="r", rig_path=None, config={})
+    os.close(reader)
+    with pytest.raises(RecordingLost, match="could not be written on") as info:
+        rec.write({"t": 0.0})
+    assert isinstance(info.value, ArmikError) and not isinstance(info.value, InputError)  # exit 1
+    rec.close()  # and closing it after that is quiet
