@@ -115,6 +115,8 @@ def _run_solve(args: argparse.Namespace) -> int:
     from armik.solve_io import ergonomics_fields, message_from_result, request_from_message
     from armik.teleop.pose import load_json
 
+    if args.prior is not None and args.method != "human":
+        raise UsageError("--prior is the swivel prior of --method human; add --method human")
     config = load_body(args.body)
     prior = load_swivel_prior(args.prior) if args.method == "human" else None
     following = replace(WangParameters(), impose_comfort=False)  # --path: go on from there
@@ -178,7 +180,9 @@ def parse_ids(text: str) -> list[int]:
             ids.extend(range(first, last + 1))
     except ValueError as err:
         raise UsageError(f"--ids {text!r}: expected e.g. 1-7 or 1,2,5") from err
-    if not ids or len(set(ids)) != len(ids) or any(not 0 <= i <= 252 for i in ids):
+    if not ids:
+        raise UsageError(f"--ids {text!r}: no IDs (a range runs low-high, e.g. 1-7)")
+    if len(set(ids)) != len(ids) or any(not 0 <= i <= 252 for i in ids):
         raise UsageError(f"--ids {text!r}: IDs must be unique and within 0..252")
     return ids
 

@@ -9,7 +9,10 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
 from armik.cli import main, parse_ids
+from armik.errors import UsageError
 
 
 def start_sim(tmp_path, *args):
@@ -114,6 +117,8 @@ def test_a_baud_no_dynamixel_speaks_and_a_link_in_no_folder_exit_2(tmp_path, cap
 def test_parse_ids():
     assert parse_ids("1-7") == [1, 2, 3, 4, 5, 6, 7]
     assert parse_ids("1,3,5-6") == [1, 3, 5, 6]
+    with pytest.raises(UsageError, match="no IDs .*low-high"):
+        parse_ids("7-1")  # before: "IDs must be unique"
 
 
 TWO_SERVO_RIG = """

@@ -222,3 +222,8 @@ def test_a_line_that_is_not_utf8_is_a_one_line_error_after_the_earlier_answers(t
     assert len(captured.out.splitlines()) == 1  # the first line answered
     err = captured.err.strip().splitlines()
     assert len(err) == 1 and "line 2" in err[0] and "JSON" in err[0]
+
+
+def test_a_prior_without_method_human_is_bad_usage(monkeypatch, capsys):
+    code, results, err = run(monkeypatch, capsys, [json.dumps(CYLINDER)], "--prior", "p.toml")
+    assert code == 2 and results == [] and "--method human" in err

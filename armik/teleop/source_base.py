@@ -13,6 +13,7 @@ never has one superseded by the other.
 
 from __future__ import annotations
 
+import errno
 import logging
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -244,3 +245,10 @@ def keep_newest_per_arm(source: PoseSource) -> bool:
         return False
     source.per_arm = True
     return True
+
+
+def bind_hint(err: OSError) -> str:
+    """What to do when a listener cannot bind: another port if it is taken, else the host."""
+    if err.errno in (errno.EADDRINUSE, errno.EACCES):
+        return "; pick another port"
+    return "; check the host: a name or address of this machine, e.g. 127.0.0.1"

@@ -34,7 +34,7 @@ from armik.teleop.source_base import MAX_DATAGRAMS_PER_POLL as MAX_DATAGRAMS_PER
 from armik.teleop.source_base import Clock as Clock
 from armik.teleop.source_base import PoseSource as PoseSource
 from armik.teleop.source_base import SourceStats as SourceStats
-from armik.teleop.source_base import _CountingSource
+from armik.teleop.source_base import _CountingSource, bind_hint
 
 if TYPE_CHECKING:
     from armik.teleop.webxr_source import TlsFiles
@@ -92,7 +92,7 @@ class UdpPoseSource(_CountingSource):
         except OSError as err:
             self._sock.close()
             raise InputError(
-                f"cannot listen on udp://{host}:{port}: {err.strerror}; pick another port"
+                f"cannot listen on udp://{host}:{port}: {err.strerror}{bind_hint(err)}"
             ) from err
         self._sock.setblocking(False)
         self._stamped = _ask_for_arrival_stamps(self._sock)
@@ -199,6 +199,8 @@ class FilePoseSource(_CountingSource):
             line = self._file.readline()
             if not line:
                 self._eof = True
+                if self._received == 0:
+                    logger.warning("%s holds no pose (no line to follow)", self.name)
                 break
             self._line_number += 1
             if not line.strip():
@@ -351,6 +353,8 @@ def source_from_spec(
             return WebXrPoseSource(parts.hostname, port, tls=tls, clock=clock)
         return UdpPoseSource(parts.hostname, port, clock=clock)
     path = Path(spec)
+    if path.is_dir():
+        raise InputError(f"source '{spec}': a folder, not a pose file; {forms}")
     if not path.is_file():
         raise InputError(f"source '{spec}': no such file; {forms}")
     return FilePoseSource(path, clock)

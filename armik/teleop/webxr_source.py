@@ -36,6 +36,7 @@ from armik.teleop.source_base import (
     MAX_DATAGRAMS_PER_POLL,
     Clock,
     _CountingSource,
+    bind_hint,
 )
 from armik.teleop.webxr_frames import GRIP_TO_WRIST_M, WebXrSpace, body_pose_from_webxr
 
@@ -144,7 +145,7 @@ class WebXrPoseSource(_CountingSource):
             )
         except OSError as err:
             raise InputError(
-                f"cannot serve on {self.scheme}://{host}:{port}: {err.strerror}; pick another port"
+                f"cannot serve on {self.scheme}://{host}:{port}: {err.strerror}{bind_hint(err)}"
             ) from err
         self._thread = threading.Thread(
             target=self._server.serve_forever, name="armik-webxr", daemon=True

@@ -70,8 +70,15 @@ def fit_weights(
     and the paper's weights are then scored on the other participants only.
 
     Raises:
-        InputError: The training or the test set is empty.
+        InputError: A training participant is not in the data, or the training or the test set
+            is empty.
     """
+    known = {r.participant for r in rows}
+    unknown = sorted(set(train_participants) - known)
+    if unknown:
+        raise InputError(
+            f"no participant {', '.join(unknown)} in the data (it has {', '.join(sorted(known))})"
+        )
     train = [r for r in rows if r.participant in train_participants]
     test = [r for r in rows if r.participant not in train_participants]
     if not train or not test:

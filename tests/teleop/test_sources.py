@@ -265,3 +265,23 @@ def test_input_ages_are_measured_above_the_quickest_and_intervals_kept():
         stats.add_arrival(100.0 + sent + delay, sent)
     assert stats.ages == pytest.approx([0.0, 0.003, 0.0])
     assert stats.intervals == pytest.approx([0.013, 0.007])
+
+
+def test_a_folder_given_as_a_pose_file_is_named_a_folder(tmp_path):
+    with pytest.raises(InputError, match="a folder, not a pose file"):
+        source_from_spec(str(tmp_path), FakeClock())
+
+
+def test_a_host_that_does_not_resolve_is_not_told_to_pick_another_port():
+    with pytest.raises(InputError, match="check the host") as info:
+        UdpPoseSource("no.such.host.invalid", 9999, clock=FakeClock())
+    assert "another port" not in str(info.value)
+
+
+def test_an_empty_pose_file_says_it_holds_no_pose(tmp_path, caplog):
+    path = tmp_path / "empty.jsonl"
+    path.write_text("\n")
+    source = FilePoseSource(path, FakeClock())
+    with caplog.at_level(logging.WARNING):
+        assert source.poll() is None
+    assert source.exhausted and "holds no pose" in caplog.text

@@ -112,3 +112,5 @@ def test_fit_weights_trains_and_scores_on_different_people(
     assert math.isfinite(fit.paper_test.mean_m.estimate)
     with pytest.raises(InputError, match="both must be non-empty"):
         fit_weights(rows, load_body().limits, {"ADL001", "ADL005"}, grid)
+    with pytest.raises(InputError, match="no participant ADL999 in the data"):
+        fit_weights(rows, load_body().limits, {"ADL001", "ADL999"}, grid)
