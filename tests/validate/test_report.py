@@ -120,5 +120,8 @@ def test_fit_weights_rejects_an_empty_split(
     monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
     monkeypatch.setattr(cli, "build_parser", _parser_factory())
+    everyone = ",".join(f"ADL{k:03d}" for k in range(1, 9))
+    assert cli.main(["fit-weights", "--train", everyone]) == 2
+    assert "240 training and 0 test rows" in capsys.readouterr().err
     assert cli.main(["fit-weights", "--train", "ADL099"]) == 2
-    assert "0 training and 240 test rows" in capsys.readouterr().err
+    assert "no participant ADL099 in the data" in capsys.readouterr().err
