@@ -68,6 +68,9 @@ def test_the_python_examples_run():
     result = namespace["result"]
     assert result.converged  # type: ignore[attr-defined]
     assert namespace["answer"].converged  # type: ignore[attr-defined] -- the stream's last pose
+    # a stream, not 200 solves: each pose a step from the last answer (with the comfort posture
+    # imposed again every pose, as Solver's default parameters do, it took 17 iterations)
+    assert namespace["answer"].iterations <= 2  # type: ignore[attr-defined]
     assert namespace["result"].method == "human"  # type: ignore[attr-defined]
 
 
