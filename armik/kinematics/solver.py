@@ -33,7 +33,7 @@ from armik.kinematics._fast.loop import BoundLoop, active_names
 from armik.kinematics._fast.wang1999 import LoopResult
 from armik.kinematics.body import ArmBody
 from armik.kinematics.fallback import chain_hand, reachable_circle
-from armik.kinematics.frames import FloatArray, checked_rotation, mirror_point
+from armik.kinematics.frames import FloatArray, checked_rotation, mirror_point, wrap_angle
 from armik.kinematics.limits import JointLimits
 from armik.kinematics.posture import ArmPosture, forward_kinematics, rest_posture
 from armik.kinematics.prior_step import prior_step
@@ -49,7 +49,7 @@ from armik.kinematics.solve_steps import (
     toward_hint,
     toward_prior,
 )
-from armik.kinematics.swivel import reach_range
+from armik.kinematics.swivel import reach_range, swivel_circle
 from armik.kinematics.swivel import warm_up as swivel_warm_up
 from armik.kinematics.swivel_prior import SwivelPrior, swivel_out_of
 from armik.kinematics.target import HandTarget as HandTarget
@@ -151,6 +151,8 @@ class Solver:
             result = solve_middle(
                 right, self.posture, self.body, self.limits, self.params, self.side
             )
+            if self._state_of is not None and _middle_jumped(self.posture, result, self.body):
+                result = result._replace(discontinuity=True)
             self._state = None
         else:
             result = self._follow(*right.loop_terms(), lambda: right, record_path)
@@ -338,6 +340,25 @@ class Solver:
             final = None  # the posture moved: the next pose starts from it, not the loop's state
         self._state = final
         return result
+
+
+#: A stream's middle elbow that swings farther than this from one pose to the next has jumped (a
+#: hand moving at the teleop limit, 1 m/s at 100 Hz, moves the middle a degree or two a pose).
+MIDDLE_JUMP_RAD = math.radians(10.0)
+
+
+def _middle_jumped(previous: ArmPosture, result: IKResult, body: ArmBody) -> bool:
+    """True when a stream's middle elbow swung more than ``MIDDLE_JUMP_RAD`` from the last one.
+
+    The middle of the feasible arc moves with its ends, but jumps when the arc merges with
+    another or splits: the answer is then not continuous with the last one, whatever the arc.
+    """
+    before, now = forward_kinematics(previous, body), forward_kinematics(result.posture, body)
+    circle = swivel_circle(now.wrist, body.upper_arm_m, body.forearm_m)  # right-arm sense, both
+    if circle is None:
+        return False
+    moved = wrap_angle(circle.psi_of(now.elbow) - circle.psi_of(before.elbow))
+    return abs(moved) > MIDDLE_JUMP_RAD
 
 
 def _mirrored_values(W: Sequence[float], R_values: list[float]) -> tuple[Vec, list[float]]:

@@ -16,6 +16,7 @@ from armik.config import load_body
 from armik.kinematics import HandTarget, StreamingSolver, forward_kinematics, solve, solve_path
 from armik.kinematics.fallback import posture_on_circle
 from armik.kinematics.swivel import swivel_circle
+from armik.teleop.motions import MOTIONS
 
 CONFIG = load_body()
 BODY, LIMITS = CONFIG.body, CONFIG.limits
@@ -162,3 +163,22 @@ def test_human_on_a_closed_loop_repeats_itself_lap_after_lap():
     elbows = np.array([r.points.elbow for r in results]).reshape(3, len(targets), 3)
     assert np.linalg.norm(elbows[2] - elbows[1], axis=1).max() < 1e-4  # no drift at all
     assert np.linalg.norm(np.diff(elbows[2], axis=0), axis=1).max() < 0.03  # and no jump
+
+
+def test_a_middle_stream_flags_the_jumps_of_its_arc_middle_and_nothing_else():
+    # The middle of the feasible arc jumps when the arc merges with another or splits: before,
+    # a stream's elbow moved 76 and 83 mm in one pose with discontinuity false.
+    hand = np.array([[0, 0, 1], [1, 0, 0], [0, 1, 0]], float)
+    stream = StreamingSolver(BODY, LIMITS, method="middle")
+    elbows, flags = [], []
+    for k in range(200):  # the README's stream: the hand 1.1 mm a pose
+        result = stream.update(np.array([0.0, 0.245 - 0.0005 * k, -0.001 * k]), hand)
+        elbows.append(result.points.elbow)
+        flags.append(result.discontinuity)
+    steps = np.linalg.norm(np.diff(np.array(elbows), axis=0), axis=1)
+    jumps = np.flatnonzero(steps > 0.03) + 1
+    assert len(jumps) >= 2 and all(flags[k] for k in jumps)
+    assert sum(flags) == len(jumps)  # a smooth step is never flagged
+    smooth = StreamingSolver(BODY, LIMITS, method="middle")
+    poses = [MOTIONS["figure8"].pose_at(k / 100.0) for k in range(300)]
+    assert not any(smooth.update(p.position_m, p.R_body_hand).discontinuity for p in poses[1:])
