@@ -289,7 +289,7 @@ class TeleopLoop:
         outside = self._outside_range(goals)
         if result.discontinuity:
             self.summary.ik_refused += 1
-            self._hold("the elbow's feasible arc closed (following would jump)")
+            self._hold("the elbow's feasible arc closed or split (following would jump)")
         elif result.converged and jump <= self.config.max_joint_jump_rad and outside is None:
             self._posture = result.posture
             self._goals = goals
