@@ -45,7 +45,7 @@ def solve(
         position: Wrist centre ``[x, y, z]``, metres, body frame of ``side`` (X lateral, Y
             forward, Z up, origin at the shoulder).
         orientation: The hand frame, a 3×3 rotation matrix whose columns are u (towards the
-            fingertips), v (the thumb) and w = u × v.
+            fingertips), v (the thumb) and w = u × v, or a scipy ``Rotation`` (body ← hand).
         method: ``"optimization"``, ``"rules"``, ``"middle"`` or ``"human"``.
         start: Where the arm starts (default: hanging at rest).
         body: Segment lengths (default: the shipped body, ``config/body.toml``).
@@ -56,12 +56,16 @@ def solve(
         params: Solver parameters (default: the paper's).
 
     Raises:
-        InputError: A malformed position, orientation or hint, or an unknown method or side.
+        InputError: A malformed position, orientation or hint, an unknown method or side, or a
+            start, body, limits, prior or params of the wrong type (the message says how to make
+            one).
     """
     shipped = load_body()
     hint: FloatArray | None = None
     if elbow_hint is not None:
         hint = numeric_array(elbow_hint, "elbow hint")
+    if hasattr(orientation, "as_matrix"):  # a scipy Rotation
+        orientation = orientation.as_matrix()
     matrix = numeric_array(orientation, "orientation")
     if matrix.shape != (3, 3):
         raise InputError("orientation must be a 3×3 rotation matrix (columns u, v, w)")

@@ -249,6 +249,23 @@ def toward_hint(
     return _moved_to(result, target, posture, body, limits, params, result.method)
 
 
+def check_types(*checks: tuple[str, object, type | tuple[type, ...], str]) -> None:
+    """Raise ``InputError`` for the first ``(name, value, wanted type, how to make one)`` off type.
+
+    A newcomer's mix-up (joint angles for a posture, swapped arguments) is named at the door,
+    not met deep in the loop as an ``AttributeError``.
+    """
+    for name, value, wanted, how in checks:
+        if not isinstance(value, wanted):
+            raise InputError(f"{name} must be {_type_names(wanted)}, not {type(value).__name__} "
+                             f"(make one with {how})")  # fmt: skip
+
+
+def _type_names(wanted: type | tuple[type, ...]) -> str:
+    kinds = wanted if isinstance(wanted, tuple) else (wanted,)
+    return " or ".join("None" if k is type(None) else k.__name__ for k in kinds)
+
+
 def check_method_and_side(method: str, side: str) -> None:
     """Raise ``InputError`` for an unknown method or side."""
     if method not in METHODS:

@@ -44,6 +44,7 @@ from armik.kinematics.solve_steps import Side as Side
 from armik.kinematics.solve_steps import (
     behavioural_solve,
     check_method_and_side,
+    check_types,
     measured_result,
     solve_middle,
     toward_hint,
@@ -101,6 +102,13 @@ class Solver:
 
     def __post_init__(self) -> None:
         check_method_and_side(self.method, self.side)  # fail here, not mid-stream
+        check_types(
+            ("body", self.body, ArmBody, "load_body().body"),
+            ("limits", self.limits, JointLimits, "load_body().limits"),
+            ("params", self.params, WangParameters, "WangParameters()"),
+            ("start posture", self.posture, ArmPosture, "posture_from_joints({...}), radians"),
+            ("prior", self.prior, (SwivelPrior, type(None)), "load_swivel_prior()"),
+        )
         if self.method == "human" and self.prior is None:
             raise InputError(
                 "method 'human' needs its swivel prior: prior=armik.config.load_swivel_prior()"
@@ -144,7 +152,13 @@ class Solver:
         Raises:
             InputError: A bad hint.
         """
+        if not isinstance(target, HandTarget):
+            raise InputError(
+                f"target must be a HandTarget(position, R), not {type(target).__name__} "
+                "(or give the arrays to update)"
+            )
         if start is not None and start is not self.posture:
+            check_types(("start posture", start, ArmPosture, "posture_from_joints({...}), radians"))
             self.posture = start
         right = target.mirrored() if self.side == "left" else target
         if self.method == "middle":

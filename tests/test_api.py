@@ -1,0 +1,41 @@
+"""`armik.solve` and `armik.Solver` at the door: what a newcomer passes, and what comes back."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+import armik
+from armik.config import load_body
+from armik.errors import InputError
+
+TARGET = [0.05, 0.35, -0.15]
+HAND = [[0, 0, 1], [1, 0, 0], [0, 1, 0]]
+SHIPPED = load_body()
+
+
+def test_a_scipy_rotation_is_the_same_hand_frame_as_its_matrix():
+    by_matrix = armik.solve(TARGET, HAND)
+    by_rotation = armik.solve(TARGET, Rotation.from_matrix(HAND))
+    np.testing.assert_allclose(by_rotation.points.elbow, by_matrix.points.elbow, atol=1e-12)
+    assert by_rotation.converged
+
+
+@pytest.mark.parametrize(
+    ("call", "says"),
+    [
+        (lambda: armik.solve(TARGET, HAND, start=[0.0] * 7), "start posture must be ArmPosture"),
+        (lambda: armik.solve(TARGET, HAND, body={"upper_arm_m": 0.3}), "body must be ArmBody"),
+        (lambda: armik.solve(TARGET, HAND, limits={}), "limits must be JointLimits"),
+        (lambda: armik.solve(TARGET, HAND, method="human", prior="x"), "prior must be"),
+        (lambda: armik.Solver(SHIPPED.limits, SHIPPED.body), "body must be ArmBody"),
+        (lambda: armik.Solver(SHIPPED.body, SHIPPED.limits).solve(np.array(TARGET)), "HandTarget"),
+    ],
+    ids=["joints as start", "dict body", "dict limits", "str prior", "swapped", "array target"],
+)
+def test_a_wrong_type_is_an_input_error_saying_what_to_pass(call, says):
+    # Before, each ended deep inside as an AttributeError or TypeError.
+    with pytest.raises(InputError, match=says) as info:
+        call()
+    assert "make one with" in str(info.value) or "update" in str(info.value)
