@@ -189,7 +189,10 @@ def run_session(
     recorder = None
     if record is not None:
         recorder = RecordingWriter(
-            record, rig_name=setup.rig_path.stem, rig_path=str(setup.rig_path), config=setup.raw
+            record,
+            rig_name=setup.rig_path.stem,
+            rig_path=str(setup.rig_path.resolve()),  # a viewer finds it from any folder
+            config=setup.raw,
         )
     summary: LoopSummary | None = None
     try:

@@ -111,8 +111,8 @@ def _run_view(args: argparse.Namespace) -> int:
 
     header, cycles = read_recording(args.recording)
     rig_path = args.rig
-    if rig_path is None and header.rig_path is not None and Path(header.rig_path).is_file():
-        rig_path = header.rig_path
+    if rig_path is None and header.rig_path is not None:
+        rig_path = _recorded_rig(header.rig_path, args.recording, cycles)
     _check_rrd(args.save)
     scene = _scene(rig_path)
     records = iter(cycles)
@@ -139,6 +139,23 @@ def _run_view(args: argparse.Namespace) -> int:
         what = f"{view.cycles} records (one per arm per cycle, both arms)"
     print(f"view: {what} of {args.recording} → {where}")
     return EXIT_OK
+
+
+def _recorded_rig(rig_path: str, recording: str, cycles: Any) -> str:
+    """The recording's rig file: as recorded, or beside the recording (a path typed relative).
+
+    Raises:
+        UsageError: Neither is a file: the ticks mean angles only on their own rig, and another
+            one would draw every joint wrong without a word.
+    """
+    for candidate in (Path(rig_path), Path(recording).parent / rig_path):
+        if candidate.is_file():
+            return str(candidate)
+    cycles.close()
+    raise UsageError(
+        f"{recording} was recorded on the rig {rig_path}, which is neither here nor beside the "
+        "recording: give it with --rig FILE (another rig would draw every joint wrong)"
+    )
 
 
 def _refuse_mismatch(recording: str, first: Mapping[str, Any], rig_path: Any) -> None:

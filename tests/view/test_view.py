@@ -215,3 +215,47 @@ def test_a_one_arm_recording_with_a_two_arm_rig_is_refused_in_one_line(
     assert main(["view", str(record), "--rig", str(two), "--save", str(tmp_path / "x.rrd")]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "one-arm recording" in err
+
+
+def recording_on_rig(path, rig_path):
+    from armik.teleop.recording import RecordingWriter
+
+    with RecordingWriter(path, rig_name="mine", rig_path=rig_path, config={}):
+        pass
+    return path
+
+
+def test_a_recording_whose_rig_is_gone_is_refused_not_drawn_on_another(
+    tmp_path, monkeypatch, capsys
+):
+    # Before, a recording made on an AX rig ("ax.toml", typed relative) viewed from another folder
+    # fell back to the shipped rig without a word: elbow 95.5° drawn as -37.6°.
+    record = recording_on_rig(tmp_path / "run.jsonl", "ax.toml")
+    monkeypatch.chdir(tmp_path.parent)
+    assert main(["view", str(record), "--save", str(tmp_path / "x.rrd")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "ax.toml" in err and "--rig" in err
+
+
+def test_a_rig_typed_relative_is_found_beside_the_recording(tmp_path, monkeypatch, capsys):
+    from armik.config import shipped_config_path
+
+    (tmp_path / "ax.toml").write_text(shipped_config_path("rig-ax12.toml").read_text())
+    record = recording_on_rig(tmp_path / "run.jsonl", "ax.toml")
+    monkeypatch.chdir(tmp_path.parent)
+    assert main(["view", str(record), "--save", str(tmp_path / "x.rrd")]) == 0
+
+
+def test_a_session_records_its_rig_as_an_absolute_path(tmp_path, monkeypatch):
+    from armik.config import shipped_config_path
+
+    (tmp_path / "my.toml").write_text(shipped_config_path("rig.toml").read_text())
+    monkeypatch.chdir(tmp_path)
+    setup = load_setup("my.toml")  # typed relative, as on the command line
+    clock = ManualClock()
+    source = MotionSource(MOTIONS["figure8"], clock, duration_s=0.3)
+    run_session(setup, source, port_handler=sim_port_handler(chain_from_rig(setup.rig, clock=clock)),
+                clock=clock, sleep=clock.advance, record=tmp_path / "run.jsonl")  # fmt: skip
+    header, cycles = read_recording(tmp_path / "run.jsonl")
+    cycles.close()
+    assert header.rig_path == str(tmp_path / "my.toml")
