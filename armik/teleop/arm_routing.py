@@ -16,7 +16,7 @@ import logging
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from armik.teleop.pose import HandPose
+from armik.teleop.pose import ARM_NAMES, HandPose
 from armik.teleop.source_base import PoseSource, SourceStats, keep_newest_per_arm
 
 __all__ = ["ArmFeed", "ArmRouter", "Binding", "default_arm"]
@@ -58,10 +58,10 @@ class ArmRouter:
                     + ", ".join(self.arms)
                 )
         self.bindings = tuple(bindings)
-        # An unbound source of one stream for two arms keeps each arm's newest pose (if it can).
+        # A stream may carry both hands, bound to an arm or not: the source keeps each arm's
+        # newest pose (if it can), so the other hand's never supersedes this one's.
         self._polls = [
-            len(self.arms) if b.arm is None and keep_newest_per_arm(b.source) else 1
-            for b in self.bindings
+            len(ARM_NAMES) if keep_newest_per_arm(b.source) else 1 for b in self.bindings
         ]
         self._latest: dict[str, HandPose] = {}
         self.routed = dict.fromkeys(self.arms, 0)

@@ -45,9 +45,10 @@ from armik.teleop.bus_watch import BusWatch, DeadlineWatch
 from armik.teleop.filters import PoseFilter
 from armik.teleop.gripper import GripperCommand
 from armik.teleop.operator_map import Clutch, OperatorMap
-from armik.teleop.pose import HandPose, message_from_pose
+from armik.teleop.pose import ARM_NAMES, HandPose, message_from_pose
 from armik.teleop.recording import RecordingWriter
 from armik.teleop.safety import AlignmentMove, TargetLimiter, Watchdog
+from armik.teleop.source_base import keep_newest_per_arm
 from armik.teleop.sources import Clock, PoseSource
 from armik.teleop.states import LoopState as LoopState
 from armik.teleop.states import LoopStatus as LoopStatus
@@ -114,6 +115,7 @@ class TeleopLoop:
         self.operator_map = operator_map or OperatorMap()
         self.pose_filter = pose_filter or PoseFilter()
         self.clock, self.sleep = clock, sleep
+        keep_newest_per_arm(source)  # a stream of both hands still feeds this arm every cycle
         self.recorder, self.on_status = recorder, on_status
         self.on_cycle = on_cycle
         self.clutch = Clutch()
@@ -169,19 +171,29 @@ class TeleopLoop:
 
     # --- one cycle --------------------------------------------------------------------------
 
+    def _poll_own_arm(self) -> HandPose | None:
+        """The newest pose for this rig's arm; the other arm's (a stream of both hands) dropped.
+
+        The source keeps each arm's newest pose (``keep_newest_per_arm``), so the other hand's
+        pose is handed out beside this one's instead of superseding it.
+        """
+        for _ in ARM_NAMES:
+            pose = self.source.poll()
+            if pose is None or pose.arm in (None, self.config.side):
+                return pose
+            self.summary.source_dropped += 1
+            level = logging.WARNING if self.summary.source_dropped == 1 else logging.DEBUG
+            logger.log(level, "dropped a pose for the %s arm: this rig's arm is %s", pose.arm,
+                       self.config.side)  # fmt: skip
+        return None
+
     def _take_input(self, now: float) -> HandPose | None:
         """Poll, map, filter, clutch; the body-frame target while engaged, else None.
 
         A pose that the mapping or the filter cannot turn into a target (an input error) is
         dropped like a malformed message: counted, logged once, never the end of the session.
         """
-        pose = self.source.poll()
-        if pose is not None and pose.arm not in (None, self.config.side):
-            self.summary.source_dropped += 1
-            level = logging.WARNING if self.summary.source_dropped == 1 else logging.DEBUG
-            logger.log(level, "dropped a pose for the %s arm: this rig's arm is %s", pose.arm,
-                       self.config.side)  # fmt: skip
-            pose = None
+        pose = self._poll_own_arm()
         if pose is None:
             return self._body_target if not self.watchdog.stale(now) else None
         try:

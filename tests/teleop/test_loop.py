@@ -511,3 +511,22 @@ def test_the_loop_can_follow_with_the_human_method(setup, virtual):
 def test_a_teleop_table_outside_what_a_loop_can_do_is_refused(key, value, says):
     with pytest.raises(ConfigError, match=f"\\[teleop\\] {key} = .*{says}"):
         TeleopConfig.from_table({key: value})
+
+
+@pytest.mark.parametrize("order", ["right first", "left first"])
+def test_a_stream_of_both_hands_still_feeds_a_one_arm_rig_every_pose(
+    setup, virtual, tmp_path, order
+):
+    # Each instant carries a right- and a left-hand pose: before, the other hand's pose
+    # superseded this arm's whenever it came last, and the arm stayed IDLE for the whole run.
+    lines = []
+    for pose in motion_poses(6.0, hold_s=2.5):
+        message = message_from_pose(pose)
+        right, left = {**message, "arm": "right"}, {**message, "arm": "left"}
+        pair = [right, left] if order == "right first" else [left, right]
+        lines += [json.dumps(m, default=list) for m in pair]
+    path = tmp_path / "both.jsonl"
+    path.write_text("\n".join(lines) + "\n")
+    summary = run_virtual(setup, virtual, FilePoseSource(path, virtual[2]))
+    assert summary.state_cycles.get("ENGAGED", 0) > 200
+    assert summary.source_dropped >= 500  # the left hand's poses: dropped and counted

@@ -484,3 +484,17 @@ def test_send_test_two_arms_feeds_both_arms_of_one_udp_stream():
     assert report.sent == 5 and source.stats().received == 10  # both hands, back to back
     assert np.allclose(left.position_m, mirror_point(right.position_m)) and left.seq == right.seq
     source.close()
+
+
+@pytest.mark.parametrize("last", ["left", "right"])
+def test_a_stream_of_both_hands_bound_to_one_arm_still_feeds_it(tmp_path, last):
+    # Before, a bound source kept the newest pose of any arm: when the other hand's came last,
+    # this arm's was superseded (the left arm got 0 poses from a both-hands file).
+    first = "right" if last == "left" else "left"
+    lines = tmp_path / "both.jsonl"
+    lines.write_bytes(_message(first, x=0.1) + b"\n" + _message(last, x=0.2) + b"\n")
+    router = ArmRouter([Binding(FilePoseSource(lines, ManualClock()), "left")], ["left", "right"])
+    router.route()
+    left = router.take("left")
+    assert left is not None and left.position_m[0] == (0.1 if first == "left" else 0.2)
+    assert router.take("right") is None and sum(router.rejected.values()) == 1
