@@ -35,30 +35,52 @@ def add_describe_commands(commands: argparse._SubParsersAction[Any]) -> None:
         )
         parser.add_argument("--rig", metavar="FILE", help="rig file (default: the shipped one)")
         parser.add_argument("--body", metavar="FILE", help="body file (default: the shipped one)")
+        parser.add_argument(
+            "--arm", choices=("left", "right"), help="the arm to write, on a two-arm rig"
+        )
         parser.set_defaults(run=_run_describe, describe_format=name)
 
 
-def description_from_files(rig_path: str | None, body_path: str | None) -> Any:
+def description_from_files(
+    rig_path: str | None, body_path: str | None, arm: str | None = None
+) -> Any:
     """The ``ArmDescription`` of a rig file and a body file (None: the shipped ones).
+
+    Args:
+        rig_path: The rig file (None: the shipped one).
+        body_path: The body file (None: the shipped one).
+        arm: On a two-arm rig, the arm to describe (``"left"`` or ``"right"``).
 
     Raises:
         ConfigError: A bad body file or ``[teleop] side``.
         RigError: A bad rig file.
+        UsageError: A two-arm rig without ``arm``, or ``arm`` on a one-arm rig.
     """
+    from armik_hardware.rig import arm_of
     from armik_hardware.rig_toml import load_rig
 
     from armik.config import load_body, read_toml, shipped_config_path
     from armik.describe.arm_model import describe_arm
-    from armik.errors import ConfigError
+    from armik.errors import ConfigError, UsageError
 
     rig = load_rig(rig_path)
     body = load_body(body_path)
-    raw = read_toml(shipped_config_path("rig.toml") if rig_path is None else Path(rig_path))
-    teleop = raw.get("teleop", {})
-    side = teleop.get("side", "right") if isinstance(teleop, dict) else "right"
-    if side not in ("right", "left"):
-        raise ConfigError(f"{rig.source} [teleop] side = {side!r}: must be 'right' or 'left'")
-    ranges = {s.joint: (s.min_rad, s.max_rad, s.max_speed_rad_s) for s in rig.arm_servos}
+    arms = {arm_of(s.joint)[0] for s in rig.arm_servos} - {None}
+    if arms and arm is None:
+        raise UsageError(f"{rig.source} has two arms: give --arm left or --arm right")
+    if arm is not None and not arms:
+        raise UsageError(f"{rig.source} has one arm: leave out --arm")
+    if arm is not None:
+        side = arm
+        servos = [(arm_of(s.joint)[1], s) for s in rig.arm_servos if arm_of(s.joint)[0] == arm]
+    else:
+        raw = read_toml(shipped_config_path("rig.toml") if rig_path is None else Path(rig_path))
+        teleop = raw.get("teleop", {})
+        side = teleop.get("side", "right") if isinstance(teleop, dict) else "right"
+        if side not in ("right", "left"):
+            raise ConfigError(f"{rig.source} [teleop] side = {side!r}: must be 'right' or 'left'")
+        servos = [(s.joint, s) for s in rig.arm_servos]
+    ranges = {joint: (s.min_rad, s.max_rad, s.max_speed_rad_s) for joint, s in servos}
     source = f"rig {rig.source}, body {body_path or 'armik_config/body.toml'}"
     return describe_arm(body.body, ranges, side=side, source=source)
 
@@ -67,7 +89,7 @@ def _run_describe(args: argparse.Namespace) -> int:
     from armik.describe.mjcf import mjcf_from_description
     from armik.describe.urdf import urdf_from_description
 
-    description = description_from_files(args.rig, args.body)
+    description = description_from_files(args.rig, args.body, args.arm)
     write = urdf_from_description if args.describe_format == "urdf" else mjcf_from_description
     sys.stdout.write(write(description))
     return EXIT_OK

@@ -187,3 +187,23 @@ def test_cli_left_rig_writes_the_mirror_build(tmp_path, capsys):
     assert (
         axes["shoulder_abduction"] == "0.0 1.0 0.0" and axes["shoulder_rotation"] == "0.0 0.0 -1.0"
     )
+
+
+def test_a_two_arm_rig_is_written_one_arm_at_a_time(capsys):
+    # Before, `--rig two_arms.toml` failed with "unknown joint(s) ['left.elbow_flexion', ...]".
+    from armik.config import shipped_config_path
+
+    two = str(shipped_config_path("two_arms.toml"))
+    assert main(["urdf", "--rig", two]) == 2
+    assert "give --arm left or --arm right" in capsys.readouterr().err
+    rig = load_rig(two)
+    for arm in ("left", "right"):
+        assert main(["mjcf", "--rig", two, "--arm", arm]) == 0
+        root = ET.fromstring(capsys.readouterr().out)
+        assert root.get("model") == f"armik_{arm}_arm"
+        limits = {j.get("name"): j.get("range") for j in root.iter("joint")}
+        elbow = rig.servo(f"{arm}.elbow_flexion")
+        low, high = (float(v) for v in limits["elbow_flexion"].split())
+        assert (low, high) == pytest.approx((elbow.min_rad, elbow.max_rad))
+    assert main(["urdf", "--arm", "left"]) == 2  # the shipped rig has one arm
+    assert "has one arm" in capsys.readouterr().err
