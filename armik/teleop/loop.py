@@ -378,6 +378,7 @@ class TeleopLoop:
             summary.source_received = stats.received
             summary.source_dropped += stats.dropped
             summary.source_unknown_fields = stats.unknown_fields
+            summary.source_superseded = stats.superseded
         return summary
 
     def start_from(self, present: PresentState) -> None:

@@ -140,6 +140,7 @@ class LoopSummary:
     source_received: int = 0
     source_dropped: int = 0
     source_unknown_fields: int = 0
+    source_superseded: int = 0
     bus: str = ""
     telemetry: tuple[tuple[str, str], ...] = ()  # summary rows (armik_hardware.telemetry)
     arms: dict[str, LoopSummary] = field(default_factory=dict)

@@ -97,8 +97,10 @@ def summary_table(summary: LoopSummary) -> str:
             rows.extend((f"  {name}", value) for name, value in _arm_rows(part))
     else:
         rows.extend(_arm_rows(summary))
-    unknown = summary.source_unknown_fields
+    unknown, superseded = summary.source_unknown_fields, summary.source_superseded
     extra = f", {unknown} with fields armik ignores" if unknown else ""
+    if superseded:
+        extra += f", {superseded} superseded (a newer one came before the cycle read them)"
     rows.append(
         ("input", f"{summary.source_received} poses, {summary.source_dropped} dropped{extra}")
     )

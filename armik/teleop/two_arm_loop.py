@@ -229,6 +229,7 @@ class TwoArmLoop:
                 loop.summary.source_dropped for loop in self.arms
             )
             summary.source_unknown_fields = stats.unknown_fields
+            summary.source_superseded = stats.superseded
             for loop in self.arms:
                 arm = loop.summary
                 arm.cycles, arm.duration_s = summary.cycles, summary.duration_s

@@ -530,3 +530,15 @@ def test_a_stream_of_both_hands_still_feeds_a_one_arm_rig_every_pose(
     summary = run_virtual(setup, virtual, FilePoseSource(path, virtual[2]))
     assert summary.state_cycles.get("ENGAGED", 0) > 200
     assert summary.source_dropped >= 500  # the left hand's poses: dropped and counted
+
+
+def test_the_summary_counts_the_poses_a_newer_one_superseded(setup, virtual, tmp_path):
+    # A file at twice the loop's rate: every other pose is superseded by the next before the
+    # cycle reads it. Before, that count was kept but not printed, so the input row did not add up.
+    from armik.teleop.status import summary_table
+
+    path = write_poses(tmp_path / "fast.jsonl", motion_poses(3.0, rate_hz=200.0, hold_s=1.0))
+    summary = run_virtual(setup, virtual, FilePoseSource(path, virtual[2]))
+    assert summary.source_superseded > 200
+    row = [line for line in summary_table(summary).splitlines() if " poses, " in line]
+    assert len(row) == 1 and f"{summary.source_superseded} superseded" in row[0]
