@@ -204,5 +204,6 @@ def _run_send_test(args: argparse.Namespace) -> int:
         )
     except OSError as err:  # an address this host cannot send to
         raise UsageError(f"--to {args.to}: {err.strerror or err}") from err
-    _say(sys.stdout, f"armik send-test: sent {report.sent} poses")
+    each = f" of each hand ({2 * report.sent} messages)" if args.two_arms else ""
+    _say(sys.stdout, f"armik send-test: sent {report.sent} poses{each}")
     return EXIT_OK

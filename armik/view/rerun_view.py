@@ -83,7 +83,7 @@ def check_view(*, live: bool, save: str | Path | None) -> None:
         raise UsageError("the view needs a viewer (--view) or a file (--save FILE.rrd)")
     if live and not has_display():
         raise UsageError(
-            "--view: no display here for the Rerun viewer; use --save FILE.rrd and open it "
+            "no display here for the Rerun viewer window; use --save FILE.rrd and open it "
             "with `rerun FILE.rrd` where there is one"
         )
 
