@@ -115,6 +115,8 @@ class PtyServer:
                 if not os.path.islink(self.link):
                     self._close_fds()
                     raise FileExistsError(f"{self.link} exists and is not a symlink")
+                logger.warning("replacing the link %s (it pointed to %s)", self.link,
+                               os.readlink(self.link))  # fmt: skip
                 os.unlink(self.link)
             os.symlink(self._path, self.link)
         self._stop.clear()
@@ -133,9 +135,12 @@ class PtyServer:
             self._thread.join(timeout_s)
             self._thread = None
         self._close_fds()
+        # Only our own link: another simulator may have taken the name since (its device then
+        # stays reachable under it).
         if self.link is not None and os.path.islink(self.link):
-            with contextlib.suppress(FileNotFoundError):
-                os.unlink(self.link)
+            with contextlib.suppress(OSError):
+                if os.readlink(self.link) == self._path:
+                    os.unlink(self.link)
 
     def _close_fds(self) -> None:
         for name in ("_master", "_slave", "_wake_r", "_wake_w"):

@@ -396,3 +396,17 @@ def test_reg_write_action_and_clear_multi_turn(
     chain.servo(3).write("Present_Position", 10_000)
     assert ph.clearMultiTurn(port, 3) == (COMM_SUCCESS, 0)
     assert ph.read4ByteTxRx(port, 3, PRESENT_POSITION)[0] == 10_000 % 4096
+
+
+def test_a_simulator_leaves_a_link_another_one_has_taken_since(tmp_path: os.PathLike[str]) -> None:
+    # Before, simulator A, stopping, removed the link simulator B had replaced it with: B's
+    # device was then unreachable under the name every command was given.
+    link = os.path.join(os.fspath(tmp_path), "dxl")
+    first = PtyServer(make_chain([1]), link=link).start()
+    second = PtyServer(make_chain([2]), link=link).start()
+    try:
+        first.stop()
+        assert os.path.islink(link) and os.readlink(link) == second.device_path
+    finally:
+        second.stop()
+    assert not os.path.lexists(link)
