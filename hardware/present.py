@@ -16,7 +16,13 @@ import math
 from collections.abc import Collection, Mapping
 
 from armik_hardware.control_table import ModelTable, Register
-from armik_hardware.errors import RigError, ServoHardwareError, ServoNotResponding, ServoTorqueLost
+from armik_hardware.errors import (
+    PortLost,
+    RigError,
+    ServoHardwareError,
+    ServoNotResponding,
+    ServoTorqueLost,
+)
 from armik_hardware.health import ALERT_BIT, ServoHealth
 from armik_hardware.mapping import JointMapper
 from armik_hardware.modes import present_ticks
@@ -154,11 +160,17 @@ class PresentReader:
                 self._velocities[spec.joint] = self._mappers[spec.joint].rad_s_from_velocity(vel)
             if res.errors.get(spec.id, 0) & ALERT_BIT:
                 self._raise_hardware_error(spec, self._read_error_status(spec))
-        for spec in specs:
+        silent = [s for s in specs if self._health[s.id].silent_s(now) > self.comm_fault_timeout_s]
+        if silent and len(silent) == len(specs) > 1:  # not one servo: the bus (adapter, power)
+            quiet_ms = min(self._health[s.id].silent_s(now) for s in specs) * 1e3
+            raise PortLost(
+                str(io.port.getPortName()), f"no servo on it has answered for {quiet_ms:.0f} ms"
+            )
+        for spec in silent:
             h = self._health[spec.id]
-            if h.silent_s(now) > self.comm_fault_timeout_s:
-                text = io.result_text(h.last_failure)
-                raise ServoNotResponding(spec.id, spec.joint, h.silent_s(now), text)
+            raise ServoNotResponding(
+                spec.id, spec.joint, h.silent_s(now), io.result_text(h.last_failure)
+            )
         if now >= self._next_status_s:
             self._next_status_s = now + bus.health_poll_s
             self.check_status([s for s in specs if s.joint not in stale])

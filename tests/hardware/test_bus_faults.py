@@ -401,3 +401,16 @@ def test_a_servo_lost_while_lowering_is_reported_and_left_holding():
     assert abs(chain.servo(4).read("Present_Position") - 2374) <= 23
     assert chain.servo(6).read("Torque_Enable") == 1  # never got there: still holding
     assert 1722 < chain.servo(6).read("Present_Position") < 2048  # stopped on the way
+
+
+def test_every_servo_silent_is_the_bus_named_by_its_port_not_one_servo():
+    # Before, a simulator killed mid-run (or a bus without power) was reported as "servo ID 11
+    # not answering": the first of the silent servos, not the port they all hang on.
+    bus, chain, clock = make_bus(rx_timeout_s=0.02, comm_fault_timeout_s=0.1, retries=1)
+    with pytest.raises(PortLost, match="no servo on it has answered for"), bus:
+        bus.torque_on()
+        cycle(bus, clock)
+        for servo_id in range(1, 8):
+            chain.inject(servo_id, "silent")
+        for _ in range(40):
+            cycle(bus, clock)
