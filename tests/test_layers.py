@@ -215,3 +215,12 @@ def test_every_exception_class_is_raised_somewhere():
         )  # a base class others derive from is raised through them
     }
     assert not never, sorted(never)
+
+
+def test_every_package_says_what_it_is():
+    # armik/validate/__init__.py said "Placeholder." long after the package was built.
+    for name, path in modules().items():
+        if path.name != "__init__.py":
+            continue
+        doc = ast.get_docstring(ast.parse(path.read_text(encoding="utf-8"))) or ""
+        assert len(doc) > 60 and "placeholder" not in doc.lower(), name
