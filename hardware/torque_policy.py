@@ -89,7 +89,8 @@ def move_to_rest(bus: DynamixelBus) -> RestOutcome:
         return RestOutcome(True, (), {}, unlisted)
     speeds = {s.joint: min(rig.torque.rest_speed_rad_s, s.max_speed_rad_s) for s in active}
     move = JointMove.plan({j: state.positions_rad[j] for j in rest}, rest, speeds)
-    bus.notify(f"lowering the arm to rest ({move.duration_s:.1f} s), then torque off")
+    arms = "both arms" if len(rig.arms) > 1 else "the arm"
+    bus.notify(f"lowering {arms} to rest ({move.duration_s:.1f} s), then torque off")
     steps = math.ceil(move.duration_s / cycle) + math.ceil(rig.torque.rest_timeout_s / cycle)
     for step in range(steps + 1):
         moving = {s.joint for s in bus.active_servos()} & set(rest)
