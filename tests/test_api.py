@@ -39,3 +39,12 @@ def test_a_wrong_type_is_an_input_error_saying_what_to_pass(call, says):
     with pytest.raises(InputError, match=says) as info:
         call()
     assert "make one with" in str(info.value) or "update" in str(info.value)
+
+
+def test_a_matrix_rounded_to_four_decimals_is_taken_as_its_rotation_as_the_cli_does():
+    exact = Rotation.from_euler("xyz", [-80, 10, 95], degrees=True).as_matrix()
+    rounded = np.round(exact, 4)  # orthonormal to about 1e-4: refused before
+    a, b = armik.solve(TARGET, exact), armik.solve(TARGET, rounded)
+    np.testing.assert_allclose(b.points.elbow, a.points.elbow, atol=1e-3)
+    with pytest.raises(InputError, match="not a rotation"):
+        armik.solve(TARGET, exact * 1.01)  # 1 % off: no rounding does that
