@@ -75,6 +75,9 @@ class RigError(BusError):
         self.problem = problem
         super().__init__(f"{path}: {key}: {problem}" if key else f"{path}: {problem}")
 
+    def __reduce__(self) -> tuple[type, tuple[object, ...]]:
+        return (type(self), (self.path, self.key, self.problem))  # pickles
+
 
 class ServoMismatchError(BusError):
     """Servos on the bus do not match the rig: missing IDs, wrong models, or failed read-back.
@@ -84,8 +87,12 @@ class ServoMismatchError(BusError):
     """
 
     def __init__(self, summary: str, problems: list[str]) -> None:
+        self.summary = summary
         self.problems = list(problems)
         super().__init__(f"{summary}: " + "; ".join(self.problems))
+
+    def __reduce__(self) -> tuple[type, tuple[object, ...]]:
+        return (type(self), (self.summary, self.problems))  # pickles
 
 
 class ServoNotResponding(ServoFault):
@@ -108,6 +115,9 @@ class ServoNotResponding(ServoFault):
             f"servo ID {servo_id} ({joint}) not answering for {silent_s * 1e3:.0f} ms ({result}); "
             "check its cable and power, then `armik scan` the port"
         )
+
+    def __reduce__(self) -> tuple[type, tuple[object, ...]]:
+        return (type(self), (self.servo_id, self.joint, self.silent_s, self.result))  # pickles
 
 
 class ServoHardwareError(ServoFault):
@@ -132,6 +142,9 @@ class ServoHardwareError(ServoFault):
             "shut its torque off; fix the cause, then reboot it explicitly (power cycle or reboot)"
         )
 
+    def __reduce__(self) -> tuple[type, tuple[object, ...]]:
+        return (type(self), (self.servo_id, self.joint, self.status, self.words))  # pickles
+
 
 class ServoWatchdogTripped(ServoFault):
     """The host fell silent for longer than the Bus_Watchdog: the servos stopped and ignore goals.
@@ -154,6 +167,9 @@ class ServoWatchdogTripped(ServoFault):
             "to resume"
         )
 
+    def __reduce__(self) -> tuple[type, tuple[object, ...]]:
+        return (type(self), (self.servo_ids, self.joints, self.gap_s))  # pickles
+
 
 class ServoTorqueLost(ServoFault):  # noqa: N818 -- a fault, named like the other ServoFaults
     """A servo that should hold reads Torque_Enable = 0: it rebooted or browned out.
@@ -175,6 +191,9 @@ class ServoTorqueLost(ServoFault):  # noqa: N818 -- a fault, named like the othe
             "the joint is limp; check its power and cable, then start again"
         )
 
+    def __reduce__(self) -> tuple[type, tuple[object, ...]]:
+        return (type(self), (self.servo_id, self.joint))  # pickles
+
 
 class PortLost(ServoFault):  # noqa: N818 -- a fault, named like the other ServoFaults
     """The serial port itself failed mid-session: every servo is out of reach.
@@ -191,3 +210,6 @@ class PortLost(ServoFault):  # noqa: N818 -- a fault, named like the other Servo
             f"the port {port} failed ({reason}): check that the USB adapter is still plugged in "
             "and powered, then `armik scan` it"
         )
+
+    def __reduce__(self) -> tuple[type, tuple[object, ...]]:
+        return (type(self), (self.port, self.reason))  # pickles

@@ -224,3 +224,30 @@ def test_every_package_says_what_it_is():
             continue
         doc = ast.get_docstring(ast.parse(path.read_text(encoding="utf-8"))) or ""
         assert len(doc) > 60 and "placeholder" not in doc.lower(), name
+
+
+def test_every_exception_survives_pickling_as_in_a_worker_process():
+    # multiprocessing sends a worker's exception back pickled; one whose __init__ takes its
+    # fields failed there with "missing 2 required positional arguments" instead of the real one.
+    import pickle
+
+    from armik_hardware import errors as hw
+
+    from armik.teleop.pose import MessageFieldError
+    from armik.validate.reference_data import ReferenceDataError
+
+    examples = [
+        hw.RigError("rig.toml", "servo.elbow_flexion.id", "must be 1..252"),
+        hw.ServoMismatchError("servos do not match", ["ID 4: no reply"]),
+        hw.ServoNotResponding(4, "elbow_flexion", 0.12, "There is no status packet"),
+        hw.ServoHardwareError(4, "elbow_flexion", 0x20, ("overload",)),
+        hw.ServoWatchdogTripped([1, 2], ["shoulder_flexion", "shoulder_abduction"], 0.3),
+        hw.ServoTorqueLost(4, "elbow_flexion"),
+        hw.PortLost("/dev/ttyUSB0", "Input/output error"),
+        MessageFieldError("position", "expected 3 numbers"),
+        ReferenceDataError("data.csv", 7, "E_x_mm", "not a number"),
+    ]
+    for error in examples:
+        again = pickle.loads(pickle.dumps(error))
+        assert type(again) is type(error) and str(again) == str(error)
+        assert vars(again) == vars(error)

@@ -77,6 +77,9 @@ class MessageFieldError(InputError):
         self.problem = problem
         super().__init__(f"{field}: {problem}")
 
+    def __reduce__(self) -> tuple[type, tuple[object, ...]]:
+        return (type(self), (self.field, self.problem))  # pickles (multiprocessing)
+
 
 @dataclass(frozen=True, slots=True, eq=False)
 class HandPose:

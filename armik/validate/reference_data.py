@@ -62,7 +62,10 @@ class ReferenceDataError(InputError):
 
     def __init__(self, path: str, line: int, column: str, problem: str) -> None:
         super().__init__(f"{path}: line {line}, column '{column}': {problem}")
-        self.path, self.line, self.column = path, line, column
+        self.path, self.line, self.column, self.problem = path, line, column, problem
+
+    def __reduce__(self) -> tuple[type, tuple[object, ...]]:
+        return (type(self), (self.path, self.line, self.column, self.problem))  # pickles
 
 
 @dataclass(frozen=True, slots=True, eq=False)
