@@ -10,19 +10,12 @@ front door for a user who has a hand pose and wants an answer::
 
 from __future__ import annotations
 
-import numpy as np
-
 from armik.config import load_body, load_swivel_prior
 from armik.errors import InputError
 from armik.kinematics._fast.wang1999 import WangParameters
 from armik.kinematics.arrays import FloatArray
 from armik.kinematics.body import ArmBody
-from armik.kinematics.frames import (
-    NEAR_ROTATION_TOLERANCE,
-    nearest_rotation,
-    numeric_array,
-    orthonormality_error,
-)
+from armik.kinematics.frames import exact_if_near_rotation, numeric_array
 from armik.kinematics.limits import JointLimits
 from armik.kinematics.posture import ArmPosture
 from armik.kinematics.solver import IKResult, Method, Side
@@ -77,16 +70,8 @@ def solve(
     matrix = numeric_array(orientation, "orientation")
     if matrix.shape != (3, 3):
         raise InputError("orientation must be a 3×3 rotation matrix (columns u, v, w)")
-    # Imprecise but usable, as `armik solve` takes it: a matrix rounded to a few decimals (within
-    # NEAR_ROTATION_TOLERANCE) is made its nearest rotation; HandTarget says what the rest is.
-    if (
-        np.isfinite(matrix).all()
-        and np.linalg.det(matrix) > 0.0
-        and 1e-12 < orthonormality_error(matrix) <= NEAR_ROTATION_TOLERANCE
-    ):
-        matrix = nearest_rotation(matrix)
-    return solve_target(
-        HandTarget(numeric_array(position, "position"), matrix),
+    return solve_target(  # imprecise but usable, as `armik solve` takes it; HandTarget checks
+        HandTarget(numeric_array(position, "position"), exact_if_near_rotation(matrix)),
         start,
         body=body if body is not None else shipped.body,
         limits=limits if limits is not None else shipped.limits,

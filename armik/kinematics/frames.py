@@ -159,6 +159,24 @@ def nearest_rotation(R: FloatArray) -> FloatArray:
     return nearest
 
 
+#: A matrix orthonormal to this is kept as given; a less exact one near a rotation is made exact.
+EXACT_ENOUGH = 1e-12
+
+
+def exact_if_near_rotation(R: FloatArray) -> FloatArray:
+    """``R`` made its nearest rotation when it is one up to rounding, else ``R`` as it is.
+
+    Up to rounding: a proper (det > 0) matrix within `NEAR_ROTATION_TOLERANCE` of orthonormal and
+    less exact than `EXACT_ENOUGH` (a tracker printing a few decimals). Anything else is returned
+    unchanged, for the caller's own check to refuse or keep.
+    """
+    if not np.isfinite(R).all() or np.linalg.det(R) <= 0.0:
+        return R
+    if EXACT_ENOUGH < orthonormality_error(R) <= NEAR_ROTATION_TOLERANCE:
+        return nearest_rotation(R)
+    return R
+
+
 def numeric_array(value: object, what: str) -> FloatArray:
     """``value`` as a float array if it holds plain numbers (ints or floats), else raise.
 

@@ -78,11 +78,11 @@ Side = Literal["right", "left"]
 METHODS: tuple[str, ...] = ("optimization", "rules", "middle", "human")
 _PAPER_PARAMETERS = WangParameters()
 HUMAN_ORIENTATION_SLACK_RAD = math.radians(20.0)
+"""How much more hand-orientation error ``"human"`` accepts, when no in-limit posture holds the
+hand pose, to put the elbow where the prior says rather than where the limits are least broken."""
 
 #: A measured elbow nearer the shoulder–wrist line than this names no swivel (``toward_hint``).
 MIN_HINT_OFF_AXIS_M = 0.01
-"""How much more hand-orientation error ``"human"`` accepts, when no in-limit posture holds the
-hand pose, to put the elbow where the prior says rather than where the limits are least broken."""
 
 
 class IKResult(NamedTuple):

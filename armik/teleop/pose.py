@@ -46,7 +46,7 @@ from armik.errors import InputError
 from armik.kinematics.frames import (
     NEAR_ROTATION_TOLERANCE,
     ORTHONORMAL_TOLERANCE,
-    nearest_rotation,
+    exact_if_near_rotation,
     orthonormality_error,
     orthonormality_error_of,
 )
@@ -58,8 +58,6 @@ ORIENTATION_KEYS = ("matrix", "quat_wxyz", "quat_xyzw")
 MESSAGE_KEYS = ("t", "position", "orientation", "enabled", "seq", "gripper", "elbow", "arm")
 #: The values of a message's ``arm`` (the arms a two-arm rig may have).
 ARM_NAMES = ("left", "right")
-#: A parsed matrix orthonormal to this is kept as sent; anything less exact is made exact.
-EXACT_ENOUGH = 1e-12
 #: Quaternions with a smaller norm carry no direction and are rejected rather than normalised.
 MIN_QUATERNION_NORM = 1e-9
 
@@ -233,8 +231,9 @@ def matrix_from_rows(value: object, field: str) -> FloatArray:
     """Parse a rotation matrix given as 3 rows of 3 numbers, shape (3, 3).
 
     A matrix within ``NEAR_ROTATION_TOLERANCE`` of orthonormal is made exact (its nearest
-    rotation), unless it already is to `EXACT_ENOUGH`: later products (the operator mapping, the
-    clutch) must not grow a rounding error past the strict check of ``HandPose``.
+    rotation: ``frames.exact_if_near_rotation``), unless it already is to ``EXACT_ENOUGH``: later
+    products (the operator mapping, the clutch) must not grow a rounding error past the strict
+    check of ``HandPose``.
 
     Raises:
         MessageFieldError: Wrong shape, a non-finite entry, a reflection, or farther than
@@ -252,9 +251,7 @@ def matrix_from_rows(value: object, field: str) -> FloatArray:
             f"not a rotation (max |RᵀR − I|, |det − 1| = {error:.2g} > "
             f"{NEAR_ROTATION_TOLERANCE:g}): check the convention (rows vs columns, units)",
         )
-    if error > EXACT_ENOUGH:
-        return nearest_rotation(matrix)
-    return matrix
+    return exact_if_near_rotation(matrix)
 
 
 def orientation_from_message(value: object, field: str = "orientation") -> FloatArray:
