@@ -161,15 +161,15 @@ class PresentReader:
             if res.errors.get(spec.id, 0) & ALERT_BIT:
                 self._raise_hardware_error(spec, self._read_error_status(spec))
         silent = [s for s in specs if self._health[s.id].silent_s(now) > self.comm_fault_timeout_s]
-        if silent and len(silent) == len(specs) > 1:  # not one servo: the bus (adapter, power)
+        if len(silent) == len(specs) > 1:  # not one servo: the bus (adapter, cable, power)
             quiet_ms = min(self._health[s.id].silent_s(now) for s in specs) * 1e3
             raise PortLost(
                 str(io.port.getPortName()), f"no servo on it has answered for {quiet_ms:.0f} ms"
             )
-        for spec in silent:
-            h = self._health[spec.id]
+        if silent:
+            h = self._health[silent[0].id]
             raise ServoNotResponding(
-                spec.id, spec.joint, h.silent_s(now), io.result_text(h.last_failure)
+                silent[0].id, silent[0].joint, h.silent_s(now), io.result_text(h.last_failure)
             )
         if now >= self._next_status_s:
             self._next_status_s = now + bus.health_poll_s

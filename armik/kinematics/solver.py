@@ -106,9 +106,9 @@ class Solver:
             ("body", self.body, ArmBody, "load_body().body"),
             ("limits", self.limits, JointLimits, "load_body().limits"),
             ("params", self.params, WangParameters, "WangParameters()"),
-            ("start posture", self.posture, ArmPosture, "posture_from_joints({...}), radians"),
             ("prior", self.prior, (SwivelPrior, type(None)), "load_swivel_prior()"),
         )
+        _check_start(self.posture)
         if self.method == "human" and self.prior is None:
             raise InputError(
                 "method 'human' needs its swivel prior: prior=armik.config.load_swivel_prior()"
@@ -158,7 +158,7 @@ class Solver:
                 "(or give the arrays to update)"
             )
         if start is not None and start is not self.posture:
-            check_types(("start posture", start, ArmPosture, "posture_from_joints({...}), radians"))
+            _check_start(start)
             self.posture = start
         right = target.mirrored() if self.side == "left" else target
         if self.method == "middle":
@@ -354,6 +354,11 @@ class Solver:
             final = None  # the posture moved: the next pose starts from it, not the loop's state
         self._state = final
         return result
+
+
+def _check_start(posture: object) -> None:
+    """Raise ``InputError`` unless ``posture`` is an ``ArmPosture`` (joint angles are not one)."""
+    check_types(("start posture", posture, ArmPosture, "posture_from_joints({...}), radians"))
 
 
 #: A stream's middle elbow that swings farther than this from one pose to the next has jumped (a

@@ -374,11 +374,7 @@ class TeleopLoop:
         finally:
             summary.duration_s = self.clock() - start
             summary.final_state = self.state
-            stats = self.source.stats()
-            summary.source_received = stats.received
-            summary.source_dropped += stats.dropped
-            summary.source_unknown_fields = stats.unknown_fields
-            summary.source_superseded = stats.superseded
+            summary.take_source_stats(self.source.stats(), summary.source_dropped)
         return summary
 
     def start_from(self, present: PresentState) -> None:

@@ -6,9 +6,13 @@ import enum
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 from armik.errors import ConfigError
 from armik.teleop.stats import CycleStats
+
+if TYPE_CHECKING:
+    from armik.teleop.source_base import SourceStats
 
 
 class LoopState(enum.Enum):
@@ -150,6 +154,13 @@ class LoopSummary:
     def rate_hz(self) -> float:
         """Achieved cycle rate."""
         return self.cycles / self.duration_s if self.duration_s > 0 else 0.0
+
+    def take_source_stats(self, stats: SourceStats, dropped_by_loop: int) -> None:
+        """The input counters at the end of a run: the sources' own and the loop's drops."""
+        self.source_received = stats.received
+        self.source_dropped = stats.dropped + dropped_by_loop
+        self.source_unknown_fields = stats.unknown_fields
+        self.source_superseded = stats.superseded
 
 
 def stop_signal_name(stop: BaseException) -> str:

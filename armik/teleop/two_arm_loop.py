@@ -223,13 +223,8 @@ class TwoArmLoop:
         finally:
             summary.duration_s = self.clock() - start
             summary.final_state = session_state([loop.state for loop in self.arms])
-            stats = self.router.stats()
-            summary.source_received = stats.received
-            summary.source_dropped = stats.dropped + sum(
-                loop.summary.source_dropped for loop in self.arms
-            )
-            summary.source_unknown_fields = stats.unknown_fields
-            summary.source_superseded = stats.superseded
+            dropped = sum(loop.summary.source_dropped for loop in self.arms)
+            summary.take_source_stats(self.router.stats(), dropped)
             for loop in self.arms:
                 arm = loop.summary
                 arm.cycles, arm.duration_s = summary.cycles, summary.duration_s
