@@ -34,7 +34,11 @@ class SignalExit(SystemExit):
 
     def __init__(self, signum: int) -> None:
         super().__init__(128 + signum)
+        self.signum = signum
         self.signal_name = signal.Signals(signum).name
+
+    def __reduce__(self) -> tuple[type, tuple[object, ...]]:
+        return (type(self), (self.signum,))  # pickles, like the errors of armik_hardware.errors
 
 
 class SigtermGuard:

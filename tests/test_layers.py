@@ -230,8 +230,10 @@ def test_every_exception_survives_pickling_as_in_a_worker_process():
     # multiprocessing sends a worker's exception back pickled; one whose __init__ takes its
     # fields failed there with "missing 2 required positional arguments" instead of the real one.
     import pickle
+    import signal
 
     from armik_hardware import errors as hw
+    from armik_hardware.sigterm import SignalExit
 
     from armik.teleop.pose import MessageFieldError
     from armik.validate.reference_data import ReferenceDataError
@@ -246,6 +248,7 @@ def test_every_exception_survives_pickling_as_in_a_worker_process():
         hw.PortLost("/dev/ttyUSB0", "Input/output error"),
         MessageFieldError("position", "expected 3 numbers"),
         ReferenceDataError("data.csv", 7, "E_x_mm", "not a number"),
+        SignalExit(signal.SIGHUP),
     ]
     for error in examples:
         again = pickle.loads(pickle.dumps(error))
