@@ -48,21 +48,30 @@ def test_a_closed_loop_never_jumps_silently(centre):
 TRAJECTORY_DEPENDENT = pytest.mark.xfail(
     strict=True,
     reason="Wang (1999, §4): the loop 'is a variation of the generalized pseudoinverse method and "
-    "has the property of end-effector trajectory dependence (Klein and Huang, 1983)'; with the "
-    "optimisation strategy the ring's elbow drifts 16, 14, 14, 13, 5 mm lap to lap before it "
-    "settles on a repeating orbit (docs/interpretations.md, 'Closed paths'); --method human "
-    "does not drift (the test below)",
+    "has the property of end-effector trajectory dependence (Klein and Huang, 1983)'; each lap "
+    "turns the elbow by the solid angle the ring subtends (the test below) until a limit stops "
+    "it: with optimisation the first ring's elbow drifts 16, 14, 14, 13, 5 mm lap to lap, on the "
+    "second ring both strategies climb ~26 mm a lap for 10-16 laps (docs/interpretations.md, "
+    "'Closed paths'); --method human does not drift (the tests below)",
 )
+#: The second ring: no limit nearby, so the paper's strategies climb for 10 laps and more.
+CLIMBING_RING = (0.10, 0.35, -0.25)
 
 
 @pytest.mark.parametrize(
-    "method", ["rules", pytest.param("optimization", marks=TRAJECTORY_DEPENDENT)]
+    ("centre", "method"),
+    [
+        ((0.05, 0.35, -0.15), "rules"),  # stopped by the wrist limit in its second lap
+        pytest.param((0.05, 0.35, -0.15), "optimization", marks=TRAJECTORY_DEPENDENT),
+        pytest.param(CLIMBING_RING, "rules", marks=TRAJECTORY_DEPENDENT),
+        pytest.param(CLIMBING_RING, "optimization", marks=TRAJECTORY_DEPENDENT),
+    ],
 )
-def test_after_its_first_lap_a_feasible_loop_stays_on_one_arc_without_drift(method):
-    # Every target of this ring holds an in-limit posture (arcs of 30° and more). From rest the
-    # elbow starts on an arc that closes (one flagged jump); then it stays on the one that goes
-    # all the way round, lap after lap.
-    targets = ring((0.05, 0.35, -0.15))
+def test_after_its_first_lap_a_feasible_loop_stays_on_one_arc_without_drift(centre, method):
+    # Every target of these rings holds an in-limit posture (arcs of 30° and more). From rest the
+    # elbow may start on an arc that closes (one flagged jump); then it stays on the one that
+    # goes all the way round, lap after lap.
+    targets = ring(centre)
     results = solve_path(targets * 4, body=BODY, limits=LIMITS, method=method)
     assert all(r.converged for r in results)
     elbows = np.array([r.points.elbow for r in results]).reshape(4, len(targets), 3)
@@ -73,6 +82,35 @@ def test_after_its_first_lap_a_feasible_loop_stays_on_one_arc_without_drift(meth
             r.discontinuity for r in results[lap * len(targets) : (lap + 1) * len(targets)]
         )
     assert np.linalg.norm(elbows[3] - elbows[2], axis=1).max() < 0.005  # periodic
+
+
+def solid_angle_rad(points: list[np.ndarray]) -> float:
+    """The oriented solid angle a closed polygon of directions subtends (Van Oosterom–Strackee).
+
+    Summed over the triangles (centroid direction, a, b) of the polygon's edges.
+    """
+    n = [p / np.linalg.norm(p) for p in points]
+    c = sum(n) / np.linalg.norm(sum(n))
+    return sum(
+        2.0 * math.atan2(float(c @ np.cross(a, b)), 1.0 + c @ a + c @ b + a @ b)
+        for a, b in zip(n, n[1:] + n[:1], strict=True)
+    )
+
+
+def test_a_rules_stream_turns_the_elbow_by_the_solid_angle_its_loop_subtends():
+    # Eq. 1 turns the upper arm by the minimal rotation that carries the shoulder–wrist direction:
+    # a parallel transport, whose turn round a closed loop of directions is the solid angle the
+    # loop encloses. Near the target the rules do not pivot, so that is the whole drift.
+    targets = ring(CLIMBING_RING)
+    omega = solid_angle_rad([t.position_m for t in targets])
+    assert math.radians(-7.5) < omega < math.radians(-7.0)  # the ring, seen from the shoulder
+    results = solve_path(targets * 4, body=BODY, limits=LIMITS, method="rules")
+    circle = swivel_circle(targets[0].position_m, BODY.upper_arm_m, BODY.forearm_m)
+    assert circle is not None
+    psi = [circle.psi_of(results[lap * len(targets)].points.elbow) for lap in range(4)]
+    for before, after in zip(psi, psi[1:], strict=False):
+        turned = math.remainder(after - before, 2.0 * math.pi)
+        assert turned == pytest.approx(omega, abs=math.radians(0.1))
 
 
 def test_a_stream_over_the_same_loop_agrees_with_the_path():
@@ -150,12 +188,13 @@ def test_an_overhead_target_is_answered_above_the_shoulder(x):
     assert result.limits.ok
 
 
-def test_human_on_a_closed_loop_repeats_itself_lap_after_lap():
-    # The behaviour alone ratchets the elbow up a few degrees a lap (see the xfail above); the
-    # human stream draws it towards the prior's swivel, a function of the target: periodic.
+@pytest.mark.parametrize("centre", [(0.05, 0.35, -0.15), CLIMBING_RING])
+def test_human_on_a_closed_loop_repeats_itself_lap_after_lap(centre):
+    # The behaviour alone turns the elbow a few degrees a lap (see the xfail above); the human
+    # stream draws it towards the prior's swivel, a function of the target: periodic.
     from armik.config import load_swivel_prior
 
-    targets = ring((0.05, 0.35, -0.15))
+    targets = ring(centre)
     results = solve_path(
         targets * 3, body=BODY, limits=LIMITS, method="human", prior=load_swivel_prior()
     )
