@@ -2,7 +2,7 @@
 
 Header (line 1)::
 
-    {"format": "armik-recording", "version": 1, "armik_version": "0.1.0",
+    {"format": "armik-recording", "version": 2, "armik_version": "0.1.0",
      "rig": {"name": "default", "path": "config/rig.toml"}, "config_sha256": "…",
      "start_time_utc": "2026-12-13T04:00:00+00:00"}
 
@@ -10,8 +10,18 @@ Header (line 1)::
 spaces, UTF-8), so two recordings made with the same settings carry the same hash.
 
 Each cycle line is whatever dict the loop passes (raw pose, mapped target, IK summary, commanded
-and present ticks, timings, state). Numpy arrays and scalars become lists and numbers, a
-``HandPose`` becomes a pose message (so raw input can be replayed), an ``Enum`` its name. NaN and
+and present ticks, timings, state). The last line says how the session ended (version 2)::
+
+    {"end": {"final_state": "STOPPED", "stop_reason": "end of input", "fault": null,
+             "error": null, "cycles": 1500, "duration_s": 15.0, "deadline_misses": 2, …}}
+
+``error`` is the one-line message of what stopped the session from outside the loop (a lost
+port, a servo lost while lowering), ``fault`` a servo fault the loop saw; a two-arm session adds
+each arm's ``arms``. A session that crashed, or whose disk filled, has no end line: the reader's
+``end`` stays None. Version-1 recordings (no end line) are read as well.
+
+Numpy arrays and scalars become lists and numbers, a ``HandPose`` becomes a pose message (so raw
+input can be replayed), an ``Enum`` its name. NaN and
 infinity are refused (JSON has neither): record ``None`` for "no value".
 
 Every line is flushed as soon as it is written, so a crash loses at most the cycle being written;
@@ -39,11 +49,14 @@ import numpy as np
 import armik
 from armik.errors import ArmikError, InputError
 from armik.teleop.pose import HandPose, message_from_pose
+from armik.teleop.states import LoopSummary
 
 logger = logging.getLogger(__name__)
 
 FORMAT_NAME = "armik-recording"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+#: The versions this armik reads: 1 is 2 without the end line.
+READABLE_VERSIONS = (1, 2)
 
 
 class RecordingError(InputError):
@@ -187,6 +200,19 @@ class RecordingWriter:
         self._write_line(jsonable(cycle))
         self.cycles += 1
 
+    def finish(self, summary: LoopSummary | None, error: BaseException | None = None) -> None:
+        """Write the end line (``session_end``) and close; never raises.
+
+        The session's own outcome matters more than its last line: a file that can no longer be
+        written (the error may be exactly that) is logged and closed.
+        """
+        if not isinstance(error, RecordingLost) and not self._file.closed:
+            try:
+                self._write_line(jsonable(session_end(summary, error), "end"))
+            except (RecordingLost, RecordingError) as err:
+                logger.error("recording '%s': no end line: %s", self.path, err)
+        self.close()
+
     def close(self) -> None:
         """Close the file; idempotent (a file that can no longer be written is closed too)."""
         if not self._file.closed:
@@ -205,22 +231,57 @@ class RecordingWriter:
         self.close()
 
 
+def _arm_end(summary: LoopSummary) -> dict[str, Any]:
+    return {
+        "final_state": summary.final_state.value,
+        "stop_reason": summary.stop_reason,
+        "fault": summary.fault,
+        "cycles": summary.cycles,
+        "hold_reasons": dict(summary.hold_reasons),
+        "ik_not_converged": summary.ik_not_converged,
+        "ik_refused": summary.ik_refused,
+        "clamps": dict(summary.clamps),
+    }
+
+
+def session_end(summary: LoopSummary | None, error: BaseException | None) -> dict[str, Any]:
+    """The end line: how the session stopped, from its summary and what escaped it.
+
+    ``summary`` is None when the session stopped before its loop returned (then ``error`` says
+    why); ``error`` is None when nothing escaped the loop.
+    """
+    end: dict[str, Any] = {"final_state": None, "stop_reason": None, "fault": None}
+    if summary is not None:
+        end |= _arm_end(summary)
+        end |= {
+            "duration_s": round(summary.duration_s, 6),
+            "deadline_misses": summary.deadline_misses,
+            "bus": summary.bus,
+        }
+        if summary.arms:
+            end["arms"] = {arm: _arm_end(s) for arm, s in summary.arms.items()}
+    end["error"] = None if error is None else (str(error) or type(error).__name__)
+    return {"end": end}
+
+
 def _header_from_json(obj: object, where: str) -> RecordingHeader:
     if not isinstance(obj, dict) or obj.get("format") != FORMAT_NAME:
         raise RecordingError(
             f"{where}: not an armik recording (line 1 has no format '{FORMAT_NAME}')"
         )
-    if obj.get("version") != FORMAT_VERSION:
+    version = obj.get("version")
+    if version not in READABLE_VERSIONS or isinstance(version, bool):
         raise RecordingError(
-            f"{where}: recording format version {obj.get('version')!r} is not supported "
-            f"(this armik {armik.__version__} reads version {FORMAT_VERSION})"
+            f"{where}: recording format version {version!r} is not supported "
+            f"(this armik {armik.__version__} reads versions "
+            f"{', '.join(map(str, READABLE_VERSIONS))})"
         )
     rig = obj.get("rig")
     try:
         if not isinstance(rig, dict):
             raise TypeError("rig")
         return RecordingHeader(
-            version=FORMAT_VERSION,
+            version=int(version),
             armik_version=str(obj["armik_version"]),
             rig_name=str(rig["name"]),
             rig_path=None if rig.get("path") is None else str(rig["path"]),
@@ -238,12 +299,15 @@ class CycleReader:
         truncated: Set once iteration reaches a last line that is cut off (a crash while writing);
             that line is skipped and a warning logged.
         cycles: Number of cycles yielded so far.
+        end: The end line's dict (``session_end``) once iteration reached it; None before, and
+            for a recording without one (version 1, a crash).
     """
 
     def __init__(self, path: Path, file: TextIO, first_line_number: int) -> None:
         self.path = path
         self.truncated = False
         self.cycles = 0
+        self.end: dict[str, Any] | None = None
         self._file = file
         self._line_number = first_line_number
 
@@ -282,6 +346,9 @@ class CycleReader:
                 raise RecordingError(
                     f"recording '{self.path}' line {self._line_number}: not a JSON object"
                 )
+            if set(cycle) == {"end"} and isinstance(cycle["end"], dict):
+                self.end = cycle["end"]  # the last line: nothing after it is a cycle
+                break
             self.cycles += 1
             return cycle
         self._file.close()

@@ -195,6 +195,7 @@ def run_session(
             config=setup.raw,
         )
     summary: LoopSummary | None = None
+    error: BaseException | None = None  # what escaped the loop, for the recording's end line
     try:
         # Before the servos' watchdog runs: the first solve may compile the IK loop.
         prepare_solver(setup.body.body, setup.body.limits)
@@ -230,12 +231,16 @@ def run_session(
         # After a servo fault the torque policy cannot reach the lost servo; the fault is what
         # the user must hear about (it names the servo), so keep it and log the rest.
         if summary is None or summary.fault is None:
+            error = err
             raise
         logger.error("torque policy after the fault: %s", err)
+    except BaseException as err:
+        error = err
+        raise
     finally:
         source.close()
         if recorder is not None:
-            recorder.close()
+            recorder.finish(summary, error)
     assert summary is not None  # narrowing: every other path raised
     return summary
 

@@ -111,6 +111,7 @@ def run_two_arm_session(
             config=setup.raw,
         )
     summary: LoopSummary | None = None
+    error: BaseException | None = None  # what escaped the loop, for the recording's end line
     try:
         setup.prepare()
         with contextlib.ExitStack() as stack:
@@ -160,11 +161,15 @@ def run_two_arm_session(
     except BusError as err:
         # After a servo fault the policy cannot reach the lost servo: the fault is the news.
         if summary is None or summary.fault is None:
+            error = err
             raise
         logger.error("torque policy after the fault: %s", err)
+    except BaseException as err:
+        error = err
+        raise
     finally:
         router.close()
         if recorder is not None:
-            recorder.close()
+            recorder.finish(summary, error)
     assert summary is not None  # narrowing: every other path raised
     return summary

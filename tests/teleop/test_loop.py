@@ -83,9 +83,10 @@ def test_follows_a_pose_file_end_to_end(setup, virtual, tmp_path):
     assert summary.final_state is LoopState.STOPPED and summary.stop_reason == "end of input"
     assert summary.state_cycles["ENGAGED"] > 200
     assert summary.ik_not_converged == 0 and summary.fault is None
-    header, cycles = read_recording(record)
-    cycles = list(cycles)
-    assert header.version == 1 and len(cycles) == summary.cycles
+    header, reader = read_recording(record)
+    cycles = list(reader)
+    assert header.version == 2 and len(cycles) == summary.cycles
+    assert reader.end is not None and reader.end["stop_reason"] == "end of input"
     limits = tick_limits(setup)
     for cycle in cycles:
         for joint, ticks in cycle["commanded_ticks"].items():

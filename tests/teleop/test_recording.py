@@ -169,3 +169,67 @@ def test_a_recording_whose_reader_goes_away_is_lost_loudly(tmp_path):
         rec.write({"t": 0.0})
     assert isinstance(info.value, ArmikError) and not isinstance(info.value, InputError)  # exit 1
     rec.close()  # and closing it after that is quiet
+
+
+def test_the_end_line_says_how_the_session_ended_and_is_not_a_cycle(tmp_path: Path) -> None:
+    from armik.teleop.states import LoopState, LoopSummary
+
+    path = tmp_path / "run.jsonl"
+    summary = LoopSummary(cycles=2, duration_s=0.02, final_state=LoopState.FAULT)
+    summary.stop_reason, summary.fault = "servo fault", "ID 4 elbow_flexion: Overload"
+    summary.hold_reasons = {"stale input": 1}
+    summary.arms = {"left": LoopSummary(cycles=2, final_state=LoopState.HOLD)}
+    rec = RecordingWriter(path, rig_name="r", rig_path=None, config={})
+    rec.write(cycle(0))
+    rec.write(cycle(1))
+    rec.finish(summary, RuntimeError("port /dev/ttyUSB0 lost"))
+    last = json.loads(path.read_text(encoding="utf-8").splitlines()[-1])
+    assert set(last) == {"end"}
+    _, cycles = read_recording(path)
+    assert cycles.end is None  # not read yet
+    assert len(list(cycles)) == 2 and cycles.cycles == 2
+    end = cycles.end
+    assert end is not None and end == last["end"]
+    assert end["final_state"] == "FAULT" and end["stop_reason"] == "servo fault"
+    assert end["fault"] == "ID 4 elbow_flexion: Overload" and end["cycles"] == 2
+    assert end["hold_reasons"] == {"stale input": 1} and end["duration_s"] == 0.02
+    assert end["error"] == "port /dev/ttyUSB0 lost"
+    assert end["arms"]["left"]["final_state"] == "HOLD"
+
+
+def test_a_session_that_never_ran_its_loop_still_ends_its_recording(tmp_path: Path) -> None:
+    path = tmp_path / "run.jsonl"
+    rec = RecordingWriter(path, rig_name="r", rig_path=None, config={})
+    rec.finish(None, KeyboardInterrupt())  # no message: the exception's name
+    _, cycles = read_recording(path)
+    assert list(cycles) == []
+    assert cycles.end == {
+        "final_state": None, "stop_reason": None, "fault": None, "error": "KeyboardInterrupt"
+    }  # fmt: skip
+
+
+def test_a_version_1_recording_without_an_end_line_is_still_read(tmp_path: Path) -> None:
+    path = tmp_path / "run.jsonl"
+    record(path, 2)  # closed without finish: the file a crash leaves, in every version
+    lines = path.read_text(encoding="utf-8").splitlines(keepends=True)
+    header = json.loads(lines[0])
+    header["version"] = 1
+    path.write_text(json.dumps(header) + "\n" + "".join(lines[1:]), encoding="utf-8")
+    found, cycles = read_recording(path)
+    assert found.version == 1 and len(list(cycles)) == 2 and cycles.end is None
+
+
+def test_finishing_a_lost_recording_is_quiet(tmp_path: Path) -> None:
+    import os
+
+    from armik.teleop.recording import RecordingLost
+
+    fifo = tmp_path / "run.jsonl"
+    os.mkfifo(fifo)
+    reader = os.open(fifo, os.O_RDONLY | os.O_NONBLOCK)
+    rec = RecordingWriter(fifo, rig_name="r", rig_path=None, config={})
+    os.close(reader)
+    with pytest.raises(RecordingLost) as info:
+        rec.write({"t": 0.0})
+    rec.finish(None, info.value)  # the session's own error is the news, not a second one
+    rec.finish(None, RuntimeError("later"))  # and a closed file is no error either

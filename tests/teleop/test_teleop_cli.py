@@ -55,9 +55,12 @@ def test_a_stop_signal_stops_cleanly_with_the_torque_policy(simulated_rig, stop)
     assert all(servo.read("Torque_Enable") == 0 for servo in chain.servos)
 
 
-def test_a_lost_servo_exits_1_naming_it(simulated_rig):
+def test_a_lost_servo_exits_1_naming_it(simulated_rig, tmp_path):
+    from armik.teleop.recording import read_recording
+
     chain, port = simulated_rig
-    process = teleop(port, "--source", "motion:figure8", "--seconds", "30")
+    record = tmp_path / "run.jsonl"
+    process = teleop(port, "--source", "motion:figure8", "--seconds", "30", "--record", str(record))
     wait_for_torque(chain)
     time.sleep(0.5)
     chain.inject(4, "silent")
@@ -70,6 +73,11 @@ def test_a_lost_servo_exits_1_naming_it(simulated_rig):
     ]
     assert len(lines) == 1 and "4" in lines[0] and "elbow_flexion" in lines[0], err
     assert "Traceback" not in err
+    _, cycles = read_recording(record)  # the cycle that faulted never ended: the end line says it
+    states = [cycle["state"] for cycle in cycles]
+    assert "FAULT" not in states and cycles.end is not None
+    assert cycles.end["final_state"] == "FAULT" and "elbow_flexion" in cycles.end["fault"]
+    assert cycles.end["cycles"] == len(states)
 
 
 def test_a_missing_port_is_one_line_exit_1():
@@ -108,6 +116,9 @@ def test_teleop_from_a_pose_file_with_a_recording(simulated_rig, tmp_path):
     header, cycles = read_recording(record)
     states = {cycle["state"] for cycle in cycles}
     assert "ENGAGED" in states or "ALIGNING" in states
+    assert cycles.end is not None
+    assert cycles.end["final_state"] == "STOPPED" and cycles.end["stop_reason"] == "end of input"
+    assert cycles.end["error"] is None and cycles.end["cycles"] == cycles.cycles > 100
     assert all(servo.read("Torque_Enable") == 0 for servo in chain.servos)  # rest_then_off
 
 

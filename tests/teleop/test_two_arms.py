@@ -291,10 +291,15 @@ def test_a_fault_on_the_left_arms_bus_takes_both_arms_to_rest_in_virtual_time(tm
     }  # fmt: skip
     temperatures = " ".join(v for k, v in summary.telemetry if k.startswith("max temperature"))
     assert "left.elbow_flexion" in temperatures and "right.elbow_flexion" in temperatures
-    cycles = list(read_recording(tmp_path / "run.jsonl")[1])
+    reader = read_recording(tmp_path / "run.jsonl")[1]
+    cycles = list(reader)
     engaged = {arm: [c for c in cycles if c.get("arm") == arm and c["state"] == "ENGAGED"]
                for arm in ("left", "right")}  # fmt: skip
     assert all(len(e) > 30 for e in engaged.values())
+    assert reader.end is not None and "left.wrist_flexion" in reader.end["fault"]
+    assert {arm: e["final_state"] for arm, e in reader.end["arms"].items()} == {
+        "left": "FAULT", "right": "FAULT",
+    }  # fmt: skip
     for arm in ("left", "right"):
         grip = [c["present_ticks"]["gripper"] for c in engaged[arm]]
         assert max(grip) - min(grip) > 300  # the simulated gripper closed
