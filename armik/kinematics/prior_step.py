@@ -1,4 +1,4 @@
-"""A ``"human"`` stream's cycle on plain numbers: the elbow one step towards the prior's swivel.
+"""A ``"human"`` stream's cycle: the loop, then the elbow one step towards the prior's swivel.
 
 ``solve_steps.toward_prior`` moves an answer along its feasible swivel arc towards the swivel the
 prior predicts. It finds that arc by scanning the whole circle (720 swivels, then a bisection of
@@ -11,95 +11,131 @@ when the step stays inside the arc, the arc's end to within the bisection's tole
 reaches it; a wrist a hair beyond what the elbow's limits let it reach (the loop converges
 within its 1 mm) is projected onto that shell, as ``toward_prior`` does. Only an answer that
 reads a limit as crossed where it starts (on that shell the elbow sits on its extension limit,
-read as crossed by rounding) makes ``prior_step`` answer None, for the caller to take
+read as crossed by rounding) makes the cycle answer None, for the caller to take
 ``toward_prior`` and its search of the whole circle.
+
+The cycle is one compiled call (``_fast.prior.prior_cycle``): the loop, the step and the
+measurement of the answer, with no Python between them. ``PriorCycleCall`` fixes one arm's
+limits, parameters, segments, prior and step, and builds the result.
 """
 
 from __future__ import annotations
 
-import math
+import numpy as np
 
-from armik.kinematics._fast.chain import ChainState, distal_for_hand, elbow_point
-from armik.kinematics._fast.frames import Mat, Vec, dot, norm, sub
-from armik.kinematics._fast.limits import Violations, limit_tables, packed_tables
-from armik.kinematics._fast.swivel import STEP, circle_of_wrist, humerus_at
+from armik.kinematics._fast.chain import ChainState, design_hand_from_chain
+from armik.kinematics._fast.frames import Mat, Vec
+from armik.kinematics._fast.jit import DirectCall
+from armik.kinematics._fast.limits import limit_tables, packed_tables
+from armik.kinematics._fast.loop import _NO_PATH, _settings, active_names
+from armik.kinematics._fast.prior import PRIOR_CYCLE, PriorCycle
 from armik.kinematics.body import ArmBody
-from armik.kinematics.frames import wrap_angle
+from armik.kinematics.fallback import posture_on_circle
 from armik.kinematics.limits import JointLimits
-from armik.kinematics.swivel import ARC_GRID_RAD, ARC_TOLERANCE_RAD
+from armik.kinematics.solve_steps import IKResult
+from armik.kinematics.swivel import ARC_GRID_RAD, ARC_TOLERANCE_RAD, reach_range, swivel_circle
 from armik.kinematics.swivel_prior import SwivelPrior
+from armik.kinematics.wang_parameters import WangParameters
 
-__all__ = ["prior_step"]
+__all__ = ["PriorCycleCall"]
 
 
-def prior_step(
-    answer: ChainState,
-    W: Vec,
-    H: Mat,
-    body: ArmBody,
-    limits: JointLimits,
-    reach: tuple[float, float],
-    prior: SwivelPrior,
-    start_out: float | None,
-    step_rad: float,
-) -> tuple[ChainState, Violations] | None:
-    """The posture ``step_rad`` at most from ``answer`` along its feasible arc towards the prior.
+class PriorCycleCall:
+    """One arm's ``"human"`` stream cycle, with its limits, parameters, prior and step fixed.
 
     Args:
-        answer: The behavioural loop's converged, in-limit answer for the target.
-        W: The target wrist centre (right arm).
-        H: The target hand frame, chain order.
-        body: Segment lengths.
         limits: Joint limits.
-        reach: The nearest and farthest wrist distance the elbow's limits allow
-            (``swivel.reach_range``).
+        params: Solver parameters (the loop runs the optimisation strategy with them).
+        body: Segment lengths.
         prior: The swivel prior.
-        start_out: The stream's start swivel (the prior's input), None if undefined.
-        step_rad: How far the elbow may swivel in this step.
-
-    Returns:
-        The moved posture (the hand held) and its limit violations, or None when
-        ``toward_prior`` must decide (module docstring).
+        step_rad: How far the elbow may swivel towards the prior in one cycle.
     """
-    l1, l2 = body.upper_arm_m, body.forearm_m
-    near, far = reach
-    distance = norm(W)
-    on_shell = W
-    if not near <= distance <= far:  # within the loop's tolerance of the shell: project onto it
-        if distance <= 1e-9:
-            return None
-        scale = min(max(distance, near), far)
-        on_shell = (W[0] / distance * scale, W[1] / distance * scale, W[2] / distance * scale)
-    circle = circle_of_wrist(on_shell, l1, l2)
-    if circle is None:  # only at the exact shell edge with rounding: pull in by a hair
-        pulled = 1.0 - 1e-9
-        circle = circle_of_wrist(
-            (on_shell[0] * pulled, on_shell[1] * pulled, on_shell[2] * pulled), l1, l2
+
+    __slots__ = ("limits", "params", "body", "prior", "step_rad", "_compiled", "_python", "_direct")
+
+    def __init__(
+        self,
+        limits: JointLimits,
+        params: WangParameters,
+        body: ArmBody,
+        prior: SwivelPrior,
+        step_rad: float,
+    ) -> None:
+        self.limits, self.params, self.body, self.prior = limits, params, body, prior
+        self.step_rad = step_rad
+        settings, packed = _settings(params, "optimization")
+        l1, l2 = float(body.upper_arm_m), float(body.forearm_m)
+        near, far = reach_range(l1, l2, limits)
+        numbers = prior.numbers
+        self._compiled = (packed_tables(limits), packed, l1, l2, np.array(numbers), near, far)
+        self._python = (limit_tables(limits), settings, l1, l2, numbers, near, far)
+        self._direct = DirectCall(PRIOR_CYCLE)
+
+    def binds(
+        self,
+        limits: JointLimits,
+        params: WangParameters,
+        body: ArmBody,
+        prior: SwivelPrior,
+        step_rad: float,
+    ) -> bool:
+        """True when this is the cycle of these limits, parameters, segments, prior and step."""
+        return (
+            self.limits is limits
+            and self.params is params
+            and self.body == body
+            and self.prior is prior
+            and self.step_rad == step_rad
         )
-    if circle is None:
-        return None
-    centre, u, v = circle[0], circle[1], circle[2]
-    elbow = elbow_point(answer, l1)
-    d = sub(elbow, centre)
-    psi_now = math.atan2(dot(d, v), dot(d, u))
-    wanted = -prior.predict_out_rad(W, l1 + l2, start_out)
-    psi = psi_now + max(-step_rad, min(step_rad, wrap_angle(wanted - psi_now)))
-    arguments = (circle, H, psi_now, psi, ARC_GRID_RAD, ARC_TOLERANCE_RAD)  # as feasible_arcs
-    reached: tuple[float, Violations] = STEP.run(
-        (packed_tables(limits), *arguments), (limit_tables(limits), *arguments)
-    )
-    psi, values = reached
-    if max(values) > 0.0:  # the answer itself on a limit, read as crossed by rounding
-        return None
-    R_h = humerus_at(circle, psi)
-    flexion = circle[5]
-    return ChainState(R_h, flexion, *distal_for_hand(R_h, flexion, H)), values
+
+    def __call__(
+        self, start: ChainState, W: Vec, H: Mat, start_out_rad: float | None, side: str
+    ) -> tuple[IKResult, ChainState] | None:
+        """The answer for (``W``, ``H``) from ``start`` and its chain state; None: the long way.
+
+        ``start_out_rad`` is the stream's start swivel (the prior's input; None: undefined).
+        """
+        tables, settings, l1, l2, prior, near, far = self._compiled
+        start_out = self.prior.start_swivel_default_rad if start_out_rad is None else start_out_rad
+        state = (
+            start.R_h, float(start.elbow), float(start.pronation), float(start.wrist_flexion),
+            float(start.wrist_abduction), W, H, l1, l2, _NO_PATH, near, far,
+        )  # fmt: skip
+        tail = (float(start_out), float(self.step_rad), ARC_GRID_RAD, ARC_TOLERANCE_RAD)
+        python_tables, python_settings, _, _, python_prior, _, _ = self._python
+        out = PriorCycle._make(
+            self._direct(
+                (tables, settings, *state, prior, *tail),
+                (python_tables, python_settings, *state, python_prior, *tail),
+            )
+        )
+        if not out.answered:
+            return None
+        answer = ChainState(
+            out.R_h, out.elbow, out.pronation, out.wrist_flexion, out.wrist_abduction
+        )
+        params = self.params
+        converged = (
+            out.position_error_m <= params.position_tolerance_m
+            and out.orientation_error_rad <= params.orientation_tolerance_rad
+            and max(out.violations) <= 0.0
+        )
+        active = tuple(sorted(active_names(out.active))) if out.active else ()
+        result = IKResult(
+            answer.to_posture(), converged, "human", out.iterations, out.position_error_m,
+            out.orientation_error_rad, out.violations, active, None, side, self.body,
+        )  # fmt: skip
+        return result, answer
+
+
+#: A prior of the right shape for ``warm_up``: loading the kernel needs its types, not its fit.
+_SHAPE_ONLY = SwivelPrior(0.0, (0.0,) * 4, (0.0,) * 4, (1.0,) * 4, 0.0)
 
 
 def warm_up(W: Vec, H: Mat, body: ArmBody, limits: JointLimits) -> None:
-    """Load (or compile) the step kernel on the circle of ``W`` (a reachable wrist position)."""
-    circle = circle_of_wrist(W, body.upper_arm_m, body.forearm_m)
+    """Load (or compile) the cycle's kernel, from a posture on the circle of ``W`` (reachable)."""
+    circle = swivel_circle(np.array(W), body.upper_arm_m, body.forearm_m)
     if circle is None:
         return
-    arguments = (circle, H, 0.0, 0.1, ARC_GRID_RAD, ARC_TOLERANCE_RAD)  # as prior_step
-    STEP.run((packed_tables(limits), *arguments), (limit_tables(limits), *arguments))
+    start = ChainState.from_posture(posture_on_circle(circle, design_hand_from_chain(H), 0.0))
+    PriorCycleCall(limits, WangParameters(), body, _SHAPE_ONLY, 0.01)(start, W, H, None, "right")

@@ -36,7 +36,7 @@ from armik.kinematics.fallback import chain_hand, reachable_circle
 from armik.kinematics.frames import FloatArray, checked_rotation, mirror_point, wrap_angle
 from armik.kinematics.limits import JointLimits
 from armik.kinematics.posture import ArmPosture, forward_kinematics, rest_posture
-from armik.kinematics.prior_step import prior_step
+from armik.kinematics.prior_step import PriorCycleCall
 from armik.kinematics.prior_step import warm_up as prior_warm_up
 from armik.kinematics.solve_steps import IKResult as IKResult
 from armik.kinematics.solve_steps import Method as Method
@@ -45,12 +45,11 @@ from armik.kinematics.solve_steps import (
     behavioural_solve,
     check_method_and_side,
     check_types,
-    measured_result,
     solve_middle,
     toward_hint,
     toward_prior,
 )
-from armik.kinematics.swivel import reach_range, swivel_circle
+from armik.kinematics.swivel import swivel_circle
 from armik.kinematics.swivel import warm_up as swivel_warm_up
 from armik.kinematics.swivel_prior import SwivelPrior, swivel_out_of
 from armik.kinematics.target import HandTarget as HandTarget
@@ -95,9 +94,7 @@ class Solver:
     _state_of: ArmPosture | None = field(default=None, init=False, repr=False)
     _first_posture: ArmPosture | None = field(default=None, init=False, repr=False)
     _start_out: tuple[float | None] | None = field(default=None, init=False, repr=False)
-    _reach: tuple[JointLimits, tuple[float, float]] | None = field(
-        default=None, init=False, repr=False
-    )
+    _prior_cycle: PriorCycleCall | None = field(default=None, init=False, repr=False)
     _loop: BoundLoop | None = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -273,30 +270,24 @@ class Solver:
     def _prior_step(self, W: Vec, H: Mat) -> IKResult | None:
         """A ``"human"`` stream's cycle: the converged loop, then one prior step (``prior_step``).
 
-        The answer ``_follow`` gives, without the scan of the whole swivel circle that costs it
-        thirty loops. None when the loop does not converge or the step needs the arcs; the
-        caller then takes ``_follow`` (the same loop again, then ``toward_prior``).
+        The answer ``_follow`` gives, in one compiled call and without the scan of the whole
+        swivel circle that costs it thirty loops. None when the loop does not converge or the
+        step needs the arcs; the caller then takes ``_follow`` (the same loop again, then
+        ``toward_prior``).
         """
-        converged = self._converged_loop(W, H, "optimization")
-        if converged is None:
-            return None
-        out, answer, active = converged
         assert self.prior is not None and self.prior_step_rad is not None  # narrowing
-        body = self.body
-        if self._reach is None or self._reach[0] is not self.limits:
-            self._reach = (self.limits, reach_range(body.upper_arm_m, body.forearm_m, self.limits))
-        moved = prior_step(
-            answer, W, H, body, self.limits, self._reach[1], self.prior, self._start_swivel_out(),
-            self.prior_step_rad,
-        )  # fmt: skip
+        cycle = self._prior_cycle
+        if cycle is None or not cycle.binds(
+            self.limits, self.params, self.body, self.prior, self.prior_step_rad
+        ):
+            cycle = self._prior_cycle = PriorCycleCall(
+                self.limits, self.params, self.body, self.prior, self.prior_step_rad
+            )
+        moved = cycle(self._start_state(), W, H, self._start_swivel_out(), self.side)
         if moved is None:
             return None
-        state, values = moved
-        self._state = state
-        return measured_result(
-            state, W, H, body, self.limits, "human", out.iterations, None, self.side, active,
-            None, self.params, violation_values=values,
-        )  # fmt: skip
+        result, self._state = moved
+        return result
 
     def solve_path(
         self, targets: Sequence[HandTarget], start: ArmPosture | None = None

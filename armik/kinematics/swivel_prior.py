@@ -30,6 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from armik.errors import ConfigError
+from armik.kinematics._fast.prior import prior_features_of, prior_swivel_out
 from armik.kinematics.frames import FloatArray
 
 __all__ = [
@@ -84,12 +85,9 @@ def _features(
     arm_length_m: float,
     start_swivel_out_rad: float,
 ) -> tuple[float, float, float, float]:
-    """`prior_features` as floats (a stream predicts every cycle; arrays cost more than this)."""
+    """`prior_features` as floats (``_fast.prior.prior_features_of``, the one formula)."""
     x, y, z = (float(c) for c in wrist_m)
-    distance = math.sqrt(x * x + y * y + z * z)
-    elevation = math.asin(max(-1.0, min(1.0, z / distance))) if distance > 1e-9 else 0.0
-    azimuth = math.atan2(x, y)
-    return elevation, azimuth, distance / arm_length_m, start_swivel_out_rad
+    return prior_features_of((x, y, z), arm_length_m, start_swivel_out_rad)
 
 
 @dataclass(frozen=True, slots=True)
@@ -124,6 +122,14 @@ class SwivelPrior:
         if min(self.scales) <= 0.0:
             raise ConfigError("a swivel prior's feature scales must be positive")
 
+    @property
+    def numbers(self) -> tuple[float, ...]:
+        """The prior as ``_fast.prior.PRIOR_NUMBERS`` floats, as the compiled cycle takes it.
+
+        Intercept, coefficients, means, scales.
+        """
+        return (self.intercept_rad, *self.coefficients, *self.means, *self.scales)
+
     def predict_out_rad(
         self,
         wrist_m: FloatArray | tuple[float, float, float],
@@ -134,13 +140,8 @@ class SwivelPrior:
         start = (
             self.start_swivel_default_rad if start_swivel_out_rad is None else start_swivel_out_rad
         )
-        x = _features(wrist_m, arm_length_m, start)
-        total = self.intercept_rad
-        for value, mean, scale, weight in zip(
-            x, self.means, self.scales, self.coefficients, strict=True
-        ):
-            total += (value - mean) / scale * weight
-        return total
+        x, y, z = (float(c) for c in wrist_m)
+        return float(prior_swivel_out(self.numbers, (x, y, z), arm_length_m, start))
 
 
 def fit_ridge(

@@ -227,7 +227,7 @@ def test_a_bound_loop_whose_machine_code_fails_answers_through_loop_result(
         refused.append(1)
         raise TypeError("cannot convert")
 
-    bound._machine_code = refusing
+    bound._direct._code = refusing
     python = python_loop(state, target, H, body, limits, params, "optimization")
     ours = bound(state, target, H)
     assert refused == [1]
@@ -246,7 +246,7 @@ def test_a_bound_loop_first_called_with_ints_never_truncates_later_floats(
         ours = bound(state, target, H)
         np.testing.assert_allclose(ours.R_h, python.R_h, rtol=0, atol=1e-12)
         assert ours.elbow == pytest.approx(python.elbow, abs=1e-12)
-    assert bound._machine_code is not None  # found on the first call of floats
+    assert bound._direct._code is not None  # found on the first call of floats
 
 
 def test_a_bound_loop_given_ints_for_ever_stops_looking_for_machine_code(
@@ -262,7 +262,7 @@ def test_a_bound_loop_given_ints_for_ever_stops_looking_for_machine_code(
     python = python_loop(state, (0.0, 0.0, -1.0), H, body, limits, params, "optimization")
     np.testing.assert_allclose(answer.R_h, python.R_h, rtol=0, atol=1e-12)
     assert answer.elbow == pytest.approx(python.elbow, abs=1e-12)
-    assert len(looks) == wang_loop._MAX_LOOKUPS and bound._machine_code is None
+    assert len(looks) == jit.MAX_LOOKUPS and bound._direct._code is None
 
 
 def test_a_bound_loop_stops_using_machine_code_once_compilation_is_switched_off(
@@ -271,10 +271,10 @@ def test_a_bound_loop_stops_using_machine_code_once_compilation_is_switched_off(
     params, bound, state = from_rest(body, limits, "rules")
     target, H = next(stream_targets())
     bound(state, target, H)
-    code = bound._machine_code
+    code = bound._direct._code
     assert code is not None
     called = []
-    bound._machine_code = lambda *args: called.append(1) or code(*args)
+    bound._direct._code = lambda *args: called.append(1) or code(*args)
     monkeypatch.setattr(wang_loop.LOOP, "_compiled", None)  # as after LOOP.disable()
     expected = python_loop(state, target, H, body, limits, params, "rules")
     assert bound(state, target, H) == expected and called == []

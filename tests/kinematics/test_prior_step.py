@@ -1,4 +1,4 @@
-"""A ``"human"`` stream's cycle on plain numbers (``kinematics.prior_step``).
+"""A ``"human"`` stream's cycle in one compiled call (``kinematics.prior_step``).
 
 The short cut must give the answers of the long way round (the behavioural loop, then
 ``toward_prior`` with the arcs of the whole circle), and each answer must hold the hand and the
@@ -17,7 +17,7 @@ from armik.config import load_swivel_prior
 from armik.kinematics import HandTarget, Solver, forward_kinematics
 from armik.kinematics._fast.chain import chain_hand_from_design
 from armik.kinematics._fast.limits import limit_tables, packed_tables
-from armik.kinematics._fast.swivel import STEP, circle_of_wrist
+from armik.kinematics._fast.swivel import circle_of_wrist, step_towards
 from armik.kinematics.fallback import chain_hand, posture_on_circle
 from armik.kinematics.swivel import circle_numbers, feasible_arcs, swivel_circle
 from armik.teleop.motions import MOTIONS
@@ -28,14 +28,14 @@ PRIOR = load_swivel_prior()
 def stream(body, limits, poses, short_cut: bool, monkeypatch):
     """The human stream's answers to ``poses``, and how many cycles took the short cut."""
     taken = []
-    real = solver_module.prior_step
+    real = solver_module.PriorCycleCall.__call__
 
-    def counted(*args, **kwargs):
-        moved = real(*args, **kwargs)
+    def counted(self, *args, **kwargs):
+        moved = real(self, *args, **kwargs)
         taken.append(moved is not None)
         return moved if short_cut else None
 
-    monkeypatch.setattr(solver_module, "prior_step", counted)
+    monkeypatch.setattr(solver_module.PriorCycleCall, "__call__", counted)
     solver = Solver(body, limits, method="human", prior=PRIOR)
     first = solver.solve(HandTarget(poses[0].position_m, poses[0].R_body_hand))
     results = [first] + [solver.update(p.position_m, p.R_body_hand) for p in poses[1:]]
@@ -96,31 +96,26 @@ def test_a_step_stops_at_the_arc_end_the_whole_circle_search_finds(body, limits)
     arc = arcs[0]
     numbers, H = circle_numbers(circle), chain_hand_from_design(target.R_shoulder_hand)
     tolerance = math.radians(0.001)
-    for compiled in (True, False):
 
-        def step(a, b, compiled=compiled):
-            arguments = (numbers, H, a, b, math.radians(0.5), tolerance)
-            return STEP.run(
-                (packed_tables(limits), *arguments),
-                (limit_tables(limits), *arguments),
-                use_compiled=compiled,
-            )
+    # The step as Python; its compiled twin runs inside the cycle (the parity test below).
+    def step(a, b):
+        return step_towards(limit_tables(limits), numbers, H, a, b, math.radians(0.5), tolerance)
 
-        # Inside the arc: all the way, and the numpy model's violations there.
-        inside = arc.end_rad - math.radians(0.3)
-        psi, values = step(inside - math.radians(0.7), inside)
-        expected = limits.check(posture_on_circle(circle, target.R_shoulder_hand, inside))
-        assert psi == inside and expected.ok
-        assert values == pytest.approx([c.violation_rad for c in expected.checks], abs=1e-9)
-        # Across the arc's end: stopped there, on its feasible side, for either direction.
-        for start, end, towards in (
-            (inside, arc.end_rad + math.radians(0.7), arc.end_rad),
-            (arc.start_rad + math.radians(0.3), arc.start_rad - math.radians(0.9), arc.start_rad),
-        ):
-            psi, values = step(start, end)
-            assert abs(psi - towards) < 2 * tolerance, (psi, towards)
-            assert max(values) <= 0.0
-            assert limits.check(posture_on_circle(circle, target.R_shoulder_hand, psi)).ok
+    # Inside the arc: all the way, and the numpy model's violations there.
+    inside = arc.end_rad - math.radians(0.3)
+    psi, values = step(inside - math.radians(0.7), inside)
+    expected = limits.check(posture_on_circle(circle, target.R_shoulder_hand, inside))
+    assert psi == inside and expected.ok
+    assert values == pytest.approx([c.violation_rad for c in expected.checks], abs=1e-9)
+    # Across the arc's end: stopped there, on its feasible side, for either direction.
+    for start, end, towards in (
+        (inside, arc.end_rad + math.radians(0.7), arc.end_rad),
+        (arc.start_rad + math.radians(0.3), arc.start_rad - math.radians(0.9), arc.start_rad),
+    ):
+        psi, values = step(start, end)
+        assert abs(psi - towards) < 2 * tolerance, (psi, towards)
+        assert max(values) <= 0.0
+        assert limits.check(posture_on_circle(circle, target.R_shoulder_hand, psi)).ok
 
 
 def test_the_scalar_circle_is_the_numpy_circle(body, rng):
@@ -168,3 +163,47 @@ def test_a_left_arm_stream_is_the_mirrored_right_arm_cycle(body, limits, method)
         # The posture is the mirrored right arm's (right-arm sense), within the loop's 1 mm.
         wrist = forward_kinematics(a.posture, body).wrist
         assert np.linalg.norm(wrist - mirror_point(position)) <= 1e-3 + 1e-12
+
+
+def test_the_compiled_cycle_gives_the_python_cycle_s_answers(body, limits):
+    # The same kernel source runs as machine code and as Python (no numba): the same numbers.
+    from armik.kinematics._fast.chain import ChainState
+    from armik.kinematics._fast.loop import _NO_PATH, _settings
+    from armik.kinematics._fast.prior import PRIOR_CYCLE, PriorCycle
+    from armik.kinematics.swivel import ARC_GRID_RAD, ARC_TOLERANCE_RAD, reach_range
+
+    if PRIOR_CYCLE.get() is None:
+        pytest.skip("numba compilation is switched off (ARMIK_JIT=0)")
+
+    settings, packed = _settings(Solver(body, limits).params, "optimization")
+    near, far = reach_range(body.upper_arm_m, body.forearm_m, limits)
+    solver = Solver(body, limits, method="human", prior=PRIOR)
+    poses = [MOTIONS["cylinder_reach"].pose_at(13.0 + k / 20.0) for k in range(60)]
+    answered = 0
+    for before, pose in zip(poses, poses[1:], strict=False):
+        start = ChainState.from_posture(
+            solver.solve(HandTarget(before.position_m, before.R_body_hand)).posture
+        )
+        W = tuple(pose.position_m.tolist())
+        H = chain_hand_from_design(pose.R_body_hand)
+        common = (
+            start.R_h, start.elbow, start.pronation, start.wrist_flexion, start.wrist_abduction,
+            W, H, body.upper_arm_m, body.forearm_m, _NO_PATH, near, far,
+        )  # fmt: skip
+        tail = (0.3, math.radians(1.0), ARC_GRID_RAD, ARC_TOLERANCE_RAD)
+        compiled_args = (packed_tables(limits), packed, *common, np.array(PRIOR.numbers), *tail)
+        python_args = (limit_tables(limits), settings, *common, PRIOR.numbers, *tail)
+        fast = PriorCycle._make(PRIOR_CYCLE.run(compiled_args, python_args))
+        slow = PRIOR_CYCLE.run(compiled_args, python_args, use_compiled=False)
+        assert fast.answered == slow.answered and fast.iterations == slow.iterations
+        assert fast.active == slow.active
+        np.testing.assert_allclose(fast.R_h, slow.R_h, atol=1e-12)
+        if fast.answered:
+            answered += 1
+            np.testing.assert_allclose(
+                (fast.pronation, fast.wrist_flexion, fast.wrist_abduction, *fast.violations),
+                (slow.pronation, slow.wrist_flexion, slow.wrist_abduction, *slow.violations),
+                atol=1e-12,
+            )
+            assert fast.position_error_m == pytest.approx(slow.position_error_m, abs=1e-12)
+    assert answered > 40

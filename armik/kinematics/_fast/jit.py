@@ -283,6 +283,47 @@ class CompiledKernel:
         self._tried, self._compiled = True, None
 
 
+#: How many calls a ``DirectCall`` looks for its machine code on (each look runs the kernel once
+#: more).
+MAX_LOOKUPS = 8
+
+
+class DirectCall:
+    """A kernel called straight through its machine code (``CompiledKernel.machine_code``).
+
+    A stream calls the same kernel with arguments of the same shapes every cycle: the variant's
+    entry point is looked up once and called directly, not through numba's dispatcher. Any
+    trouble (no numba, a call the machine code refuses) sends the call to ``CompiledKernel.run``,
+    which has the fallbacks; the answers are the same either way.
+    """
+
+    __slots__ = ("kernel", "_code", "_lookups")
+
+    def __init__(self, kernel: CompiledKernel) -> None:
+        self.kernel = kernel
+        self._code: Callable[..., Any] | None = None
+        self._lookups = 0
+
+    def machine_code(self, compiled_arguments: tuple[Any, ...]) -> Callable[..., Any] | None:
+        """The entry point for arguments of these shapes, while the compiled kernel is in use."""
+        if self._code is None and self._lookups < MAX_LOOKUPS and self.kernel.active():
+            self._lookups += 1  # again until found (a first call with ints), not for ever
+            self._code = self.kernel.machine_code(compiled_arguments)
+        return self._code if self._code is not None and self.kernel.active() else None
+
+    def __call__(
+        self, compiled_arguments: tuple[Any, ...], python_arguments: tuple[Any, ...]
+    ) -> Any:
+        """The kernel's answer (``CompiledKernel.run``'s), through the machine code if it can."""
+        code = self.machine_code(compiled_arguments)
+        if code is not None:
+            try:
+                return code(*compiled_arguments)
+            except Exception:  # noqa: BLE001 - ``run`` answers or says what is wrong
+                pass
+        return self.kernel.run(compiled_arguments, python_arguments)
+
+
 def _all_float(numba_type: Any) -> bool:
     """True if a numba argument type holds only float64 numbers (arrays of them included)."""
     from numba import types as nt

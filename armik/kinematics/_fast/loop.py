@@ -7,16 +7,14 @@ conveniences at the end apply single steps to a ``ChainState`` (tests, explorati
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from armik.kinematics._fast.chain import ChainState
 from armik.kinematics._fast.frames import Mat, Vec
-from armik.kinematics._fast.jit import CompiledKernel
+from armik.kinematics._fast.jit import CompiledKernel, DirectCall
 from armik.kinematics._fast.limits import Violations, limit_tables, packed_tables
 from armik.kinematics._fast.settings import LoopSettings, loop_settings, packed_settings
 from armik.kinematics._fast.wang1999 import (
@@ -113,10 +111,6 @@ def loop_result(
     return raw if isinstance(raw, LoopResult) else LoopResult._make(raw)
 
 
-#: How many calls a ``BoundLoop`` looks for its machine code on (each look runs the loop once more).
-_MAX_LOOKUPS = 8
-
-
 @dataclass(eq=False, slots=True)
 class BoundLoop:
     """``loop_result`` with one arm's limits, parameters, strategy and segments fixed.
@@ -133,11 +127,11 @@ class BoundLoop:
     upper_arm_m: float
     forearm_m: float
     _arguments: tuple[NDArray[np.float64], NDArray[np.float64]] = field(init=False)
-    _machine_code: Callable[..., tuple[Any, ...]] | None = field(default=None, init=False)
-    _lookups: int = field(default=0, init=False)
+    _direct: DirectCall = field(init=False)
 
     def __post_init__(self) -> None:
         self._arguments = (packed_tables(self.limits), _settings(self.params, self.strategy)[1])
+        self._direct = DirectCall(LOOP)
 
     def binds(
         self,
@@ -164,12 +158,10 @@ class BoundLoop:
             float(start.wrist_flexion), float(start.wrist_abduction), target, H_target,
             float(self.upper_arm_m), float(self.forearm_m), _NO_PATH,
         )  # fmt: skip
-        if self._machine_code is None and self._lookups < _MAX_LOOKUPS and LOOP.active():
-            self._lookups += 1  # again until found (a first call with ints), not for ever
-            self._machine_code = LOOP.machine_code(arguments)
-        if self._machine_code is not None and LOOP.active():
+        code = self._direct.machine_code(arguments)
+        if code is not None:
             try:
-                return LoopResult._make(self._machine_code(*arguments))
+                return LoopResult._make(code(*arguments))
             except Exception:  # noqa: BLE001 - ``loop_result`` answers or says what is wrong
                 pass
         return loop_result(

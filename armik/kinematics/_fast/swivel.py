@@ -111,16 +111,18 @@ def step_towards(
     return good, violations_at(t, circle, H, good)
 
 
-def circle_of_wrist(W: Vec, upper_arm_m: float, forearm_m: float) -> CircleNumbers | None:
+@jitable
+def circle_through(W: Vec, upper_arm_m: float, forearm_m: float) -> tuple[bool, CircleNumbers]:
     """The elbow circle of a wrist position as numbers (``swivel.swivel_circle``'s scalar twin).
 
-    None when the segments cannot reach the wrist.
+    False (and a circle of zeros) when the segments cannot reach the wrist.
     """
     x, y, z = W
     distance = norm(W)
     l1, l2 = upper_arm_m, forearm_m
     if distance < 1e-9 or distance > l1 + l2 + 1e-12 or distance < abs(l1 - l2) - 1e-12:
-        return None
+        zero = (0.0, 0.0, 0.0)
+        return False, (zero, zero, zero, 0.0, l1, 0.0)
     n = (x / distance, y / distance, z / distance)
     cos_beta = (l1 * l1 + distance * distance - l2 * l2) / (2 * l1 * distance)
     cos_beta = max(-1.0, min(1.0, cos_beta))
@@ -133,7 +135,13 @@ def circle_of_wrist(W: Vec, upper_arm_m: float, forearm_m: float) -> CircleNumbe
     centre = scale(n, l1 * cos_beta)
     cos_flexion = (distance * distance - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
     flexion = math.acos(max(-1.0, min(1.0, cos_flexion)))
-    return (centre, u, cross(n, u), l1 * sin_beta, l1, flexion)
+    return True, (centre, u, cross(n, u), l1 * sin_beta, l1, flexion)
+
+
+def circle_of_wrist(W: Vec, upper_arm_m: float, forearm_m: float) -> CircleNumbers | None:
+    """``circle_through`` for Python callers: the circle, or None when the arm cannot reach."""
+    ok, circle = circle_through(W, upper_arm_m, forearm_m)
+    return circle if ok else None
 
 
 @jitable
@@ -201,19 +209,6 @@ def packed_refine(
     return refine_ends(unpack_tables(tables), circle, H, inside, outside, step_rad, tolerance_rad)
 
 
-def packed_step(
-    tables: NDArray[np.float64],
-    circle: CircleNumbers,
-    H: Mat,
-    psi_from: float,
-    psi_to: float,
-    grid_rad: float,
-    tolerance_rad: float,
-) -> tuple[float, Violations]:
-    """``step_towards`` on ``packed_tables``: the entry point numba compiles."""
-    return step_towards(unpack_tables(tables), circle, H, psi_from, psi_to, grid_rad, tolerance_rad)
-
-
 def packed_violations(
     tables: NDArray[np.float64], circle: CircleNumbers, H: Mat, psi: NDArray[np.float64]
 ) -> NDArray[np.float64]:
@@ -221,9 +216,8 @@ def packed_violations(
     return violations_on_grid(unpack_tables(tables), circle, H, psi)
 
 
-#: The grid scan, the violations on a grid, the bisection and the check of a short self-motion,
-#: each with its compiled twin.
+#: The grid scan, the violations on a grid and the bisection, each with its compiled twin (the
+#: check of a short self-motion, ``step_towards``, runs inside ``prior.PRIOR_CYCLE``).
 SCAN = CompiledKernel(packed_scan, python=scan_grid)
-STEP = CompiledKernel(packed_step, python=step_towards)
 VIOLATIONS = CompiledKernel(packed_violations, python=violations_on_grid)
 REFINE = CompiledKernel(packed_refine, python=refine_ends)

@@ -1,0 +1,236 @@
+"""A ``"human"`` stream's cycle in one compiled call: the loop, then one step towards the prior.
+
+``prior_cycle`` runs the behavioural loop (``wang1999.behaviour_loop``, optimisation strategy)
+from the stream's posture, and then moves the converged answer's elbow at most ``step_rad``
+along its feasible arc towards the swivel the prior predicts (``step_to_prior``: the reasoning is
+in ``kinematics.prior_step``), and measures the answer. Written once on plain numbers: numba
+compiles it (``PRIOR_CYCLE``), and without numba the same functions run as Python. A stream's
+cycle that goes through it crosses into machine code once, instead of running the prior step,
+the circle and the measurement in Python around the compiled loop (four times the loop's cost).
+
+The prior travels as ``PRIOR_NUMBERS`` floats (``SwivelPrior.numbers``): intercept, the four
+coefficients, the four feature means, the four feature scales.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from armik.kinematics._fast.chain import distal_for_hand, hand_frame_of, wrist_of
+from armik.kinematics._fast.frames import Mat, Vec, dot, matmul_nt, norm, rotvec, sub
+from armik.kinematics._fast.jit import CompiledKernel, jitable
+from armik.kinematics._fast.limits import LimitTables, Violations, unpack_tables
+from armik.kinematics._fast.settings import LoopSettings, unpack_settings
+from armik.kinematics._fast.swivel import circle_through, humerus_at, step_towards
+from armik.kinematics._fast.wang1999 import behaviour_loop
+
+#: Floats a swivel prior travels as: intercept, 4 coefficients, 4 means, 4 scales.
+PRIOR_NUMBERS = 13
+_FEATURES = 4
+
+
+class PriorCycle(NamedTuple):
+    """What ``prior_cycle`` answered; with ``answered`` False the caller takes the long way."""
+
+    answered: bool
+    R_h: Mat
+    elbow: float
+    pronation: float
+    wrist_flexion: float
+    wrist_abduction: float
+    iterations: int
+    #: Bit mask over ``LIMIT_NAMES`` of the limits step 5 acted on in the loop.
+    active: int
+    position_error_m: float
+    orientation_error_rad: float
+    violations: Violations
+
+
+@jitable
+def prior_features_of(
+    W: Vec, arm_length_m: float, start_out_rad: float
+) -> tuple[float, float, float, float]:
+    """The prior's four inputs (``swivel_prior.PRIOR_FEATURES``).
+
+    The wrist's elevation and azimuth from the shoulder (rad), its distance over the arm's
+    length, and the start swivel.
+    """
+    x, y, z = W
+    distance = math.sqrt(x * x + y * y + z * z)
+    ratio = z / distance if distance > 1e-9 else 0.0
+    elevation = math.asin(-1.0 if ratio < -1.0 else (1.0 if ratio > 1.0 else ratio))
+    return elevation, math.atan2(x, y), distance / arm_length_m, start_out_rad
+
+
+@jitable
+def prior_swivel_out(prior: Any, W: Vec, arm_length_m: float, start_out_rad: float) -> float:
+    """The prior's ``swivel_out`` (rad) for the wrist ``W`` from the start swivel given.
+
+    The ridge model of ``kinematics.swivel_prior``: ``prior_features_of``, standardised,
+    weighted, plus the intercept.
+    """
+    features = prior_features_of(W, arm_length_m, start_out_rad)
+    total: float = prior[0]
+    for i in range(_FEATURES):
+        mean, scale = prior[1 + _FEATURES + i], prior[1 + 2 * _FEATURES + i]
+        total += (features[i] - mean) / scale * prior[1 + i]
+    return total
+
+
+@jitable
+def _wrapped(angle: float) -> float:
+    """``angle`` wrapped to [−π, π) (``frames.wrap_angle``)."""
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@jitable
+def step_to_prior(
+    t: LimitTables,
+    R_h: Mat,
+    W: Vec,
+    H: Mat,
+    upper_arm_m: float,
+    forearm_m: float,
+    near_m: float,
+    far_m: float,
+    prior: Any,
+    start_out_rad: float,
+    step_rad: float,
+    grid_rad: float,
+    tolerance_rad: float,
+) -> tuple[bool, Mat, float, float, float, float, Violations]:
+    """The answer ``R_h`` moved at most ``step_rad`` along its feasible arc towards the prior.
+
+    Returns (moved, R_h, elbow flexion, pronation, wrist flexion, wrist abduction, violations);
+    moved is False when the step must be left to the search of the whole circle (a wrist at the
+    shoulder, or an answer that reads a limit as crossed where it starts: ``prior_step``).
+    """
+    l1, l2 = upper_arm_m, forearm_m
+    distance = norm(W)
+    on_shell = W
+    nothing = (False, R_h, 0.0, 0.0, 0.0, 0.0, (0.0, 0.0, 0.0, 0.0, 0.0))
+    if not near_m <= distance <= far_m:  # within the loop's tolerance of the shell: onto it
+        if distance <= 1e-9:
+            return nothing
+        reach = min(max(distance, near_m), far_m) / distance
+        on_shell = (W[0] * reach, W[1] * reach, W[2] * reach)
+    ok, circle = circle_through(on_shell, l1, l2)
+    if not ok:  # only at the exact shell edge with rounding: pull in by a hair
+        pulled = 1.0 - 1e-9
+        ok, circle = circle_through(
+            (on_shell[0] * pulled, on_shell[1] * pulled, on_shell[2] * pulled), l1, l2
+        )
+    if not ok:
+        return nothing
+    centre, u, v = circle[0], circle[1], circle[2]
+    d = sub((-l1 * R_h[2], -l1 * R_h[5], -l1 * R_h[8]), centre)  # the answer's elbow
+    psi_now = math.atan2(dot(d, v), dot(d, u))
+    wanted = -prior_swivel_out(prior, W, l1 + l2, start_out_rad)
+    turn = _wrapped(wanted - psi_now)
+    psi_to = psi_now + (-step_rad if turn < -step_rad else (step_rad if turn > step_rad else turn))
+    psi, values = step_towards(t, circle, H, psi_now, psi_to, grid_rad, tolerance_rad)
+    worst = values[0]
+    for i in range(1, len(values)):
+        worst = values[i] if values[i] > worst else worst
+    if worst > 0.0:  # the answer itself on a limit, read as crossed by rounding
+        return nothing
+    moved = humerus_at(circle, psi)
+    flexion = circle[5]
+    p, f, a = distal_for_hand(moved, flexion, H)
+    return True, moved, flexion, p, f, a, values
+
+
+@jitable
+def prior_cycle(
+    t: LimitTables,
+    s: LoopSettings,
+    R_h: Mat,
+    elbow: float,
+    pronation: float,
+    wrist_flexion: float,
+    wrist_abduction: float,
+    W: Vec,
+    H: Mat,
+    upper_arm_m: float,
+    forearm_m: float,
+    path: Any,
+    near_m: float,
+    far_m: float,
+    prior: Any,
+    start_out_rad: float,
+    step_rad: float,
+    grid_rad: float,
+    tolerance_rad: float,
+) -> PriorCycle:
+    """The loop from the posture to (``W``, ``H``), one step towards the prior, measured.
+
+    ``answered`` is False when the loop does not converge (or ends on a non-finite posture) or
+    the step must be left to the whole circle's search: the caller then solves the long way.
+    """
+    r = behaviour_loop(
+        t, s, R_h, elbow, pronation, wrist_flexion, wrist_abduction, W, H, upper_arm_m,
+        forearm_m, path,
+    )  # fmt: skip
+    finite = math.isfinite(r.elbow + r.pronation + r.wrist_flexion + r.wrist_abduction)
+    for value in r.R_h:
+        finite = finite and math.isfinite(value)
+    if not (r.converged and finite):
+        return PriorCycle(False, r.R_h, r.elbow, r.pronation, r.wrist_flexion,
+                          r.wrist_abduction, r.iterations, r.active, math.nan, math.nan,
+                          r.violations)  # fmt: skip
+    moved, R, flexion, p, f, a, values = step_to_prior(
+        t, r.R_h, W, H, upper_arm_m, forearm_m, near_m, far_m, prior, start_out_rad, step_rad,
+        grid_rad, tolerance_rad,
+    )  # fmt: skip
+    if not moved:
+        return PriorCycle(False, r.R_h, r.elbow, r.pronation, r.wrist_flexion,
+                          r.wrist_abduction, r.iterations, r.active, math.nan, math.nan,
+                          r.violations)  # fmt: skip
+    position_error = norm(sub(W, wrist_of(R, flexion, upper_arm_m, forearm_m)))
+    _, orientation_error = rotvec(matmul_nt(H, hand_frame_of(R, flexion, p, f, a)))
+    return PriorCycle(True, R, flexion, p, f, a, r.iterations, r.active, position_error,
+                      orientation_error, values)  # fmt: skip
+
+
+def packed_prior_cycle(
+    tables: NDArray[np.float64],
+    settings: NDArray[np.float64],
+    R_h: Mat,
+    elbow: float,
+    pronation: float,
+    wrist_flexion: float,
+    wrist_abduction: float,
+    W: Vec,
+    H: Mat,
+    upper_arm_m: float,
+    forearm_m: float,
+    path: Any,
+    near_m: float,
+    far_m: float,
+    prior: NDArray[np.float64],
+    start_out_rad: float,
+    step_rad: float,
+    grid_rad: float,
+    tolerance_rad: float,
+) -> tuple[Any, ...]:
+    """``prior_cycle`` on packed tables and settings: numba's entry point.
+
+    A plain tuple out, in ``PriorCycle`` order, for the reason ``wang1999.packed_loop`` gives.
+    """
+    c = prior_cycle(
+        unpack_tables(tables), unpack_settings(settings), R_h, elbow, pronation, wrist_flexion,
+        wrist_abduction, W, H, upper_arm_m, forearm_m, path, near_m, far_m, prior,
+        start_out_rad, step_rad, grid_rad, tolerance_rad,
+    )  # fmt: skip
+    return (
+        c.answered, c.R_h, c.elbow, c.pronation, c.wrist_flexion, c.wrist_abduction,
+        c.iterations, c.active, c.position_error_m, c.orientation_error_rad, c.violations,
+    )  # fmt: skip
+
+
+#: ``prior_cycle`` and its compiled twin.
+PRIOR_CYCLE = CompiledKernel(packed_prior_cycle, python=prior_cycle)
