@@ -10,6 +10,7 @@ numpy module of the same name one level up, so a reader finds a formula's two fa
 ``chain``      the arm as five numbers (``ChainState``) and its forward kinematics
 ``wang1999``   the behavioural loop's steps: Eq. 1–4, limit avoidance, the loop itself
 ``loop``       the entry point: ``run_loop`` runs that loop compiled, returns a ``LoopOutcome``
+``prior``      a ``"human"`` stream's cycle in one call: the loop, then a step to the prior
 ``jit``        how the twins are compiled: ``@jitable`` helpers, cached ``CompiledKernel``
 =============  ====================================================================
 
