@@ -44,8 +44,10 @@ class TeleopConfig:
         max_joint_jump_rad: An IK answer that moves any joint farther than this from the last
             commanded posture in one cycle is not taken: near a limit the feasible postures can
             lie elsewhere on the swivel circle, and swinging there is not "following" — hold.
-        method: IK strategy (``optimization``, ``rules``, ``middle`` or ``human``: the
-            optimisation loop with the elbow drawn towards the shipped swivel prior).
+        method: IK strategy: ``human`` (the optimisation loop with the elbow drawn towards the
+            shipped swivel prior: human-like, and a repeated hand path gives the same answers
+            lap after lap), ``optimization`` or ``rules`` (Wang 1999's own; their elbow creeps
+            on a repeated path), ``middle``.
         side: Which arm the rig is (``right`` or ``left``).
     """
 
@@ -56,7 +58,7 @@ class TeleopConfig:
     align_speed_rad_s: float = 0.6
     align_min_s: float = 1.0
     max_joint_jump_rad: float = 0.3
-    method: str = "optimization"
+    method: str = "human"
     side: str = "right"
 
     def __post_init__(self) -> None:

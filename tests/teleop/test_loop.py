@@ -418,8 +418,12 @@ def test_a_session_connects_once_and_a_restart_after_hold_keeps_holding(
     monkeypatch.setattr(
         DynamixelBus, "configure", lambda bus: (configured.append(1), real_configure(bus))[1]
     )
+    # The paper's method: a human stream's first pose takes the elbow to the prior's swivel,
+    # a move of its own that this test's measure of "went on from where it was" would count.
     holding = replace(
-        setup, rig=replace(setup.rig, torque=replace(setup.rig.torque, policy="hold"))
+        setup,
+        rig=replace(setup.rig, torque=replace(setup.rig.torque, policy="hold")),
+        teleop=replace(setup.teleop, method="optimization"),
     )
     first = run_virtual(holding, virtual, MotionSource(FIGURE8, clock, duration_s=3.0))
     assert first.final_state is LoopState.STOPPED and configured == [1]
