@@ -244,6 +244,12 @@ def test_a_datagram_is_stamped_when_it_arrived_not_when_it_was_read():
             "position": [0.05, 0.35, -0.15],
             "orientation": {"quat_wxyz": [1, 0, 0, 0]},
         }
+        # Linux turns arrival stamps on a moment after the first socket asks (a deferred
+        # switch); until then a datagram is stamped when it is read. On a busy host that moment
+        # can follow the first datagram, so one goes first, as a tracker's stream does.
+        sender.sendto(json.dumps(message).encode(), source.address)
+        time.sleep(0.2)
+        assert source.poll() is not None
         sender.sendto(json.dumps(message).encode(), source.address)
         time.sleep(0.08)  # the loop was busy: the datagram waited in the socket
         polled = time.monotonic()
