@@ -107,7 +107,7 @@ def _check_rrd(path: str | None) -> None:
 
 def _run_view(args: argparse.Namespace) -> int:
     from armik.teleop.recording import read_recording
-    from armik.view.rerun_view import RerunView
+    from armik.view.rerun_view import RerunView, ended_text
 
     header, cycles = read_recording(args.recording)
     rig_path = args.rig
@@ -127,9 +127,13 @@ def _run_view(args: argparse.Namespace) -> int:
         name=f"{Path(args.recording).name} ({header.start_time_utc})",
         scene_rate_hz=50.0,
     )
+    last_t = 0.0
     try:
         for cycle in itertools.chain([] if first is None else [first], records):
             view.log_cycle(cycle)
+            last_t = float(cycle.get("t", last_t))
+        if cycles.end is not None:
+            view.log_end(cycles.end, last_t)
     finally:
         cycles.close()
         view.close()
@@ -137,7 +141,12 @@ def _run_view(args: argparse.Namespace) -> int:
     what = f"{view.cycles} cycles"
     if view.scene.two_arms:
         what = f"{view.cycles} records (one per arm per cycle, both arms)"
-    print(f"view: {what} of {args.recording} → {where}")
+    ended = (
+        f"the session ended {ended_text(cycles.end)}"
+        if cycles.end is not None
+        else "no end line (the session crashed, or an older armik recorded it)"
+    )
+    print(f"view: {what} of {args.recording} → {where}; {ended}")
     return EXIT_OK
 
 

@@ -12,7 +12,7 @@ Entity layout (the same live and from a recording, so a saved file reads like th
     joints/<joint>       Scalars       [commanded, present], degrees, every cycle
     limits               Scalars       one margin per limit (LIMIT_NAMES), degrees, > 0 inside
     loop/state           StateChange   IDLE, ALIGNING, ENGAGED, HOLD, …
-    loop/log             TextLog       each transition with its reason
+    loop/log             TextLog       each transition with its reason; how the session ended
     loop/ik_error_mm     Scalars
     world/trunk          LineStrips3D  (static) the line between the shoulders and a spine
 
@@ -86,6 +86,19 @@ def check_view(*, live: bool, save: str | Path | None) -> None:
             "no display here for the Rerun viewer window; use --save FILE.rrd and open it "
             "with `rerun FILE.rrd` where there is one"
         )
+
+
+def ended_text(end: Mapping[str, Any]) -> str:
+    """A recording's end line in words: ``"STOPPED (end of input)"``, ``"FAULT: servo ID 4 …"``."""
+    state = end.get("final_state") or "before its loop ran"
+    text = str(state)
+    if end.get("fault"):
+        text += f": {end['fault']}"
+    elif end.get("stop_reason"):
+        text += f" ({end['stop_reason']})"
+    if end.get("error"):
+        text += f"; then {end['error']}" if end.get("final_state") else f": {end['error']}"
+    return text
 
 
 def has_display() -> bool:
@@ -251,6 +264,25 @@ class RerunView:
             self._guarded(self._ingest, self._queue.popleft())
         if not self._failed:
             self._guarded(self._flush)
+
+    def log_end(self, end: Mapping[str, Any], t_s: float) -> None:
+        """Log how the session ended (a recording's end line) at ``t_s`` on the timeline."""
+        if self._failed:
+            return
+        self._guarded(self._log_end, end, t_s)
+
+    def _log_end(self, end: Mapping[str, Any], t_s: float) -> None:
+        rr, stream = self.rr, self.stream
+        self._flush()
+        stream.set_time(TIMELINE, duration=t_s)
+        text = ended_text(end)
+        bad = end.get("final_state") == "FAULT" or end.get("error") is not None
+        level = "ERROR" if bad else "INFO"
+        stream.log("loop/log", rr.TextLog(f"session ended {text}", level=level))
+        for arm, log in self.arms.items():
+            state = (end.get("arms") or {}).get(arm, end) if arm is not None else end
+            if state.get("final_state"):
+                stream.log(log.series("loop/state"), rr.StateChange(state=state["final_state"]))
 
     def _ingest(self, cycle: Mapping[str, Any]) -> None:
         builder = self.scene.builder_for(cycle)

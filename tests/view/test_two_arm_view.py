@@ -147,7 +147,7 @@ def test_armik_view_of_a_two_arm_recording_draws_both_arms(two_arm_run, tmp_path
         assert len(rrd[f"/world/{arm}/arm/segments"]) > 50
         assert len(rrd[f"/world/{arm}/present"]) > 50
         states = [row["StateChange:state"][0] for _, row in rrd[f"/loop/state/{arm}"]]
-        assert states[0] == "ALIGNING" and states[-1] == "ENGAGED"
+        assert states[0] == "ALIGNING" and states[-2:] == ["ENGAGED", "STOPPED"]  # its end line
     assert "/world/arm/segments" not in rrd  # the one-arm entity is not drawn for two arms
 
 

@@ -167,9 +167,15 @@ def test_armik_view_turns_a_recording_into_a_view_file(viewed_run, tmp_path, cap
     _, cycles, _, record = viewed_run
     out = tmp_path / "again.rrd"
     assert main(["view", str(record), "--save", str(out)]) == 0
-    assert f"{len(cycles)} cycles" in capsys.readouterr().out
-    rows = [r for r in read_rrd(out)["/joints/wrist_flexion"] if r[0] is not None]
+    said = capsys.readouterr().out
+    assert f"{len(cycles)} cycles" in said
+    assert "the session ended STOPPED (end of input)" in said  # the recording's end line
+    rrd = read_rrd(out)
+    rows = [r for r in rrd["/joints/wrist_flexion"] if r[0] is not None]
     assert [t for t, _ in rows] == pytest.approx([c["t"] for c in cycles], abs=1e-6)
+    ended = [(t, row["TextLog:text"][0]) for t, row in rrd["/loop/log"]]
+    assert ended[-1][1] == "session ended STOPPED (end of input)"
+    assert ended[-1][0] == pytest.approx(cycles[-1]["t"], abs=1e-6)  # at the last cycle
 
 
 def header_only_recording(path):
@@ -259,3 +265,14 @@ def test_a_session_records_its_rig_as_an_absolute_path(tmp_path, monkeypatch):
     header, cycles = read_recording(tmp_path / "run.jsonl")
     cycles.close()
     assert header.rig_path == str(tmp_path / "my.toml")
+
+
+def test_an_end_line_reads_as_one_sentence():
+    from armik.view.rerun_view import ended_text
+
+    assert ended_text({"final_state": "STOPPED", "stop_reason": "Ctrl-C"}) == "STOPPED (Ctrl-C)"
+    fault = {"final_state": "FAULT", "stop_reason": "servo fault", "fault": "servo ID 4 lost"}
+    assert ended_text(fault) == "FAULT: servo ID 4 lost"
+    assert ended_text({**fault, "error": "port lost"}) == "FAULT: servo ID 4 lost; then port lost"
+    early = {"final_state": None, "stop_reason": None, "fault": None, "error": "no such port"}
+    assert ended_text(early) == "before its loop ran: no such port"
