@@ -32,7 +32,12 @@ _T = TypeVar("_T")
 
 @dataclass(frozen=True, slots=True)
 class BodyConfig:
-    """An arm's lengths and joint limits."""
+    """An arm's lengths and joint limits.
+
+    Attributes:
+        body: Link lengths, metres.
+        limits: The joint limits of the human arm, radians.
+    """
 
     body: ArmBody
     limits: JointLimits

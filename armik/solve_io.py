@@ -43,7 +43,16 @@ BODY_KEYS = ("upper_arm_m", "forearm_m", "hand_m")
 
 @dataclass(frozen=True, slots=True, eq=False)
 class SolveRequest:
-    """One parsed target line: the target, where to start, whose arm, and a measured elbow."""
+    """One parsed target line: the target, where to start, whose arm, and a measured elbow.
+
+    Attributes:
+        target: The hand pose, body frame of the chosen side, metres.
+        start: The line's ``start`` posture (a left arm's points mirrored to a right arm's), or
+            None: the solver's default start (with ``--path``, the previous answer).
+        body: The default link lengths with the line's ``body`` lengths replaced, metres.
+        elbow_hint: The line's measured ``elbow``, shape (3,), metres: the answer takes the
+            in-limit swivel nearest it; None without one.
+    """
 
     target: HandTarget
     start: ArmPosture | None

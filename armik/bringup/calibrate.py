@@ -123,7 +123,13 @@ class JointCalibration:
 
 @dataclass(frozen=True, slots=True)
 class CalibrationResult:
-    """The calibration: per-joint values and the findings (warnings, failures) on the way."""
+    """The calibration: per-joint values and the findings (warnings, failures) on the way.
+
+    Attributes:
+        joints: One per arm joint whose positive move registered (a FAIL leaves it out).
+        findings: Every check on the way (``OK``, ``WARN``, ``FAIL``); any ``FAIL`` means not
+            ``ok`` (the rig file is not written).
+    """
 
     joints: tuple[JointCalibration, ...]
     findings: tuple[Finding, ...]

@@ -37,7 +37,15 @@ DLS_JOINT_BOXES: dict[str, tuple[float, float]] = {
 
 @dataclass(frozen=True, slots=True)
 class DLSParameters:
-    """Tunables of the baseline: damping λ, iteration cap, tolerances, step cap."""
+    """Tunables of the baseline: damping λ, iteration cap, tolerances, step cap.
+
+    Attributes:
+        damping: λ of ``J Jᵀ + λ² I`` (the 6-D error mixes metres and radians).
+        max_iterations: Most steps taken before giving up.
+        position_tolerance_m: Largest wrist-centre error of a converged answer.
+        orientation_tolerance_rad: Largest hand-frame angle error of a converged answer.
+        max_step_rad: Largest joint change in one step; a longer step is scaled down whole.
+    """
 
     damping: float = 0.05
     max_iterations: int = 200
@@ -48,7 +56,16 @@ class DLSParameters:
 
 @dataclass(frozen=True, slots=True, eq=False)
 class DLSResult:
-    """The baseline's answer: posture, iterations and final errors."""
+    """The baseline's answer: posture, iterations and final errors.
+
+    Attributes:
+        posture: The last posture, every joint inside its ``DLS_JOINT_BOXES`` box (not
+            necessarily inside the human limits).
+        converged: Both errors within the tolerances.
+        iterations: Steps taken (0: the start already met the tolerances).
+        position_error_m: Final wrist-centre distance to the target.
+        orientation_error_rad: Final angle between the reached and the target hand frame.
+    """
 
     posture: ArmPosture
     converged: bool

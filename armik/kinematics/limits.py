@@ -49,7 +49,12 @@ LIMIT_NAMES: tuple[str, ...] = (
 
 @dataclass(frozen=True, slots=True)
 class RangeLimit:
-    """A one-dimensional range ``low ≤ x ≤ high``, radians."""
+    """A one-dimensional range ``low ≤ x ≤ high``, radians.
+
+    Attributes:
+        low_rad: Lower bound, finite.
+        high_rad: Upper bound, finite, ≥ ``low_rad``.
+    """
 
     low_rad: float
     high_rad: float
@@ -151,7 +156,11 @@ class LimitCheck(NamedTuple):
 
 @dataclass(frozen=True, slots=True)
 class LimitReport:
-    """Every limit's verdict on one posture, in ``LIMIT_NAMES`` order."""
+    """Every limit's verdict on one posture, in ``LIMIT_NAMES`` order.
+
+    Attributes:
+        checks: One verdict (name, signed violation in radians) per limit.
+    """
 
     checks: tuple[LimitCheck, ...]
 
@@ -191,6 +200,13 @@ class JointLimits:
 
     Compared and hashed by identity (``eq=False``): the solver caches its compiled limit test per
     limits object, and hashing every table on each solve would cost more than the test.
+
+    Attributes:
+        shoulder_cone: Excursion cone of the upper arm, θ ≤ θ_max(φ), with the overhead cap.
+        axial_rotation: Humeral axial rotation range −ER(θ) ≤ τ_b ≤ IR(θ).
+        elbow_flexion: Elbow flexion range (0 = straight).
+        forearm_pronation: Forearm pronation range ρ (> 0 pronation, 0 = mid-prone).
+        wrist: The wrist ellipse in (t_a, t_f).
     """
 
     shoulder_cone: ShoulderCone

@@ -119,7 +119,12 @@ def violations_at(
 
 @dataclass(frozen=True, slots=True)
 class SwivelArc:
-    """A feasible arc ``[start, start + width]`` of swivel angles, radians."""
+    """A feasible arc ``[start, start + width]`` of swivel angles, radians.
+
+    Attributes:
+        start_rad: The arc's first ψ (turning right-handed about n), wrapped to [−π, π).
+        width_rad: Its extent, in [0, 2π] (the whole circle: start −π, width 2π).
+    """
 
     start_rad: float
     width_rad: float

@@ -27,7 +27,13 @@ CYLINDER_ORIENTATIONS_DEG: tuple[float, ...] = (0.0, 45.0, 90.0, 135.0, 180.0)
 
 @dataclass(frozen=True, slots=True, eq=False)
 class TaskTarget:
-    """A wrist-centre position and hand frame ``[u, v, w]`` to reach."""
+    """A wrist-centre position and hand frame ``[u, v, w]`` to reach.
+
+    Attributes:
+        position_m: Wrist centre W, body frame, metres, shape (3,) (the grip centre less the
+            hand length along u).
+        R_shoulder_hand: Hand frame ``[u, v, w]`` as columns, shape (3, 3).
+    """
 
     position_m: FloatArray
     R_shoulder_hand: FloatArray

@@ -68,7 +68,13 @@ AlignmentMove = JointMove
 
 @dataclass(slots=True)
 class Watchdog:
-    """Fresh input or hold: stale after ``timeout_s`` without a pose."""
+    """Fresh input or hold: stale after ``timeout_s`` without a pose.
+
+    Attributes:
+        timeout_s: Longest gap between fresh poses before the input is stale.
+        last_s: When the last fresh pose was fed, loop clock, seconds; −∞ before the first
+            (stale from the start).
+    """
 
     timeout_s: float
     last_s: float = -math.inf

@@ -92,7 +92,13 @@ def udp_address(spec: str) -> tuple[str, int]:
 
 @dataclass(slots=True)
 class SendReport:
-    """What a run sent: messages, and how many found nobody listening (ICMP port unreachable)."""
+    """What a run sent: messages, and how many found nobody listening (ICMP port unreachable).
+
+    Attributes:
+        sent: Poses sent, one per cycle (both hands' datagrams count once with ``two_arms``),
+            refused ones included.
+        refused: Cycles whose send was refused: nobody was listening on the address.
+    """
 
     sent: int = 0
     refused: int = 0

@@ -43,7 +43,21 @@ logger = logging.getLogger(__name__)
 
 @dataclass(frozen=True, slots=True, eq=False)
 class SessionSetup:
-    """Everything a session needs from the rig file, parsed and validated."""
+    """Everything a session needs from the rig file, parsed and validated.
+
+    Attributes:
+        rig: The servo side of the rig file (bus, servos), on ``port`` if one was given; a
+            two-arm rig's first bus.
+        rig_path: The rig file read (the shipped one when none was given).
+        teleop: The ``[teleop]`` table; for two arms the session's (its rate; each arm has its
+            own settings in ``arms``).
+        operator_map: The ``[operator]`` mapping; for two arms the right arm's.
+        filter_params: The ``[filter]`` settings; for two arms the right arm's.
+        body: The shipped body file's link lengths and joint limits.
+        raw: The whole rig file as parsed TOML (written into recordings).
+        arms: A two-arm rig's arms (`armik.teleop.arms_setup`); empty for one arm.
+        buses: A two-arm rig's buses, one `Rig` each (``rig`` is the first); empty for one arm.
+    """
 
     rig: Rig
     rig_path: Path

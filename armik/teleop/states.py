@@ -111,7 +111,22 @@ class TeleopConfig:
 
 @dataclass(slots=True)
 class LoopStatus:
-    """What the live status line shows, updated every cycle."""
+    """What the live status line shows, updated every cycle.
+
+    Attributes:
+        state: The loop's state (two arms: the session's).
+        reason: Why it is in that state (``"following"``, ``"stale input"``, …); two arms: each
+            arm's, joined.
+        rate_hz: Cycle rate over the last ~100 cycles.
+        latency_ms: Pose arrival → goals written, milliseconds.
+        clamped: Joints whose goal the hardware layer clamped this cycle (two arms: in ``arms``).
+        bus_ok: No bus trouble lately (``bus == "bus OK"``).
+        cycles: Cycles run so far.
+        bus: ``"bus OK"``, or the recent bus trouble per servo (`armik.teleop.bus_watch`).
+        telemetry: Servo telemetry (hottest, lowest voltage, largest current, warnings); empty
+            without telemetry.
+        arms: A two-arm session's arms: (arm, its state, reason and clamps); empty for one arm.
+    """
 
     state: LoopState
     reason: str
@@ -128,7 +143,35 @@ class LoopStatus:
 
 @dataclass(slots=True)
 class LoopSummary:
-    """What a run did: counts, timings, why it ended."""
+    """What a run did: counts, timings, why it ended.
+
+    Attributes:
+        cycles: Cycles run.
+        duration_s: From the start of the run to its end.
+        deadline_misses: Cycles that ended after their deadline (the next ones do not catch up).
+        final_state: The state the run ended in (two arms: the session's).
+        stop_reason: Why it ended: ``"ran 10 s"``, ``"end of input"``, ``"servo fault"``,
+            ``"Ctrl-C"`` or a signal's name.
+        fault: The servo fault's message, or None.
+        state_cycles: Cycles spent in each state, by state name.
+        hold_reasons: How often HOLD was entered, by reason.
+        ik_not_converged: Cycles whose IK answer did not converge (held).
+        ik_refused: Answers not taken: a joint jump over ``max_joint_jump_rad``, a goal beyond
+            the rig's range, or a feasible arc that closed or split (held).
+        target_limited: Cycles in which the target speed limit was active.
+        clamps: Cycles in which the hardware layer clamped each joint's goal, by joint.
+        stats: Per-stage durations, latencies and input timing.
+        source_received: Messages the sources read (valid or not).
+        source_dropped: Messages rejected: malformed, or dropped by the loop (another arm's, or
+            unusable by the mapping).
+        source_unknown_fields: Valid messages with fields armik does not read.
+        source_superseded: Messages skipped because a newer one came before the cycle read them.
+        bus: The session's bus trouble per servo (`armik.teleop.bus_watch.bus_totals`); empty
+            until the session sets it.
+        telemetry: Servo telemetry summary rows (name, value) (``armik_hardware.telemetry``).
+        arms: A two-arm session's arms: each arm's states, holds, IK, clamps and poses; empty
+            for one.
+    """
 
     cycles: int = 0
     duration_s: float = 0.0

@@ -14,7 +14,15 @@ STAGES: tuple[str, ...] = ("input", "ik", "write", "read")
 
 @dataclass(slots=True)
 class CycleStats:
-    """Durations of each loop stage (seconds), the input-to-command latency, and cycle starts."""
+    """Durations of each loop stage (seconds), the input-to-command latency, and cycle starts.
+
+    Attributes:
+        durations: Each stage's duration per cycle, seconds, keyed by ``STAGES``.
+        latencies: Pose arrival → goals written, seconds, per cycle that acted on a fresh pose.
+        intervals: Time between consecutive pose arrivals, seconds (the input's jitter).
+        ages: Each fresh pose's arrival − stamp above the quickest seen, seconds (the two
+            clocks' offset is unknown).
+    """
 
     durations: dict[str, list[float]] = field(default_factory=lambda: {s: [] for s in STAGES})
     latencies: list[float] = field(default_factory=list)

@@ -66,7 +66,12 @@ _SPACES: tuple[WebXrSpace, ...] = ("grip", "viewer")
 
 @dataclass(frozen=True, slots=True)
 class TlsFiles:
-    """A certificate chain and its private key (PEM files), to serve the page over HTTPS."""
+    """A certificate chain and its private key (PEM files), to serve the page over HTTPS.
+
+    Attributes:
+        certfile: Path of the PEM certificate chain (``--cert``).
+        keyfile: Path of its PEM private key (``--key``).
+    """
 
     certfile: str
     keyfile: str

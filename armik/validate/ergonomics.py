@@ -139,7 +139,27 @@ class PostureContext:
 
 @dataclass(frozen=True, slots=True)
 class ErgonomicScores:
-    """Scores of one posture; all scores are ints as in the tables of ergonomics.md."""
+    """Scores of one posture; all scores are ints as in the tables of ergonomics.md.
+
+    Attributes:
+        posture: The posture scored, radians.
+        upper_arm_flexion_rad: θ signed: > 0 flexion (humerus in front of or in the frontal
+            plane), < 0 extension (behind it).
+        upper_arm_abduction_rad: Angle of the humerus from the sagittal plane, > 0 lateral.
+        rula_upper_arm: RULA upper-arm score, 1–6.
+        rula_lower_arm: RULA lower-arm score, 1–3.
+        rula_wrist: RULA wrist score, 1–4.
+        rula_wrist_twist: RULA wrist twist, 1 mid-range, 2 at or near the end of the range.
+        rula_table_a: RULA Table A, posture score A.
+        reba_upper_arm: REBA upper-arm score, 1–6.
+        reba_lower_arm: REBA lower-arm score, 1–2.
+        reba_wrist: REBA wrist score, 1–3.
+        reba_table_b: REBA Table B, before coupling.
+        iso11226_zone: ISO 11226 upper-arm elevation zone.
+        en1005_zone: EN 1005-4 upper-arm elevation zone: 1 acceptable, 2 conditionally
+            acceptable, 3 not acceptable (static).
+        notes: What could not be judged (e.g. no wrist point for the RULA lower-arm adjustment).
+    """
 
     posture: ArmPostureAngles
     upper_arm_flexion_rad: float  # signed: < 0 extension

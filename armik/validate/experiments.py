@@ -96,7 +96,13 @@ def signed_elbow_distance_m(
 
 @dataclass(frozen=True, slots=True)
 class Finding:
-    """A qualitative finding of the paper, checked: ``holds`` is computed, ``evidence`` says how."""
+    """A qualitative finding of the paper, checked: ``holds`` is computed, ``evidence`` says how.
+
+    Attributes:
+        claim: The finding, in words, with where the paper makes it.
+        holds: True if armik's numbers bear it out (by the stated threshold).
+        evidence: The numbers and the threshold behind ``holds``.
+    """
 
     claim: str
     holds: bool
@@ -128,7 +134,14 @@ class CylinderCase:
 
 @dataclass(frozen=True, slots=True, eq=False)
 class CylinderExperiment:
-    """§3 on armik: the cases in ``CYLINDER_ORIENTATIONS_DEG`` order and the checked findings."""
+    """§3 on armik: the cases in ``CYLINDER_ORIENTATIONS_DEG`` order and the checked findings.
+
+    Attributes:
+        distance_fraction: Grip distance from the shoulder as a fraction of the upper-limb
+            length (paper: ≈ 0.5).
+        cases: One per orientation, in ``CYLINDER_ORIENTATIONS_DEG`` order.
+        findings: "rules ≈ optimisation" and "middle elbow more elevated at 0–135°", checked.
+    """
 
     distance_fraction: float
     cases: tuple[CylinderCase, ...]
@@ -206,7 +219,15 @@ def _cylinder_findings(cases: Sequence[CylinderCase]) -> tuple[Finding, Finding]
 
 @dataclass(frozen=True, slots=True, eq=False)
 class StartDependence:
-    """Fig. 3: the same hand pose reached from two starts (optimisation method)."""
+    """Fig. 3: the same hand pose reached from two starts (optimisation method).
+
+    Attributes:
+        target: The hand pose (``FIG3_WRIST_M``, ``FIG3_HAND``).
+        from_rest: The solve from the rest posture.
+        from_lateral: The solve from the arm abducted 90° (``lateral_start``).
+        elbow_distance_m: Distance between the two final elbows.
+        finding: "The final posture depends on the start", checked.
+    """
 
     target: HandTarget
     from_rest: IKResult

@@ -54,7 +54,14 @@ class MethodNumber:
 
 @dataclass(frozen=True, slots=True, eq=False)
 class MethodsAtStarts:
-    """Fig. 3 by method: the start-dependence number of each, and the baseline's two postures."""
+    """Fig. 3 by method: the start-dependence number of each, and the baseline's two postures.
+
+    Attributes:
+        numbers: How far apart the final elbows from the two starts are, metres, per method in
+            ``FIGURE_METHODS`` order, then the DLS baseline.
+        baseline_from_rest: The DLS posture from rest, body frame, metres.
+        baseline_from_lateral: The DLS posture from the abducted start (``lateral_start``).
+    """
 
     numbers: tuple[MethodNumber, ...]
     baseline_from_rest: ArmPoints
@@ -63,7 +70,14 @@ class MethodsAtStarts:
 
 @dataclass(frozen=True, slots=True, eq=False)
 class MethodsAlongTurn:
-    """Fig. 4 by method: the jump ratio of each, and the baseline's posture at every turn."""
+    """Fig. 4 by method: the jump ratio of each, and the baseline's posture at every turn.
+
+    Attributes:
+        numbers: The jump ratio (largest elbow step over the median step) per method in
+            ``FIGURE_METHODS`` order, then the DLS baseline.
+        baseline_points: The DLS posture at each turn, warm-started from the one before, body
+            frame, metres.
+    """
 
     numbers: tuple[MethodNumber, ...]
     baseline_points: tuple[ArmPoints, ...]

@@ -73,7 +73,20 @@ class Landmarks:
     """Landmarks of one instant, body frame, metres, each shape (3,), shoulder centre = origin.
 
     The key frame has all of them; the start frame only elbow, wrist, both styloids and the finger
-    base (the others are None). `wrist_m` is the mid-styloid point, `elbow_m` the mid-epicondyles.
+    base (the others are None).
+
+    Attributes:
+        elbow_m: E, the mid-epicondyles (elbow centre).
+        wrist_m: W, the mid-styloids (wrist centre).
+        radial_styloid_m: SPR, radial styloid.
+        ulnar_styloid_m: SPU, ulnar styloid.
+        finger_base_m: FB, a hand landmark of the dataset (finger base).
+        greater_tubercle_m: GTH, greater tubercle (the shoulder centre is estimated from it).
+        lateral_epicondyle_m: LEP, lateral epicondyle.
+        medial_epicondyle_m: MEP, medial epicondyle.
+        thumb_m: THUM, a hand landmark of the dataset (thumb).
+        fingertip_m: FTP, index fingertip marker.
+        sternum_m: STRN, sternum marker.
     """
 
     elbow_m: NDArray[np.float64]
