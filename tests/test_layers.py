@@ -254,3 +254,46 @@ def test_every_exception_survives_pickling_as_in_a_worker_process():
         again = pickle.loads(pickle.dumps(error))
         assert type(again) is type(error) and str(again) == str(error)
         assert vars(again) == vars(error)
+
+
+def _undescribed_fields(path: Path) -> list[str]:
+    """Public fields of the public dataclasses in ``path`` that nothing describes.
+
+    A field is described when the class docstring names it (an ``Attributes:`` section), a
+    ``#:`` comment stands on the line above it, or a string follows it (an attribute docstring).
+    """
+    text = path.read_text(encoding="utf-8")
+    lines = text.splitlines()
+    missing = []
+    for node in ast.walk(ast.parse(text)):
+        if not isinstance(node, ast.ClassDef) or node.name.startswith("_"):
+            continue
+        if not any("dataclass" in ast.unparse(d) for d in node.decorator_list):
+            continue
+        doc = ast.get_docstring(node) or ""
+        for i, item in enumerate(node.body):
+            if not isinstance(item, ast.AnnAssign) or not isinstance(item.target, ast.Name):
+                continue
+            name = item.target.id
+            if name.startswith("_") or "ClassVar" in ast.unparse(item.annotation):
+                continue
+            commented = lines[item.lineno - 2].strip().startswith("#:")
+            following = node.body[i + 1] if i + 1 < len(node.body) else None
+            documented = isinstance(following, ast.Expr) and isinstance(
+                following.value, ast.Constant
+            )
+            if name not in doc and not commented and not documented:
+                missing.append(f"{path.relative_to(ROOT)}: {node.name}.{name}")
+    return missing
+
+
+def test_every_public_dataclass_field_is_described():
+    # 27 public dataclasses left fields undescribed (LoopSummary, JointLimits, ...). The private
+    # fast path (``kinematics/_fast``) is left out: its numbers are its public twins'.
+    missing = [
+        m
+        for name, path in modules().items()
+        if not any(part.startswith("_") for part in name.split("."))
+        for m in _undescribed_fields(path)
+    ]
+    assert not missing, missing

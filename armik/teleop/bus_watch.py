@@ -61,6 +61,7 @@ class DeadlineWatch:
     Attributes:
         window_s: The window, seconds.
         threshold: The fraction of missed deadlines that earns a warning.
+        warnings: Warnings given so far (one per window over the threshold).
     """
 
     window_s: float = 5.0

@@ -27,6 +27,8 @@ class TargetLimiter:
     Attributes:
         max_speed_m_s: Largest wrist speed of the commanded target.
         max_turn_rad_s: Largest angular speed of the commanded hand frame.
+        position_m: The last commanded wrist target, shape (3,); None before the first.
+        R_shoulder_hand: The last commanded hand frame, shape (3, 3); None before the first.
     """
 
     max_speed_m_s: float

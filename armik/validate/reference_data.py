@@ -112,6 +112,15 @@ class MeasuredReach:
     """One row of the file: a measured right-arm (or mirrored left-arm) posture, SI units.
 
     Attributes:
+        source_file: The dataset's trial file the row comes from (``ADL001/ADL001FR1.csv``).
+        participant: The person (``ADL001`` … ``ADL008``).
+        sex: ``"F"`` or ``"M"``, from the dataset's participant table.
+        height_m: Stature, from the dataset's participant table.
+        task: ``reach_forward``, ``reach_across`` or ``drink_grasp``.
+        trial: The trial of that task and arm, 1–5.
+        frame: The key frame (1-based, 100 Hz): end of the reach, or the cup grasped.
+        start_frame: The start frame (hands resting on the table).
+        cluster_fit_rms_m: The worst median fit residual of the three marker clusters.
         upper_arm_m: Tape-measured upper arm (from the acromion, so ≈ 30 mm longer than |S−E|).
         lower_arm_m: Tape-measured forearm.
         side: The arm recorded, "R" or "L"; the points are already mirrored to a right arm.
