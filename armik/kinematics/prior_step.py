@@ -67,7 +67,8 @@ class PriorCycleCall:
         l1, l2 = float(body.upper_arm_m), float(body.forearm_m)
         near, far = reach_range(l1, l2, limits)
         numbers = prior.numbers
-        self._compiled = (packed_tables(limits), packed, l1, l2, np.array(numbers), near, far)
+        prior_array = np.array(numbers, dtype=np.float64)
+        self._compiled = (packed_tables(limits), packed, l1, l2, prior_array, near, far)
         self._python = (limit_tables(limits), settings, l1, l2, numbers, near, far)
         self._direct = DirectCall(PRIOR_CYCLE)
 

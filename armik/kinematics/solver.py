@@ -268,7 +268,7 @@ class Solver:
         return result
 
     def _prior_step(self, W: Vec, H: Mat) -> IKResult | None:
-        """A ``"human"`` stream's cycle: the converged loop, then one prior step (``prior_step``).
+        """A ``"human"`` stream's cycle: the loop, then a step towards the prior (``prior_step``).
 
         The answer ``_follow`` gives, in one compiled call and without the scan of the whole
         swivel circle that costs it thirty loops. None when the loop does not converge or the
@@ -313,9 +313,14 @@ class Solver:
         return results
 
     def reset(self, posture: ArmPosture | None = None) -> None:
-        """Start the next solve from ``posture`` (default: rest), forgetting the stream."""
+        """Start a new stream from ``posture`` (default: rest), forgetting the old one.
+
+        ``posture`` becomes the stream's start too: the prior of ``"human"`` reads its swivel.
+        """
         self.posture = posture if posture is not None else rest_posture()
+        _check_start(self.posture)
         self._state = self._state_of = None
+        self._first_posture, self._start_out = self.posture, None
 
     def _follow(
         self, W: Vec, H: Mat, target: Callable[[], HandTarget], record_path: bool = False

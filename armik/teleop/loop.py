@@ -253,7 +253,8 @@ class TeleopLoop:
         if self.state is LoopState.IDLE:
             if target is None:
                 return None
-            result = self._solve(target, self._posture or posture_from_joints({}), WangParameters())
+            start = self._posture or posture_from_joints({})
+            result = self._solve(target, start, WangParameters())
             goal = self._unwrapped_goals(result.posture)
             outside = self._outside_range(goal)
             if not result.converged or outside is not None:
@@ -268,6 +269,7 @@ class TeleopLoop:
             )
             self._align_started_s = now
             self._posture = result.posture
+            self._stream.reset(start)  # the stream's prior reads the start the first pose had
             points = points_for_side(result.posture, self.body, self.config.side)
             self.limiter.reset(points.wrist, points.R_shoulder_hand)
             self._enter(LoopState.ALIGNING, "moving to the first pose")

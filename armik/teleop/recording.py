@@ -174,7 +174,8 @@ class RecordingWriter:
         )
         self.path = Path(path)
         try:
-            self._file = self.path.open("w", encoding="utf-8")
+            # A name that is not valid UTF-8 (a port, a file) must not stop a line being written.
+            self._file = self.path.open("w", encoding="utf-8", errors="backslashreplace")
         except OSError as err:
             raise RecordingError(f"cannot write recording '{self.path}': {err.strerror}") from err
         self.cycles = 0
@@ -206,12 +207,13 @@ class RecordingWriter:
         The session's own outcome matters more than its last line: a file that can no longer be
         written (the error may be exactly that) is logged and closed.
         """
-        if not isinstance(error, RecordingLost) and not self._file.closed:
-            try:
+        try:
+            if not isinstance(error, RecordingLost) and not self._file.closed:
                 self._write_line(jsonable(session_end(summary, error), "end"))
-            except (RecordingLost, RecordingError) as err:
-                logger.error("recording '%s': no end line: %s", self.path, err)
-        self.close()
+        except Exception as err:  # noqa: BLE001 - the session's own error must reach the user
+            logger.error("recording '%s': no end line: %s", self.path, err)
+        finally:
+            self.close()
 
     def close(self) -> None:
         """Close the file; idempotent (a file that can no longer be written is closed too)."""

@@ -547,3 +547,42 @@ def test_the_summary_counts_the_poses_a_newer_one_superseded(setup, virtual, tmp
     assert summary.source_superseded > 200
     row = [line for line in summary_table(summary).splitlines() if " poses, " in line]
     assert len(row) == 1 and f"{summary.source_superseded} superseded" in row[0]
+
+
+def test_a_human_stream_keeps_the_elbow_its_first_pose_chose(setup, virtual, tmp_path):
+    # The first pose is solved from the arm's posture at start, and the prior reads that
+    # posture's swivel; the stream read the rest posture's (undefined: the prior's default), so
+    # with the hand held still it pulled the elbow about 7° after engaging.
+    from dataclasses import replace
+
+    from armik.config import load_swivel_prior
+    from armik.kinematics import forward_kinematics
+    from armik.kinematics.posture import posture_from_joints
+    from armik.kinematics.swivel_prior import swivel_out_of
+
+    chain, _, clock = virtual
+    bent = {"shoulder_flexion": 0.5, "shoulder_abduction": 0.5, "shoulder_rotation": 0.3,
+            "elbow_flexion": 1.3}  # fmt: skip
+    start = forward_kinematics(posture_from_joints(bent), setup.body.body)
+    swivel = swivel_out_of(start.elbow, start.wrist)
+    assert swivel is not None  # a start the prior reads, and not its default
+    assert abs(swivel - load_swivel_prior().start_swivel_default_rad) > math.radians(10)
+    for servo in chain.servos:
+        spec = next(s for s in setup.rig.servos if s.id == servo.id)
+        angle = bent.get(spec.joint, 0.0)
+        servo.present_position_ticks = round(
+            ticks_from_rad(angle, spec.zero_ticks, spec.direction, spec.gear_ratio)
+        )
+    still = FIGURE8.pose_at(0.0)
+    poses = [type(still)(k / 100.0, still.position_m, still.R_body_hand) for k in range(500)]
+    human = replace(setup, teleop=replace(setup.teleop, method="human"))
+    record = tmp_path / "run.jsonl"
+    summary = run_virtual(
+        human, virtual, FilePoseSource(write_poses(tmp_path / "still.jsonl", poses), clock),
+        record=record,
+    )  # fmt: skip
+    assert summary.final_state is LoopState.STOPPED and summary.state_cycles["ENGAGED"] > 200
+    engaged = [c for c in read_recording(record)[1] if c["state"] == "ENGAGED"]
+    first = engaged[0]["commanded_ticks"]
+    moved = max(abs(c["commanded_ticks"][j] - first[j]) for c in engaged for j in first)
+    assert moved <= 2, moved  # ticks: the hand is still, so is the arm

@@ -233,3 +233,15 @@ def test_finishing_a_lost_recording_is_quiet(tmp_path: Path) -> None:
         rec.write({"t": 0.0})
     rec.finish(None, info.value)  # the session's own error is the news, not a second one
     rec.finish(None, RuntimeError("later"))  # and a closed file is no error either
+
+
+def test_an_end_line_naming_a_path_that_is_not_utf8_is_still_written(tmp_path: Path) -> None:
+    # os.fsdecode of a non-UTF-8 file name keeps the byte as a lone surrogate: writing it as
+    # UTF-8 raised UnicodeEncodeError out of the session's finally, over the session's error.
+    path = tmp_path / "run.jsonl"
+    rec = RecordingWriter(path, rig_name="r", rig_path=None, config={})
+    port = b"/dev/tty\xff".decode(errors="surrogateescape")
+    rec.finish(None, OSError(f"could not open port '{port}'"))
+    _, cycles = read_recording(path)
+    assert list(cycles) == [] and cycles.end is not None
+    assert cycles.end["error"].startswith("could not open port '/dev/tty")

@@ -107,7 +107,7 @@ def step_to_prior(
 
     Returns (moved, R_h, elbow flexion, pronation, wrist flexion, wrist abduction, violations);
     moved is False when the step must be left to the search of the whole circle (a wrist at the
-    shoulder, or an answer that reads a limit as crossed where it starts: ``prior_step``).
+    shoulder, or an answer that reads a limit as crossed where it starts: ``prior_step.py``).
     """
     l1, l2 = upper_arm_m, forearm_m
     distance = norm(W)
@@ -116,8 +116,8 @@ def step_to_prior(
     if not near_m <= distance <= far_m:  # within the loop's tolerance of the shell: onto it
         if distance <= 1e-9:
             return nothing
-        reach = min(max(distance, near_m), far_m) / distance
-        on_shell = (W[0] * reach, W[1] * reach, W[2] * reach)
+        reach = min(max(distance, near_m), far_m)
+        on_shell = (W[0] / distance * reach, W[1] / distance * reach, W[2] / distance * reach)
     ok, circle = circle_through(on_shell, l1, l2)
     if not ok:  # only at the exact shell edge with rounding: pull in by a hair
         pulled = 1.0 - 1e-9
