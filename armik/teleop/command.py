@@ -154,6 +154,9 @@ def _loop_exit_code(summary: LoopSummary) -> int:
     if summary.final_state is LoopState.FAULT:
         print(f"armik: {summary.fault}", file=sys.stderr)
         return EXIT_RUNTIME
+    if summary.after_stop is not None:  # lowering failed: the summary above, then why
+        print(f"armik: {summary.after_stop}", file=sys.stderr)
+        return EXIT_RUNTIME
     return EXIT_OK
 
 

@@ -15,8 +15,9 @@ and present ticks, timings, state). The last line says how the session ended (ve
     {"end": {"final_state": "STOPPED", "stop_reason": "end of input", "fault": null,
              "error": null, "cycles": 1500, "duration_s": 15.0, "deadline_misses": 2, …}}
 
-``error`` is the one-line message of what stopped the session from outside the loop (a lost
-port, a servo lost while lowering), ``fault`` a servo fault the loop saw; a two-arm session adds
+``error`` is the one-line message of what went wrong outside the loop (a port that would not
+open, a servo lost while the arm was lowered after it), ``fault`` a fault the loop saw (a servo,
+or the port, lost mid-run); a two-arm session adds
 each arm's ``arms``. A session that crashed, or whose disk filled, has no end line: the reader's
 ``end`` stays None. Version-1 recordings (no end line) are read as well.
 

@@ -242,12 +242,13 @@ def run_session(
             summary.bus = bus_totals(bus.health())
             summary.telemetry = bus.telemetry.summary_rows()
     except BusError as err:
-        # After a servo fault the torque policy cannot reach the lost servo; the fault is what
-        # the user must hear about (it names the servo), so keep it and log the rest.
-        if summary is None or summary.fault is None:
-            error = err
+        error = err
+        if summary is None:
             raise
-        logger.error("torque policy after the fault: %s", err)
+        if summary.fault is None:  # the loop stopped well; then the torque policy failed
+            summary.after_stop = str(err)
+        else:  # after a servo fault the policy cannot reach the lost servo: the fault is news
+            logger.error("torque policy after the fault: %s", err)
     except BaseException as err:
         error = err
         raise

@@ -171,6 +171,8 @@ class LoopSummary:
         telemetry: Servo telemetry summary rows (name, value) (``armik_hardware.telemetry``).
         arms: A two-arm session's arms: each arm's states, holds, IK, clamps and poses; empty
             for one.
+        after_stop: What failed after the loop stopped, in the torque policy (a joint lost
+            while lowering, rest not reached: the arm is left holding), or None.
     """
 
     cycles: int = 0
@@ -194,6 +196,7 @@ class LoopSummary:
     telemetry: tuple[tuple[str, str], ...] = ()  # summary rows (armik_hardware.telemetry)
     arms: dict[str, LoopSummary] = field(default_factory=dict)
     """A two-arm session's arms: each arm's states, holds, IK, clamps and poses; empty for one."""
+    after_stop: str | None = None
 
     @property
     def rate_hz(self) -> float:

@@ -109,6 +109,8 @@ def summary_table(summary: LoopSummary) -> str:
     rows.extend(summary.telemetry)
     if summary.fault:
         rows.append(("fault", summary.fault))
+    if summary.after_stop:
+        rows.append(("after the stop", summary.after_stop))
     width = max(len(name) for name, _ in rows)
     return "\n".join(f"{name:<{width}}  {value}" for name, value in rows)
 

@@ -159,11 +159,13 @@ def run_two_arm_session(
             summary.bus = bus_totals(health)
             summary.telemetry = tuple(row for bus in buses for row in bus.telemetry.summary_rows())
     except BusError as err:
-        # After a servo fault the policy cannot reach the lost servo: the fault is the news.
-        if summary is None or summary.fault is None:
-            error = err
+        error = err
+        if summary is None:
             raise
-        logger.error("torque policy after the fault: %s", err)
+        if summary.fault is None:  # the loop stopped well; then the torque policy failed
+            summary.after_stop = str(err)
+        else:  # after a servo fault the policy cannot reach the lost servo: the fault is news
+            logger.error("torque policy after the fault: %s", err)
     except BaseException as err:
         error = err
         raise

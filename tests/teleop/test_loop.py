@@ -586,3 +586,37 @@ def test_a_human_stream_keeps_the_elbow_its_first_pose_chose(setup, virtual, tmp
     first = engaged[0]["commanded_ticks"]
     moved = max(abs(c["commanded_ticks"][j] - first[j]) for c in engaged for j in first)
     assert moved <= 2, moved  # ticks: the hand is still, so is the arm
+
+
+def test_a_lowering_that_fails_keeps_the_summary_and_says_why(setup, virtual, tmp_path, capsys):
+    # Before, a joint lost while the arm was lowered to rest raised out of the session: the
+    # summary table (and the demo's plot) of a run that went well was lost with it.
+    from armik.teleop.command import _loop_exit_code
+    from armik.teleop.status import summary_table
+
+    chain, port, clock = virtual
+    source = MotionSource(FIGURE8, clock, duration_s=3.0)
+    lowering: list[float] = []
+
+    def sleep(dt):
+        if lowering and clock() > lowering[0] + 0.5:  # part-way through the move to rest
+            chain.inject(6, "silent")
+        clock.advance(dt)
+
+    def notify(text):
+        if "lowering the arm to rest" in text:
+            lowering.append(clock())
+
+    record = tmp_path / "run.jsonl"
+    summary = run_session(
+        setup, source, port_handler=port, clock=clock, sleep=sleep, record=record, notify=notify
+    )  # fmt: skip
+    assert lowering  # the lowering began (and the servo was lost during it)
+    assert summary.final_state is LoopState.STOPPED and summary.fault is None
+    assert summary.after_stop is not None and "wrist_flexion" in summary.after_stop
+    assert "after the stop" in summary_table(summary)
+    assert _loop_exit_code(summary) == 1
+    assert capsys.readouterr().err.strip() == f"armik: {summary.after_stop}"
+    end = read_recording(record)[1]
+    list(end)
+    assert end.end is not None and end.end["error"] == summary.after_stop
