@@ -47,7 +47,7 @@ from armik.teleop.gripper import GripperCommand
 from armik.teleop.operator_map import Clutch, OperatorMap
 from armik.teleop.pose import ARM_NAMES, HandPose, message_from_pose
 from armik.teleop.recording import RecordingWriter
-from armik.teleop.safety import AlignmentMove, TargetLimiter, Watchdog
+from armik.teleop.safety import AlignmentMove, RefusedFirstPose, TargetLimiter, Watchdog
 from armik.teleop.source_base import keep_newest_per_arm
 from armik.teleop.sources import Clock, PoseSource
 from armik.teleop.states import LoopState as LoopState
@@ -142,6 +142,7 @@ class TeleopLoop:
         self._posture: ArmPosture | None = None  # last good commanded posture
         self._goals: dict[str, float] = {}
         self._alignment: AlignmentMove | None = None
+        self._refused: RefusedFirstPose | None = None
         self._align_started_s = 0.0
         self._body_target: HandPose | None = None
         self._raw_pose: HandPose | None = None  # the pose polled this cycle, for the recording
@@ -253,6 +254,9 @@ class TeleopLoop:
         if self.state is LoopState.IDLE:
             if target is None:
                 return None
+            refused = self._refused
+            if refused is not None and refused.covers(now, target.position_m, target.R_body_hand):
+                return refused.answer  # the same pose, refused lately: not solved again
             start = self._posture or posture_from_joints({})
             result = self._solve(target, start, WangParameters())
             goal = self._unwrapped_goals(result.posture)
@@ -262,6 +266,9 @@ class TeleopLoop:
                     "first pose not reachable: waiting"
                     if outside is None
                     else f"first pose needs {outside} outside the rig's range: waiting"
+                )
+                self._refused = RefusedFirstPose(
+                    now, target.position_m.copy(), target.R_body_hand.copy(), result
                 )
                 return result
             self._alignment = AlignmentMove.plan(

@@ -6,18 +6,21 @@
 * ``AlignmentMove`` — the start-up move from the measured present posture to the first commanded
   one, in joint space with a minimum-jerk profile at a bounded joint speed (no swing on start-up).
 * ``Watchdog`` — "no fresh pose for this long" means hold.
+* ``RefusedFirstPose`` — a first pose the arm cannot take is not solved again every cycle.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 from armik_hardware.joint_move import JointMove
 
 from armik.errors import ConfigError
-from armik.kinematics.frames import FloatArray, pose_step_towards
+from armik.kinematics.frames import FloatArray, angle_between_rotations, pose_step_towards
+from armik.kinematics.solve_steps import IKResult
 
 
 @dataclass(slots=True)
@@ -62,6 +65,40 @@ class TargetLimiter:
             self.max_turn_rad_s * dt_s,
         )
         return self.position_m.copy(), self.R_shoulder_hand.copy(), limited
+
+
+@dataclass(frozen=True, slots=True)
+class RefusedFirstPose:
+    """A first pose the arm could not take, kept so that the same pose is not solved every cycle.
+
+    A cold solve of a pose no in-limit posture holds costs milliseconds (its fallbacks scan the
+    whole swivel circle): tried each cycle while the operator's hand stays there, it ate the
+    cycle (about 2 ms of IK at 100 Hz, an arm waiting in IDLE). The pose is tried again once the
+    hand has moved ``RETRY_M`` or turned ``RETRY_RAD``, or ``RETRY_S`` has passed.
+
+    Attributes:
+        at_s: When it was refused (the loop's clock).
+        position_m: Its wrist target, body frame, shape (3,).
+        R_body_hand: Its hand frame, shape (3, 3).
+        answer: The IK answer that was refused (what the cycle records while it waits).
+    """
+
+    RETRY_M: ClassVar[float] = 0.005
+    RETRY_RAD: ClassVar[float] = math.radians(3.0)
+    RETRY_S: ClassVar[float] = 0.25
+
+    at_s: float
+    position_m: FloatArray
+    R_body_hand: FloatArray
+    answer: IKResult
+
+    def covers(self, now_s: float, position_m: FloatArray, R_body_hand: FloatArray) -> bool:
+        """True while this pose is still the one refused: close by, and refused lately."""
+        return (
+            now_s - self.at_s < self.RETRY_S
+            and float(np.linalg.norm(position_m - self.position_m)) < self.RETRY_M
+            and angle_between_rotations(self.R_body_hand, R_body_hand) < self.RETRY_RAD
+        )
 
 
 AlignmentMove = JointMove

@@ -620,3 +620,34 @@ def test_a_lowering_that_fails_keeps_the_summary_and_says_why(setup, virtual, tm
     end = read_recording(record)[1]
     list(end)
     assert end.end is not None and end.end["error"] == summary.after_stop
+
+
+def test_a_first_pose_the_arm_cannot_take_is_not_solved_every_cycle(
+    setup, virtual, tmp_path, monkeypatch
+):
+    # A cold solve of a pose no in-limit posture holds scans the swivel circle (milliseconds): an
+    # arm waiting in IDLE on one solved it every cycle (2 ms of IK at 100 Hz in a user's trial).
+    import armik.teleop.loop as loop_module
+
+    solves = []
+    real = loop_module.TeleopLoop._solve
+
+    def counted(self, target, *args):
+        solves.append(float(target.position_m[0]))
+        return real(self, target, *args)
+
+    monkeypatch.setattr(loop_module.TeleopLoop, "_solve", counted)
+    far = FIGURE8.pose_at(0.0)
+    out_of_reach = far.position_m * (1.0 / np.linalg.norm(far.position_m)) * 0.9  # 0.9 m away
+    held = [type(far)(k / 100.0, out_of_reach, far.R_body_hand) for k in range(200)]
+    moved = [  # then 1 cm a cycle: a new pose each time, each solved
+        type(far)(2.0 + k / 100.0, out_of_reach + [0.01 * (k + 1), 0.0, 0.0], far.R_body_hand)
+        for k in range(10)
+    ]
+    source = FilePoseSource(write_poses(tmp_path / "far.jsonl", held + moved), virtual[2])
+    summary = run_virtual(setup, virtual, source)
+    assert summary.state_cycles.get("IDLE", 0) >= 200  # it waited the whole time
+    held_solves = sum(abs(x - out_of_reach[0]) < 1e-9 for x in solves)
+    assert 7 <= held_solves <= 9  # 2 s held: tried again once every 0.25 s
+    # Moving, it is tried as soon as the (filtered, so lagging) target is 5 mm from the last try.
+    assert len(moved) - 3 <= len(solves) - held_solves <= len(moved)
