@@ -36,10 +36,12 @@ class StatusPrinter:
 
     def __init__(
         self,
-        stream: TextIO = sys.stderr,
+        stream: TextIO | None = None,
         rate_hz: float = 5.0,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
+        # sys.stderr as it is now, not as it was at import (a default argument is bound once).
+        stream = sys.stderr if stream is None else stream
         self.stream, self.period, self.clock = stream, 1.0 / rate_hz, clock
         self.in_place = stream.isatty()
         self._last = -float("inf")

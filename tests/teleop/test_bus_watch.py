@@ -90,3 +90,21 @@ def test_a_session_with_garbled_replies_names_the_servo_in_the_summary(tmp_path)
                           sleep=clock.advance)  # fmt: skip
     row = [line for line in summary_table(summary).splitlines() if line.startswith("bus ")]
     assert len(row) == 1 and "ID 5 " in row[0] and "3 corrupt" in row[0], summary.bus
+
+
+def test_a_status_printer_writes_to_the_stderr_of_now_not_of_import(monkeypatch):
+    # Its default stream was sys.stderr as bound when the module was imported: run in-process
+    # after that stream was swapped and closed (pytest's capture), it failed with "I/O operation
+    # on closed file" and the teleop command reported an internal error.
+    import io
+    import sys
+
+    from armik.teleop.states import LoopState, LoopStatus
+    from armik.teleop.status import StatusPrinter
+
+    now = io.StringIO()
+    monkeypatch.setattr(sys, "stderr", now)
+    printer = StatusPrinter()
+    printer(LoopStatus(LoopState.ENGAGED, "following", 100.0, 1.0, (), True, 10))
+    printer.finish()
+    assert "ENGAGED" in now.getvalue()
