@@ -17,9 +17,9 @@ and present ticks, timings, state). The last line says how the session ended (ve
 
 ``error`` is the one-line message of what went wrong outside the loop (a port that would not
 open, a servo lost while the arm was lowered after it), ``fault`` a fault the loop saw (a servo,
-or the port, lost mid-run); a two-arm session adds
-each arm's ``arms``. A session that crashed, or whose disk filled, has no end line: the reader's
-``end`` stays None. Version-1 recordings (no end line) are read as well.
+or the port, lost mid-run); a two-arm session has each arm's holds, IK counts and clamps under
+``arms`` instead of at the top. A session that crashed, or whose disk filled, has no end line:
+the reader's ``end`` stays None. Version-1 recordings (no end line) are read as well.
 
 Numpy arrays and scalars become lists and numbers, a ``HandPose`` becomes a pose message (so raw
 input can be replayed), an ``Enum`` its name. NaN and
@@ -255,7 +255,10 @@ def session_end(summary: LoopSummary | None, error: BaseException | None) -> dic
     """
     end: dict[str, Any] = {"final_state": None, "stop_reason": None, "fault": None}
     if summary is not None:
-        end |= _arm_end(summary)
+        whole = _arm_end(summary)
+        if summary.arms:  # two arms: holds, IK and clamps are each arm's (under "arms")
+            whole = {k: whole[k] for k in ("final_state", "stop_reason", "fault", "cycles")}
+        end |= whole
         end |= {
             "duration_s": round(summary.duration_s, 6),
             "deadline_misses": summary.deadline_misses,

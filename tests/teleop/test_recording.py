@@ -192,9 +192,11 @@ def test_the_end_line_says_how_the_session_ended_and_is_not_a_cycle(tmp_path: Pa
     assert end is not None and end == last["end"]
     assert end["final_state"] == "FAULT" and end["stop_reason"] == "servo fault"
     assert end["fault"] == "ID 4 elbow_flexion: Overload" and end["cycles"] == 2
-    assert end["hold_reasons"] == {"stale input": 1} and end["duration_s"] == 0.02
-    assert end["error"] == "port /dev/ttyUSB0 lost"
+    assert end["duration_s"] == 0.02 and end["error"] == "port /dev/ttyUSB0 lost"
     assert end["arms"]["left"]["final_state"] == "HOLD"
+    # Two arms: each arm's holds and clamps under "arms", none at the top (they read empty).
+    assert "hold_reasons" not in end and "clamps" not in end
+    assert end["arms"]["left"]["hold_reasons"] == {} and "clamps" in end["arms"]["left"]
 
 
 def test_a_session_that_never_ran_its_loop_still_ends_its_recording(tmp_path: Path) -> None:
@@ -245,3 +247,13 @@ def test_an_end_line_naming_a_path_that_is_not_utf8_is_still_written(tmp_path: P
     _, cycles = read_recording(path)
     assert list(cycles) == [] and cycles.end is not None
     assert cycles.end["error"].startswith("could not open port '/dev/tty")
+
+
+def test_a_one_arm_end_line_holds_its_holds_and_clamps() -> None:
+    from armik.teleop.recording import session_end
+    from armik.teleop.states import LoopSummary
+
+    summary = LoopSummary(cycles=5, hold_reasons={"stale input": 2}, clamps={"elbow_flexion": 3})
+    end = session_end(summary, None)["end"]
+    assert end["hold_reasons"] == {"stale input": 2} and end["clamps"] == {"elbow_flexion": 3}
+    assert "arms" not in end and end["error"] is None
