@@ -239,6 +239,13 @@ def _run_teleop(args: argparse.Namespace) -> int:
 
     _check_run_options(args)
     bound = [_bound_spec(spec) for spec in args.source]
+    arms = [arm for arm, _ in bound if arm is not None]
+    twice = sorted({arm for arm in arms if arms.count(arm) > 1})
+    if twice:  # two streams into one arm and none into the other: a typo for the other arm
+        raise UsageError(
+            f"--source: {twice[0]}= given twice; bind one source to each arm (left= and right=), "
+            "or give one unbound source that carries both hands"
+        )
     bindings: list[Binding] = []
     try:
         for arm, spec in bound:
@@ -258,6 +265,8 @@ def _bound_spec(spec: str) -> tuple[str | None, str]:
         if not rest:
             raise UsageError(f"--source {spec}: give a source after {arm}=")
         return arm, rest
+    if sep and arm.isalpha() and "://" in rest:  # ``middle=udp://…``: an arm that is not one
+        raise UsageError(f"--source {spec}: '{arm}=' names no arm; bind with left= or right=")
     return None, spec
 
 

@@ -203,3 +203,25 @@ def test_an_overload_mid_run_lowers_the_other_joints_then_exits_1(gravity_rig):
     offs = host_torque_offs(chain, fault_at)
     assert sorted(e.servo_id for e in offs) == [1, 2, 3, 4, 5, 7]
     assert all(abs(e.present_ticks - rest[e.servo_id]) <= 35 for e in offs), offs
+
+
+@pytest.mark.parametrize(
+    ("sources", "says"),
+    [
+        (["left=udp://127.0.0.1:0", "left=udp://127.0.0.1:0"], "left= given twice"),
+        (["middle=udp://127.0.0.1:0"], "'middle=' names no arm"),
+        (["left="], "give a source after left="),
+    ],
+    ids=["one-arm-twice", "no-such-arm", "nothing-after"],
+)
+def test_a_source_bound_wrongly_is_one_line_exit_2(sources, says, capsys):
+    # Two streams into the left arm and none into the right was accepted: the right arm stayed
+    # IDLE on "0 poses" while both hands drove the left (a user's trial).
+    from armik.cli import main
+    from armik.config import shipped_config_path
+
+    args = [a for s in sources for a in ("--source", s)]
+    rig = str(shipped_config_path("two_arms.toml"))
+    assert main(["teleop", "--rig", rig, "--port", "/dev/null", *args]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and says in err[0], err
