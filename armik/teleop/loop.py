@@ -25,7 +25,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import replace
 from typing import Any
 
-from armik_hardware.errors import ServoFault
+from armik_hardware.errors import PortLost, ServoFault
 from armik_hardware.rig import GRIPPER
 from armik_hardware.servo_bus import PresentState, ServoBus
 
@@ -376,7 +376,7 @@ class TeleopLoop:
         except ServoFault as fault:
             self._enter(LoopState.FAULT, str(fault))
             summary.fault = str(fault)
-            summary.stop_reason = "servo fault"
+            summary.stop_reason = "port lost" if isinstance(fault, PortLost) else "servo fault"
         except (KeyboardInterrupt, SystemExit) as stop:
             self._enter(LoopState.STOPPED, "interrupted")
             summary.stop_reason = stop_signal_name(stop)

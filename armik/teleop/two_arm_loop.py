@@ -19,7 +19,7 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
-from armik_hardware.errors import ServoFault
+from armik_hardware.errors import PortLost, ServoFault
 from armik_hardware.health import ServoHealthSnapshot
 from armik_hardware.mapping import JointCommandResult
 from armik_hardware.rig import arm_of
@@ -216,7 +216,7 @@ class TwoArmLoop:
         except ServoFault as fault:
             self._enter_all(LoopState.FAULT, f"{fault} (the session stops: both arms)")
             summary.fault = str(fault)
-            summary.stop_reason = "servo fault"
+            summary.stop_reason = "port lost" if isinstance(fault, PortLost) else "servo fault"
         except (KeyboardInterrupt, SystemExit) as stop:
             self._enter_all(LoopState.STOPPED, "interrupted")
             summary.stop_reason = stop_signal_name(stop)

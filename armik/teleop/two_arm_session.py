@@ -157,6 +157,8 @@ def run_two_arm_session(
             for bus in buses:
                 health.update(bus.health())
             summary.bus = bus_totals(health)
+            if summary.stop_reason == "port lost":  # its replies were fine until the port went
+                summary.bus = f"the port failed mid-run (see fault); before that: {summary.bus}"
             summary.telemetry = tuple(row for bus in buses for row in bus.telemetry.summary_rows())
     except BusError as err:
         error = err
@@ -164,7 +166,8 @@ def run_two_arm_session(
             raise
         if summary.fault is None:  # the loop stopped well; then the torque policy failed
             summary.after_stop = str(err)
-        else:  # after a servo fault the policy cannot reach the lost servo: the fault is news
+        elif summary.stop_reason != "port lost":  # a lost port: the fault already says so
+            # After a servo fault the policy cannot reach the lost servo: the fault is the news.
             logger.error("torque policy after the fault: %s", err)
     except BaseException as err:
         error = err

@@ -651,3 +651,26 @@ def test_a_first_pose_the_arm_cannot_take_is_not_solved_every_cycle(
     assert 7 <= held_solves <= 9  # 2 s held: tried again once every 0.25 s
     # Moving, it is tried as soon as the (filtered, so lagging) target is 5 mm from the last try.
     assert len(moved) - 3 <= len(solves) - held_solves <= len(moved)
+
+
+def test_a_port_lost_mid_run_is_named_in_the_summary_once(setup, virtual, caplog):
+    # Before, the summary read "stopped FAULT: servo fault" beside "bus OK: … none lost", and
+    # the port's failure was said twice (the fault, then the torque policy's own failure).
+    chain, port, clock = virtual
+    sleeps: list[float] = []
+
+    def unplugged(*args):
+        raise OSError(5, "Input/output error")
+
+    def sleep(dt):
+        sleeps.append(dt)
+        if len(sleeps) == 150:  # mid-run: the adapter is pulled out
+            port.ser.write = port.ser.read = unplugged
+        clock.advance(dt)
+
+    source = MotionSource(FIGURE8, clock, duration_s=5.0)
+    summary = run_session(setup, source, port_handler=port, clock=clock, sleep=sleep)
+    assert summary.final_state is LoopState.FAULT and summary.stop_reason == "port lost"
+    assert summary.fault is not None and "failed (Input/output error)" in summary.fault
+    assert summary.bus.startswith("the port failed mid-run")
+    assert "torque policy after the fault" not in caplog.text
