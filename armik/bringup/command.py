@@ -152,11 +152,21 @@ def terminal_prompt(step: CalibrationStep) -> str:
         CalibrationError: Standard input is closed.
     """
     hint = "Enter when done, s + Enter to skip" if step.optional else "press Enter when done"
-    try:
-        answer = input(f"\n{step.instruction}\n  [{hint}] ")
-    except EOFError as err:
-        raise CalibrationError("no answer (stdin closed); script the steps with --answers") from err
-    return "skip" if answer.strip().lower() in ("s", "skip") else "ready"
+    question = f"\n{step.instruction}\n  [{hint}] "
+    while True:
+        try:
+            answer = input(question)
+        except EOFError as err:
+            raise CalibrationError(
+                "no answer (stdin closed); script the steps with --answers"
+            ) from err
+        skip = answer.strip().lower() in ("s", "skip")
+        if not skip:
+            return "ready"
+        if step.optional:
+            return "skip"
+        # A required step asked again: a skip here ended the whole session, answers and all.
+        question = "  this step cannot be skipped: do it, then press Enter "
 
 
 def load_answers(path: str) -> list[tuple[str | None, str]]:

@@ -388,3 +388,14 @@ def test_a_two_arm_rig_is_calibrated_arm_after_arm_into_its_arm_tables(
     for spec in calibrated.servos:
         assert (spec.zero_ticks, spec.direction) == truth[spec.id], spec.joint
     assert "[arm.left.servo.elbow_flexion]" in written.read_text()
+
+
+def test_s_at_a_required_step_asks_again_instead_of_ending_the_session(monkeypatch):
+    # docs/hardware.md: "or type s to skip". Typed at a required step it raised "answer 'skip'
+    # not understood" and the calibration ended, every answer given so far lost.
+    step = CalibrationStep("elbow_flexion.positive", "elbow_flexion", "bend it", optional=False)
+    asked: list[str] = []
+    answers = iter(["s", "skip", ""])
+    monkeypatch.setattr("builtins.input", lambda text: asked.append(text) or next(answers))
+    assert command.terminal_prompt(step) == "ready"
+    assert len(asked) == 3 and all("cannot be skipped" in text for text in asked[1:])
