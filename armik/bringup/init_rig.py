@@ -86,11 +86,19 @@ def write_rig_copy(path: str | Path, *, force: bool = False, kind: str = "arm") 
         handle, temporary = tempfile.mkstemp(dir=folder, prefix=f".{target.name}.", suffix=".tmp")
         with os.fdopen(handle, "w", encoding="utf-8") as out:
             out.write(text)
+        os.chmod(temporary, 0o666 & ~_umask())  # mkstemp's 0600 is for secrets; this is not one
         os.replace(temporary, target)
     except OSError as err:
         raise ArmikError(f"cannot write {target}: {err.strerror}") from err
     rig_from_dict(read_toml(target), str(target))  # what was written loads as a rig
     return target
+
+
+def _umask() -> int:
+    """The process's file-creation mask (read by setting it, then putting it back)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 def _run_init_rig(args: argparse.Namespace) -> int:

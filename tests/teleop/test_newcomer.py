@@ -25,8 +25,15 @@ SHIPPED = shipped_config_path("rig.toml")
 
 
 def test_init_rig_writes_a_commented_copy_and_never_overwrites(tmp_path, monkeypatch, capsys):
+    import os
+
     monkeypatch.chdir(tmp_path)
-    assert main(["init-rig", "my_rig.toml"]) == 0
+    old_mask = os.umask(0o022)
+    try:
+        assert main(["init-rig", "my_rig.toml"]) == 0
+    finally:
+        os.umask(old_mask)
+    assert (tmp_path / "my_rig.toml").stat().st_mode & 0o777 == 0o644  # as any file: not 0600
     text = (tmp_path / "my_rig.toml").read_text()
     assert text.startswith("# my_rig.toml: your rig")
     assert text.endswith(SHIPPED.read_text())  # every shipped comment kept
