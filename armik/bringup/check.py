@@ -223,7 +223,7 @@ def _position(spec: ServoSpec, probe: ServoProbe) -> tuple[Finding, float | None
         return Finding("position", where, "FAIL", f"no position ({reason})", "check wiring"), None
     angle = JointMapper(spec).rad_from_ticks(ticks)
     lo, hi = spec.min_rad, spec.max_rad
-    text = f"{ticks} ticks = {math.degrees(angle):.1f}°"
+    text = f"{ticks} ticks = {round(math.degrees(angle), 1) + 0.0:.1f}°"  # + 0.0: never "-0.0°"
     raw = probe.get("Present_Position")
     if raw is not None and raw != ticks:
         text += f" (reads {raw} now; Homing_Offset/Drive_Mode/turn reset at connect)"

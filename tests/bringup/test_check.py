@@ -265,3 +265,15 @@ def test_a_plot_is_written_to_exactly_the_path_given(
     assert args.run(args) == 0
     assert f"drawn to {plot}\n" in capsys.readouterr().out
     assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_reversed_joint_at_its_zero_reads_0_0_degrees_not_minus_0_0():
+    # direction -1 at the zero tick: the angle is -0.0, printed "-0.0°" (a user's trial).
+    from armik_hardware.probe import ServoProbe
+
+    from armik.bringup.check import _position
+
+    spec = dataclasses.replace(load_rig(None).servos[3], direction=-1)
+    probe = ServoProbe(spec.id, 1060, {"Present_Position": spec.zero_ticks})
+    finding, _ = _position(spec, probe)
+    assert f"{spec.zero_ticks} ticks = 0.0°" in finding.detail, finding.detail
