@@ -155,7 +155,8 @@ def _settings(spec: ServoSpec, probe: ServoProbe) -> Finding:
         _who(spec),
         "WARN",
         detail,
-        f"{'/'.join(shifts)} change what the servo reads at connect: positions here are shown "
+        f"{'/'.join(shifts)} {'changes' if len(shifts) == 1 else 'change'} what the servo reads "
+        "at connect: positions here are shown "
         "as the bus will read them; calibrate against those (armik calibrate does)",
     )
 

@@ -138,7 +138,9 @@ def test_out_of_the_box_offsets_are_read_as_the_bus_will(rig: Rig) -> None:
     # Homing_Offset 100: the servo reads 100 more now; connect resets it to 0.
     chain = rig_chain(rig, {3: {"Present_Position": 2048 + 100, "Homing_Offset": 100}})
     report = run_check(rig, sim_port_handler(chain))
-    assert find(report, "settings", "ID 3 ").status == "WARN"
+    settings = find(report, "settings", "ID 3 ")
+    assert settings.status == "WARN"
+    assert settings.action.startswith("Homing_Offset changes what the servo reads at connect")
     assert find(report, "position", "ID 3 ").status == "OK"
     assert abs(report.joints_rad["shoulder_rotation"]) < 1e-9
 
