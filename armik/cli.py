@@ -346,6 +346,8 @@ def _run_sim(args: argparse.Namespace) -> int:
         if not os.path.isdir(folder) or not os.access(folder, os.W_OK):
             raise UsageError(f"--link {args.link}: cannot make a link in {folder} (no such "
                              "folder, or not writable)")  # fmt: skip
+        if os.path.lexists(args.link) and not os.path.islink(args.link):
+            raise UsageError(f"--link {args.link} exists and is not a link: give another path")
     if args.out_of_the_box:
         import signal
 

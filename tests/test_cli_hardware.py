@@ -179,3 +179,13 @@ def test_setup_servos_from_the_box_over_a_pty(tmp_path, capsys, monkeypatch):
         assert capsys.readouterr().out.splitlines()[:2] == ["ID: 5 -> 1", "Baud_Rate: 3 -> 1"]
     finally:
         stop(process)
+
+
+def test_a_link_onto_a_file_that_is_not_a_link_is_exit_2(tmp_path, capsys):
+    # The simulator refused it only when it started (exit 1): a path the user typed is input.
+    precious = tmp_path / "notes.txt"
+    precious.write_text("mine")
+    assert main(["sim", "--ids", "1-2", "--link", str(precious)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "exists and is not a link" in err[0]
+    assert precious.read_text() == "mine"
