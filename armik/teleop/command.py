@@ -337,6 +337,18 @@ def _run_replay(args: argparse.Namespace) -> int:
     import time
 
     from armik.teleop.replay import RecordingPoseSource
+    from armik.teleop.session import load_setup
 
     _check_run_options(args)
-    return _run_rig_session(args, RecordingPoseSource(args.recording, time.monotonic))
+    source = RecordingPoseSource(args.recording, time.monotonic)
+    try:
+        rig = load_setup(args.rig, args.port)
+        if len(source.recorded_arms) > 1 and not rig.arms:  # its other arm's poses would vanish
+            raise UsageError(
+                f"{args.recording} is a two-arm recording ({', '.join(source.recorded_arms)}) "
+                f"and {rig.rig_path} has one arm: give its two-arm rig with --rig FILE"
+            )
+    except BaseException:
+        source.close()
+        raise
+    return _run_rig_session(args, source)

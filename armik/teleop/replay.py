@@ -28,8 +28,11 @@ class RecordingPoseSource(FilePoseSource):
         _, cycles = read_recording(recording)
         handle, name = tempfile.mkstemp(prefix="armik-replay-", suffix=".jsonl")
         count = 0
+        arms: set[str] = set()
         with os.fdopen(handle, "w", encoding="utf-8") as poses:
             for cycle in cycles:
+                if isinstance(cycle.get("arm"), str):
+                    arms.add(cycle["arm"])
                 raw = cycle.get("raw_pose")
                 if raw is not None:
                     poses.write(json.dumps(jsonable(raw)) + "\n")
@@ -38,6 +41,8 @@ class RecordingPoseSource(FilePoseSource):
             os.unlink(name)
             raise InputError(f"recording '{recording}' holds no poses to replay")
         self._temporary = Path(name)
+        #: The arms the recording's records name (empty: a one-arm recording).
+        self.recorded_arms = tuple(sorted(arms))
         super().__init__(self._temporary, clock, speed)
 
     def close(self) -> None:

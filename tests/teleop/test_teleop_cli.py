@@ -225,3 +225,21 @@ def test_a_source_bound_wrongly_is_one_line_exit_2(sources, says, capsys):
     assert main(["teleop", "--rig", rig, "--port", "/dev/null", *args]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and says in err[0], err
+
+
+def test_a_two_arm_recording_replayed_into_a_one_arm_rig_is_refused(tmp_path, capsys):
+    # Its left arm's poses were dropped without a word (a user's trial).
+    from armik.cli import main
+    from armik.teleop.motions import MOTIONS
+    from armik.teleop.pose import message_from_pose
+    from armik.teleop.recording import RecordingWriter
+
+    record = tmp_path / "both.jsonl"
+    pose = MOTIONS["figure8"].pose_at(0.0)
+    with RecordingWriter(record, rig_name="two_arms", rig_path=None, config={}) as rec:
+        for k, arm in enumerate(["left", "right"] * 3):
+            raw = message_from_pose(type(pose)(k / 100, pose.position_m, pose.R_body_hand))
+            rec.write({"t": k / 100, "arm": arm, "state": "ENGAGED", "raw_pose": raw})
+    assert main(["replay", str(record), "--rig", RIG, "--port", "/dev/null"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "two-arm recording (left, right)" in err[0] and "--rig" in err[0]
