@@ -158,6 +158,10 @@ def arm_from_tables(
     if not isinstance(rest, dict):
         raise RigError(source, rest_key, "must be a table of joint = radians")
     for joint, angle in rest.items():
+        if str(joint) not in (*JOINT_NAMES, GRIPPER):  # named here, as the user's file has it
+            raise RigError(
+                source, f"{rest_key}.{joint}", f"unknown joint; valid: {', '.join(JOINT_NAMES)}"
+            )
         if not _kind_ok(angle, "float"):
             raise RigError(source, f"{rest_key}.{joint}", f"must be a number, got {angle!r}")
     rest = {name(str(j)): float(a) for j, a in rest.items()}

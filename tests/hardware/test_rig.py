@@ -212,3 +212,23 @@ def test_a_rig_file_that_is_not_utf8_is_a_rig_error_naming_it(tmp_path):
     with pytest.raises(RigError, match="not a text file") as info:
         load_rig(path)
     assert str(info.value).startswith(f"{path}: ")
+
+
+@pytest.mark.parametrize(
+    ("rig_file", "table", "key"),
+    [("rig.toml", "[torque.rest_rad]", "torque.rest_rad.elbow_flexoin"),
+     ("two_arms.toml", "[arm.left.rest_rad]", "arm.left.rest_rad.elbow_flexoin")],
+    ids=["one-arm", "two-arms"],
+)  # fmt: skip
+def test_a_typo_in_a_rest_angle_is_named_as_the_file_has_it(tmp_path, rig_file, table, key):
+    # A two-arm file's typo read "torque.rest_rad.left.elbow_flexoin": no such line in the file.
+    from armik_hardware.rig_toml import load_bus_rigs
+
+    text = (DEFAULT_RIG.parent / rig_file).read_text(encoding="utf-8")
+    start = text.index(table)
+    at = text.index("elbow_flexion =", start)
+    path = tmp_path / rig_file
+    path.write_text(text[:at] + "elbow_flexoin =" + text[at + len("elbow_flexion =") :])
+    with pytest.raises(RigError) as info:
+        load_bus_rigs(path)
+    assert info.value.key == key and "unknown joint" in str(info.value)
