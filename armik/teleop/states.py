@@ -100,7 +100,9 @@ class TeleopConfig:
         known = set(cls.__dataclass_fields__)
         unknown = sorted(set(table) - known)
         if unknown:
-            raise ConfigError(f"[teleop] unknown key {unknown[0]!r}; known: {sorted(known)}")
+            raise ConfigError(
+                f"[teleop]: unknown key {unknown[0]!r} (valid keys: {', '.join(sorted(known))})"
+            )
         return cls(**table)  # type: ignore[arg-type]
 
     @property

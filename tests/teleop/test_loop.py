@@ -285,7 +285,10 @@ def test_from_udp_on_loopback(setup, virtual):
 def test_config_rejects_unknown_keys():
     from armik.errors import ConfigError
 
-    with pytest.raises(ConfigError, match="unknown key"):
+    # Said as [filter] and [operator] say it (it read "; known: [...]", a Python list).
+    with pytest.raises(
+        ConfigError, match=r"^\[teleop\]: unknown key 'rate' \(valid keys: .*rate_hz"
+    ):
         TeleopConfig.from_table({"rate": 100})
     with pytest.raises(ConfigError, match="rate_hz"):
         TeleopConfig.from_table({"rate_hz": -1})
