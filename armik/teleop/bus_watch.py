@@ -14,9 +14,12 @@ import logging
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
+from armik_hardware.errors import BusError
 from armik_hardware.health import ServoHealthSnapshot
 
-__all__ = ["BusWatch", "DeadlineWatch", "bus_totals"]
+from armik.teleop.states import LoopSummary
+
+__all__ = ["BusWatch", "DeadlineWatch", "absorb_exit_error", "bus_totals"]
 
 logger = logging.getLogger(__name__)
 
@@ -133,3 +136,21 @@ def bus_totals(health: Mapping[str, ServoHealthSnapshot]) -> str:
         return "; ".join(parts)
     total = sum(h.transactions for h in health.values())
     return f"OK: {total} replies, none lost or garbled"
+
+
+def absorb_exit_error(summary: LoopSummary | None, error: BusError) -> bool:
+    """Keep an error of the torque policy (the bus's exit) in the summary; False: raise it.
+
+    A run whose loop returned keeps its summary: with no fault, the error is what went wrong
+    after the stop (``after_stop``: the commands print the summary, then it, and exit 1); after
+    a fault, the policy could not reach the lost servo, so the fault is the news and the error
+    is logged (not at all when the port itself was lost: the fault says so already). Before the
+    loop returned (``summary`` None), there is nothing to keep it in.
+    """
+    if summary is None:
+        return False
+    if summary.fault is None:
+        summary.after_stop = str(error)
+    elif summary.stop_reason != "port lost":
+        logger.error("torque policy after the fault: %s", error)
+    return True

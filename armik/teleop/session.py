@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
-import logging
 import sys
 import threading
 import time
@@ -30,15 +29,13 @@ from armik.kinematics.limits import JointLimits
 from armik.kinematics.solver import warm_up
 from armik.teleop.arm_routing import Binding
 from armik.teleop.arms_setup import ArmSetup, arm_setups
-from armik.teleop.bus_watch import bus_totals
+from armik.teleop.bus_watch import absorb_exit_error, bus_totals
 from armik.teleop.filters import PoseFilter, PoseFilterParams
 from armik.teleop.gripper import GripperCommand
 from armik.teleop.loop import LoopStatus, LoopSummary, TeleopConfig, TeleopLoop
 from armik.teleop.operator_map import OperatorMap
 from armik.teleop.recording import RecordingWriter
 from armik.teleop.sources import Clock, PoseSource
-
-logger = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -245,13 +242,8 @@ def run_session(
             summary.telemetry = bus.telemetry.summary_rows()
     except BusError as err:
         error = err
-        if summary is None:
+        if not absorb_exit_error(summary, err):
             raise
-        if summary.fault is None:  # the loop stopped well; then the torque policy failed
-            summary.after_stop = str(err)
-        elif summary.stop_reason != "port lost":  # a lost port: the fault already says so
-            # After a servo fault the policy cannot reach the lost servo: the fault is the news.
-            logger.error("torque policy after the fault: %s", err)
     except BaseException as err:
         error = err
         raise

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import logging
 import time
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -25,7 +24,7 @@ from armik.config import BodyConfig
 from armik.errors import ConfigError
 from armik.teleop.arm_routing import ArmRouter, Binding
 from armik.teleop.arms_setup import ArmSetup
-from armik.teleop.bus_watch import bus_totals
+from armik.teleop.bus_watch import absorb_exit_error, bus_totals
 from armik.teleop.filters import PoseFilter
 from armik.teleop.gripper import GripperCommand
 from armik.teleop.loop import LoopStatus, LoopSummary, TeleopConfig, TeleopLoop
@@ -34,8 +33,6 @@ from armik.teleop.sources import Clock
 from armik.teleop.two_arm_loop import ArmBusView, TwoArmLoop
 
 __all__ = ["TwoArmSetup", "run_two_arm_session"]
-
-logger = logging.getLogger(__name__)
 
 
 @dataclasses.dataclass(frozen=True, slots=True, eq=False)
@@ -162,13 +159,8 @@ def run_two_arm_session(
             summary.telemetry = tuple(row for bus in buses for row in bus.telemetry.summary_rows())
     except BusError as err:
         error = err
-        if summary is None:
+        if not absorb_exit_error(summary, err):
             raise
-        if summary.fault is None:  # the loop stopped well; then the torque policy failed
-            summary.after_stop = str(err)
-        elif summary.stop_reason != "port lost":  # a lost port: the fault already says so
-            # After a servo fault the policy cannot reach the lost servo: the fault is the news.
-            logger.error("torque policy after the fault: %s", err)
     except BaseException as err:
         error = err
         raise
