@@ -37,7 +37,10 @@ from armik.kinematics.swivel import ARC_GRID_RAD, ARC_TOLERANCE_RAD, reach_range
 from armik.kinematics.swivel_prior import SwivelPrior
 from armik.kinematics.wang_parameters import WangParameters
 
-__all__ = ["PriorCycleCall"]
+__all__ = ["CycleKey", "PriorCycleCall"]
+
+#: What a cycle is built from, in ``PriorCycleCall``'s order (``binds`` compares one).
+CycleKey = tuple[JointLimits, WangParameters, ArmBody, SwivelPrior, float]
 
 
 class PriorCycleCall:
@@ -72,15 +75,9 @@ class PriorCycleCall:
         self._python = (limit_tables(limits), settings, l1, l2, numbers, near, far)
         self._direct = DirectCall(PRIOR_CYCLE)
 
-    def binds(
-        self,
-        limits: JointLimits,
-        params: WangParameters,
-        body: ArmBody,
-        prior: SwivelPrior,
-        step_rad: float,
-    ) -> bool:
-        """True when this is the cycle of these limits, parameters, segments, prior and step."""
+    def binds(self, key: CycleKey) -> bool:
+        """True when this is the cycle of ``key``: (limits, parameters, segments, prior, step)."""
+        limits, params, body, prior, step_rad = key
         return (
             self.limits is limits
             and self.params is params

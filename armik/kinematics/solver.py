@@ -277,12 +277,9 @@ class Solver:
         """
         assert self.prior is not None and self.prior_step_rad is not None  # narrowing
         cycle = self._prior_cycle
-        if cycle is None or not cycle.binds(
-            self.limits, self.params, self.body, self.prior, self.prior_step_rad
-        ):
-            cycle = self._prior_cycle = PriorCycleCall(
-                self.limits, self.params, self.body, self.prior, self.prior_step_rad
-            )
+        key = (self.limits, self.params, self.body, self.prior, self.prior_step_rad)
+        if cycle is None or not cycle.binds(key):
+            cycle = self._prior_cycle = PriorCycleCall(*key)
         moved = cycle(self._start_state(), W, H, self._start_swivel_out(), self.side)
         if moved is None:
             return None
