@@ -99,10 +99,23 @@ def _run_demo(args: argparse.Namespace) -> int:
             traces: Any = trace_from_recording(record, setup.rig, side=setup.teleop.side)
             if setup.arms:  # two arms: one figure of both
                 traces = [trace_from_recording(record, a.rig, arm=a.arm) for a in setup.arms]
-            title = f"armik demo: {motion.name}" + (" (both arms)" if setup.arms else "")
-            path = plot_run(traces, setup.body.body, args.plot, title)
+            path = plot_run(traces, setup.body.body, args.plot, demo_title(motion.name, summary))
             print(f"plot: {path}")
     return _loop_exit_code(summary)
+
+
+def demo_title(motion: str, summary: LoopSummary) -> str:
+    """The demo plot's title: the motion, both arms if two, and how the run ended if badly.
+
+    A plot of a run that faulted, or whose lowering failed, says so: without it the figure of a
+    servo fault looks like a motion that simply ended.
+    """
+    title = f"armik demo: {motion}" + (" (both arms)" if summary.arms else "")
+    if summary.fault is not None:
+        title += f" — ended {summary.final_state.value}: {summary.stop_reason}"
+    elif summary.after_stop is not None:
+        title += " — the arm did not get to rest"
+    return title
 
 
 def demo_rig_path(args: argparse.Namespace) -> Any:

@@ -85,3 +85,17 @@ def test_a_simulator_that_dies_is_one_line_naming_it_after_the_summary(tmp_path,
     assert last == (
         f"armik: the simulated rig stopped ({how}): the bus is gone, no servo can answer"
     ), err
+
+
+def test_the_demo_plot_title_says_when_the_run_ended_badly():
+    # A plot of a servo fault looked like a motion that simply ended (a review finding).
+    from armik.teleop.command import demo_title
+    from armik.teleop.states import LoopState, LoopSummary
+
+    assert (
+        demo_title("figure8", LoopSummary(final_state=LoopState.STOPPED)) == "armik demo: figure8"
+    )
+    fault = LoopSummary(final_state=LoopState.FAULT, stop_reason="port lost", fault="gone")
+    assert demo_title("figure8", fault) == "armik demo: figure8 — ended FAULT: port lost"
+    both = LoopSummary(arms={"left": LoopSummary(), "right": LoopSummary()}, after_stop="stuck")
+    assert demo_title("wave", both) == "armik demo: wave (both arms) — the arm did not get to rest"
