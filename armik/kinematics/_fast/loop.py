@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 from armik.kinematics._fast.chain import ChainState
 from armik.kinematics._fast.frames import Mat, Vec
 from armik.kinematics._fast.jit import CompiledKernel, DirectCall
-from armik.kinematics._fast.limits import Violations, limit_tables, packed_tables
+from armik.kinematics._fast.limits import LimitTables, Violations, limit_tables, packed_tables
 from armik.kinematics._fast.settings import LoopSettings, loop_settings, packed_settings
 from armik.kinematics._fast.wang1999 import (
     PATH_ROW,
@@ -117,8 +117,9 @@ class BoundLoop:
 
     A stream's cycle: the packed tables and settings are looked up once, and each call goes
     straight to the compiled loop's machine code (``CompiledKernel.machine_code``), not through
-    numba's dispatcher. The answers are ``loop_result``'s, bit for bit; any trouble (no numba, a
-    call the machine code refuses) sends the call to ``loop_result``, which has the fallbacks.
+    numba's dispatcher (``DirectCall``). The answers are ``loop_result``'s, bit for bit; any
+    trouble (no numba, a call the machine code refuses) sends the call to ``LOOP.run``, which
+    has the fallbacks.
     """
 
     limits: JointLimits
@@ -127,10 +128,13 @@ class BoundLoop:
     upper_arm_m: float
     forearm_m: float
     _arguments: tuple[NDArray[np.float64], NDArray[np.float64]] = field(init=False)
+    _python: tuple[LimitTables, LoopSettings] = field(init=False)
     _direct: DirectCall = field(init=False)
 
     def __post_init__(self) -> None:
-        self._arguments = (packed_tables(self.limits), _settings(self.params, self.strategy)[1])
+        settings, packed = _settings(self.params, self.strategy)
+        self._arguments = (packed_tables(self.limits), packed)
+        self._python = (limit_tables(self.limits), settings)
         self._direct = DirectCall(LOOP)
 
     def binds(
@@ -152,22 +156,13 @@ class BoundLoop:
 
     def __call__(self, start: ChainState, target: Vec, H_target: Mat) -> LoopResult:
         """Steps 2–6 from ``start`` towards (``target``, ``H_target``): ``loop_result``."""
-        tables, settings = self._arguments
-        arguments = (
-            tables, settings, start.R_h, float(start.elbow), float(start.pronation),
-            float(start.wrist_flexion), float(start.wrist_abduction), target, H_target,
-            float(self.upper_arm_m), float(self.forearm_m), _NO_PATH,
+        state = (
+            start.R_h, float(start.elbow), float(start.pronation), float(start.wrist_flexion),
+            float(start.wrist_abduction), target, H_target, float(self.upper_arm_m),
+            float(self.forearm_m), _NO_PATH,
         )  # fmt: skip
-        code = self._direct.machine_code(arguments)
-        if code is not None:
-            try:
-                return LoopResult._make(code(*arguments))
-            except Exception:  # noqa: BLE001 - ``loop_result`` answers or says what is wrong
-                pass
-        return loop_result(
-            start, target, H_target, self.upper_arm_m, self.forearm_m, self.limits, self.params,
-            self.strategy,
-        )  # fmt: skip
+        raw = self._direct((*self._arguments, *state), (*self._python, *state))
+        return raw if isinstance(raw, LoopResult) else LoopResult._make(raw)
 
 
 def run_loop(
