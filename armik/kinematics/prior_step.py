@@ -23,16 +23,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from armik.kinematics._fast.chain import ChainState, design_hand_from_chain
+from armik.kinematics._fast.chain import ChainState, chain_hand_from_design
 from armik.kinematics._fast.frames import Mat, Vec
 from armik.kinematics._fast.jit import DirectCall
 from armik.kinematics._fast.limits import limit_tables, packed_tables
-from armik.kinematics._fast.loop import _NO_PATH, _settings, active_names
+from armik.kinematics._fast.loop import _NO_PATH, _settings, sorted_active
 from armik.kinematics._fast.prior import PRIOR_CYCLE, PriorCycle
 from armik.kinematics.body import ArmBody
 from armik.kinematics.fallback import posture_on_circle
+from armik.kinematics.frames import FloatArray
 from armik.kinematics.limits import JointLimits
-from armik.kinematics.solve_steps import IKResult
+from armik.kinematics.solve_steps import IKResult, within_tolerance
 from armik.kinematics.swivel import ARC_GRID_RAD, ARC_TOLERANCE_RAD, reach_range, swivel_circle
 from armik.kinematics.swivel_prior import SwivelPrior
 from armik.kinematics.wang_parameters import WangParameters
@@ -94,7 +95,7 @@ class PriorCycleCall:
         ``start_out_rad`` is the stream's start swivel (the prior's input; None: undefined).
         """
         tables, settings, l1, l2, prior, near, far = self._compiled
-        start_out = self.prior.start_swivel_default_rad if start_out_rad is None else start_out_rad
+        start_out = self.prior.start_input(start_out_rad)
         state = (
             start.R_h, float(start.elbow), float(start.pronation), float(start.wrist_flexion),
             float(start.wrist_abduction), W, H, l1, l2, _NO_PATH, near, far,
@@ -112,16 +113,13 @@ class PriorCycleCall:
         answer = ChainState(
             out.R_h, out.elbow, out.pronation, out.wrist_flexion, out.wrist_abduction
         )
-        params = self.params
-        converged = (
-            out.position_error_m <= params.position_tolerance_m
-            and out.orientation_error_rad <= params.orientation_tolerance_rad
-            and max(out.violations) <= 0.0
+        converged = within_tolerance(
+            self.params, out.position_error_m, out.orientation_error_rad, out.violations
         )
-        active = tuple(sorted(active_names(out.active))) if out.active else ()
         result = IKResult(
             answer.to_posture(), converged, "human", out.iterations, out.position_error_m,
-            out.orientation_error_rad, out.violations, active, None, side, self.body,
+            out.orientation_error_rad, out.violations, sorted_active(out.active), None, side,
+            self.body,
         )  # fmt: skip
         return result, answer
 
@@ -130,10 +128,11 @@ class PriorCycleCall:
 _SHAPE_ONLY = SwivelPrior(0.0, (0.0,) * 4, (0.0,) * 4, (1.0,) * 4, 0.0)
 
 
-def warm_up(W: Vec, H: Mat, body: ArmBody, limits: JointLimits) -> None:
+def warm_up(W: Vec, R_shoulder_hand: FloatArray, body: ArmBody, limits: JointLimits) -> None:
     """Load (or compile) the cycle's kernel, from a posture on the circle of ``W`` (reachable)."""
     circle = swivel_circle(np.array(W), body.upper_arm_m, body.forearm_m)
     if circle is None:
         return
-    start = ChainState.from_posture(posture_on_circle(circle, design_hand_from_chain(H), 0.0))
+    start = ChainState.from_posture(posture_on_circle(circle, R_shoulder_hand, 0.0))
+    H = chain_hand_from_design(R_shoulder_hand)
     PriorCycleCall(limits, WangParameters(), body, _SHAPE_ONLY, 0.01)(start, W, H, None, "right")

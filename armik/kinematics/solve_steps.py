@@ -354,6 +354,20 @@ def _result(
     )  # fmt: skip
 
 
+def within_tolerance(
+    params: WangParameters,
+    position_error_m: float,
+    orientation_error_rad: float,
+    violations: Violations,
+) -> bool:
+    """A measured answer's verdict: the hand pose within the loop's tolerances, every limit held."""
+    return (
+        position_error_m <= params.position_tolerance_m
+        and orientation_error_rad <= params.orientation_tolerance_rad
+        and max(violations) <= 0.0
+    )
+
+
 def measured_result(
     state: ChainState,
     W: Vec,
@@ -388,11 +402,7 @@ def measured_result(
         if violation_values is None
         else violation_values
     )
-    converged = (
-        position_error <= params.position_tolerance_m
-        and orientation_error <= params.orientation_tolerance_rad
-        and max(values) <= 0.0
-    )
+    converged = within_tolerance(params, position_error, orientation_error, values)
     if fallback == "closest_in_limits":
         converged = False
     return IKResult(

@@ -29,7 +29,7 @@ from dataclasses import dataclass, field, replace
 from armik.errors import InputError
 from armik.kinematics._fast.chain import ChainState, chain_hand_from_values
 from armik.kinematics._fast.frames import Mat, Vec
-from armik.kinematics._fast.loop import BoundLoop, active_names
+from armik.kinematics._fast.loop import BoundLoop, sorted_active
 from armik.kinematics._fast.wang1999 import LoopResult
 from armik.kinematics.body import ArmBody
 from armik.kinematics.fallback import chain_hand, reachable_circle
@@ -245,7 +245,7 @@ class Solver:
                            out.wrist_abduction)  # fmt: skip
         if not (out.converged and final.is_finite()):
             return None
-        active = tuple(sorted(active_names(out.active))) if out.active else ()
+        active = sorted_active(out.active)
         return out, final, active
 
     def _converged_step(self, W: Vec, H: Mat) -> IKResult | None:
@@ -456,5 +456,4 @@ def warm_up(body: ArmBody, limits: JointLimits) -> None:
     circle, _ = reachable_circle(target, body, limits)
     swivel_warm_up(circle, chain_hand(target.R_shoulder_hand), limits)
     x, y, z = (0.9 * float(c) for c in points.wrist)  # a wrist reached with the elbow bent
-    H = chain_hand_from_values([float(v) for v in target.R_shoulder_hand.ravel()])
-    prior_warm_up((x, y, z), H, body, limits)
+    prior_warm_up((x, y, z), target.R_shoulder_hand, body, limits)

@@ -137,11 +137,15 @@ class SwivelPrior:
         start_swivel_out_rad: float | None,
     ) -> float:
         """The ``swivel_out`` a person would take for this wrist from this start, radians."""
-        start = (
-            self.start_swivel_default_rad if start_swivel_out_rad is None else start_swivel_out_rad
-        )
         x, y, z = (float(c) for c in wrist_m)
+        start = self.start_input(start_swivel_out_rad)
         return float(prior_swivel_out(self.numbers, (x, y, z), arm_length_m, start))
+
+    def start_input(self, start_swivel_out_rad: float | None) -> float:
+        """The model's start-swivel input: the start's swivel, or the stand-in if undefined."""
+        if start_swivel_out_rad is None:
+            return self.start_swivel_default_rad
+        return start_swivel_out_rad
 
 
 def fit_ridge(

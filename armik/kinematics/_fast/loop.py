@@ -76,6 +76,11 @@ def active_names(mask: int) -> set[str]:
     return {name for i, name in enumerate(LIMIT_NAMES) if mask & (1 << i)}
 
 
+def sorted_active(mask: int) -> tuple[str, ...]:
+    """``active_names`` in name order, as a result's ``active_limits`` holds them."""
+    return tuple(sorted(active_names(mask))) if mask else ()
+
+
 def loop_result(
     start: ChainState,
     target: Vec,
