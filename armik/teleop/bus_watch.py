@@ -17,9 +17,9 @@ from dataclasses import dataclass, field
 from armik_hardware.errors import BusError
 from armik_hardware.health import ServoHealthSnapshot
 
-from armik.teleop.states import LoopSummary
+from armik.teleop.states import PORT_LOST, LoopSummary
 
-__all__ = ["BusWatch", "DeadlineWatch", "absorb_exit_error", "bus_totals"]
+__all__ = ["BusWatch", "DeadlineWatch", "absorb_exit_error", "bus_totals", "session_bus_row"]
 
 logger = logging.getLogger(__name__)
 
@@ -138,6 +138,14 @@ def bus_totals(health: Mapping[str, ServoHealthSnapshot]) -> str:
     return f"OK: {total} replies, none lost or garbled"
 
 
+def session_bus_row(health: Mapping[str, ServoHealthSnapshot], summary: LoopSummary) -> str:
+    """The summary's bus row: ``bus_totals``, said as before the port failed if it did."""
+    totals = bus_totals(health)
+    if summary.stop_reason == PORT_LOST:  # its replies were fine until the port went
+        return f"the port failed mid-run (see fault); before that: {totals}"
+    return totals
+
+
 def absorb_exit_error(summary: LoopSummary | None, error: BusError) -> bool:
     """Keep an error of the torque policy (the bus's exit) in the summary; False: raise it.
 
@@ -151,6 +159,6 @@ def absorb_exit_error(summary: LoopSummary | None, error: BusError) -> bool:
         return False
     if summary.fault is None:
         summary.after_stop = str(error)
-    elif summary.stop_reason != "port lost":
+    elif summary.stop_reason != PORT_LOST:
         logger.error("torque policy after the fault: %s", error)
     return True

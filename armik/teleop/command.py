@@ -18,6 +18,7 @@ if TYPE_CHECKING:
 
     from armik.teleop.arm_routing import Binding
     from armik.teleop.loop import LoopSummary
+    from armik.teleop.session import SessionSetup
     from armik.teleop.sources import PoseSource
 
 
@@ -284,8 +285,12 @@ def _bound_spec(spec: str) -> tuple[str | None, str]:
 
 
 def _run_rig_session(
-    args: argparse.Namespace, source: PoseSource | None, bindings: Sequence[Binding] = ()
+    args: argparse.Namespace,
+    source: PoseSource | None,
+    bindings: Sequence[Binding] = (),
+    setup: SessionSetup | None = None,
 ) -> int:
+    """Run a teleop or replay session on the rig of ``args`` (``setup``, if already loaded)."""
     import dataclasses
 
     from armik.teleop.session import load_setup, run_session
@@ -295,7 +300,8 @@ def _run_rig_session(
         from armik.config import shipped_rig_notice
 
         print(shipped_rig_notice(args.command), file=sys.stderr)
-    setup = load_setup(args.rig, args.port)
+    if setup is None:
+        setup = load_setup(args.rig, args.port)
     if not setup.arms and (source is None or bindings):
         if len(bindings) != 1 or bindings[0].arm != setup.teleop.side:
             raise UsageError(
@@ -355,13 +361,13 @@ def _run_replay(args: argparse.Namespace) -> int:
     _check_run_options(args)
     source = RecordingPoseSource(args.recording, time.monotonic)
     try:
-        rig = load_setup(args.rig, args.port)
-        if len(source.recorded_arms) > 1 and not rig.arms:  # its other arm's poses would vanish
+        setup = load_setup(args.rig, args.port)
+        if len(source.recorded_arms) > 1 and not setup.arms:  # its other arm's poses would vanish
             raise UsageError(
                 f"{args.recording} is a two-arm recording ({', '.join(source.recorded_arms)}) "
-                f"and {rig.rig_path} has one arm: give its two-arm rig with --rig FILE"
+                f"and {setup.rig_path} has one arm: give its two-arm rig with --rig FILE"
             )
     except BaseException:
         source.close()
         raise
-    return _run_rig_session(args, source)
+    return _run_rig_session(args, source, setup=setup)

@@ -25,7 +25,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import replace
 from typing import Any
 
-from armik_hardware.errors import PortLost, ServoFault
+from armik_hardware.errors import ServoFault
 from armik_hardware.rig import GRIPPER
 from armik_hardware.servo_bus import PresentState, ServoBus
 
@@ -54,7 +54,7 @@ from armik.teleop.states import LoopState as LoopState
 from armik.teleop.states import LoopStatus as LoopStatus
 from armik.teleop.states import LoopSummary as LoopSummary
 from armik.teleop.states import TeleopConfig as TeleopConfig
-from armik.teleop.states import stop_signal_name
+from armik.teleop.states import fault_stop_reason, stop_signal_name
 
 logger = logging.getLogger(__name__)
 
@@ -376,7 +376,7 @@ class TeleopLoop:
         except ServoFault as fault:
             self._enter(LoopState.FAULT, str(fault))
             summary.fault = str(fault)
-            summary.stop_reason = "port lost" if isinstance(fault, PortLost) else "servo fault"
+            summary.stop_reason = fault_stop_reason(fault)
         except (KeyboardInterrupt, SystemExit) as stop:
             self._enter(LoopState.STOPPED, "interrupted")
             summary.stop_reason = stop_signal_name(stop)

@@ -234,12 +234,19 @@ class RecordingWriter:
         self.close()
 
 
-def _arm_end(summary: LoopSummary) -> dict[str, Any]:
+def _ending(summary: LoopSummary) -> dict[str, Any]:
+    """How a run (a session, or one of its arms) stopped."""
     return {
         "final_state": summary.final_state.value,
         "stop_reason": summary.stop_reason,
         "fault": summary.fault,
         "cycles": summary.cycles,
+    }
+
+
+def _arm_counts(summary: LoopSummary) -> dict[str, Any]:
+    """What one arm's loop counted: holds, refused IK, clamps."""
+    return {
         "hold_reasons": dict(summary.hold_reasons),
         "ik_not_converged": summary.ik_not_converged,
         "ik_refused": summary.ik_refused,
@@ -251,21 +258,21 @@ def session_end(summary: LoopSummary | None, error: BaseException | None) -> dic
     """The end line: how the session stopped, from its summary and what escaped it.
 
     ``summary`` is None when the session stopped before its loop returned (then ``error`` says
-    why); ``error`` is None when nothing escaped the loop.
+    why); ``error`` is None when nothing escaped the loop. A two-arm session's counts are each
+    arm's, under ``arms`` (its own would read empty).
     """
     end: dict[str, Any] = {"final_state": None, "stop_reason": None, "fault": None}
     if summary is not None:
-        whole = _arm_end(summary)
-        if summary.arms:  # two arms: holds, IK and clamps are each arm's (under "arms")
-            whole = {k: whole[k] for k in ("final_state", "stop_reason", "fault", "cycles")}
-        end |= whole
+        end |= _ending(summary)
+        if not summary.arms:
+            end |= _arm_counts(summary)
         end |= {
             "duration_s": round(summary.duration_s, 6),
             "deadline_misses": summary.deadline_misses,
             "bus": summary.bus,
         }
         if summary.arms:
-            end["arms"] = {arm: _arm_end(s) for arm, s in summary.arms.items()}
+            end["arms"] = {a: _ending(s) | _arm_counts(s) for a, s in summary.arms.items()}
     end["error"] = None if error is None else (str(error) or type(error).__name__)
     return {"end": end}
 

@@ -29,7 +29,7 @@ from armik.kinematics.limits import JointLimits
 from armik.kinematics.solver import warm_up
 from armik.teleop.arm_routing import Binding
 from armik.teleop.arms_setup import ArmSetup, arm_setups
-from armik.teleop.bus_watch import absorb_exit_error, bus_totals
+from armik.teleop.bus_watch import absorb_exit_error, session_bus_row
 from armik.teleop.filters import PoseFilter, PoseFilterParams
 from armik.teleop.gripper import GripperCommand
 from armik.teleop.loop import LoopStatus, LoopSummary, TeleopConfig, TeleopLoop
@@ -236,9 +236,7 @@ def run_session(
                 gripper=GripperCommand.for_rig(setup.rig),
             )
             summary = loop.run(duration_s)
-            summary.bus = bus_totals(bus.health())
-            if summary.stop_reason == "port lost":  # its replies were fine until the port went
-                summary.bus = f"the port failed mid-run (see fault); before that: {summary.bus}"
+            summary.bus = session_bus_row(bus.health(), summary)
             summary.telemetry = bus.telemetry.summary_rows()
     except BusError as err:
         error = err

@@ -8,6 +8,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
+from armik_hardware.errors import PortLost
+
 from armik.errors import ConfigError
 from armik.teleop.stats import CycleStats
 
@@ -211,6 +213,15 @@ class LoopSummary:
         self.source_dropped = stats.dropped + dropped_by_loop
         self.source_unknown_fields = stats.unknown_fields
         self.source_superseded = stats.superseded
+
+
+#: The stop reason of a run whose serial port failed under it (a ``PortLost`` fault).
+PORT_LOST = "port lost"
+
+
+def fault_stop_reason(fault: BaseException) -> str:
+    """A loop's stop reason after a fault: ``PORT_LOST`` for the port itself, else a servo's."""
+    return PORT_LOST if isinstance(fault, PortLost) else "servo fault"
 
 
 def stop_signal_name(stop: BaseException) -> str:

@@ -19,7 +19,7 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
-from armik_hardware.errors import PortLost, ServoFault
+from armik_hardware.errors import ServoFault
 from armik_hardware.health import ServoHealthSnapshot
 from armik_hardware.mapping import JointCommandResult
 from armik_hardware.rig import arm_of
@@ -29,7 +29,7 @@ from armik.teleop.arm_routing import ArmRouter
 from armik.teleop.bus_watch import BusWatch, DeadlineWatch
 from armik.teleop.loop import LoopState, LoopStatus, LoopSummary, TeleopLoop
 from armik.teleop.sources import Clock
-from armik.teleop.states import stop_signal_name
+from armik.teleop.states import fault_stop_reason, stop_signal_name
 
 __all__ = ["ArmBusView", "TwoArmLoop", "session_state"]
 
@@ -216,7 +216,7 @@ class TwoArmLoop:
         except ServoFault as fault:
             self._enter_all(LoopState.FAULT, f"{fault} (the session stops: both arms)")
             summary.fault = str(fault)
-            summary.stop_reason = "port lost" if isinstance(fault, PortLost) else "servo fault"
+            summary.stop_reason = fault_stop_reason(fault)
         except (KeyboardInterrupt, SystemExit) as stop:
             self._enter_all(LoopState.STOPPED, "interrupted")
             summary.stop_reason = stop_signal_name(stop)

@@ -24,7 +24,7 @@ from armik.config import BodyConfig
 from armik.errors import ConfigError
 from armik.teleop.arm_routing import ArmRouter, Binding
 from armik.teleop.arms_setup import ArmSetup
-from armik.teleop.bus_watch import absorb_exit_error, bus_totals
+from armik.teleop.bus_watch import absorb_exit_error, session_bus_row
 from armik.teleop.filters import PoseFilter
 from armik.teleop.gripper import GripperCommand
 from armik.teleop.loop import LoopStatus, LoopSummary, TeleopConfig, TeleopLoop
@@ -153,9 +153,7 @@ def run_two_arm_session(
             health = {}
             for bus in buses:
                 health.update(bus.health())
-            summary.bus = bus_totals(health)
-            if summary.stop_reason == "port lost":  # its replies were fine until the port went
-                summary.bus = f"the port failed mid-run (see fault); before that: {summary.bus}"
+            summary.bus = session_bus_row(health, summary)
             summary.telemetry = tuple(row for bus in buses for row in bus.telemetry.summary_rows())
     except BusError as err:
         error = err
