@@ -4,7 +4,8 @@ The simulator runs in its own process (`armik_hardware.sim.process.SimulatorProc
 ``armik demo`` uses: replies delayed by their bytes on the wire at 1 Mbps plus the return
 delay), as a real servo chain would be, and the loop drives it through the real dynamixel-sdk
 over the pseudo-terminal with a built-in motion.
-For each target rate: achieved rate, deadline misses, per-stage timing and the pose-in →
+For each target rate: achieved rate, deadline misses, per-stage timing (the IK stage over the
+cycles that ran the IK: the start-up move's cycles cost next to nothing) and the pose-in →
 goal-written latency. Target: 200 Hz sustained with < 1 % missed deadlines.
 
 Run: ``python benchmarks/loop_bench.py [--seconds 8] [--rates 100 200 500]``
@@ -39,7 +40,7 @@ def run_rate(
     summary = run_session(setup, source, teleop=teleop)
     stats = summary.stats
     source = CycleStats.percentiles_ms(stats.durations["input"])
-    ik = CycleStats.percentiles_ms(stats.durations["ik"])
+    ik = CycleStats.percentiles_ms(stats.solving)  # the cycles that solved, not those aligning
     write = CycleStats.percentiles_ms(stats.durations["write"])
     read = CycleStats.percentiles_ms(stats.durations["read"])
     latency = CycleStats.percentiles_ms(stats.latencies)

@@ -147,6 +147,7 @@ class TeleopLoop:
         self._body_target: HandPose | None = None
         self._raw_pose: HandPose | None = None  # the pose polled this cycle, for the recording
         self._released = False  # the last pose had the dead-man switch released
+        self.solved = False  # this cycle's ``_step`` ran the IK (not a wait, a move or a replay)
         self.joint_ranges: dict[str, tuple[float, float]] = dict(joint_ranges or {})
 
     # --- state ------------------------------------------------------------------------------
@@ -249,8 +250,9 @@ class TeleopLoop:
         return None
 
     def _step(self, now: float, target: HandPose | None) -> IKResult | None:
-        """Advance the state machine one cycle; sets ``self._goals``."""
+        """Advance the state machine one cycle; sets ``self._goals`` and ``self.solved``."""
         dt = self.config.period_s
+        self.solved = False
         if self.state is LoopState.IDLE:
             if target is None:
                 return None
@@ -258,6 +260,7 @@ class TeleopLoop:
             if refused is not None and refused.covers(now, target.position_m, target.R_body_hand):
                 return refused.answer  # the same pose, refused lately: not solved again
             start = self._posture or posture_from_joints({})
+            self.solved = True
             result = self._solve(target, start, WangParameters())
             goal = self._unwrapped_goals(result.posture)
             outside = self._outside_range(goal)
@@ -296,6 +299,7 @@ class TeleopLoop:
         position, R, limited = self.limiter.step(target.position_m, target.R_body_hand, dt)
         self.summary.target_limited += int(limited)
         assert self._posture is not None
+        self.solved = True
         if target.elbow_m is not None:  # a tracker saw the operator's elbow: follow its swivel
             result = self._stream.solve(
                 HandTarget(position, R),
@@ -357,6 +361,8 @@ class TeleopLoop:
                 summary.stats.add(
                     t0, input=t_input - t0, ik=t1 - t_input, write=t2 - t1, read=t3 - t2
                 )
+                if self.solved:
+                    summary.stats.solving.append(t1 - t_input)
                 if target is not None and result is not None and self._arrived_s is not None:
                     summary.stats.add_latency(t2 - self._arrived_s)
                 summary.cycles += 1

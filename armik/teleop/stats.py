@@ -18,6 +18,9 @@ class CycleStats:
 
     Attributes:
         durations: Each stage's duration per cycle, seconds, keyed by ``STAGES``.
+        solving: The ``ik`` stage of the cycles that ran the IK, seconds: ``durations["ik"]``
+            also holds the cycles that only waited or moved to the first pose, which cost next
+            to nothing and would flatter the solve's cost.
         latencies: Pose arrival → goals written, seconds, per cycle that acted on a fresh pose.
         intervals: Time between consecutive pose arrivals, seconds (the input's jitter).
         ages: Each fresh pose's arrival − stamp above the quickest seen, seconds (the two
@@ -25,6 +28,7 @@ class CycleStats:
     """
 
     durations: dict[str, list[float]] = field(default_factory=lambda: {s: [] for s in STAGES})
+    solving: list[float] = field(default_factory=list)
     latencies: list[float] = field(default_factory=list)
     intervals: list[float] = field(default_factory=list)
     ages: list[float] = field(default_factory=list)

@@ -87,6 +87,8 @@ def summary_table(summary: LoopSummary) -> str:
     for stage in STAGES:
         p50, p99, worst = CycleStats.percentiles_ms(summary.stats.durations[stage])
         rows.append((f"{stage} (ms)", f"p50 {p50:.2f}  p99 {p99:.2f}  max {worst:.2f}"))
+    p50, p99, worst = CycleStats.percentiles_ms(summary.stats.solving)
+    rows.append(("ik, cycles that solved (ms)", f"p50 {p50:.2f}  p99 {p99:.2f}  max {worst:.2f}"))
     p50, p99, worst = CycleStats.percentiles_ms(summary.stats.latencies)
     rows.append(("pose in → goal written (ms)", f"p50 {p50:.2f}  p99 {p99:.2f}  max {worst:.2f}"))
     p50, p99, worst = CycleStats.percentiles_ms(summary.stats.intervals)

@@ -200,6 +200,8 @@ class TwoArmLoop:
                 summary.stats.add(
                     t0, input=t_input - t0, ik=t1 - t_input, write=t2 - t1, read=t3 - t2
                 )
+                if any(loop.solved for loop in self.arms):
+                    summary.stats.solving.append(t1 - t_input)
                 summary.cycles += 1
                 times = (t0, t_input, t1, t2, t3)
                 for loop, view, (target, result) in zip(self.arms, self.views, steps, strict=True):

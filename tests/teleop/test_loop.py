@@ -98,6 +98,10 @@ def test_follows_a_pose_file_end_to_end(setup, virtual, tmp_path):
         assert abs(last["present_ticks"][joint] - ticks) < 40, joint
     states = [c["state"] for c in cycles]
     assert states[0] in ("IDLE", "ALIGNING") and "ENGAGED" in states
+    # The IK's own timing counts the cycles that solved, not those that waited or aligned.
+    solved = sum(c["ik"] is not None for c in cycles)
+    aligning = summary.state_cycles["ALIGNING"]
+    assert len(summary.stats.solving) == solved == summary.cycles - aligning
 
 
 def test_a_glitch_jump_never_becomes_a_jump_in_servo_commands(setup, virtual, tmp_path):
