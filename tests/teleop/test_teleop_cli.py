@@ -48,7 +48,7 @@ def test_a_stop_signal_stops_cleanly_with_the_torque_policy(simulated_rig, stop)
     time.sleep(1.0)
     process.send_signal(stop)
     out, err = process.communicate(timeout=30)
-    assert process.returncode == 0, err
+    assert process.returncode == 0, (process.returncode, out, err)  # all three: a rare flake
     assert f"STOPPED: {stop.name}" in out
     assert "Traceback" not in err
     # rest_then_off: every servo ends with torque off.
