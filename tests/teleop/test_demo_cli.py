@@ -7,6 +7,7 @@ import re
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import pytest
@@ -30,6 +31,35 @@ def simulator_children(process: subprocess.Popen[str], timeout_s: float = 60.0) 
     raise AssertionError("no simulator child started")
 
 
+class StderrWatch:
+    """Reads a running process's stderr in a thread, so a test can wait for a status line."""
+
+    def __init__(self, process: subprocess.Popen[str]) -> None:
+        self.process, self.lines = process, []
+        self._seen = threading.Event()
+        self._thread = threading.Thread(target=self._read, daemon=True)
+        self._thread.start()
+
+    def _read(self) -> None:
+        assert self.process.stderr is not None
+        for line in self.process.stderr:
+            self.lines.append(line)
+            if line.startswith(("ALIGNING", "ENGAGED")):
+                self._seen.set()
+
+    def wait_for_the_loop(self, timeout_s: float = 60.0) -> None:
+        """Until the loop prints its first status line (on a busy machine, start-up is slow)."""
+        assert self._seen.wait(timeout_s), "".join(self.lines)
+
+    def finish(self, timeout_s: float = 60.0) -> tuple[str, str]:
+        """Wait for the process; its whole stdout and stderr."""
+        assert self.process.stdout is not None
+        out = self.process.stdout.read()
+        self.process.wait(timeout_s)
+        self._thread.join(timeout_s)
+        return out, "".join(self.lines)
+
+
 def test_demo_runs_the_motion_and_writes_the_plot(tmp_path):
     plot = tmp_path / "demo.png"
     record = tmp_path / "demo.jsonl"
@@ -51,9 +81,11 @@ def test_ctrl_c_stops_the_demo_cleanly_and_ends_its_simulator(tmp_path, process_
     process = demo("--seconds", "60", "--plot", str(tmp_path / "p.png"), start_new_session=True)
     try:
         children = simulator_children(process)
-        time.sleep(4.0)  # connected, torque on, following
+        watch = StderrWatch(process)
+        watch.wait_for_the_loop()
+        time.sleep(1.0)  # connected, torque on, following
         os.killpg(process.pid, signal.SIGINT)
-        out, err = process.communicate(timeout=60)
+        out, err = watch.finish()
     finally:
         if process.poll() is None:
             process.kill()
@@ -72,9 +104,11 @@ def test_a_simulator_that_dies_is_one_line_naming_it_after_the_summary(tmp_path,
     process = demo("--seconds", "60", "--plot", str(tmp_path / "p.png"))
     try:
         children = simulator_children(process)
-        time.sleep(4.0)
+        watch = StderrWatch(process)
+        watch.wait_for_the_loop()
+        time.sleep(1.0)
         os.kill(children[0], death)
-        out, err = process.communicate(timeout=60)
+        out, err = watch.finish()
     finally:
         if process.poll() is None:
             process.kill()
