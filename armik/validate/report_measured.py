@@ -139,10 +139,11 @@ def measured_findings(comparison: MeasuredComparison) -> tuple[Finding, ...]:
         findings.append(
             Finding(
                 f"measured elbows: `{method}` has a lower mean elbow error than the best "
-                "baseline on every task",
-                all(gap.estimate < 0.0 for gap in gaps.values()),
+                "baseline on every task, by more than the 95 % interval over people",
+                all(_verdict(gap) == "better" for gap in gaps.values()),
                 "; ".join(
-                    f"{task}: {signed_mm_interval(gap)} mm vs `{comparison.best_baseline(task)}`"
+                    f"{task}: {signed_mm_interval(gap)} mm vs `{comparison.best_baseline(task)}` "
+                    f"({_verdict(gap)})"
                     for task, gap in gaps.items()
                 ),
             )
@@ -152,8 +153,8 @@ def measured_findings(comparison: MeasuredComparison) -> tuple[Finding, ...]:
         findings.append(
             Finding(
                 "measured elbows: the middle elbow is worse than the behavioural prediction "
-                "(§3, Table 1)",
-                gap.estimate < 0.0,
+                "(§3, Table 1), by more than the 95 % interval over people",
+                _verdict(gap) == "better",
                 f"optimisation minus middle, all rows: {signed_mm_interval(gap)} mm "
                 f"({_verdict(gap)})",
             )
