@@ -34,6 +34,7 @@ from armik.kinematics._fast.chain import (
 from armik.kinematics._fast.frames import Mat, Vec, matmul_nt, norm, rotvec, sub
 from armik.kinematics._fast.limits import Violations, compile_violations
 from armik.kinematics._fast.loop import run_loop
+from armik.kinematics._fast.prior import prior_weight
 from armik.kinematics._fast.wang1999 import WangParameters
 from armik.kinematics.body import ArmBody
 from armik.kinematics.fallback import (
@@ -191,18 +192,26 @@ def toward_prior(
             the elbow is drawn towards the prior's swivel without a jump, and a closed hand path
             gives the same answers lap after lap); None: all the way the arc allows.
 
+    The pull is scaled by ``prior_weight`` of the wrist: none where the shoulder–wrist axis is
+    near the vertical (the prior's swivel is undefined there), in full beyond 25° of tilt.
     When no in-limit posture holds the hand pose (``closest_in_limits``), the prior's swivel is
     clamped into the limits instead; it is taken if it holds the wrist position at least as well
     and turns the hand no more than `HUMAN_ORIENTATION_SLACK_RAD` further from the target.
     """
+    x, y, z = (float(c) for c in target.position_m)
+    weight = prior_weight((x, y, z))
+    if weight == 0.0:  # a shoulder–wrist axis near the vertical: the prior has no say there
+        return result._replace(method="human")
     arm_m = body.upper_arm_m + body.forearm_m
     wanted_out = prior.predict_out_rad(target.position_m, arm_m, start_out)
     circle, reachable = reachable_circle(target, body, limits)
+    psi_now = circle.psi_of(forward_kinematics(result.posture, body).elbow)
+    psi_wanted = psi_now + weight * wrap_angle(-wanted_out - psi_now)
     if result.fallback == "closest_in_limits":
         if not reachable:
             return result._replace(method="human")
         clamped = clamp_into_limits(
-            posture_on_circle(circle, target.R_shoulder_hand, -wanted_out), limits
+            posture_on_circle(circle, target.R_shoulder_hand, psi_wanted), limits
         )
         candidate = _moved_to(result, target, clamped, body, limits, params, "human")
         holds = candidate.position_error_m <= max(
@@ -212,8 +221,6 @@ def toward_prior(
         if holds and candidate.orientation_error_rad <= slack:
             return candidate
         return result._replace(method="human")
-    psi_now = circle.psi_of(forward_kinematics(result.posture, body).elbow)
-    psi_wanted = -wanted_out
     if step_rad is not None:
         psi_wanted = psi_now + max(-step_rad, min(step_rad, wrap_angle(psi_wanted - psi_now)))
     posture = posture_at_swivel(target, body, limits, psi_wanted, psi_from=psi_now)

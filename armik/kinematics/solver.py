@@ -121,7 +121,10 @@ class Solver:
         if self._start_out is None:
             posture = self._first_posture if self._first_posture is not None else self.posture
             begin = forward_kinematics(posture, self.body)
-            self._start_out = (swivel_out_of(begin.elbow, begin.wrist),)
+            if self.prior is not None:
+                self._start_out = (self.prior.start_of(begin.elbow, begin.wrist),)
+            else:
+                self._start_out = (swivel_out_of(begin.elbow, begin.wrist),)
         return self._start_out[0]
 
     def solve(

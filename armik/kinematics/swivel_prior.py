@@ -30,8 +30,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from armik.errors import ConfigError
-from armik.kinematics._fast.prior import prior_features_of, prior_swivel_out
-from armik.kinematics.frames import FloatArray
+from armik.kinematics._fast.prior import prior_features_of, prior_swivel_out, prior_weight
+from armik.kinematics.frames import FloatArray, wrap_angle
 
 __all__ = [
     "PRIOR_FEATURES",
@@ -140,6 +140,22 @@ class SwivelPrior:
         x, y, z = (float(c) for c in wrist_m)
         start = self.start_input(start_swivel_out_rad)
         return float(prior_swivel_out(self.numbers, (x, y, z), arm_length_m, start))
+
+    def start_of(self, elbow_m: FloatArray, wrist_m: FloatArray) -> float:
+        """The model's start input for a start posture's elbow and wrist (shoulder at the origin).
+
+        The start's swivel (`swivel_out_of`), drawn towards the stand-in as its shoulder–wrist
+        axis nears the vertical (``prior_weight``: there the swivel's zero spins with millimetres
+        of the wrist), and the stand-in itself where the swivel is undefined. No measured start
+        is that steep (34° of tilt and more), so on the data it is the swivel itself.
+        """
+        swivel = swivel_out_of(elbow_m, wrist_m)
+        if swivel is None:
+            return self.start_swivel_default_rad
+        x, y, z = (float(c) for c in wrist_m)
+        weight = prior_weight((x, y, z))
+        default = self.start_swivel_default_rad
+        return default + weight * wrap_angle(swivel - default)
 
     def start_input(self, start_swivel_out_rad: float | None) -> float:
         """The model's start-swivel input: the start's swivel, or the stand-in if undefined."""

@@ -15,6 +15,7 @@ from armik.config import load_body, load_swivel_prior
 from armik.errors import InputError
 from armik.kinematics import HandTarget, StreamingSolver, forward_kinematics, solve
 from armik.kinematics.fallback import posture_on_circle
+from armik.kinematics.posture import joints_from_posture
 from armik.kinematics.swivel import swivel_circle
 from armik.kinematics.swivel_choice import posture_at_swivel
 from armik.kinematics.swivel_prior import PRIOR_FEATURES, SwivelPrior, fit_ridge, swivel_out_of
@@ -199,3 +200,82 @@ def test_the_shipped_prior_rises_with_target_elevation():
         predictions.append(prior.predict_out_rad(wrist, 0.57, None))
     slopes = np.diff(predictions) / np.diff(elevations)
     assert np.all(slopes > 0.1) and np.all(slopes < 1.0), np.round(slopes, 2)
+
+
+def test_the_prior_has_no_say_where_the_shoulder_wrist_axis_is_vertical():
+    from armik.kinematics._fast.prior import prior_weight
+
+    # Tilt from the vertical, either way up: none below 10°, all above 25°, a smoothstep between
+    # (at the middle, 17.5°, exactly one half).
+    for tilt_deg, weight in [(0.0, 0.0), (9.9, 0.0), (17.5, 0.5), (25.1, 1.0), (90.0, 1.0)]:
+        t = math.radians(tilt_deg)
+        for sign in (-1.0, 1.0):
+            wrist = (0.5 * math.sin(t), 0.0, sign * 0.5 * math.cos(t))
+            assert prior_weight(wrist) == pytest.approx(weight, abs=1e-12), tilt_deg
+
+
+def assert_segments(result) -> None:
+    points = result.points
+    assert np.linalg.norm(points.elbow - points.shoulder) == pytest.approx(BODY.upper_arm_m)
+    assert np.linalg.norm(points.wrist - points.elbow) == pytest.approx(BODY.forearm_m)
+
+
+def test_a_hand_hanging_below_the_shoulder_gets_one_elbow_not_one_per_millimetre():
+    # A review found --method human "chaotic" for a hand below the shoulder: targets 2 mm apart
+    # put the elbow 145 mm apart, inside the trunk on one side, with ±78° of shoulder rotation.
+    prior = load_swivel_prior()
+    R = np.array([[0, 0, 1], [0, 1, 0], [-1, 0, 0.0]])
+    elbows, rotations = [], []
+    for offset in ([0.001, 0, 0], [-0.001, 0, 0], [0, 0.001, 0], [0, -0.001, 0], [0, 0, 0]):
+        target = HandTarget(np.array([0.0, 0.0, -0.55]) + offset, R)
+        result = solve(target, body=BODY, limits=LIMITS, method="human", prior=prior)
+        assert result.converged and LIMITS.check(result.posture).ok
+        assert_segments(result)
+        np.testing.assert_allclose(result.points.wrist, target.position_m, atol=1e-3)
+        elbows.append(result.points.elbow)
+        rotations.append(
+            abs(math.degrees(joints_from_posture(result.posture)["shoulder_rotation"]))
+        )
+    spread = max(np.linalg.norm(a - b) for a in elbows for b in elbows)
+    assert spread < 0.005, spread
+    assert max(rotations) < 5.0, rotations
+
+
+def test_a_human_sweep_past_the_vertical_moves_the_elbow_smoothly():
+    # A hanging hand swung forward about the shoulder's lateral axis, from 10° back through
+    # straight below to 40° forward, in 0.5° steps: each step moves the wrist 4.8 mm, so the
+    # elbow may move about as much, plus what the prior's pull adds as it fades in; nothing like
+    # a swing across the circle.
+    prior = load_swivel_prior()
+    hanging = np.array([[0, 0, 1], [0, 1, 0], [-1, 0, 0.0]])
+    previous = None
+    for tilt in np.radians(np.arange(-10.0, 40.01, 0.5)):
+        c, s = math.cos(tilt), math.sin(tilt)
+        swing = np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+        target = HandTarget(swing @ np.array([0.01, 0.0, -0.55]), swing @ hanging)
+        result = solve(target, body=BODY, limits=LIMITS, method="human", prior=prior)
+        assert result.converged
+        assert_segments(result)
+        if previous is not None:
+            assert np.linalg.norm(result.points.elbow - previous) < 0.015, math.degrees(tilt)
+        previous = result.points.elbow
+
+
+def test_a_human_stream_held_under_the_shoulder_does_not_wander_with_the_jitter():
+    # A teleop stream of a hanging hand with a tracker's millimetre of jitter: before, each pose
+    # drew the elbow a degree towards a swivel that spun with the jitter.
+    from armik.kinematics import Solver
+
+    prior = load_swivel_prior()
+    R = np.array([[0, 0, 1], [0, 1, 0], [-1, 0, 0.0]])
+    stream = Solver(BODY, LIMITS, method="human", prior=prior)
+    first = stream.solve(HandTarget(np.array([0.0, 0.0, -0.55]), R))
+    rng = np.random.default_rng(7)
+    rotations = []
+    for _ in range(300):
+        wrist = np.array([0.0, 0.0, -0.55]) + rng.uniform(-0.001, 0.001, 3)
+        result = stream.update(wrist, R)
+        assert result.converged
+        rotations.append(math.degrees(joints_from_posture(result.posture)["shoulder_rotation"]))
+    start = math.degrees(joints_from_posture(first.posture)["shoulder_rotation"])
+    assert max(abs(r - start) for r in rotations) < 1.5, (start, min(rotations), max(rotations))

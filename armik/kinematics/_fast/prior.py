@@ -66,6 +66,33 @@ def prior_features_of(
     return elevation, math.atan2(x, y), distance / arm_length_m, start_out_rad
 
 
+#: Tilt of the shoulder–wrist axis from the vertical (up or down) below which the prior has no
+#: say (``prior_weight``), and above which it has its full say. Measured people tilt 34° and more
+#: at the start, 46° and more at the end of a reach (the shared data), so neither touches them.
+PRIOR_FADE_FROM_RAD = math.radians(10.0)
+PRIOR_FADE_FULL_RAD = math.radians(25.0)
+
+
+@jitable
+def prior_weight(W: Vec) -> float:
+    """How much the prior's swivel counts for a wrist at ``W`` (shoulder at the origin), 0 to 1.
+
+    The prior reads swivels from the lowest elbow of the circle, and a vertical shoulder–wrist axis
+    has none: near it that zero (and the azimuth the prior reads) spins with millimetres of the
+    wrist, so a hand hanging below the shoulder had its elbow thrown across the circle. The
+    weight is 0 below ``PRIOR_FADE_FROM_RAD`` of tilt (the behavioural answer stands), 1 above
+    ``PRIOR_FADE_FULL_RAD``, and a smoothstep between, so answers stay continuous.
+    """
+    x, y, z = W
+    tilt = math.atan2(math.sqrt(x * x + y * y), abs(z))
+    s = (tilt - PRIOR_FADE_FROM_RAD) / (PRIOR_FADE_FULL_RAD - PRIOR_FADE_FROM_RAD)
+    if s <= 0.0:
+        return 0.0
+    if s >= 1.0:
+        return 1.0
+    return s * s * (3.0 - 2.0 * s)
+
+
 @jitable
 def prior_swivel_out(prior: Any, W: Vec, arm_length_m: float, start_out_rad: float) -> float:
     """The prior's ``swivel_out`` (rad) for the wrist ``W`` from the start swivel given.
@@ -130,7 +157,7 @@ def step_to_prior(
     d = sub((-l1 * R_h[2], -l1 * R_h[5], -l1 * R_h[8]), centre)  # the answer's elbow
     psi_now = math.atan2(dot(d, v), dot(d, u))
     wanted = -prior_swivel_out(prior, W, l1 + l2, start_out_rad)
-    turn = _wrapped(wanted - psi_now)
+    turn = prior_weight(W) * _wrapped(wanted - psi_now)
     psi_to = psi_now + (-step_rad if turn < -step_rad else (step_rad if turn > step_rad else turn))
     psi, values = step_towards(t, circle, H, psi_now, psi_to, grid_rad, tolerance_rad)
     worst = values[0]
@@ -182,10 +209,14 @@ def prior_cycle(
         return PriorCycle(False, r.R_h, r.elbow, r.pronation, r.wrist_flexion,
                           r.wrist_abduction, r.iterations, r.active, math.nan, math.nan,
                           r.violations)  # fmt: skip
-    moved, R, flexion, p, f, a, values = step_to_prior(
-        t, r.R_h, W, H, upper_arm_m, forearm_m, near_m, far_m, prior, start_out_rad, step_rad,
-        grid_rad, tolerance_rad,
-    )  # fmt: skip
+    if prior_weight(W) == 0.0:  # the prior has no say here: the loop's answer, as it is
+        moved, R, flexion = True, r.R_h, r.elbow
+        p, f, a, values = r.pronation, r.wrist_flexion, r.wrist_abduction, r.violations
+    else:
+        moved, R, flexion, p, f, a, values = step_to_prior(
+            t, r.R_h, W, H, upper_arm_m, forearm_m, near_m, far_m, prior, start_out_rad,
+            step_rad, grid_rad, tolerance_rad,
+        )  # fmt: skip
     if not moved:
         return PriorCycle(False, r.R_h, r.elbow, r.pronation, r.wrist_flexion,
                           r.wrist_abduction, r.iterations, r.active, math.nan, math.nan,
