@@ -2,14 +2,14 @@
 
 X series, MX on 2.0 firmware and XL-320 use a code table (eManual "Baud Rate" of each model);
 Protocol 1.0 firmware (AX, MX 1.0) uses ``2 000 000 / (value + 1)`` bps, plus three high-speed
-codes on MX. A servo at 57 142 bps (value 34) talks to an adapter at 57 600 bps: UARTs tolerate a
+codes on MX; AX runs at 1 Mbps at the most (``baud_max`` in ``models.toml``). A servo at 57 142 bps (value 34) talks to an adapter at 57 600 bps: UARTs tolerate a
 few percent, so rates are compared with `same_baud`.
 """
 
 from __future__ import annotations
 
 from armik_hardware.control_table import ModelTable
-from armik_hardware.model_data import layout, layout_name
+from armik_hardware.model_data import layout, layout_name, legacy_models
 
 __all__ = ["STANDARD_BAUDS", "SCAN_BAUDS", "baud_from_register", "register_from_baud", "same_baud"]
 
@@ -36,12 +36,19 @@ def _legacy(table: ModelTable) -> bool:
     return bool(table.protocols == (1.0,))
 
 
+def _legacy_baud_max(table: ModelTable) -> int:
+    """The fastest rate a Protocol 1.0 model runs at (AX 1 Mbps, MX 3 Mbps)."""
+    for model in legacy_models().values():
+        if model.name == table.model_name:
+            return model.baud_max
+    return max(_P1_HIGH.values())
+
+
 def baud_from_register(table: ModelTable, value: int) -> int:
     """Bits per second a Baud_Rate register value selects on a model (0 if undefined)."""
     if _legacy(table):
-        if value in _P1_HIGH:
-            return _P1_HIGH[value]
-        return round(2_000_000 / (value + 1)) if 0 <= value < 250 else 0
+        rate = _P1_HIGH.get(value, round(2_000_000 / (value + 1)) if 0 <= value < 250 else 0)
+        return rate if rate <= _legacy_baud_max(table) else 0
     return _CODES.get(value, 0)
 
 
@@ -59,6 +66,8 @@ def register_from_baud(table: ModelTable, baud: int) -> int:
     if _legacy(table):
         candidates = dict(_P1_HIGH)
         candidates.update({v: round(2_000_000 / (v + 1)) for v in range(250)})
+        top = _legacy_baud_max(table)  # AX: 1 Mbps; its 0 and 250-252 select nothing it runs at
+        candidates = {v: b for v, b in candidates.items() if b <= top}
     else:
         top = layout(layout_name(table.model_name)).baud_code_max  # XL-320: 3 (1 Mbps)
         candidates = {v: b for v, b in _CODES.items() if top is None or v <= top}

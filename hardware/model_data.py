@@ -47,6 +47,7 @@ class LegacyModel:
         bulk_read: The firmware answers a Bulk Read (MX does, AX does not).
         layout: The register layout its bus mapping uses (``[layout.NAME]``).
         protocol: The protocol its firmware speaks (1.0; XL-320: 2.0).
+        baud_max: Fastest bit rate its firmware runs at (AX: 1 Mbps; MX 1.0: 3 Mbps).
     """
 
     name: str
@@ -61,6 +62,7 @@ class LegacyModel:
     bulk_read: bool = True
     layout: str = "p1"
     protocol: float = 1.0
+    baud_max: int = 3_000_000
 
 
 @cache
@@ -121,6 +123,7 @@ def legacy_models() -> dict[int, LegacyModel]:
             bulk_read=bool(entry.get("bulk_read", True)),
             layout=str(entry.get("layout", "p1")),
             protocol=float(entry.get("protocol", 1.0)),
+            baud_max=int(entry.get("baud_max", 3_000_000)),
         )
     return out
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 import pytest
 from armik_hardware.baud import baud_from_register, register_from_baud, same_baud
@@ -33,6 +34,28 @@ def test_baud_register_values(model, value, bps):
 def test_a_rate_the_model_cannot_run():
     with pytest.raises(ValueError, match="ax-12a cannot run at 4000000 bps"):
         register_from_baud(model_table("ax-12a"), 4_000_000)
+
+
+@pytest.mark.parametrize("bps", [2_000_000, 2_250_000, 2_500_000, 3_000_000])
+def test_an_ax_runs_at_1_mbps_at_the_most(bps, tmp_path):
+    # A review found an AX rig at 3 Mbps given Baud_Rate 252, MX's 3 Mbps code: on an AX that is
+    # 2 Mbps / 253 = 7.9 kbps, a rate no scan tries, and the servo is out of reach.
+    table = model_table("ax-12a")
+    with pytest.raises(ValueError, match="cannot run at"):
+        register_from_baud(table, bps)
+    assert baud_from_register(table, 252) == 0 and baud_from_register(table, 0) == 0
+    assert baud_from_register(model_table("mx-28-p1"), 252) == 3_000_000  # MX does
+    from armik_hardware.errors import RigError
+    from armik_hardware.rig_toml import load_rig
+
+    if bps not in (2_000_000, 3_000_000):
+        return  # not a rate a rig file may name (the loader says so itself)
+    rig = (Path(__file__).resolve().parents[2] / "config" / "rig-ax12.toml").read_text()
+    assert "baud = 1000000 " in rig
+    path = tmp_path / "ax_fast.toml"
+    path.write_text(rig.replace("baud = 1000000 ", f"baud = {bps} ", 1))
+    with pytest.raises(RigError, match=f"ax-12a cannot run at {bps} bps"):
+        load_rig(path)
 
 
 def test_a_strict_chain_answers_only_at_its_own_baud():
