@@ -170,7 +170,8 @@ def restore_backup(io: Any, backup: dict[str, Any], servo_id: int | None = None)
         answers at its old ID and rate).
 
     Raises:
-        RestoreError: The servo is another model, or holds torque.
+        RestoreError: The servo is another model, holds torque, or would take the ID of another
+            servo on the bus.
         CommError: The servo stopped answering.
     """
     current = int(backup["id"]) if servo_id is None else servo_id
@@ -186,6 +187,13 @@ def restore_backup(io: Any, backup: dict[str, Any], servo_id: int | None = None)
             "never drops a holding joint: lower the arm to rest and turn torque off first"
         )
     saved: dict[str, int] = {str(k): int(v) for k, v in backup["eeprom"].items()}
+    wanted_id = saved.get("ID", current)
+    if wanted_id != current and io.ping(wanted_id)[0] is not None:
+        raise RestoreError(
+            f"the backup gives ID {current} the ID {wanted_id}, and another servo answers at "
+            f"{wanted_id}: two servos with one ID collide on the bus; nothing was written "
+            f"(disconnect the other servo, or restore with --id {wanted_id} if it is this one)"
+        )
     order = [n for n in saved if n not in READ_ONLY_EEPROM and n not in ("ID", "Baud_Rate")]
     order += [n for n in ("ID", "Baud_Rate") if n in saved]
     changes: list[str] = []

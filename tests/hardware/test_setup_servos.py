@@ -264,3 +264,23 @@ def test_adopt_refuses_an_offset_single_turn_mode_ignores():
     with pytest.raises(AdoptError, match=r"Homing_Offset 3000 is beyond ±1024"):
         DynamixelBus(rig, port_handler=sim_port_handler(chain)).connect()
     assert chain.servo(1).read("Homing_Offset") == 3000  # nothing was zeroed
+
+
+def test_restore_refuses_to_give_a_servo_the_id_another_one_answers_at(tmp_path):
+    # A review: `armik restore BACKUP_OF_ID_4 --id 5` on a chain with both 4 and 5 wrote ID 4 into
+    # servo 5, then failed half-way through on the collision, two servos answering as 4.
+    from armik_hardware.control_table import model_table
+
+    clock = ManualClock()
+    chain = make_chain([4, 5], clock=clock)
+    port = sim_port_handler(chain)
+    io = ServoIO(port, {}, 1, 0.02)
+    table = model_table("xm430-w350")
+    io.eeprom_guard = EepromGuard(lambda _id: table, directory=tmp_path)
+    io.write(4, table["Drive_Mode"], 1)
+    (backup,) = io.eeprom_guard.backups.values()
+    saved = load_backup(backup)
+    with pytest.raises(RestoreError, match="another servo answers at 4: .* nothing was written"):
+        restore_backup(ServoIO(port, {}, 1, 0.02), saved, servo_id=5)
+    assert chain.servo(5).read("ID") == 5 and chain.servo(4).read("ID") == 4
+    assert chain.servo(5).read("Drive_Mode") == 0
