@@ -198,7 +198,10 @@ def configure_servo(
     problems: list[str] = []
     who = f"ID {spec.id} ({spec.joint})"
     # A servo set to Status_Return_Level 0/1 would not acknowledge writes: fix that blind first.
-    io.write_no_reply(spec.id, table["Status_Return_Level"], 2)
+    # Only then: on AX/MX 1.0 the register is EEPROM, which each write wears (and backs up).
+    level = table["Status_Return_Level"]
+    if io.try_read(spec.id, level)[0] != 2:  # level 0 answers no read at all
+        io.write_no_reply(spec.id, level, 2)
     if holding:
         units = register_map(table.model_number)
         if units.has("watchdog"):  # AX/MX 1.0, XL-320 have none: nothing can have tripped

@@ -248,3 +248,35 @@ def test_an_ax_gripper_is_placed_in_ax_ticks():
     assert spec.zero_ticks == round(150 * 1024 / 300)  # eManual: 0..1023 over 0..300 degrees
     with pytest.raises(RigError, match=r"gripper.closed_deg: 310.0° outside \[0°, 299.71°\]"):
         gripper_from_table({**table, "closed_deg": 310.0}, "<t>")
+
+
+def test_an_ax_rig_that_matches_writes_no_eeprom_on_connect(ax_rig):
+    # Status_Return_Level is EEPROM on AX / MX 1.0: a review found it written blind at every
+    # connect (7 EEPROM writes and backups a session). Now only a servo that needs it gets one.
+    import json
+    import os
+
+    rig = dataclasses.replace(ax_rig, torque=dataclasses.replace(ax_rig.torque, policy="off"))
+    clock = ManualClock()
+    chain = chain_from_rig(rig, clock=clock)
+    port = sim_port_handler(chain)
+    log = Path(os.environ["XDG_STATE_HOME"]) / "armik" / "eeprom" / "eeprom-writes.jsonl"
+
+    def level_writes() -> list[int]:
+        lines = log.read_text().splitlines() if log.exists() else []
+        return [
+            json.loads(line)["id"]
+            for line in lines
+            if json.loads(line)["register"] == "Status_Return_Level"
+        ]
+
+    for _ in range(2):
+        with DynamixelBus(rig, port_handler=port, sleep=clock.advance):
+            pass
+    before = level_writes()
+    assert before == []
+    chain.servo(3).write("Status_Return_Level", 1)  # set so by another tool: no write replies
+    with DynamixelBus(rig, port_handler=port, sleep=clock.advance):
+        pass
+    assert chain.servo(3).read("Status_Return_Level") == 2
+    assert level_writes() == [3]
