@@ -2,8 +2,9 @@
 
 X series, MX on 2.0 firmware and XL-320 use a code table (eManual "Baud Rate" of each model);
 Protocol 1.0 firmware (AX, MX 1.0) uses ``2 000 000 / (value + 1)`` bps, plus three high-speed
-codes on MX; AX runs at 1 Mbps at the most (``baud_max`` in ``models.toml``). A servo at 57 142 bps (value 34) talks to an adapter at 57 600 bps: UARTs tolerate a
-few percent, so rates are compared with `same_baud`.
+codes on MX; AX runs at 1 Mbps at the most (``baud_max`` in ``models.toml``). A servo at
+57 142 bps (value 34) talks to an adapter at 57 600 bps: UARTs tolerate a few percent, so rates
+are compared with `same_baud`.
 """
 
 from __future__ import annotations
