@@ -28,9 +28,10 @@ from armik.kinematics.posture import (
     posture_from_anatomical,
 )
 from armik.kinematics.swivel import (
+    ARC_TOLERANCE_RAD,
+    SwivelArc,
     SwivelCircle,
     circle_numbers,
-    closest_feasible,
     feasible_arcs,
     reach_range,
     swivel_circle,
@@ -108,16 +109,35 @@ def swivel_fallback(
     if arcs and reachable:
         connected = next((arc for arc in arcs if arc.contains(psi_start)), None)
         if connected is not None:
-            posture = posture_on_circle(
-                circle, target.R_shoulder_hand, connected.clamp(psi_reached)
-            )
+            posture = _on_arc(circle, target, limits, connected, connected.clamp(psi_reached))
             return Fallback(posture, "swivel", False)
-        psi = closest_feasible(arcs, psi_start)
-        assert psi is not None  # narrowing: arcs is not empty
-        return Fallback(posture_on_circle(circle, target.R_shoulder_hand, psi), "swivel", True)
+        nearest = min(arcs, key=lambda arc: arc.distance(psi_start))
+        posture = _on_arc(circle, target, limits, nearest, nearest.clamp(psi_start))
+        return Fallback(posture, "swivel", True)
     posture = closest_in_limits(circle, target, limits, psi_start)
     moved = abs(wrap_angle(circle.psi_of(forward_kinematics(posture, body).elbow) - psi_start))
     return Fallback(posture, "closest_in_limits", moved > DISCONTINUITY_RAD)
+
+
+def _on_arc(
+    circle: SwivelCircle, target: HandTarget, limits: JointLimits, arc: SwivelArc, psi: float
+) -> ArmPosture:
+    """The posture at ``psi`` of ``arc``; at an end that reads as crossed, a hair inside it.
+
+    An arc's end is bisected to where the limits hold, but the posture built there can read a
+    limit as crossed by 1e-16 (a straight arm overhead, where the circle has no radius, did:
+    ``limits_ok`` false on a fallback promised inside). It is moved into the arc until it holds.
+    """
+    posture = posture_on_circle(circle, target.R_shoulder_hand, psi)
+    if limits.check(posture).ok:
+        return posture
+    inward = 1.0 if (psi - arc.start_rad) % (2.0 * math.pi) <= 0.5 * arc.width_rad else -1.0
+    for margin in (1e-9, 1e-7, 1e-5, ARC_TOLERANCE_RAD):
+        step = min(margin, 0.5 * arc.width_rad)
+        moved = posture_on_circle(circle, target.R_shoulder_hand, psi + inward * step)
+        if limits.check(moved).ok:
+            return moved
+    return posture
 
 
 def chain_hand(R_shoulder_hand: FloatArray) -> FloatArray:

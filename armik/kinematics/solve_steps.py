@@ -9,7 +9,8 @@ orientation strategy, ``solve_middle`` the middle-elbow method (``swivel``); ``t
   swivel arcs of the target pose are searched and the feasible posture closest to where the loop
   got is returned (``fallback="swivel"``);
 * no in-limit posture holds the hand pose at all (or the wrist is out of reach): the closest
-  in-limit posture found, ``converged=False`` (``fallback="closest_in_limits"``).
+  in-limit posture found (``fallback="closest_in_limits"``), ``converged=False`` unless it meets
+  the hand within tolerance anyway (a wrist a rounding error past the arm's length).
 
 A left arm is solved as the mirror image of a right arm (``side="left"``): inputs are mirrored
 across the sagittal plane (X negated), outputs mirrored back; joint angles are those of the
@@ -409,9 +410,9 @@ def measured_result(
         if violation_values is None
         else violation_values
     )
+    # The verdict is the posture's, also for ``closest_in_limits``: a wrist 1e-16 m past the
+    # arm's length (0.3 + 0.27 in floats) is "unreachable" yet met to the nanometre.
     converged = within_tolerance(params, position_error, orientation_error, values)
-    if fallback == "closest_in_limits":
-        converged = False
     return IKResult(
         posture if posture is not None else state.to_posture(),
         converged,

@@ -296,6 +296,21 @@ def test_straight_overhead_is_reachable_with_the_hand_turned_any_way(body, limit
     assert result.position_error_m < 1e-3
 
 
+@pytest.mark.parametrize("method", ["optimization", "rules"])
+def test_the_arm_straight_up_at_full_reach_is_answered_inside_the_limits(body, limits, method):
+    # A review: the wrist at full reach straight overhead, thumb forward, got a "swivel"
+    # fallback at an arc end that read forearm pronation as crossed by 0.0°: limits_ok false,
+    # converged false, on an answer promised inside (the circle has no radius there).
+    from armik.kinematics.solver import HandTarget, solve
+
+    wrist = np.array([0.0, 0.0, body.upper_arm_m + body.forearm_m])
+    target = HandTarget(wrist, np.array([[0, 0, -1], [0, 1, 0], [1, 0, 0.0]]))
+    result = solve(target, body=body, limits=limits, method=method)
+    assert result.limits.ok and limits.check(result.posture).ok
+    assert result.converged and result.position_error_m < 1e-3
+    assert result.orientation_error_rad < rad(0.5)
+
+
 @pytest.mark.parametrize("plane", [0, 90, 180, -90, -180], ids=lambda p: f"plane_{p}")
 @pytest.mark.parametrize("forearm", ["forward", "medial", "back"])
 def test_the_arm_exactly_straight_up_is_inside_whatever_plane_reads(limits, plane, forearm):
