@@ -127,6 +127,12 @@ def _check_keys(where: str, table: Mapping[str, object], valid: tuple[str, ...])
         raise ConfigError(f"{where}: unknown key {unknown[0]!r} (valid keys: {', '.join(valid)})")
 
 
+CLOCK_RESET_S = 1.0
+"""A sample this much older than the last means the sender's clock restarted: the filter starts
+again from it (a datagram a little out of order is ignored, as before; no datagram arrives a
+second late that the stale-input watchdog has not already held on)."""
+
+
 def smoothing_factor(cutoff_hz: float, dt_s: float) -> float:
     """Smoothing factor of a first-order low-pass at ``cutoff_hz`` for a ``dt_s`` step."""
     return 1.0 / (1.0 + 1.0 / (2.0 * math.pi * cutoff_hz * dt_s))
@@ -147,6 +153,15 @@ class _AdaptiveGain:
     def start(self, t_s: float, size: int) -> None:
         """Begin at ``t_s`` with zero speed (the first sample passes through)."""
         self.t_s, self._speed = t_s, np.zeros(size)
+
+    def must_start(self, t_s: float) -> bool:
+        """True before the first sample, and once the sender's clock went back (a restart).
+
+        Back by more than ``CLOCK_RESET_S`` (a restarted sender, a reloaded WebXR page): samples
+        older than the last would otherwise all be ignored, the arm standing still while
+        "following".
+        """
+        return self.t_s is None or t_s < self.t_s - CLOCK_RESET_S
 
     def gain(self, t_s: float, delta: FloatArray) -> float | None:
         """Smoothing factor for a step of ``delta`` from the previous output at ``t_s``.
@@ -177,7 +192,7 @@ class OneEuroVector:
     def update(self, t_s: float, value: FloatArray) -> FloatArray:
         """Filter one sample taken at ``t_s`` seconds; returns the filtered value (a new array)."""
         x = np.asarray(value, dtype=np.float64)
-        if self._gain.t_s is None:
+        if self._gain.must_start(t_s):
             self._gain.start(t_s, x.size)
             self._value = x.copy()
         else:
@@ -185,6 +200,9 @@ class OneEuroVector:
             alpha = self._gain.gain(t_s, delta)
             if alpha is not None:
                 self._value = self._value + alpha * delta
+            if not np.all(np.isfinite(self._value)):  # never left broken: start again here
+                self._gain.start(t_s, x.size)
+                self._value = x.copy()
         return self._value.copy()
 
 
@@ -207,7 +225,7 @@ class OneEuroRotation:
     def update(self, t_s: float, value: FloatArray | Rotation) -> FloatArray:
         """Filter one orientation taken at ``t_s`` seconds; returns the filtered matrix (3, 3)."""
         R = value.as_matrix() if isinstance(value, Rotation) else np.asarray(value, np.float64)  # noqa: N806
-        if self._gain.t_s is None:
+        if self._gain.must_start(t_s):
             self._gain.start(t_s, 3)
             self._value = R.copy()
         else:

@@ -204,13 +204,24 @@ def _numbers(value: object, field: str, count: int) -> FloatArray:
     return np.array([number_from_message(item, f"{field}[{i}]") for i, item in enumerate(value)])
 
 
+#: A device coordinate beyond this (metres) is no position: a room-scale tracker's origin is
+#: metres away, never kilometres; 1e308 passed as "finite" and overflowed the filter's speed.
+MAX_DEVICE_COORDINATE_M = 1000.0
+
+
 def position_from_message(value: object, field: str = "position") -> FloatArray:
     """Parse a position ``[x, y, z]`` (metres) into an array, shape (3,).
 
     Raises:
-        MessageFieldError: Not an array of 3 finite numbers (the message names ``field``).
+        MessageFieldError: Not an array of 3 finite numbers, or one beyond
+            ``MAX_DEVICE_COORDINATE_M`` (the message names ``field``).
     """
-    return _numbers(value, field, 3)
+    position = _numbers(value, field, 3)
+    if float(np.max(np.abs(position))) > MAX_DEVICE_COORDINATE_M:
+        raise MessageFieldError(
+            field, f"a coordinate beyond {MAX_DEVICE_COORDINATE_M:g} m is no hand position"
+        )
+    return position
 
 
 def elbow_from_message(value: object) -> FloatArray:
@@ -363,6 +374,8 @@ def load_json(text: str | bytes) -> Any:
     except json.JSONDecodeError as err:
         problem = f"not valid JSON: {err.msg} at column {err.colno}"
         raise MessageFieldError("message", problem) from err
+    except RecursionError:  # "[[[[…" a thousand deep: a garbled datagram, not a pose
+        raise MessageFieldError("message", "JSON nested too deeply to be a pose") from None
 
 
 def pose_from_json(text: str | bytes) -> HandPose:

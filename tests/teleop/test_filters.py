@@ -222,3 +222,33 @@ def test_matches_the_one_euro_equations_step_by_step() -> None:
 
 def _pair(sample: tuple[float, float]) -> tuple[float, np.ndarray]:
     return sample[0], np.array([sample[1]])
+
+
+def test_a_sender_whose_clock_restarts_is_followed_again():
+    # A review: a restarted sender (a reloaded WebXR page) sends t from 0 again; every later
+    # sample was older than the last and ignored, so the arm stood still while "following".
+    f = PoseFilter()
+    R = np.eye(3)
+    for k in range(50):
+        f.filter(HandPose(100.0 + k * 0.01, np.array([0.0, 0.3, 0.0]), R))
+    out = [f.filter(HandPose(k * 0.01, np.array([0.1 * k / 50, 0.3, 0.0]), R)) for k in range(50)]
+    assert out[-1].position_m[0] > 0.05  # it moves with the new clock
+    # A datagram a little out of order is still ignored, not taken as a restart.
+    g = PoseFilter()
+    g.filter(HandPose(1.0, np.zeros(3), R))
+    late = g.filter(HandPose(0.99, np.array([0.5, 0.0, 0.0]), R))
+    assert late.position_m[0] == 0.0
+
+
+def test_a_pose_that_would_overflow_the_filter_never_breaks_it():
+    from armik.teleop.pose import MessageFieldError, pose_from_json
+
+    with pytest.raises(MessageFieldError, match="no hand position"):
+        pose_from_json(
+            '{"t": 1, "position": [1e308, 0, 0], "orientation": {"quat_wxyz": [1,0,0,0]}}'
+        )
+    f = OneEuroVector(OneEuroParams())
+    f.update(0.0, np.zeros(3))
+    with np.errstate(over="ignore", invalid="ignore"):
+        f.update(1e-300, np.full(3, 1e300))  # speed = 1e600: inf, then NaN
+    assert np.all(np.isfinite(f.update(1.0, np.array([0.1, 0.2, 0.3]))))

@@ -257,3 +257,12 @@ def test_bad_optional_fields_name_themselves(extra, field):
     with pytest.raises(MessageFieldError) as info:
         pose_from_message(message(**extra))
     assert info.value.field == field
+
+
+def test_json_nested_a_thousand_deep_is_a_dropped_message_not_a_crash():
+    # A review: b"[" * 2000 as a datagram raised RecursionError through the loop and ended the
+    # session ("internal error"); a garbled message must be dropped and counted.
+    from armik.teleop.pose import MessageFieldError, load_json
+
+    with pytest.raises(MessageFieldError, match="nested too deeply"):
+        load_json(b"[" * 2000)
