@@ -96,7 +96,7 @@ class IKResult(NamedTuple):
     Attributes:
         posture: The final posture (right-arm sense; see the module docstring for a left arm).
         converged: True when the hand pose is reached within tolerance inside every limit.
-        method: ``"optimization"``, ``"rules"`` or ``"middle"``.
+        method: ``"optimization"``, ``"rules"``, ``"middle"`` or ``"human"``.
         iterations: Iterations of the behavioural loop (0 for the middle elbow).
         position_error_m: |W_target − W| at the end.
         orientation_error_rad: Angle between target and final hand frames.
