@@ -198,6 +198,14 @@ class TeleopLoop:
         pose = self._poll_own_arm()
         if pose is None:
             return self._body_target if not self.watchdog.stale(now) else None
+        age = now - pose.received_s if pose.received_s is not None else 0.0
+        if age > self.watchdog.timeout_s:
+            # Queued while nothing read it (the loop starting, a long stall): where the operator's
+            # hand was then, not where it is; following it would move the arm to a stale pose.
+            self.summary.source_dropped += 1
+            level = logging.WARNING if self.summary.source_dropped == 1 else logging.DEBUG
+            logger.log(level, "dropped a pose that arrived %.2f s before it was read", age)
+            return self._body_target if not self.watchdog.stale(now) else None
         try:
             mapped = self.operator_map.apply(pose)
             if pose.enabled:

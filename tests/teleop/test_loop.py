@@ -681,3 +681,36 @@ def test_a_port_lost_mid_run_is_named_in_the_summary_once(setup, virtual, caplog
     assert summary.fault is not None and "failed (Input/output error)" in summary.fault
     assert summary.bus.startswith("the port failed mid-run")
     assert "torque policy after the fault" not in caplog.text
+
+
+def test_a_pose_queued_long_before_the_loop_read_it_is_not_moved_to(setup, virtual):
+    # A review: datagrams sent before the loop started (numba compiling, the bus connecting) were
+    # read as fresh, and the arm aligned to where the operator's hand had been 24 s earlier.
+    from armik.teleop.source_base import SourceStats
+
+    chain, port, clock = virtual
+    pose = FIGURE8.pose_at(0.0)
+
+    class QueuedThenSilent:
+        exhausted = False
+
+        def __init__(self):
+            self.polls = 0
+
+        def poll(self):
+            self.polls += 1
+            if self.polls >= 300:
+                self.exhausted = True
+            if self.polls == 1:  # arrived a second before the first poll
+                return pose.derived(received_s=clock() - 1.0)
+            return None
+
+        def stats(self):
+            return SourceStats(received=1)
+
+        def close(self):
+            pass
+
+    summary = run_virtual(setup, virtual, QueuedThenSilent())
+    assert set(summary.state_cycles) == {"IDLE"}  # never aligned, never engaged
+    assert summary.source_dropped == 1
