@@ -216,15 +216,20 @@ class WebXrPoseSource(_CountingSource):
         if previous is not None:  # one driver at a time: a reloaded page, or a second device
             logger.warning("%s: another browser connected; it drives now", self.name)
             previous.close(TAKEN_OVER, "another browser took over")
-        for message in connection:
-            arrived = self._clock()
-            with self._lock:
-                if self._driver is not connection:
-                    break
-                self._inbox.append(((space, message), arrived))
-                if len(self._inbox) > MAX_DATAGRAMS_PER_POLL:
-                    del self._inbox[0]
-                    self._overflow += 1
+        from websockets.exceptions import ConnectionClosed
+
+        try:
+            for message in connection:
+                arrived = self._clock()
+                with self._lock:
+                    if self._driver is not connection:
+                        break
+                    self._inbox.append(((space, message), arrived))
+                    if len(self._inbox) > MAX_DATAGRAMS_PER_POLL:
+                        del self._inbox[0]
+                        self._overflow += 1
+        except ConnectionClosed as closed:  # taken over (4001) or dropped: said once above
+            logger.debug("%s: a browser's connection closed: %s", self.name, closed)
 
     # --- the loop's side -----------------------------------------------------------------
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import logging
 import math
 import shutil
 import ssl
@@ -136,7 +137,7 @@ def test_malformed_and_oversized_messages_are_counted_and_the_socket_stays_open(
     assert len(poses) == 1 and np.allclose(poses[0].position_m, [0.1, 0.2, 1.08])
 
 
-def test_a_newer_browser_takes_over_and_the_older_one_is_closed(source):
+def test_a_newer_browser_takes_over_and_the_older_one_is_closed(source, caplog):
     with websockets_client.connect(ws_url(source)) as first:
         first.send(message(0.0, [0.0, 1.0, 0.0]))
         assert len(poll_until(source, 1, timeout_s=5.0)) == 1
@@ -147,6 +148,8 @@ def test_a_newer_browser_takes_over_and_the_older_one_is_closed(source):
             poses = poll_until(source, 2, timeout_s=5.0)
     assert source.connections == 2
     assert len(poses) == 1 and np.allclose(poses[0].position_m, [0.3, 0.0, 1.08])
+    # The one documented warning, not "connection handler failed" and a traceback (a review).
+    assert not [r for r in caplog.records if r.levelno >= logging.ERROR], caplog.text
 
 
 def test_a_phone_connection_is_read_in_view_space(source):
