@@ -187,6 +187,7 @@ class JointMapper:
         # Inward rounding keeps the limit in ticks inside the limit in radians.
         self._joint_lo = math.ceil(min(a, b) - 1e-9)
         self._joint_hi = math.floor(max(a, b) + 1e-9)
+        self._joint_exact = (min(a, b), max(a, b))  # a command between the two is at the limit
         self._servo_lo = TICK_MIN
         self._servo_hi = self.units.position_max
         if self._joint_lo < TICK_MIN or self._joint_hi > self._servo_hi:  # multi-turn (extended)
@@ -326,11 +327,19 @@ class JointMapper:
         clamps = Clamp.NONE
         target = self.ticks_from_rad(angle_rad)
         lo, hi = self.limits_ticks
+        exact_lo, exact_hi = self._joint_exact
         if target < lo:
-            # Name the servo's limit only where it is the tighter one.
-            clamps |= Clamp.SERVO_MIN if self._servo_lo > self._joint_lo else Clamp.JOINT_MIN
+            # Name the servo's limit only where it is the tighter one; a command at the joint's
+            # own limit (a fraction of a tick past its inward-rounded tick) is no clamp.
+            if self._servo_lo > self._joint_lo:
+                clamps |= Clamp.SERVO_MIN
+            elif target < exact_lo - 1e-9:
+                clamps |= Clamp.JOINT_MIN
         elif target > hi:
-            clamps |= Clamp.SERVO_MAX if self._servo_hi < self._joint_hi else Clamp.JOINT_MAX
+            if self._servo_hi < self._joint_hi:
+                clamps |= Clamp.SERVO_MAX
+            elif target > exact_hi + 1e-9:
+                clamps |= Clamp.JOINT_MAX
         target = min(max(target, lo), hi)
         if clamps:
             self._counters.limit_clamped += 1

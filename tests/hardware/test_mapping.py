@@ -87,6 +87,22 @@ def test_clamps_to_joint_limits_and_reports_it():
     assert m.counters.limit_clamped == 2
 
 
+def test_a_command_at_a_limit_between_two_ticks_is_no_clamp():
+    # A review: a gripper commanded to exactly its closed angle, 240° = 2730.67 ticks, sent
+    # 2730 (the limit rounded inwards) and counted a clamp every cycle it was held closed.
+    spec = ServoSpec("elbow_flexion", 4, "xm430-w350", 0.0, math.radians(100.0), 9.0, 1024)
+    m = JointMapper(spec)
+    exact_hi = 1024 + 100.0 / 360.0 * 4096  # 2161.78 ticks
+    assert m.joint_limits_ticks == (1024, 2161)
+    m.seed(2100)
+    r = m.command(math.radians(100.0), dt_s=1.0)  # exactly the limit
+    assert (r.sent_ticks, r.clamps) == (2161, Clamp.NONE)
+    assert exact_hi - 2161 > 0.5  # the case: well between two ticks
+    r = m.command(math.radians(100.2), dt_s=1.0)  # beyond it: a clamp
+    assert (r.sent_ticks, r.clamps) == (2161, Clamp.JOINT_MAX)
+    assert m.counters.limit_clamped == 1
+
+
 def test_servo_limit_tighter_than_joint_limit():
     m = JointMapper(ELBOW)
     m.set_servo_limits(1100, 2000)
