@@ -303,6 +303,11 @@ def _sim_setup(args: argparse.Namespace) -> tuple[SimChain, int]:
     baud = args.baud or 1_000_000
     try:
         if args.rig is not None:
+            if args.out_of_the_box:
+                raise UsageError(
+                    "--out-of-the-box serves factory servos (ID 1 each, plugged in one at a "
+                    "time): give --model and --ids, not --rig"
+                )
             rig = _sim_rig(args.rig or None, args.arm)
             if args.protocol and args.protocol != rig.bus.protocol:
                 raise UsageError(

@@ -67,8 +67,8 @@ def register_from_baud(table: ModelTable, baud: int) -> int:
     if _legacy(table):
         candidates = dict(_P1_HIGH)
         candidates.update({v: round(2_000_000 / (v + 1)) for v in range(250)})
-        top = _legacy_baud_max(table)  # AX: 1 Mbps; its 0 and 250-252 select nothing it runs at
-        candidates = {v: b for v, b in candidates.items() if b <= top}
+        fastest = _legacy_baud_max(table)  # AX: 1 Mbps; its 0 and 250-252 select nothing usable
+        candidates = {v: b for v, b in candidates.items() if b <= fastest}
     else:
         top = layout(layout_name(table.model_name)).baud_code_max  # XL-320: 3 (1 Mbps)
         candidates = {v: b for v, b in _CODES.items() if top is None or v <= top}

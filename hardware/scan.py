@@ -54,7 +54,7 @@ class ScanResult:
         id: Bus ID.
         model_number: Model_Number register value (e.g. 1020).
         model_name: The model name (e.g. ``"xm430-w350"``), or ``"unknown(<n>)"``.
-        firmware: Firmware_Version.
+        firmware: Firmware_Version; None when the servo did not answer its read (twice).
         protocol: Protocol it answered in (2.0 or 1.0).
         baud: Bit rate it answered at (0 if not known).
     """
@@ -62,7 +62,7 @@ class ScanResult:
     id: int
     model_number: int
     model_name: str
-    firmware: int
+    firmware: int | None
     protocol: float = 2.0
     baud: int = 0
 
@@ -96,13 +96,16 @@ def broadcast_scan(port: PortHandler, baud: int = 0) -> list[ScanResult]:
     ]
 
 
-def _firmware(io: ServoIO, servo_id: int, model_number: int) -> int:
+def _firmware(io: ServoIO, servo_id: int, model_number: int) -> int | None:
     try:
         reg = model_table(model_number)["Firmware_Version"]
     except (UnknownModelError, KeyError):
-        return 0
-    value, _, _ = io.try_read(servo_id, reg)
-    return 0 if value is None else value
+        return None
+    for _ in range(2):  # a busy host can miss one reply: never print a firmware 0 for it
+        value, _, _ = io.try_read(servo_id, reg)
+        if value is not None:
+            return value
+    return None
 
 
 def _p1_ping_sweep(port: PortHandler, ids: Iterable[int], timeout_ms: float) -> set[int]:
@@ -147,8 +150,11 @@ def scan_ids(
     for servo_id in sorted(present):
         number, result, _ = io.try_read(servo_id, _MODEL_NUMBER)
         if number is None:
-            logger.info(
-                "ID %d answered a ping but not a read: %s", servo_id, io.result_text(result)
+            logger.warning(
+                "ID %d answered a ping but not a read of its model number (%s): left out; "
+                "scan again",
+                servo_id,
+                io.result_text(result),
             )
             continue
         firmware = _firmware(io, servo_id, number)
@@ -243,7 +249,8 @@ def format_scan(results: list[ScanResult]) -> str:
         return "no servos answered (check power, baud rate and wiring)"
     lines = [f"{'ID':>3}  {'model':<14}  {'firmware':>8}  {'protocol':>8}  {'baud':>8}"]
     lines += [
-        f"{r.id:>3}  {r.model_name:<14}  {r.firmware:>8}  {r.protocol:>8.1f}  {r.baud:>8}"
+        f"{r.id:>3}  {r.model_name:<14}  {'?' if r.firmware is None else r.firmware:>8}  "
+        f"{r.protocol:>8.1f}  {r.baud:>8}"
         for r in results
     ]
     return "\n".join(lines)

@@ -129,7 +129,7 @@ class TorqueSwitch:
         mapper = self._mappers[spec.joint]
         if mapper.is_within_limits(ticks, math.ceil(mapper.ticks_per_rad * TORQUE_ON_MARGIN_RAD)):
             return None
-        lo, hi = (math.degrees(mapper.rad_from_ticks(t)) for t in mapper.limits_ticks)
+        lo, hi = sorted(math.degrees(mapper.rad_from_ticks(t)) for t in mapper.limits_ticks)
         at = math.degrees(mapper.rad_from_ticks(ticks))
         return (
             f"ID {spec.id} ({spec.joint}) at {at:.1f}° is outside its limits "

@@ -93,6 +93,21 @@ def test_sim_gravity_needs_a_rig(capsys):
     assert "--gravity needs --rig" in capsys.readouterr().err
 
 
+def test_sim_out_of_the_box_with_a_rig_is_a_usage_error(capsys):
+    # A review: --out-of-the-box was silently ignored beside --rig, and the rig's servos then
+    # answered at every baud, so setup-servos saw 47 "new" servos.
+    assert main(["sim", "--out-of-the-box", "--rig", "--protocol", "1.0"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert "--out-of-the-box" in err[-1] and "not --rig" in err[-1]
+
+
+def test_a_scan_row_whose_firmware_read_failed_says_so():
+    from armik_hardware.scan import ScanResult, format_scan
+
+    row = format_scan([ScanResult(3, 12, "ax-12a", None, 1.0, 1_000_000)]).splitlines()[1]
+    assert row.split() == ["3", "ax-12a", "?", "1.0", "1000000"]  # it printed firmware 0
+
+
 def test_scan_of_a_missing_port_is_one_line_exit_1(capsys):
     assert main(["scan", "--port", "/dev/armik-no-such-port"]) == 1
     err = capsys.readouterr().err

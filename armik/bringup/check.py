@@ -102,7 +102,7 @@ def _identity(spec: ServoSpec, probe: ServoProbe, port_name: str) -> list[Findin
                 where,
                 "FAIL",
                 f"answers as {probe.model_name} ({probe.model_number}); the rig says {spec.model}",
-                "fix servo.<joint>.model in the rig, or give this ID to the right servo",
+                f"fix servo.{spec.joint}.model in the rig, or give this ID to the right servo",
             )
         ]
     found = [Finding("model", where, "OK", f"{spec.model}")]

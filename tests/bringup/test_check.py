@@ -100,6 +100,7 @@ def test_injected_problem_fails(
     report = run_check(rig, sim_port_handler(rig_chain(rig, **chain_kwargs)))  # type: ignore[arg-type]
     finding = find(report, check, where)
     assert finding.status == "FAIL" and words in finding.detail and finding.action
+    assert "<" not in finding.action  # no placeholder left for the user to fill in (a review)
     assert not report.ready
     assert report.failures() == (finding,)
 

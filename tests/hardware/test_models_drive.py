@@ -280,3 +280,23 @@ def test_an_ax_rig_that_matches_writes_no_eeprom_on_connect(ax_rig):
         pass
     assert chain.servo(3).read("Status_Return_Level") == 2
     assert level_writes() == [3]
+
+
+def test_a_mirrored_joint_outside_its_limits_is_named_with_its_limits_in_order(ax_rig):
+    # A review: "ID 2 (shoulder_abduction) at 150.0° is outside its limits [89.9°, -64.7°]":
+    # a direction -1 joint's tick limits map to angles the other way round.
+    import re
+
+    clock = ManualClock()
+    chain = chain_from_rig(ax_rig, clock=clock)
+    chain.servo(2).write("Present_Position", 0)  # 512 ticks off its zero: +150° mirrored
+    port = sim_port_handler(chain)
+    with (
+        DynamixelBus(ax_rig, port_handler=port, sleep=clock.advance) as bus,
+        pytest.raises(ServoMismatchError, match="ID 2 ") as err,
+    ):
+        bus.torque_on()
+    found = re.search(r"limits \[(-?[\d.]+)°, (-?[\d.]+)°\]", str(err.value))
+    assert found is not None, str(err.value)
+    low, high = (float(x) for x in found.groups())
+    assert low == pytest.approx(-64.7, abs=0.2) and high == pytest.approx(89.9, abs=0.2)
