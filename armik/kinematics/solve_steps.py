@@ -79,9 +79,11 @@ Method = Literal["optimization", "rules", "middle", "human"]
 Side = Literal["right", "left"]
 METHODS: tuple[str, ...] = ("optimization", "rules", "middle", "human")
 _PAPER_PARAMETERS = WangParameters()
-HUMAN_ORIENTATION_SLACK_RAD = math.radians(20.0)
+HUMAN_ORIENTATION_SLACK_RAD = math.radians(0.5)
 """How much more hand-orientation error ``"human"`` accepts, when no in-limit posture holds the
-hand pose, to put the elbow where the prior says rather than where the limits are least broken."""
+hand pose, to put the elbow where the prior says: the orientation tolerance. Such an answer
+minimises the position error first and the orientation second; the prior only chooses between
+answers as good as that. (It was 20°, which let the elbow's place cost up to 15° of hand turn.)"""
 
 #: A measured elbow nearer the shoulder–wrist line than this names no swivel (``toward_hint``).
 MIN_HINT_OFF_AXIS_M = 0.01

@@ -279,3 +279,35 @@ def test_a_human_stream_held_under_the_shoulder_does_not_wander_with_the_jitter(
         rotations.append(math.degrees(joints_from_posture(result.posture)["shoulder_rotation"]))
     start = math.degrees(joints_from_posture(first.posture)["shoulder_rotation"])
     assert max(abs(r - start) for r in rotations) < 1.5, (start, min(rotations), max(rotations))
+
+
+def test_on_a_pose_no_in_limit_posture_holds_human_keeps_the_hand_as_close():
+    # A review: on unreachable hand poses `human` took the prior's elbow at up to 15° more hand
+    # error than the closest in-limit answer (6.8° against 0.07° here): "closest_in_limits"
+    # minimises position first and orientation second, and the prior may only choose among
+    # answers as good as that.
+    from scipy.spatial.transform import Rotation
+
+    prior = load_swivel_prior()
+    rng = np.random.default_rng(3)
+    targets = [
+        HandTarget(
+            np.array([-0.08075536791998117, 0.46546124330806105, 0.16348753106516908]),
+            Rotation.from_quat([0.309019404, 0.775845119, 0.544953469, 0.074813605]).as_matrix(),
+        )
+    ]
+    for _ in range(60):  # random hand poses within reach: many have no in-limit posture
+        direction = rng.normal(size=3)
+        wrist = direction / np.linalg.norm(direction) * rng.uniform(0.2, 0.55)
+        targets.append(HandTarget(wrist, Rotation.random(random_state=rng).as_matrix()))
+    compared = 0
+    for target in targets:
+        paper = solve(target, body=BODY, limits=LIMITS)
+        human = solve(target, body=BODY, limits=LIMITS, method="human", prior=prior)
+        if paper.fallback != "closest_in_limits":
+            continue
+        compared += 1
+        assert LIMITS.check(human.posture).ok
+        assert human.position_error_m <= paper.position_error_m + 1e-3
+        assert human.orientation_error_rad <= paper.orientation_error_rad + math.radians(0.5)
+    assert compared >= 10
