@@ -110,7 +110,8 @@ def _run_solve(args: argparse.Namespace) -> int:
 
     from armik.config import load_body, load_swivel_prior
     from armik.kinematics._fast.jit import defer_loading
-    from armik.kinematics.solver import solve
+    from armik.kinematics.posture import rest_posture
+    from armik.kinematics.solver import STREAM_PRIOR_STEP_RAD, Solver, solve
     from armik.kinematics.wang_parameters import WangParameters
     from armik.solve_io import ergonomics_fields, message_from_result, request_from_message
     from armik.teleop.pose import load_json
@@ -120,7 +121,7 @@ def _run_solve(args: argparse.Namespace) -> int:
     config = load_body(args.body)
     prior = load_swivel_prior(args.prior) if args.method == "human" else None
     following = replace(WangParameters(), impose_comfort=False)  # --path: go on from there
-    previous = None
+    path: Solver | None = None  # --path: one stream through the lines, as Solver.solve_path
     stream = _open_input(args.file)
     python_s = 0.0
     deferred_before = defer_loading(SOLVE_PYTHON_BUDGET_S > 0)
@@ -133,21 +134,24 @@ def _run_solve(args: argparse.Namespace) -> int:
             except InputError as err:
                 raise InputError(f"{args.file}: line {number}: {err}") from err
             started = time.perf_counter()
-            start, params = request.start, None
-            if args.path and start is None and previous is not None:
-                start, params = previous.posture, following
-            result = solve(
-                request.target,
-                start,
-                body=request.body,
-                limits=config.limits,
-                method=args.method,
-                side=args.side,
-                params=params,
-                elbow_hint=request.elbow_hint,
-                prior=prior,
-            )
-            previous = result
+            if not args.path:
+                result = solve(
+                    request.target, request.start, body=request.body, limits=config.limits,
+                    method=args.method, side=args.side, elbow_hint=request.elbow_hint,
+                    prior=prior,
+                )  # fmt: skip
+            else:
+                if path is None or request.start is not None or request.body != path.body:
+                    # The first line, or one with its own start or body: a new stream there.
+                    path = Solver(
+                        request.body, config.limits, method=args.method, side=args.side,
+                        posture=request.start or rest_posture(), prior=prior,
+                        prior_step_rad=None,
+                    )  # fmt: skip
+                    result = path.solve(request.target, elbow_hint=request.elbow_hint)
+                    path.params, path.prior_step_rad = following, STREAM_PRIOR_STEP_RAD
+                else:
+                    result = path.solve(request.target, elbow_hint=request.elbow_hint)
             python_s += time.perf_counter() - started
             if python_s > SOLVE_PYTHON_BUDGET_S:
                 defer_loading(False)  # the same answers from here on, compiled

@@ -47,6 +47,30 @@ def test_solve_reaches_the_target_and_reports_every_field(monkeypatch, capsys):
     assert np.allclose(result["hand_matrix"], CYLINDER["orientation"]["matrix"], atol=0.01)
 
 
+def azimuth_sweep() -> list[str]:
+    """The hand at 0.45 m, thumb up, swept 10° a line from straight ahead round to behind."""
+    lines = []
+    for azimuth in np.radians(np.arange(0.0, 271.0, 10.0)):
+        s, c = math.sin(azimuth), math.cos(azimuth)
+        matrix = [[s, 0.0, c], [c, 0.0, -s], [0.0, 1.0, 0.0]]
+        position = [0.45 * s, 0.45 * c, -0.135]
+        lines.append(json.dumps({"position": position, "orientation": {"matrix": matrix}}))
+    return lines
+
+
+@pytest.mark.parametrize("method", ["optimization", "rules", "middle", "human"])
+def test_a_path_says_where_its_elbow_jumps(monkeypatch, capsys, method):
+    # A review: with --path --method middle the elbow jumped 263 mm between two lines of this
+    # sweep (the hand behind the body, no in-limit posture) with "discontinuity": false. --path
+    # solved each line on its own from the last answer, so middle's stream check never ran.
+    code, results, _ = run(monkeypatch, capsys, azimuth_sweep(), "--path", "--method", method)
+    assert code == 0 and len(results) == 28
+    for before, after in zip(results, results[1:], strict=False):
+        moved = np.linalg.norm(np.subtract(after["points_m"]["elbow"], before["points_m"]["elbow"]))
+        if moved > 0.15:  # the wrist moves 78 mm a line: an elbow 150 mm away has jumped
+            assert after["discontinuity"], (method, moved)
+
+
 def test_quaternion_orders_and_methods(monkeypatch, capsys):
     # Hand frame of CYLINDER as quaternions: rotation taking I to [[0,0,1],[1,0,0],[0,1,0]].
     half = 0.5
