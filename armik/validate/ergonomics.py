@@ -120,6 +120,12 @@ class ArmPostureAngles:
 
 ANGLE_NAMES = tuple(f.name for f in fields(ArmPostureAngles) if f.name.endswith("_rad"))
 
+#: Output names of the angles whose sign is anatomical, not the rig joint's of the same name.
+_OUTPUT_NAMES = {
+    "wrist_flexion_rad": "wrist_extension",
+    "wrist_abduction_rad": "wrist_ulnar_deviation",
+}
+
 
 @dataclass(frozen=True, slots=True)
 class PostureContext:
@@ -178,9 +184,16 @@ class ErgonomicScores:
     notes: tuple[str, ...] = field(default=())
 
     def to_dict(self) -> dict[str, object]:
-        """Return a JSON-ready dict; angles in degrees under `_deg` names."""
+        """Return a JSON-ready dict; angles in degrees under `_deg` names.
+
+        The wrist's two angles are anatomical (extension and ulnar deviation positive), so they
+        are named so (``_OUTPUT_NAMES``): under the joint names of ``joints_deg`` they read with
+        the opposite sign of that output's same-named joints.
+        """
         angles = {
-            name.removesuffix("_rad") + "_deg": math.degrees(getattr(self.posture, name))
+            _OUTPUT_NAMES.get(name, name.removesuffix("_rad")) + "_deg": math.degrees(
+                getattr(self.posture, name)
+            )
             for name in ANGLE_NAMES
         }
         rula = ("upper_arm", "lower_arm", "wrist", "wrist_twist", "table_a")

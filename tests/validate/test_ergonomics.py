@@ -396,3 +396,25 @@ def test_values_are_frozen() -> None:
     scores = score_arm_posture(posture())
     with pytest.raises(dataclasses.FrozenInstanceError):
         scores.rula_upper_arm = 9  # type: ignore[misc]
+
+
+def test_the_wrist_angles_of_the_report_are_named_by_their_anatomical_sign():
+    # A review: "--ergonomics" gave wrist_flexion_deg −30 for joints_deg wrist_flexion +30 (the
+    # report's angle is extension-positive): the same name with the opposite sign.
+    import math
+
+    from armik.config import load_body
+    from armik.kinematics import HandTarget, forward_kinematics, solve
+    from armik.kinematics.posture import posture_from_joints
+    from armik.validate.ergonomics import ergonomics_fields
+
+    body = load_body()
+    posture = posture_from_joints({"wrist_flexion": math.radians(30.0)})
+    points = forward_kinematics(posture, body.body)
+    result = solve(
+        HandTarget(points.wrist, points.R_shoulder_hand), posture, body=body.body,
+        limits=body.limits,
+    )  # fmt: skip
+    angles = ergonomics_fields(result)["ergonomics"]["posture"]
+    assert "wrist_flexion_deg" not in angles and "wrist_abduction_deg" not in angles
+    assert angles["wrist_extension_deg"] == pytest.approx(-30.0, abs=0.1)  # flexed 30°
