@@ -216,6 +216,12 @@ def _kabsch(device: FloatArray, body: FloatArray) -> FloatArray:
     return R
 
 
+#: Misfits beyond which a calibration is refused, not written: a person holding the prompted
+#: postures by eye is within about 15° and 3 cm; a swapped quaternion order reads 180°.
+MAX_HAND_MISFIT_RAD = math.radians(40.0)
+MAX_WRIST_MISFIT_M = 0.10
+
+
 def solve_calibration(
     samples: Sequence[PostureSample], arm_m: float, mirror: bool = False, side: str = "right"
 ) -> OperatorCalibration:
@@ -228,8 +234,9 @@ def solve_calibration(
         side: The arm calibrated: a left arm's known postures are the mirror images.
 
     Raises:
-        CalibrationError: Fewer than two postures, one twice, or wrists too close together to
-            measure the operator's arm.
+        CalibrationError: Fewer than two postures, one twice, wrists too close together to
+            measure the operator's arm, or a misfit beyond ``MAX_HAND_MISFIT_RAD`` /
+            ``MAX_WRIST_MISFIT_M`` (a posture not held, a quaternion order swapped).
     """
     names = [s.posture.name for s in samples]
     if len(samples) < 2 or len(set(names)) != len(names):
@@ -272,6 +279,14 @@ def solve_calibration(
         float(Rotation.from_matrix(known.T @ R @ frame).magnitude())
         for known, frame in zip(known_frames, frames, strict=True)
     )
+    if orientation_residual > MAX_HAND_MISFIT_RAD or position_residual > MAX_WRIST_MISFIT_M:
+        hands_deg = math.degrees(orientation_residual)
+        raise CalibrationError(
+            f"no one mapping explains the postures: hands {hands_deg:.0f}° "
+            f"and wrists {position_residual * 100:.0f} cm apart from it (at most "
+            f"{math.degrees(MAX_HAND_MISFIT_RAD):.0f}° and {MAX_WRIST_MISFIT_M * 100:.0f} cm): was "
+            "each posture held as prompted, and is the quaternion order the one its key names?"
+        )
     scale = arm_m / length
     return OperatorCalibration(
         R_body_device=R,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import shutil
 
 import numpy as np
@@ -233,3 +234,24 @@ def test_one_arm_of_a_two_arm_rig_is_measured_from_its_own_hand(tmp_path, rng, c
         )  # fmt: skip
     right_before = {a.arm: a.operator_map for a in before.arms}["right"]
     np.testing.assert_array_equal(after["right"].offset_m, right_before.offset_m)
+
+
+def test_a_hand_frame_read_the_wrong_way_is_refused_not_written(tmp_path, rng):
+    # A review: a device sending [w, x, y, z] under "quat_xyzw" got "hands within 180.0°" and
+    # a calibration written, exit 0. Such a misfit is now refused, naming the likely cause.
+    import dataclasses
+
+    names = ["hanging", "forward", "side"]
+    path = write_script(tmp_path / "device.jsonl", names, 3.0, rng)
+    clock = ManualClock()
+    source = FilePoseSource(path, clock)
+    samples = [
+        hold_posture(source, POSTURES[n], settle_s=1.0, hold_s=2.0, clock=clock,
+                     sleep=clock.advance)
+        for n in names
+    ]  # fmt: skip
+    assert solve_calibration(samples, RIG_ARM_M).orientation_residual_rad < math.radians(5.0)
+    half_turn = np.diag([1.0, -1.0, -1.0])  # 180° about the hand's first axis
+    samples[1] = dataclasses.replace(samples[1], R_device_hand=samples[1].R_device_hand @ half_turn)
+    with pytest.raises(CalibrationError, match="quaternion order"):
+        solve_calibration(samples, RIG_ARM_M)
