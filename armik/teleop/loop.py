@@ -41,6 +41,7 @@ from armik.kinematics.posture import (
 )
 from armik.kinematics.solve_steps import points_for_side
 from armik.kinematics.solver import HandTarget, IKResult, Solver
+from armik.kinematics.target import checked_elbow_hint
 from armik.teleop.bus_watch import BusWatch, DeadlineWatch
 from armik.teleop.filters import PoseFilter
 from armik.teleop.gripper import GripperCommand
@@ -148,6 +149,7 @@ class TeleopLoop:
         self._raw_pose: HandPose | None = None  # the pose polled this cycle, for the recording
         self._released = False  # the last pose had the dead-man switch released
         self.solved = False  # this cycle's ``_step`` ran the IK (not a wait, a move or a replay)
+        self._hints_dropped = 0  # elbow hints too far from the shoulder, once mapped (logged once)
         self.joint_ranges: dict[str, tuple[float, float]] = dict(joint_ranges or {})
 
     # --- state ------------------------------------------------------------------------------
@@ -220,6 +222,8 @@ class TeleopLoop:
             level = logging.WARNING if self.summary.source_dropped == 1 else logging.DEBUG
             logger.log(level, "dropped a pose the mapping could not use: %s", err)
             return self._body_target if not self.watchdog.stale(now) else None
+        if target is not None and target.elbow_m is not None:
+            target = self._with_usable_hint(target)
         self.watchdog.feed(now)
         self._raw_pose = pose
         self._gripper_value = pose.gripper
@@ -228,6 +232,21 @@ class TeleopLoop:
         self._body_target = target if target is not None and target.enabled else None
         self._released = not pose.enabled
         return self._body_target
+
+    def _with_usable_hint(self, target: HandPose) -> HandPose:
+        """The target, without its elbow hint if that lies too far from the shoulder, mapped.
+
+        A hint is checked in the body frame, after the operator mapping (in the device's frame its
+        distance from the origin says nothing). A bad one costs the hint, not the pose.
+        """
+        try:
+            checked_elbow_hint(target.elbow_m)
+        except InputError as err:
+            self._hints_dropped += 1
+            level = logging.WARNING if self._hints_dropped == 1 else logging.DEBUG
+            logger.log(level, "ignored an elbow hint (the pose is used): %s", err)
+            return target.derived(elbow_m=None)
+        return target
 
     def _hold(self, reason: str) -> None:
         """HOLD the last good posture; the target limiter restarts from it (no jump later)."""

@@ -50,7 +50,6 @@ from armik.kinematics.frames import (
     orthonormality_error,
     orthonormality_error_of,
 )
-from armik.kinematics.target import checked_elbow_hint
 
 FloatArray = NDArray[np.float64]
 
@@ -227,15 +226,14 @@ def position_from_message(value: object, field: str = "position") -> FloatArray:
 def elbow_from_message(value: object) -> FloatArray:
     """Parse a measured elbow ``[x, y, z]`` (metres, the position's frame), shape (3,).
 
+    It is a point of the device's frame, whose origin is not the shoulder: how far it lies from
+    the shoulder is checked once mapped (the teleop loop drops a hint beyond
+    ``armik.kinematics.target.MAX_ELBOW_HINT_M``, and keeps the pose).
+
     Raises:
-        MessageFieldError: Not 3 finite numbers, or too far from the shoulder to be an elbow
-            (``armik.kinematics.target.MAX_ELBOW_HINT_M``).
+        MessageFieldError: Not 3 finite numbers, or one beyond ``MAX_DEVICE_COORDINATE_M``.
     """
-    elbow = _numbers(value, "elbow", 3)
-    try:
-        return checked_elbow_hint(elbow)
-    except InputError as err:
-        raise MessageFieldError("elbow", str(err)) from err
+    return position_from_message(value, "elbow")
 
 
 def matrix_from_rows(value: object, field: str) -> FloatArray:

@@ -714,3 +714,17 @@ def test_a_pose_queued_long_before_the_loop_read_it_is_not_moved_to(setup, virtu
     summary = run_virtual(setup, virtual, QueuedThenSilent())
     assert set(summary.state_cycles) == {"IDLE"}  # never aligned, never engaged
     assert summary.source_dropped == 1
+
+
+def test_an_elbow_hint_too_far_once_mapped_costs_the_hint_not_the_pose(setup, virtual, tmp_path):
+    poses = motion_poses(4.0, hold_s=1.5)
+    lines = []
+    for pose in poses:
+        message = message_from_pose(pose)
+        message["elbow"] = [3.0, 0.0, 0.0]  # 3 m from the shoulder in the body frame
+        lines.append(json.dumps(message, default=list))
+    path = tmp_path / "far_elbow.jsonl"
+    path.write_text("\n".join(lines) + "\n")
+    summary = run_virtual(setup, virtual, FilePoseSource(path, virtual[2]))
+    assert summary.state_cycles.get("ENGAGED", 0) > 100 and summary.source_dropped == 0
+    assert summary.fault is None and summary.stop_reason == "end of input"

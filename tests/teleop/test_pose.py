@@ -250,7 +250,7 @@ def test_extra_fields_are_ignored_but_read_where_armik_knows_them():
         ({"gripper": 1.5}, "gripper"),
         ({"seq": "x"}, "seq"),
         ({"elbow": [0, 0]}, "elbow"),
-        ({"elbow": [100, 100, 100]}, "elbow"),  # 173 m from the shoulder: not an elbow
+        ({"elbow": [2000, 0, 0]}, "elbow"),  # 2 km: no device coordinate
     ],
 )
 def test_bad_optional_fields_name_themselves(extra, field):
@@ -266,3 +266,10 @@ def test_json_nested_a_thousand_deep_is_a_dropped_message_not_a_crash():
 
     with pytest.raises(MessageFieldError, match="nested too deeply"):
         load_json(b"[" * 2000)
+
+
+def test_an_elbow_far_from_the_device_origin_is_parsed_its_distance_checked_once_mapped():
+    # A review: a Y-up tracker with the operator 2 m from its origin sent an elbow 2.39 m from
+    # that origin; the shoulder check ran in the device frame and dropped the whole pose.
+    pose = pose_from_message(message(elbow=[1.5, 1.1, -1.5]))
+    np.testing.assert_allclose(pose.elbow_m, [1.5, 1.1, -1.5])
