@@ -150,6 +150,8 @@ class TeleopLoop:
         self._released = False  # the last pose had the dead-man switch released
         self.solved = False  # this cycle's ``_step`` ran the IK (not a wait, a move or a replay)
         self._hints_dropped = 0  # elbow hints too far from the shoulder, once mapped (logged once)
+        self._last_drop: tuple[float, str] | None = None  # when and what was last dropped
+        self._source_dropped_seen = 0  # the source's drop count when a stale hold last read it
         self.joint_ranges: dict[str, tuple[float, float]] = dict(joint_ranges or {})
 
     # --- state ------------------------------------------------------------------------------
@@ -185,11 +187,28 @@ class TeleopLoop:
             pose = self.source.poll()
             if pose is None or pose.arm in (None, self.config.side):
                 return pose
-            self.summary.source_dropped += 1
-            level = logging.WARNING if self.summary.source_dropped == 1 else logging.DEBUG
-            logger.log(level, "dropped a pose for the %s arm: this rig's arm is %s", pose.arm,
-                       self.config.side)  # fmt: skip
+            self._drop(
+                f"poses for the {pose.arm} arm",
+                f"dropped a pose for the {pose.arm} arm: this rig's arm is {self.config.side}",
+            )
         return None
+
+    def _drop(self, kind: str, message: str) -> None:
+        """Count and log (once) a pose the loop cannot use; ``kind`` names it in a stale hold."""
+        self.summary.source_dropped += 1
+        level = logging.WARNING if self.summary.source_dropped == 1 else logging.DEBUG
+        logger.log(level, "%s", message)
+        self._last_drop = (self.clock(), kind)
+
+    def _stale_reason(self, now: float) -> str:
+        """Why the input is stale: no pose came, or only ones that could not be used."""
+        dropped = self.source.stats().dropped
+        if dropped > self._source_dropped_seen:  # the source dropped malformed messages
+            self._source_dropped_seen = dropped
+            self._last_drop = (now, "malformed messages")
+        if self._last_drop is not None and now - self._last_drop[0] <= self.watchdog.timeout_s:
+            return f"stale input: only {self._last_drop[1]} came"
+        return "stale input"
 
     def _take_input(self, now: float) -> HandPose | None:
         """Poll, map, filter, clutch; the body-frame target while engaged, else None.
@@ -204,9 +223,8 @@ class TeleopLoop:
         if age > self.watchdog.timeout_s:
             # Queued while nothing read it (the loop starting, a long stall): where the operator's
             # hand was then, not where it is; following it would move the arm to a stale pose.
-            self.summary.source_dropped += 1
-            level = logging.WARNING if self.summary.source_dropped == 1 else logging.DEBUG
-            logger.log(level, "dropped a pose that arrived %.2f s before it was read", age)
+            self._drop("poses that arrived late", f"dropped a pose that arrived {age:.2f} s "
+                       "before it was read")  # fmt: skip
             return self._body_target if not self.watchdog.stale(now) else None
         try:
             mapped = self.operator_map.apply(pose)
@@ -218,9 +236,8 @@ class TeleopLoop:
                 self.pose_filter.reset()
                 target = self.clutch.update(mapped)
         except InputError as err:
-            self.summary.source_dropped += 1
-            level = logging.WARNING if self.summary.source_dropped == 1 else logging.DEBUG
-            logger.log(level, "dropped a pose the mapping could not use: %s", err)
+            self._drop("poses the mapping could not use", f"dropped a pose the mapping could "
+                       f"not use: {err}")  # fmt: skip
             return self._body_target if not self.watchdog.stale(now) else None
         if target is not None and target.elbow_m is not None:
             target = self._with_usable_hint(target)
@@ -320,8 +337,8 @@ class TeleopLoop:
             return None
         # ENGAGED or HOLD
         if target is None:
-            stale = self.watchdog.stale(now)
-            self._hold("stale input" if stale or not self._released else "dead-man released")
+            stale = self.watchdog.stale(now) or not self._released
+            self._hold(self._stale_reason(now) if stale else "dead-man released")
             return None
         position, R, limited = self.limiter.step(target.position_m, target.R_body_hand, dt)
         self.summary.target_limited += int(limited)

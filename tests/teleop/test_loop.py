@@ -728,3 +728,20 @@ def test_an_elbow_hint_too_far_once_mapped_costs_the_hint_not_the_pose(setup, vi
     summary = run_virtual(setup, virtual, FilePoseSource(path, virtual[2]))
     assert summary.state_cycles.get("ENGAGED", 0) > 100 and summary.source_dropped == 0
     assert summary.fault is None and summary.stop_reason == "end of input"
+
+
+def test_a_hold_on_poses_that_come_but_cannot_be_used_says_which(setup, virtual, tmp_path):
+    # A review: with only the other arm's poses arriving, the loop held on "stale input", as if
+    # nothing came. The hold now says what did come.
+    lines = []
+    for k, pose in enumerate(motion_poses(4.0, hold_s=1.5)):
+        message = message_from_pose(pose)
+        if k >= 300:  # after 3 s, only the left hand's poses (a right-arm rig)
+            message["arm"] = "left"
+        lines.append(json.dumps(message, default=list))
+    path = tmp_path / "other_arm.jsonl"
+    path.write_text("\n".join(lines) + "\n")
+    summary = run_virtual(setup, virtual, FilePoseSource(path, virtual[2]))
+    assert summary.state_cycles.get("ENGAGED", 0) > 50
+    assert summary.hold_reasons.get("stale input: only poses for the left arm came") == 1
+    assert "stale input" not in summary.hold_reasons
