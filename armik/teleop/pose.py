@@ -366,7 +366,9 @@ def load_json(text: str | bytes) -> Any:
     try:
         if isinstance(text, bytes):
             text = text.decode("utf-8")  # RFC 8259: JSON exchanged between systems is UTF-8
-        return json.loads(text, parse_constant=_reject_constant)
+        # A byte-order mark (a file saved by some Windows editors) is no part of the JSON:
+        # RFC 8259 lets a parser ignore it, and rejecting the line would be needlessly strict.
+        return json.loads(text.removeprefix("\ufeff"), parse_constant=_reject_constant)
     except UnicodeDecodeError as err:
         raise MessageFieldError("message", "not UTF-8 text") from err
     except json.JSONDecodeError as err:

@@ -273,3 +273,11 @@ def test_an_elbow_far_from_the_device_origin_is_parsed_its_distance_checked_once
     # that origin; the shoulder check ran in the device frame and dropped the whole pose.
     pose = pose_from_message(message(elbow=[1.5, 1.1, -1.5]))
     np.testing.assert_allclose(pose.elbow_m, [1.5, 1.1, -1.5])
+
+
+def test_a_line_with_a_byte_order_mark_is_read():
+    # A review: a JSON line saved with a BOM (some Windows editors) was rejected, exit 2.
+    from armik.teleop.pose import load_json
+
+    assert load_json("\ufeff{\"t\": 1}") == {"t": 1}
+    assert load_json(b"\xef\xbb\xbf{\"t\": 1}") == {"t": 1}
