@@ -6,7 +6,9 @@ at a time when asked ("connect only the elbow servo, press Enter"); this module 
 wherever it answers (every standard rate, in the rig's protocol), checks its model against the
 rig, backs up its EEPROM (`EepromGuard`), writes its ID and then its Baud_Rate, and checks it
 answers as the rig expects. Servos set up earlier in the session may stay connected: they are
-recognised at their new ID and rate and left alone.
+recognised at their new ID and rate and left alone; but once one of them is ID 1 (an AX rig's
+first joint at 1 Mbps is a factory AX exactly), the owner is asked to disconnect them first,
+since every new servo answers as ID 1 too.
 
 A servo that holds torque is refused rather than torqued off: EEPROM is writable only with
 torque off, and a holding joint may carry a load.
@@ -53,6 +55,10 @@ class SetupResult:
     backup: Path | None
 
 
+FACTORY_ID = 1
+"""The ID every Dynamixel has out of the box."""
+
+
 def _one_table(table: ModelTable) -> Callable[[int], ModelTable | None]:
     """The same model table for every ID: set-up talks to one servo at a time."""
     return lambda _servo_id: table
@@ -72,16 +78,25 @@ def _find_one(
         f"Connect only the {spec.joint.replace('_', ' ')} servo ({spec.model}; it becomes "
         f"ID {spec.id} at {rig.bus.baud} baud), then press Enter"
     )
+    at_one = sorted(baud for servo_id, baud in done if servo_id == FACTORY_ID)
+    if at_one:  # a servo set up as ID 1: a new one, also ID 1, collides with it at that rate
+        prompt = (
+            f"Disconnect the servos set up so far (one is ID {FACTORY_ID} at {at_one[0]} baud, "
+            f"the ID every new servo has), then {prompt[0].lower()}{prompt[1:]}"
+        )
     while True:
         ask(prompt)
         found = scan_handler(handler, bauds, (rig.bus.protocol,))
-        new = [r for r in found if (r.id, r.baud) not in done]
+        # With the servos set up so far disconnected (``at_one``), a servo at ID 1 is a new one.
+        new = [r for r in found if (r.id, r.baud) not in done or (at_one and r.id == FACTORY_ID)]
         if len(new) == 1 and new[0].model_number == want.model_number:
             return new[0]
         if not new:
+            rates = "any baud" if len(bauds) > 1 else f"{bauds[0]} baud"
             tell(
-                f"no new servo answered (Protocol {rig.bus.protocol:.1f}, any baud): check its "
+                f"no new servo answered (Protocol {rig.bus.protocol:.1f}, {rates}): check its "
                 "cable and power"
+                + (", and that the servos set up so far are disconnected" if at_one else "")
             )
         elif len(new) > 1:
             where = ", ".join(f"ID {r.id} at {r.baud}" for r in new)

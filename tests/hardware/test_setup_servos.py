@@ -114,7 +114,7 @@ def test_a_wrong_or_missing_servo_is_asked_for_again(tmp_path):
     assert told == [
         "that servo is a xl430-w250; the rig says shoulder_flexion is a xm430-w350: connect the "
         "right one, or fix the rig file",
-        "no new servo answered (Protocol 2.0, any baud): check its cable and power",
+        "no new servo answered (Protocol 2.0, 57600 baud): check its cable and power",
     ]
     assert len(prompts) == 3 and chain.servo(1).id == 1  # nothing was written
 
@@ -284,3 +284,30 @@ def test_restore_refuses_to_give_a_servo_the_id_another_one_answers_at(tmp_path)
         restore_backup(ServoIO(port, {}, 1, 0.02), saved, servo_id=5)
     assert chain.servo(5).read("ID") == 5 and chain.servo(4).read("ID") == 4
     assert chain.servo(5).read("Drive_Mode") == 0
+
+
+def test_a_rig_whose_first_servo_is_id_1_asks_to_disconnect_it_before_the_next(tmp_path):
+    # A review: config/rig-ax12.toml's first joint is ID 1 at 1 Mbps, exactly a factory AX. With
+    # it left connected (as the prompt allowed), each new servo collided with it and set-up
+    # repeated "no new servo answered" for ever. The prompt now says to disconnect it first.
+    from dataclasses import replace
+
+    class FollowsThePrompt(Owner):
+        def ask(self, prompt: str) -> str:
+            self.unplug = prompt.startswith("Disconnect the servos set up so far")
+            return super().ask(prompt)
+
+    clock = ManualClock()
+    chain = out_of_the_box_chain(3, "ax-12a", protocol=1.0, clock=clock)
+    chain.all_servos[0].connected = False
+    port = sim_port_handler(chain, baudrate=1_000_000)
+    base = rig_of("ax-12a", 1.0, 3)
+    rig = replace(base, servos=tuple(replace(s, id=i + 1) for i, s in enumerate(base.servos)))
+    owner, told = FollowsThePrompt(chain, unplug_previous=False), []
+    results = setup_servos(
+        rig, port, ask=owner.ask, tell=told.append, backup_dir=tmp_path, bauds=(1_000_000,)
+    )
+    assert [(r.old_id, r.new_id) for r in results] == [(1, 1), (1, 2), (1, 3)]
+    assert len(owner.prompts) == 3 and not [t for t in told if "no new servo" in t]
+    assert not owner.prompts[0].startswith("Disconnect")
+    assert all(p.startswith("Disconnect the servos set up so far") for p in owner.prompts[1:])
