@@ -324,6 +324,18 @@ class DynamixelBus:
         self._configured = False
         latched = self._reader_or_raise().hardware_errors()
         if any(latched.values()):
+            supply_only = self.rig.bus.protocol == 1.0 and all(
+                tuple(words) in ((), ("input voltage",)) for words in latched.values()
+            )
+            if supply_only:  # AX/MX 1.0 flag it live in every reply: nothing is latched
+                raise ServoMismatchError(
+                    "the supply lies outside the servos' Min/Max_Voltage_Limit: fix the supply",
+                    [
+                        f"ID {self.rig.servo(j).id} ({j}): input voltage"
+                        for j, w in latched.items()
+                        if w
+                    ],
+                )
             raise ServoMismatchError(
                 "a servo has a latched hardware error (its torque is shut down until it reboots)",
                 [

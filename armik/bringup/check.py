@@ -200,7 +200,17 @@ def _state(spec: ServoSpec, probe: ServoProbe) -> list[Finding]:
     else:
         found.append(Finding("torque", where, "OK", "torque off"))
     status = probe.get("Hardware_Error_Status")
-    if status or probe.alert:
+    if status == _P1_INPUT_VOLTAGE and model_table(spec.model).protocols == (1.0,):
+        found.append(  # AX/MX 1.0: a live bit, not a latched shutdown (Shutdown leaves it out)
+            Finding(
+                "hw error",
+                where,
+                "FAIL",
+                "input voltage: the supply lies outside the servo's Min/Max_Voltage_Limit",
+                "give the servos a supply within their limits (armik check shows it per servo)",
+            )
+        )
+    elif status or probe.alert:
         words = ", ".join(register_map(spec.model).error_words(status or 0)) or "alert bit set"
         found.append(
             Finding(
@@ -214,6 +224,10 @@ def _state(spec: ServoSpec, probe: ServoProbe) -> list[Finding]:
     else:
         found.append(Finding("hw error", where, "OK", "none"))
     return found
+
+
+#: Protocol 1.0's status error bit 0 (Input Voltage Error), as the probe reports P1 alarms.
+_P1_INPUT_VOLTAGE = 0x01
 
 
 def _position(spec: ServoSpec, probe: ServoProbe) -> tuple[Finding, float | None]:

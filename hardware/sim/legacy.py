@@ -46,6 +46,10 @@ MULTI_TURN_SPAN = 28_672
 """Goal/Present Position range in multi-turn mode: ±7 turns of 4096."""
 
 
+_INPUT_VOLTAGE = 0x01
+"""Protocol 1.0 status error bit 0: Input Voltage Error."""
+
+
 class LegacyShaft(Shaft):
     """The shaft of a Protocol 1.0 firmware servo (no reverse bit, homing offset or folding).
 
@@ -200,8 +204,15 @@ class LegacyServo(SimServo):
 
     @property
     def hardware_error_bits(self) -> int:
-        """Alarm bits in effect (Protocol 1.0 error-bit positions: 0 voltage, 2 heat, 5 load)."""
-        return self._alarm
+        """Alarm bits in effect (Protocol 1.0 error-bit positions: 0 voltage, 2 heat, 5 load).
+
+        The voltage bit is live, not latched: set while the supply lies outside
+        Min/Max_Voltage_Limit (AX-12A eManual, Input Voltage Error), in every status packet.
+        """
+        volts = round(self.electrical.supply_v * 10.0)
+        low = self.memory.get_or("Min_Voltage_Limit", 0)
+        high = self.memory.get_or("Max_Voltage_Limit", 255)
+        return self._alarm | (_INPUT_VOLTAGE if not low <= volts <= high else 0)
 
     @property
     def alert(self) -> bool:

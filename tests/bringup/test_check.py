@@ -280,3 +280,17 @@ def test_a_reversed_joint_at_its_zero_reads_0_0_degrees_not_minus_0_0():
     probe = ServoProbe(spec.id, 1060, {"Present_Position": spec.zero_ticks})
     finding, _ = _position(spec, probe)
     assert f"{spec.zero_ticks} ticks = 0.0°" in finding.detail, finding.detail
+
+
+def test_an_ax_rig_on_a_low_supply_is_not_ready_and_says_supply():
+    # A review: check said "ready" with AX-12A servos at 5.5 V, below their 6.0 V minimum.
+    from armik_hardware.sim.rig_chain import chain_from_rig
+
+    ax = load_rig(Path(__file__).resolve().parents[2] / "config" / "rig-ax12.toml")
+    chain = chain_from_rig(ax, clock=ManualClock())
+    for servo in chain.servos:
+        servo.electrical.supply_v = 5.5
+    report = run_check(ax, sim_port_handler(chain))
+    finding = find(report, "hw error", "ID 4 ")
+    assert finding.status == "FAIL" and "supply" in finding.detail and not report.ready
+    assert "power-cycle" not in finding.action  # a live condition: fix the supply

@@ -248,7 +248,7 @@ def test_an_ax_rig_over_a_pty_reports_load_voltage_and_temperature_through_the_s
     chain = chain_from_rig(base, clock=time.monotonic, gravity=True)
     elbow = base.servo("elbow_flexion")
     elbow_servo = chain.servo(elbow.id)
-    chain.servo(base.servo("wrist_flexion").id).electrical.supply_v = 5.5  # AX minimum 6.0 V
+    chain.servo(base.servo("wrist_flexion").id).electrical.supply_v = 6.2  # AX limits 6.0-14 V
     with PtyServer(chain) as server:
         rig = dataclasses.replace(
             base.on_port(server.device_path),
@@ -276,11 +276,32 @@ def test_an_ax_rig_over_a_pty_reports_load_voltage_and_temperature_through_the_s
     assert abs(away_rad) > 0.5 and t.current_a is None
     assert t.load_pct == pytest.approx(expected_pct, abs=1.0)
     assert t.temperature_c == 30.0 and t.voltage_v == pytest.approx(12.0)
-    assert "wrist_flexion 5.5 V" in state.telemetry.warnings
+    assert state.telemetry.joints["wrist_flexion"].voltage_v == pytest.approx(6.2)
     assert "A n/a load" in state.telemetry.status_text()
     rows = dict(bus.telemetry.summary_rows())
     assert "elbow_flexion" in rows["peak load (%, no current sensing)"]
-    assert bus.telemetry.warning_counts() == {"voltage": 1}
+
+
+def test_an_ax_below_its_minimum_voltage_is_refused_naming_the_supply():
+    # A real AX sets its Input Voltage Error bit in every reply while the supply lies outside
+    # Min/Max_Voltage_Limit (eManual); the simulator did not, so `armik check` said "ready" at
+    # 5.5 V (a review). Now the simulated AX flags it, and the bus refuses naming the supply.
+    from armik_hardware.errors import ServoMismatchError
+    from armik_hardware.sim import sim_port_handler
+
+    rig = load_rig(AX_RIG)
+    chain = chain_from_rig(rig)
+    wrist = chain.servo(rig.servo("wrist_flexion").id)
+    assert wrist.hardware_error_bits == 0
+    wrist.electrical.supply_v = 5.5
+    assert wrist.hardware_error_bits == 0x01  # Protocol 1.0 bit 0: Input Voltage Error
+    with (
+        pytest.raises(ServoMismatchError, match="supply lies outside .* ID 6 \\(wrist_flexion\\)"),
+        DynamixelBus(rig, port_handler=sim_port_handler(chain)),
+    ):
+        pass
+    wrist.electrical.supply_v = 12.0
+    assert wrist.hardware_error_bits == 0  # live, not latched
 
 
 def test_end_to_end_over_a_pty_the_real_sdk_sees_a_low_supply():

@@ -279,5 +279,5 @@ def test_a_line_with_a_byte_order_mark_is_read():
     # A review: a JSON line saved with a BOM (some Windows editors) was rejected, exit 2.
     from armik.teleop.pose import load_json
 
-    assert load_json("\ufeff{\"t\": 1}") == {"t": 1}
-    assert load_json(b"\xef\xbb\xbf{\"t\": 1}") == {"t": 1}
+    assert load_json('\ufeff{"t": 1}') == {"t": 1}
+    assert load_json(b'\xef\xbb\xbf{"t": 1}') == {"t": 1}
