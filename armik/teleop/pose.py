@@ -13,9 +13,10 @@ means the dead-man switch is released: hold), ``seq`` (the sender's message coun
 the IK then takes the in-limit swivel nearest it), ``arm`` (``"left"`` or ``"right"``: the arm of
 a two-arm rig the pose is for; without it, the rig's only arm, or its right one). Any other
 top-level key is ignored and reported (`unknown_fields`), never a reason to drop a pose: senders
-add fields. A key that is a near miss of one armik reads (``"enable"``) is a typo, not an extra,
-and drops the message: a misspelt ``enabled`` must never keep the arm moving after the operator
-lets go.
+add fields. A key that is a near miss of one armik reads (``"enable"``, ``"ENABLED"``), or another
+common name of a dead-man switch (``"deadman"``, ``"isEnabled"``, ``"engaged"``), is a typo, not
+an extra, and drops the message: a misspelt ``enabled`` must never keep the arm moving after the
+operator lets go.
 
 Orientation: exactly one of the three keys. Quaternions of any non-zero norm are normalised (a
 zero or non-finite one is rejected); the quaternion order is in the key and converted once, here,
@@ -303,6 +304,16 @@ def orientation_from_message(value: object, field: str = "orientation") -> Float
     return matrix
 
 
+#: Other names a device may give its dead-man switch (compared as `_spelling` reads them): a
+#: message carrying one is refused, as a typo of ``enabled`` is, never taken as "still enabled".
+DEAD_MAN_NAMES = frozenset({"deadman", "isenabled", "enable", "engaged", "isengaged"})
+
+
+def _spelling(key: str) -> str:
+    """A key as compared with armik's: lower case, without ``_`` and ``-`` (``"Is_Enabled"``)."""
+    return key.lower().replace("_", "").replace("-", "")
+
+
 def pose_from_message(obj: object) -> HandPose:
     """Parse a decoded pose message (see the module docstring) into a ``HandPose``.
 
@@ -312,9 +323,10 @@ def pose_from_message(obj: object) -> HandPose:
     if not isinstance(obj, dict):
         raise MessageFieldError("message", f"expected a JSON object, got {type(obj).__name__}")
     for key in unknown_fields(obj):
-        near = difflib.get_close_matches(key, MESSAGE_KEYS, n=1, cutoff=0.8)
-        if near:  # a misspelt "enabled" must not keep the arm moving after a release
-            raise MessageFieldError(key, f"unknown field; did you mean {near[0]!r}?")
+        near = difflib.get_close_matches(_spelling(key), MESSAGE_KEYS, n=1, cutoff=0.8)
+        if near or _spelling(key) in DEAD_MAN_NAMES:  # never keep the arm moving after a release
+            meant = near[0] if near else "enabled"
+            raise MessageFieldError(key, f"unknown field; did you mean {meant!r}?")
     for key in ("t", "position", "orientation"):
         if key not in obj:
             raise MessageFieldError(key, "missing")

@@ -281,3 +281,18 @@ def test_a_line_with_a_byte_order_mark_is_read():
 
     assert load_json('\ufeff{"t": 1}') == {"t": 1}
     assert load_json(b'\xef\xbb\xbf{"t": 1}') == {"t": 1}
+
+
+@pytest.mark.parametrize(
+    "key", ["ENABLED", "isEnabled", "Is_Enabled", "deadman", "dead-man", "engaged"]
+)
+def test_other_spellings_of_the_dead_man_switch_drop_the_message(key):
+    # A review: these parsed as enabled=True with one "ignoring fields" warning, so a device's
+    # released switch kept the arm moving.
+    with pytest.raises(MessageFieldError, match="did you mean 'enabled'"):
+        pose_from_message(message(**{key: False}))
+
+
+def test_extra_fields_that_are_no_spelling_of_a_known_one_are_still_ignored():
+    pose = pose_from_message(message(confidence=0.9, frame_id="tracker", timestamp=3.0))
+    assert pose.enabled
