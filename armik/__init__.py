@@ -9,6 +9,7 @@ from __future__ import annotations
 __version__ = "0.1.0"
 
 from armik.api import solve as solve  # noqa: E402 -- after __version__, which others read
+from armik.api import solve_path as solve_path  # noqa: E402
 from armik.kinematics.body import ArmBody as ArmBody  # noqa: E402
 from armik.kinematics.posture import ArmPoints as ArmPoints  # noqa: E402
 from armik.kinematics.posture import ArmPosture as ArmPosture  # noqa: E402
@@ -20,6 +21,7 @@ from armik.kinematics.target import HandTarget as HandTarget  # noqa: E402
 __all__ = [
     "__version__",
     "solve",
+    "solve_path",
     "Solver",
     "HandTarget",
     "IKResult",

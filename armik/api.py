@@ -10,6 +10,8 @@ front door for a user who has a hand pose and wants an answer::
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 from armik.config import load_body, load_swivel_prior
 from armik.errors import InputError
 from armik.kinematics._fast.wang1999 import WangParameters
@@ -20,10 +22,11 @@ from armik.kinematics.limits import JointLimits
 from armik.kinematics.posture import ArmPosture
 from armik.kinematics.solver import IKResult, Method, Side
 from armik.kinematics.solver import solve as solve_target
+from armik.kinematics.solver import solve_path as solve_path_targets
 from armik.kinematics.swivel_prior import SwivelPrior
 from armik.kinematics.target import HandTarget
 
-__all__ = ["solve"]
+__all__ = ["solve", "solve_path"]
 
 
 def solve(
@@ -65,13 +68,8 @@ def solve(
     hint: FloatArray | None = None
     if elbow_hint is not None:
         hint = numeric_array(elbow_hint, "elbow hint")
-    if hasattr(orientation, "as_matrix"):  # a scipy Rotation
-        orientation = orientation.as_matrix()
-    matrix = numeric_array(orientation, "orientation")
-    if matrix.shape != (3, 3):
-        raise InputError("orientation must be a 3×3 rotation matrix (columns u, v, w)")
-    return solve_target(  # imprecise but usable, as `armik solve` takes it; HandTarget checks
-        HandTarget(numeric_array(position, "position"), exact_if_near_rotation(matrix)),
+    return solve_target(
+        _target(position, orientation),
         start,
         body=body if body is not None else shipped.body,
         limits=limits if limits is not None else shipped.limits,
@@ -81,3 +79,58 @@ def solve(
         elbow_hint=hint,
         prior=prior if prior is not None or method != "human" else load_swivel_prior(),
     )
+
+
+def solve_path(
+    poses: Sequence[tuple[object, object] | HandTarget],
+    *,
+    method: Method = "optimization",
+    start: ArmPosture | None = None,
+    body: ArmBody | None = None,
+    limits: JointLimits | None = None,
+    side: Side = "right",
+    prior: SwivelPrior | None = None,
+    params: WangParameters | None = None,
+) -> list[IKResult]:
+    """The postures along a hand path, each from the previous answer (``Solver.solve_path``).
+
+    ``poses`` are ``(position, orientation)`` pairs as `solve` takes them, or hand targets;
+    the other arguments are `solve`'s. ``"human"`` moves the first elbow all the way to the
+    prior's swivel and every later one at most 1° towards it, so the path stays continuous.
+
+    Raises:
+        InputError: As `solve`, naming the pose.
+    """
+    shipped = load_body()
+    targets = []
+    for index, pose in enumerate(poses):
+        if isinstance(pose, HandTarget):
+            targets.append(pose)
+            continue
+        try:
+            position, orientation = pose
+            targets.append(_target(position, orientation))
+        except (TypeError, ValueError) as err:
+            raise InputError(f"pose {index}: expected (position, orientation)") from err
+        except InputError as err:
+            raise InputError(f"pose {index}: {err}") from err
+    return solve_path_targets(
+        targets,
+        start,
+        body=body if body is not None else shipped.body,
+        limits=limits if limits is not None else shipped.limits,
+        method=method,
+        side=side,
+        params=params,
+        prior=prior if prior is not None or method != "human" else load_swivel_prior(),
+    )
+
+
+def _target(position: object, orientation: object) -> HandTarget:
+    """A hand target from `solve`'s arguments, imprecise but usable as `armik solve` takes it."""
+    if hasattr(orientation, "as_matrix"):  # a scipy Rotation
+        orientation = orientation.as_matrix()
+    matrix = numeric_array(orientation, "orientation")
+    if matrix.shape != (3, 3):
+        raise InputError("orientation must be a 3×3 rotation matrix (columns u, v, w)")
+    return HandTarget(numeric_array(position, "position"), exact_if_near_rotation(matrix))

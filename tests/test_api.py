@@ -48,3 +48,31 @@ def test_a_matrix_rounded_to_four_decimals_is_taken_as_its_rotation_as_the_cli_d
     np.testing.assert_allclose(b.points.elbow, a.points.elbow, atol=1e-3)
     with pytest.raises(InputError, match="not a rotation"):
         armik.solve(TARGET, exact * 1.01)  # 1 % off: no rounding does that
+
+
+def test_solve_path_is_at_the_front_door_with_the_shipped_defaults():
+    # A review: the docs' solve_path was only at armik.kinematics; armik.solve_path was missing.
+    import math
+
+    import numpy as np
+
+    import armik
+    from armik.config import load_body
+    from armik.kinematics import HandTarget, solve_path
+
+    R = np.array([[0, 0, 1], [1, 0, 0], [0, 1, 0.0]])
+    poses = [([0.05 + 0.01 * k, 0.35, -0.15], R) for k in range(5)]
+    results = armik.solve_path(poses, method="human")
+    body = load_body()
+    expected = solve_path(
+        [HandTarget(np.array(p), R) for p, _ in poses], body=body.body, limits=body.limits,
+        method="human", prior=armik.api.load_swivel_prior(),
+    )  # fmt: skip
+    assert len(results) == 5 and all(r.converged for r in results)
+    for got, want in zip(results, expected, strict=True):
+        np.testing.assert_allclose(got.points.elbow, want.points.elbow, atol=1e-12)
+    for (position, _), result in zip(poses, results, strict=True):
+        assert np.linalg.norm(result.points.wrist - position) < 1e-3  # the hand is where asked
+        assert math.isclose(np.linalg.norm(result.points.elbow), body.body.upper_arm_m)
+    with pytest.raises(armik.errors.InputError, match="pose 1"):
+        armik.solve_path([poses[0], ([0.0, 0.3], R)])
