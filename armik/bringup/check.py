@@ -292,8 +292,9 @@ def run_check(
                 port_name,
                 "FAIL",
                 "no configured servo answered",
-                f"check power, wiring and the baud rate ({rig.bus.baud} in the rig); "
-                f"armik scan --port {port_name}",
+                f"check power, wiring, the baud rate ({rig.bus.baud} in the rig) and the "
+                f"protocol ({rig.bus.protocol:.1f}; MX servos on 1.0 firmware are the "
+                f"-p1 models); armik scan --port {port_name} finds both",
             )
         )
     joints_rad: dict[str, float] = {}

@@ -160,7 +160,11 @@ def test_range_near_the_encoder_seam_warns(rig: Rig) -> None:
 
 def test_nothing_answers(rig: Rig) -> None:
     report = run_check(rig, sim_port_handler(rig_chain(rig, skip=tuple(range(1, 8)))))
-    assert "no configured servo answered" in find(report, "bus", "sim").detail
+    finding = find(report, "bus", "sim")
+    assert "no configured servo answered" in finding.detail
+    # A rig copied from rig.toml for MX servos still on 1.0 firmware answers nothing: the advice
+    # names the protocol, not only the baud (a review).
+    assert "protocol (2.0" in finding.action and "-p1" in finding.action
 
 
 # --- the command -------------------------------------------------------------------------------
