@@ -13,6 +13,7 @@ tables of Protocol 1.0 firmware (AX-12A/18A, MX-28/64/106 on 1.0 firmware, named
 
 from __future__ import annotations
 
+import difflib
 from dataclasses import dataclass
 from functools import cache
 
@@ -113,9 +114,17 @@ def model_number_from_name(name: str) -> int:
     for number, model in _model_names_by_number().items():
         if model == wanted:
             return number
+    names = sorted(_model_names_by_number().values())
+    squashed = {model.replace("_", ""): model for model in names}
+    near = difflib.get_close_matches(wanted.replace("_", ""), list(squashed), n=3, cutoff=0.6)
+    if not near:  # a family prefix ("xm430", "mx28"): the models that start with it
+        near = [m for m in squashed if m.startswith(wanted.replace("_", ""))][:3]
+    hint = ", ".join(squashed[m].replace("_", "-") for m in near)
     raise UnknownModelError(
-        f"unknown Dynamixel model {name!r}; dynamixel-sdk knows e.g. "
-        f"{', '.join(sorted(_model_names_by_number().values())[:6])}, …"
+        f"unknown Dynamixel model {name!r}; "
+        + (f"did you mean {hint}? " if hint else "")
+        + "(armik model names: lower case with dashes, Protocol 1.0 firmware models end in "
+        "-p1; `armik scan` names the servos on a bus)"
     )
 
 

@@ -96,6 +96,12 @@ def test_armik_sections_are_ignored(tmp_path):
             "servo.wrist_abduction.model",
             "unknown Dynamixel model",
         ),
+        (  # a near miss is named, with armik's spelling (a review: it listed sdk names)
+            'model = "xl430-w250"',
+            'model = "xl430w250"',
+            "servo.wrist_abduction.model",
+            "did you mean xl430-w250",
+        ),
         (  # a range beyond one turn is no longer refused: it runs multi-turn (test_modes.py)
             'model = "xl430-w250"',
             'model = "xl430-w250"\ncurrent_limit_a = 0.3',
@@ -139,6 +145,7 @@ def test_armik_sections_are_ignored(tmp_path):
         "bool-for-int",
         "id-range",
         "unknown-model",
+        "near-model",
         "outside-single-turn",
         "direction",
         "baud",
