@@ -357,9 +357,9 @@ class DynamixelBus:
         blocked = [s for s in holding if changes[s.id]]
         if blocked and not self.lower_to_configure:
             raise ServoMismatchError(
-                "servos hold the arm with torque on, and their EEPROM (writable only with torque "
-                "off) must change; run again with --lower-to-configure to lower the arm to rest "
-                "under control first, or support the arm and turn their torque off",
+                "servos hold the arm with torque on, and their EEPROM must change (armik writes "
+                "EEPROM only with torque off); run again with --lower-to-configure to lower the "
+                "arm to rest under control first, or support the arm and turn their torque off",
                 [
                     f"ID {s.id} ({s.joint}): " + ", ".join(str(c) for c in changes[s.id])
                     for s in blocked

@@ -183,8 +183,9 @@ def restore_backup(io: Any, backup: dict[str, Any], servo_id: int | None = None)
         )
     if table.has("Torque_Enable") and io.read(current, table["Torque_Enable"])[0]:
         raise RestoreError(
-            f"ID {current} holds torque; EEPROM is writable only with torque off, and armik "
-            "never drops a holding joint: lower the arm to rest and turn torque off first"
+            f"ID {current} holds torque; armik writes no EEPROM into a holding servo (on X "
+            "servos it is writable only with torque off) and never drops a holding joint: "
+            "lower the arm to rest and turn torque off first"
         )
     saved: dict[str, int] = {str(k): int(v) for k, v in backup["eeprom"].items()}
     wanted_id = saved.get("ID", current)
