@@ -64,21 +64,14 @@ def solve(
             start, body, limits, prior or params of the wrong type (the message says how to make
             one).
     """
-    shipped = load_body()
     hint: FloatArray | None = None
     if elbow_hint is not None:
         hint = numeric_array(elbow_hint, "elbow hint")
+    body, limits, prior = _shipped_defaults(body, limits, method, prior)
     return solve_target(
-        _target(position, orientation),
-        start,
-        body=body if body is not None else shipped.body,
-        limits=limits if limits is not None else shipped.limits,
-        method=method,
-        side=side,
-        params=params,
-        elbow_hint=hint,
-        prior=prior if prior is not None or method != "human" else load_swivel_prior(),
-    )
+        _target(position, orientation), start, body=body, limits=limits, method=method,
+        side=side, params=params, elbow_hint=hint, prior=prior,
+    )  # fmt: skip
 
 
 def solve_path(
@@ -101,7 +94,6 @@ def solve_path(
     Raises:
         InputError: As `solve`, naming the pose.
     """
-    shipped = load_body()
     targets = []
     for index, pose in enumerate(poses):
         if isinstance(pose, HandTarget):
@@ -114,15 +106,22 @@ def solve_path(
             raise InputError(f"pose {index}: expected (position, orientation)") from err
         except InputError as err:
             raise InputError(f"pose {index}: {err}") from err
+    body, limits, prior = _shipped_defaults(body, limits, method, prior)
     return solve_path_targets(
-        targets,
-        start,
-        body=body if body is not None else shipped.body,
-        limits=limits if limits is not None else shipped.limits,
-        method=method,
-        side=side,
-        params=params,
-        prior=prior if prior is not None or method != "human" else load_swivel_prior(),
+        targets, start, body=body, limits=limits, method=method, side=side, params=params,
+        prior=prior,
+    )  # fmt: skip
+
+
+def _shipped_defaults(
+    body: ArmBody | None, limits: JointLimits | None, method: str, prior: SwivelPrior | None
+) -> tuple[ArmBody, JointLimits, SwivelPrior | None]:
+    """The shipped body, limits and (for ``"human"``) prior, where the caller gave none."""
+    shipped = load_body()
+    return (
+        body if body is not None else shipped.body,
+        limits if limits is not None else shipped.limits,
+        prior if prior is not None or method != "human" else load_swivel_prior(),
     )
 
 
