@@ -380,7 +380,11 @@ def load_json(text: str | bytes) -> Any:
             text = text.decode("utf-8")  # RFC 8259: JSON exchanged between systems is UTF-8
         # A byte-order mark (a file saved by some Windows editors) is no part of the JSON:
         # RFC 8259 lets a parser ignore it, and rejecting the line would be needlessly strict.
-        return json.loads(text.removeprefix("\ufeff"), parse_constant=_reject_constant)
+        return json.loads(
+            text.removeprefix("\ufeff"),
+            parse_constant=_reject_constant,
+            object_pairs_hook=_without_repeated_keys,
+        )
     except UnicodeDecodeError as err:
         raise MessageFieldError("message", "not UTF-8 text") from err
     except json.JSONDecodeError as err:
@@ -388,6 +392,20 @@ def load_json(text: str | bytes) -> Any:
         raise MessageFieldError("message", problem) from err
     except RecursionError:  # "[[[[…" a thousand deep: a garbled datagram, not a pose
         raise MessageFieldError("message", "JSON nested too deeply to be a pose") from None
+
+
+def _without_repeated_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    """A JSON object as a dict; a key given twice is refused, not taken last-wins.
+
+    ``{"enabled": false, "enabled": true}`` would otherwise keep the arm moving on a message
+    whose sender meant something else by one of them.
+    """
+    obj: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in obj:
+            raise MessageFieldError(key, "given twice in one object")
+        obj[key] = value
+    return obj
 
 
 def pose_from_json(text: str | bytes) -> HandPose:

@@ -296,3 +296,13 @@ def test_other_spellings_of_the_dead_man_switch_drop_the_message(key):
 def test_extra_fields_that_are_no_spelling_of_a_known_one_are_still_ignored():
     pose = pose_from_message(message(confidence=0.9, frame_id="tracker", timestamp=3.0))
     assert pose.enabled
+
+
+def test_a_key_given_twice_is_refused_not_taken_last_wins():
+    # A review: {"enabled": false, "enabled": true} was taken as enabled (the last one).
+    from armik.teleop.pose import load_json
+
+    with pytest.raises(MessageFieldError, match="enabled: given twice"):
+        load_json('{"t": 1, "enabled": false, "enabled": true}')
+    with pytest.raises(MessageFieldError, match="w: given twice"):
+        load_json('{"orientation": {"quat_wxyz": [1, 0, 0, 0]}, "x": {"w": 1, "w": 2}}')
