@@ -32,7 +32,7 @@ from armik.bringup.findings import Finding, format_findings
 from armik.bringup.posture_plot import plot_posture
 from armik.bringup.rigfile import replace_servo_values, unified_diff
 from armik.config import check_writable, shipped_config_path, shipped_rig_notice
-from armik.errors import ArmikError, CalibrationError, ConfigError, InputError
+from armik.errors import ArmikError, ConfigError, InputError
 
 __all__ = [
     "add_check_command",
@@ -149,7 +149,7 @@ def terminal_prompt(step: CalibrationStep) -> str:
     """Ask the operator on the terminal; Enter means done, ``s`` skips an optional step.
 
     Raises:
-        CalibrationError: Standard input is closed.
+        InputError: Standard input is closed (exit 2, as ``setup-servos`` on the same).
     """
     hint = "Enter when done, s + Enter to skip" if step.optional else "press Enter when done"
     question = f"\n{step.instruction}\n  [{hint}] "
@@ -157,9 +157,7 @@ def terminal_prompt(step: CalibrationStep) -> str:
         try:
             answer = input(question)
         except EOFError as err:
-            raise CalibrationError(
-                "no answer (stdin closed); script the steps with --answers"
-            ) from err
+            raise InputError("no answer (stdin closed); script the steps with --answers") from err
         skip = answer.strip().lower() in ("s", "skip")
         if not skip:
             return "ready"

@@ -344,7 +344,8 @@ def test_terminal_prompt(monkeypatch: pytest.MonkeyPatch) -> None:
         raise EOFError
 
     monkeypatch.setattr("builtins.input", closed)
-    with pytest.raises(CalibrationError, match="--answers"):
+    # An input error (exit 2), as setup-servos says on the same: it was 1 (a review).
+    with pytest.raises(InputError, match="--answers"):
         command.terminal_prompt(step)
 
 
