@@ -324,8 +324,9 @@ class DynamixelBus:
         self._configured = False
         latched = self._reader_or_raise().hardware_errors()
         if any(latched.values()):
-            supply_only = self.rig.bus.protocol == 1.0 and all(
-                tuple(words) in ((), ("input voltage",)) for words in latched.values()
+            supply_only = all(
+                not words or register_map(self.rig.servo(j).model).only_supply_alarm(words)
+                for j, words in latched.items()
             )
             if supply_only:  # AX/MX 1.0 flag it live in every reply: nothing is latched
                 raise ServoMismatchError(

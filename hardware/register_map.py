@@ -127,6 +127,15 @@ class RegisterMap:
         """The set hardware-error bits as words, in this model's bit order."""
         return hardware_error_words(status, self.error_bits)
 
+    def only_supply_alarm(self, words: tuple[str, ...]) -> bool:
+        """True when ``words`` are just Protocol 1.0 firmware's Input Voltage Error (AX/MX 1.0).
+
+        That bit is live, not latched: set in every reply while the supply lies outside
+        Min/Max_Voltage_Limit, gone once it is back (AX-12A eManual). The fix is the supply, not
+        a power cycle.
+        """
+        return self.layout == "p1" and words == ("input voltage",)
+
     def velocity_rad_s(self, raw: int) -> float:
         """Shaft speed, rad/s, from a raw present-speed value (counter-clockwise positive)."""
         if self.sign_magnitude:

@@ -200,7 +200,8 @@ def _state(spec: ServoSpec, probe: ServoProbe) -> list[Finding]:
     else:
         found.append(Finding("torque", where, "OK", "torque off"))
     status = probe.get("Hardware_Error_Status")
-    if status == _P1_INPUT_VOLTAGE and model_table(spec.model).protocols == (1.0,):
+    units = register_map(spec.model)
+    if units.only_supply_alarm(units.error_words(status or 0)):
         found.append(  # AX/MX 1.0: a live bit, not a latched shutdown (Shutdown leaves it out)
             Finding(
                 "hw error",
@@ -211,7 +212,7 @@ def _state(spec: ServoSpec, probe: ServoProbe) -> list[Finding]:
             )
         )
     elif status or probe.alert:
-        words = ", ".join(register_map(spec.model).error_words(status or 0)) or "alert bit set"
+        words = ", ".join(units.error_words(status or 0)) or "alert bit set"
         found.append(
             Finding(
                 "hw error",
@@ -224,10 +225,6 @@ def _state(spec: ServoSpec, probe: ServoProbe) -> list[Finding]:
     else:
         found.append(Finding("hw error", where, "OK", "none"))
     return found
-
-
-#: Protocol 1.0's status error bit 0 (Input Voltage Error), as the probe reports P1 alarms.
-_P1_INPUT_VOLTAGE = 0x01
 
 
 def _position(spec: ServoSpec, probe: ServoProbe) -> tuple[Finding, float | None]:

@@ -29,6 +29,7 @@ import math
 
 from armik_hardware.model_data import LegacyModel, legacy_models
 from armik_hardware.protocol import ErrorCode
+from armik_hardware.protocol1 import ErrorBit
 from armik_hardware.sim.access import ServoFlags
 from armik_hardware.sim.device import SimServo
 from armik_hardware.sim.memory import Memory
@@ -44,10 +45,6 @@ MULTI_TURN_LIMIT = 4095
 """CW and CCW Angle Limit both at this value select MX multi-turn mode."""
 MULTI_TURN_SPAN = 28_672
 """Goal/Present Position range in multi-turn mode: ±7 turns of 4096."""
-
-
-_INPUT_VOLTAGE = 0x01
-"""Protocol 1.0 status error bit 0: Input Voltage Error."""
 
 
 class LegacyShaft(Shaft):
@@ -212,7 +209,7 @@ class LegacyServo(SimServo):
         volts = round(self.electrical.supply_v * 10.0)
         low = self.memory.get_or("Min_Voltage_Limit", 0)
         high = self.memory.get_or("Max_Voltage_Limit", 255)
-        return self._alarm | (_INPUT_VOLTAGE if not low <= volts <= high else 0)
+        return self._alarm | (int(ErrorBit.VOLTAGE) if not low <= volts <= high else 0)
 
     @property
     def alert(self) -> bool:
