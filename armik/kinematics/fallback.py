@@ -33,6 +33,7 @@ from armik.kinematics.swivel import (
     SwivelCircle,
     circle_numbers,
     feasible_arcs,
+    nearest_arc,
     reach_range,
     swivel_circle,
     violations_at,
@@ -111,7 +112,8 @@ def swivel_fallback(
         if connected is not None:
             posture = _on_arc(circle, target, limits, connected, connected.clamp(psi_reached))
             return Fallback(posture, "swivel", False)
-        nearest = min(arcs, key=lambda arc: arc.distance(psi_start))
+        nearest = nearest_arc(arcs, psi_start)
+        assert nearest is not None  # narrowing: arcs is not empty
         posture = _on_arc(circle, target, limits, nearest, nearest.clamp(psi_start))
         return Fallback(posture, "swivel", True)
     posture = closest_in_limits(circle, target, limits, psi_start)

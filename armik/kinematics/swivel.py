@@ -286,9 +286,8 @@ def choose_arc(arcs: list[SwivelArc], psi_now: float | None) -> SwivelArc | None
     return max(arcs, key=lambda arc: arc.width_rad)
 
 
-def closest_feasible(arcs: list[SwivelArc], psi_wanted: float) -> float | None:
-    """The feasible ψ nearest to ψ_wanted, or None if there is none."""
+def nearest_arc(arcs: list[SwivelArc], psi_wanted: float) -> SwivelArc | None:
+    """The feasible arc nearest to ψ_wanted (its ``clamp`` is the feasible ψ nearest), or None."""
     if not arcs:
         return None
-    best = min(arcs, key=lambda arc: arc.distance(psi_wanted))
-    return best.clamp(psi_wanted)
+    return min(arcs, key=lambda arc: arc.distance(psi_wanted))
