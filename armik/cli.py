@@ -141,17 +141,17 @@ def _run_solve(args: argparse.Namespace) -> int:
                     prior=prior,
                 )  # fmt: skip
             else:
-                if path is None or request.start is not None or request.body != path.body:
-                    # The first line, or one with its own start or body: a new stream there.
+                first = path is None or request.start is not None or request.body != path.body
+                if first:  # the first line, or one with its own start or body: a new stream
                     path = Solver(
                         request.body, config.limits, method=args.method, side=args.side,
                         posture=request.start or rest_posture(), prior=prior,
                         prior_step_rad=None,
                     )  # fmt: skip
-                    result = path.solve(request.target, elbow_hint=request.elbow_hint)
+                assert path is not None  # narrowing
+                result = path.solve(request.target, elbow_hint=request.elbow_hint)
+                if first:  # later lines go on from here, as Solver.solve_path's do
                     path.params, path.prior_step_rad = following, STREAM_PRIOR_STEP_RAD
-                else:
-                    result = path.solve(request.target, elbow_hint=request.elbow_hint)
             python_s += time.perf_counter() - started
             if python_s > SOLVE_PYTHON_BUDGET_S:
                 defer_loading(False)  # the same answers from here on, compiled
