@@ -205,10 +205,11 @@ def prior_cycle(
     finite = math.isfinite(r.elbow + r.pronation + r.wrist_flexion + r.wrist_abduction)
     for value in r.R_h:
         finite = finite and math.isfinite(value)
-    if not (r.converged and finite):
-        return PriorCycle(False, r.R_h, r.elbow, r.pronation, r.wrist_flexion,
+    declined = PriorCycle(False, r.R_h, r.elbow, r.pronation, r.wrist_flexion,
                           r.wrist_abduction, r.iterations, r.active, math.nan, math.nan,
                           r.violations)  # fmt: skip
+    if not (r.converged and finite):
+        return declined
     if prior_weight(W) == 0.0:  # the prior has no say here: the loop's answer, as it is
         moved, R, flexion = True, r.R_h, r.elbow
         p, f, a, values = r.pronation, r.wrist_flexion, r.wrist_abduction, r.violations
@@ -218,9 +219,7 @@ def prior_cycle(
             step_rad, grid_rad, tolerance_rad,
         )  # fmt: skip
     if not moved:
-        return PriorCycle(False, r.R_h, r.elbow, r.pronation, r.wrist_flexion,
-                          r.wrist_abduction, r.iterations, r.active, math.nan, math.nan,
-                          r.violations)  # fmt: skip
+        return declined
     position_error = norm(sub(W, wrist_of(R, flexion, upper_arm_m, forearm_m)))
     _, orientation_error = rotvec(matmul_nt(H, hand_frame_of(R, flexion, p, f, a)))
     return PriorCycle(True, R, flexion, p, f, a, r.iterations, r.active, position_error,
