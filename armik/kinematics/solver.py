@@ -51,7 +51,7 @@ from armik.kinematics.solve_steps import (
 )
 from armik.kinematics.swivel import swivel_circle
 from armik.kinematics.swivel import warm_up as swivel_warm_up
-from armik.kinematics.swivel_prior import SwivelPrior, swivel_out_of
+from armik.kinematics.swivel_prior import SwivelPrior
 from armik.kinematics.target import HandTarget as HandTarget
 from armik.kinematics.target import checked_elbow_hint, checked_position
 from armik.kinematics.wang_parameters import WangParameters
@@ -93,7 +93,7 @@ class Solver:
     _state: ChainState | None = field(default=None, init=False, repr=False)
     _state_of: ArmPosture | None = field(default=None, init=False, repr=False)
     _first_posture: ArmPosture | None = field(default=None, init=False, repr=False)
-    _start_out: tuple[float | None] | None = field(default=None, init=False, repr=False)
+    _start_out: tuple[float] | None = field(default=None, init=False, repr=False)
     _prior_cycle: PriorCycleCall | None = field(default=None, init=False, repr=False)
     _loop: BoundLoop | None = field(default=None, init=False, repr=False)
 
@@ -112,8 +112,8 @@ class Solver:
             )
         self._first_posture = self.posture
 
-    def _start_swivel_out(self) -> float | None:
-        """The prior's start input: the swivel of the posture the solver started from.
+    def _start_swivel_out(self) -> float:
+        """The prior's start input from the posture the solver started from (``start_of``).
 
         Computed on first need (forward kinematics cost more than a warm solve), always of the
         first posture, so a stream's prior input stays fixed as its answers move on.
@@ -121,10 +121,8 @@ class Solver:
         if self._start_out is None:
             posture = self._first_posture if self._first_posture is not None else self.posture
             begin = forward_kinematics(posture, self.body)
-            if self.prior is not None:
-                self._start_out = (self.prior.start_of(begin.elbow, begin.wrist),)
-            else:
-                self._start_out = (swivel_out_of(begin.elbow, begin.wrist),)
+            assert self.prior is not None  # narrowing: only "human" reads it, with its prior
+            self._start_out = (self.prior.start_of(begin.elbow, begin.wrist),)
         return self._start_out[0]
 
     def solve(
