@@ -54,7 +54,7 @@ class ScanResult:
         id: Bus ID.
         model_number: Model_Number register value (e.g. 1020).
         model_name: The model name (e.g. ``"xm430-w350"``), or ``"unknown(<n>)"``.
-        firmware: Firmware_Version; None when the servo did not answer its read (twice).
+        firmware: Firmware_Version; None when the servo did not answer its read (retried).
         protocol: Protocol it answered in (2.0 or 1.0).
         baud: Bit rate it answered at (0 if not known).
     """
@@ -101,11 +101,10 @@ def _firmware(io: ServoIO, servo_id: int, model_number: int) -> int | None:
         reg = model_table(model_number)["Firmware_Version"]
     except (UnknownModelError, KeyError):
         return None
-    for _ in range(2):  # a busy host can miss one reply: never print a firmware 0 for it
-        value, _, _ = io.try_read(servo_id, reg)
-        if value is not None:
-            return value
-    return None
+    try:  # with the bus's retries: a busy host can miss one reply, never print firmware 0
+        return io.read(servo_id, reg)[0]
+    except CommError:
+        return None
 
 
 def _p1_ping_sweep(port: PortHandler, ids: Iterable[int], timeout_ms: float) -> set[int]:
