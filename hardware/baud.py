@@ -39,9 +39,9 @@ def _legacy(table: ModelTable) -> bool:
 
 def _legacy_baud_max(table: ModelTable) -> int:
     """The fastest rate a Protocol 1.0 model runs at (AX 1 Mbps, MX 3 Mbps)."""
-    for model in legacy_models().values():
-        if model.name == table.model_name:
-            return model.baud_max
+    model = legacy_models().get(table.model_number)  # by number, as register_map finds it
+    if model is not None and model.name == table.model_name:
+        return model.baud_max
     return max(_P1_HIGH.values())
 
 
