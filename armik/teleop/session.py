@@ -31,6 +31,7 @@ from armik.teleop.arm_routing import Binding
 from armik.teleop.arms_setup import ArmSetup, arm_setups
 from armik.teleop.bus_watch import absorb_exit_error, session_bus_row
 from armik.teleop.filters import PoseFilter, PoseFilterParams
+from armik.teleop.frozen_heap import heap_frozen
 from armik.teleop.gripper import GripperCommand
 from armik.teleop.loop import LoopStatus, LoopSummary, TeleopConfig, TeleopLoop
 from armik.teleop.operator_map import OperatorMap
@@ -217,7 +218,8 @@ def run_session(
             lower_to_configure=lower_to_configure,
             notify=notify,
         )
-        with bus:  # connects once: port, IDs and models, configuration
+        # Frozen before the bus connects, unfrozen after its exit path has put the arm down.
+        with heap_frozen(), bus:  # connects once: port, IDs and models, configuration
             bus.torque_on()
             loop = TeleopLoop(
                 source,

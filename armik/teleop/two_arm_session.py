@@ -26,6 +26,7 @@ from armik.teleop.arm_routing import ArmRouter, Binding
 from armik.teleop.arms_setup import ArmSetup
 from armik.teleop.bus_watch import absorb_exit_error, session_bus_row
 from armik.teleop.filters import PoseFilter
+from armik.teleop.frozen_heap import heap_frozen
 from armik.teleop.gripper import GripperCommand
 from armik.teleop.loop import LoopStatus, LoopSummary, TeleopConfig, TeleopLoop
 from armik.teleop.recording import RecordingWriter
@@ -112,6 +113,7 @@ def run_two_arm_session(
     try:
         setup.prepare()
         with contextlib.ExitStack() as stack:
+            stack.enter_context(heap_frozen())  # unfrozen after every bus's exit path
             buses = []
             for rig in setup.buses:  # each bus applies the torque policy when the stack unwinds
                 handler = (
