@@ -64,6 +64,22 @@ def pytest_addoption(parser: pytest.Parser) -> None:
     parser.addoption("--rig", help="rig file for the real-chain tests (default: the shipped one)")
 
 
+#: Test files that run the real-time loop in child processes against a simulator on a pty (the
+#: demo, `armik teleop`: two processes each) or drive a headless browser. They share one xdist
+#: group (``--dist loadgroup`` in pyproject.toml), so one worker runs them one at a time and never
+#: two side by side: on a 2-core machine the full suite once starved a demo's simulator child for
+#: 122 ms (a servo "not answering", exit 1), which a real servo, on its own hardware, never is.
+REAL_TIME_FILES = frozenset(
+    {"test_demo_cli.py", "test_teleop_cli.py", "test_newcomer.py", "test_webxr_source.py"}
+)
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    for item in items:
+        if item.path.name in REAL_TIME_FILES:
+            item.add_marker(pytest.mark.xdist_group("real_time"))
+
+
 def pytest_configure(config: pytest.Config) -> None:
     if config.getoption("--port"):
         os.environ["ARMIK_DXL_PORT"] = config.getoption("--port")
