@@ -110,8 +110,9 @@ class IKResult(NamedTuple):
         body: The arm's segment lengths.
         path: The postures of every iteration, when asked for.
         discontinuity: The elbow could not move continuously from the start: the feasible arc
-            it was on has closed (or never held it), so the answer jumps along the swivel circle.
-            A stream should hold rather than follow such an answer.
+            it was on has closed (or never held it), so the answer jumps along the swivel circle;
+            or, in a stream, a closest-in-limits answer leapt from the last one
+            (``solver.FALLBACK_JUMP_M``). A stream should hold rather than follow such an answer.
     """
 
     posture: ArmPosture
@@ -210,6 +211,8 @@ def toward_prior(
     circle, reachable = reachable_circle(target, body, limits)
     psi_now = circle.psi_of(forward_kinematics(result.posture, body).elbow)
     psi_wanted = psi_now + weight * wrap_angle(-wanted_out - psi_now)
+    if step_rad is not None:  # a stream: a step, never across the circle in one pose
+        psi_wanted = psi_now + max(-step_rad, min(step_rad, wrap_angle(psi_wanted - psi_now)))
     if result.fallback == "closest_in_limits":
         if not reachable:
             return result._replace(method="human")
@@ -224,8 +227,6 @@ def toward_prior(
         if holds and candidate.orientation_error_rad <= slack:
             return candidate
         return result._replace(method="human")
-    if step_rad is not None:
-        psi_wanted = psi_now + max(-step_rad, min(step_rad, wrap_angle(psi_wanted - psi_now)))
     posture = posture_at_swivel(target, body, limits, psi_wanted, psi_from=psi_now)
     return _moved_to(result, target, posture, body, limits, params, "human")
 

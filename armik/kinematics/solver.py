@@ -26,6 +26,8 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 
+import numpy as np
+
 from armik.errors import InputError
 from armik.kinematics._fast.chain import ChainState, chain_hand_from_values
 from armik.kinematics._fast.frames import Mat, Vec
@@ -96,6 +98,7 @@ class Solver:
     _start_out: tuple[float] | None = field(default=None, init=False, repr=False)
     _prior_cycle: PriorCycleCall | None = field(default=None, init=False, repr=False)
     _loop: BoundLoop | None = field(default=None, init=False, repr=False)
+    _last_wrist_target: Vec | None = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
         check_method_and_side(self.method, self.side)  # fail here, not mid-stream
@@ -159,6 +162,7 @@ class Solver:
             _check_start(start)
             self.posture = start
         right = target.mirrored() if self.side == "left" else target
+        previous = self._previous_answer()
         if self.method == "middle":
             result = solve_middle(
                 right, self.posture, self.body, self.limits, self.params, self.side
@@ -175,8 +179,8 @@ class Solver:
                 result, right, hint, self.body, self.limits, self.params, hint_step_rad
             )
             self._state = None  # the posture moved: start the next solve from it
-        self.posture = self._state_of = result.posture
-        return result
+        x, y, z = right.position_m.tolist()
+        return self._take(result, previous, (x, y, z))
 
     def update(
         self,
@@ -210,12 +214,45 @@ class Solver:
     ) -> IKResult:
         """``update`` on a right arm's pose as numbers; ``target`` builds it for a fallback."""
         target_W, H = (W[0], W[1], W[2]), chain_hand_from_values(R_values)
+        previous = self._previous_answer()
         if self.method != "human":
             result = self._converged_step(target_W, H)
         else:
             result = self._prior_step(target_W, H) if self.prior_step_rad is not None else None
         if result is None:
             result = self._follow(target_W, H, target)
+        return self._take(result, previous, target_W)
+
+    def _previous_answer(self) -> ArmPosture | None:
+        """The last answer, when this solve goes on from it (a stream's step); else None."""
+        if self._state_of is not None and self.posture is self._state_of:
+            return self._state_of
+        return None
+
+    def _take(self, result: IKResult, previous: ArmPosture | None, wrist_target: Vec) -> IKResult:
+        """Make ``result`` the current posture, flagging a closest-in-limits answer that jumped.
+
+        A stream through targets no in-limit posture holds takes, pose by pose, the posture
+        closest to each: where the closest one moves to another part of the circle, or clamping
+        swings the wrist round, the elbow or the wrist can leap tens of millimetres while the hand
+        target moves one or two; the swivel alone (``fallback.DISCONTINUITY_RAD``) missed those.
+        """
+        if (
+            previous is not None
+            and result.fallback == "closest_in_limits"
+            and not result.discontinuity
+            and self._last_wrist_target is not None
+        ):
+            target_step = math.dist(wrist_target, self._last_wrist_target)
+            if _answer_moved_m(previous, result.posture, self.body) > (
+                FALLBACK_JUMP_M + 2.0 * target_step
+            ):
+                result = result._replace(discontinuity=True)
+        self._last_wrist_target = (
+            float(wrist_target[0]),
+            float(wrist_target[1]),
+            float(wrist_target[2]),
+        )
         self.posture = self._state_of = result.posture
         return result
 
@@ -319,6 +356,7 @@ class Solver:
         _check_start(self.posture)
         self._state = self._state_of = None
         self._first_posture, self._start_out = self.posture, None
+        self._last_wrist_target = None
 
     def _follow(
         self, W: Vec, H: Mat, target: Callable[[], HandTarget], record_path: bool = False
@@ -358,6 +396,21 @@ def _check_start(posture: object) -> None:
 #: A stream's middle elbow that swings farther than this from one pose to the next has jumped (a
 #: hand moving at the teleop limit, 1 m/s at 100 Hz, moves the middle a degree or two a pose).
 MIDDLE_JUMP_RAD = math.radians(10.0)
+
+
+#: A stream's closest-in-limits answer whose elbow or wrist moves farther than this plus twice the
+#: hand target's own move from the last answer has jumped (a continuous answer moves with the
+#: target, a few millimetres a pose in a stream).
+FALLBACK_JUMP_M = 0.02
+
+
+def _answer_moved_m(previous: ArmPosture, posture: ArmPosture, body: ArmBody) -> float:
+    """How far the elbow or the wrist moved from ``previous`` to ``posture``, the larger, metres."""
+    before, now = forward_kinematics(previous, body), forward_kinematics(posture, body)
+    return max(
+        float(np.linalg.norm(now.elbow - before.elbow)),
+        float(np.linalg.norm(now.wrist - before.wrist)),
+    )
 
 
 def _middle_jumped(previous: ArmPosture, result: IKResult, body: ArmBody) -> bool:

@@ -221,3 +221,89 @@ def test_a_middle_stream_flags_the_jumps_of_its_arc_middle_and_nothing_else():
     smooth = StreamingSolver(BODY, LIMITS, method="middle")
     poses = [MOTIONS["figure8"].pose_at(k / 100.0) for k in range(300)]
     assert not any(smooth.update(p.position_m, p.R_body_hand).discontinuity for p in poses[1:])
+
+
+def slerped_path(p0, p1, q0_xyzw, q1_xyzw, n=200):
+    """``n`` hand poses on the segment p0 → p1, the hand turning along the slerp q0 → q1."""
+    from scipy.spatial.transform import Rotation, Slerp
+
+    turn = Slerp([0.0, 1.0], Rotation.from_quat([q0_xyzw, q1_xyzw]))
+    p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
+    return [HandTarget(p0 + (p1 - p0) * t, turn([t]).as_matrix()[0]) for t in np.linspace(0, 1, n)]
+
+
+def unflagged_leaps(targets, results, leap_m=0.03):
+    """Poses whose elbow or wrist moved more than ``leap_m`` from the last, unflagged (geometry)."""
+    elbows = np.array([r.points.elbow for r in results])
+    wrists = np.array([r.points.wrist for r in results])
+    moved = np.maximum(
+        np.linalg.norm(np.diff(elbows, axis=0), axis=1),
+        np.linalg.norm(np.diff(wrists, axis=0), axis=1),
+    )
+    return [
+        (k + 1, round(float(moved[k]) * 1e3))
+        for k in np.flatnonzero(moved > leap_m)
+        if results[k + 1].fallback is not None and not results[k + 1].discontinuity
+    ]
+
+
+#: A reviewer's path: the hand 2 mm a pose past the chest, no in-limit posture holding it for
+#: dozens of poses. A `human` stream's elbow leapt 527 mm across the circle at pose 52, unflagged.
+PAST_THE_CHEST = (
+    (-0.0081, 0.2211, -0.1459), (-0.0279, 0.0276, 0.0159),
+    (-0.2559, 0.5983, 0.1788, -0.7379), (-0.5817, 0.5169, 0.5885, 0.2194),
+)  # fmt: skip
+
+
+@pytest.mark.parametrize("method", ["human", "optimization", "rules"])
+def test_a_stream_past_the_chest_flags_every_leap_where_it_happens(method):
+    from armik.config import load_swivel_prior
+
+    targets = slerped_path(*PAST_THE_CHEST)
+    prior = load_swivel_prior() if method == "human" else None
+    results = solve_path(targets, body=BODY, limits=LIMITS, method=method, prior=prior)
+    assert sum(r.fallback == "closest_in_limits" for r in results) > 20
+    assert unflagged_leaps(targets, results) == []
+    assert all(r.limits.ok for r in results)
+
+
+def random_segments(count, seed):
+    """Straight hand paths between random points 0.2-0.5 m from the shoulder, hands turning."""
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(seed)
+    for _ in range(count):
+        ends = rng.normal(size=(2, 3))
+        ends *= rng.uniform(0.2, 0.5, size=(2, 1)) / np.linalg.norm(ends, axis=1)[:, None]
+        q = Rotation.random(2, random_state=int(rng.integers(1_000_000_000))).as_quat()
+        yield slerped_path(ends[0], ends[1], q[0], q[1])
+
+
+@pytest.mark.parametrize("method", ["human", "optimization"])
+def test_streams_through_unreachable_stretches_never_leap_silently(method):
+    # Closest-in-limits answers, pose after pose, 2-4 mm apart: before, 10-11 of these 25 paths
+    # had a fallback answer whose elbow or wrist moved 25-57 mm in one pose, unflagged.
+    from armik.config import load_swivel_prior
+
+    prior = load_swivel_prior() if method == "human" else None
+    leaps = {}
+    for k, targets in enumerate(random_segments(25, seed=0)):
+        results = solve_path(targets, body=BODY, limits=LIMITS, method=method, prior=prior)
+        found = unflagged_leaps(targets, results)
+        if found:
+            leaps[k] = found
+    assert leaps == {}
+
+
+def test_the_prior_adds_no_leap_to_a_stream_past_the_chest():
+    # Where no in-limit posture holds the hand, a `human` stream still moves its elbow at most a
+    # step a pose towards the prior: its answer at pose 52 had gone straight to the prior's
+    # swivel, 527 mm away, while the optimisation stream it refines stayed put until pose 55.
+    from armik.config import load_swivel_prior
+
+    targets = slerped_path(*PAST_THE_CHEST)
+    human = solve_path(targets, body=BODY, limits=LIMITS, method="human", prior=load_swivel_prior())
+    paper = solve_path(targets, body=BODY, limits=LIMITS, method="optimization")
+    flagged_human = [k for k, r in enumerate(human) if r.discontinuity]
+    flagged_paper = [k for k, r in enumerate(paper) if r.discontinuity]
+    assert flagged_human == flagged_paper
