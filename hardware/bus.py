@@ -67,6 +67,19 @@ __all__ = ["DynamixelBus"]
 
 logger = logging.getLogger(__name__)
 
+
+def _never_raising(notify: Callable[[str], object]) -> Callable[[str], None]:
+    """``notify`` with its errors logged and dropped, so telling never breaks the exit path."""
+
+    def tell(text: str) -> None:
+        try:
+            notify(text)
+        except Exception as err:  # the arm comes first: any display failure is only logged
+            logger.debug("could not tell %r: %s", text, err)
+
+    return tell
+
+
 _NOT_OPEN = "the bus is not open: call connect() (or use `with DynamixelBus(...)`)"
 
 SLOW_HEALTH_POLL_S = 0.1
@@ -90,7 +103,9 @@ class DynamixelBus:
             joints to the rest posture under control and turn their torque off there, then
             configure (instead of refusing).
         notify: Told, in a sentence, what the exit path does with the arm while it takes time
-            (lowering it to rest); the command line shows it, so a pause is not a hang.
+            (lowering it to rest); the command line shows it, so a pause is not a hang. An
+            error it raises is logged and dropped: a terminal that has closed (writes fail
+            with EIO) must not stop the arm being put down.
     """
 
     def __init__(
@@ -105,7 +120,7 @@ class DynamixelBus:
     ) -> None:
         self.rig = rig
         self.lower_to_configure = lower_to_configure
-        self.notify = notify if notify is not None else (lambda text: None)
+        self.notify = _never_raising(notify) if notify is not None else (lambda text: None)
         self.sleep = sleep
         self._port = port_handler
         self._own_port = port_handler is None

@@ -46,6 +46,7 @@ class StatusPrinter:
         self.in_place = stream.isatty()
         self._last = -float("inf")
         self._last_state: str | None = None
+        self._closed = False
 
     def __call__(self, status: LoopStatus) -> None:
         """Show this status if it is time to (state changes always show)."""
@@ -56,24 +57,32 @@ class StatusPrinter:
             return
         self._last, self._last_state = now, states
         line = status_line(status)
-        if self.in_place:
-            self.stream.write("\r\x1b[2K" + line)
-        else:
-            self.stream.write(line + "\n")
-        self.stream.flush()
+        self._write("\r\x1b[2K" + line if self.in_place else line + "\n")
 
     def finish(self) -> None:
         """End the in-place line."""
         if self.in_place:
-            self.stream.write("\n")
-            self.stream.flush()
+            self._write("\n")
         self.in_place = False
 
     def note(self, text: str) -> None:
         """Say what happens after the loop (the arm being lowered), on a line of its own."""
         self.finish()
-        self.stream.write(text + "\n")
-        self.stream.flush()
+        self._write(text + "\n")
+
+    def _write(self, text: str) -> None:
+        """Write and flush; once the stream has failed (a closed terminal: EIO), stay silent.
+
+        The loop and its exit path call this while they drive the arm: a terminal that closed
+        under them (SIGHUP, an SSH drop) must cost the status lines, never the torque policy.
+        """
+        if self._closed:
+            return
+        try:
+            self.stream.write(text)
+            self.stream.flush()
+        except (OSError, ValueError):  # EIO/EPIPE from a gone terminal; ValueError: closed file
+            self._closed = True
 
 
 def summary_table(summary: LoopSummary) -> str:

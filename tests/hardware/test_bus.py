@@ -204,6 +204,24 @@ def test_exception_exit_moves_to_rest_then_off():
     assert chain.servo(1).read("Goal_Position") == START[1]  # not in the rest posture: stays
 
 
+def test_a_notice_that_fails_never_stops_the_arm_being_lowered():
+    # The command line's notice ("lowering the arm to rest") raised EIO on a terminal that had
+    # closed (SIGHUP), which ended the exit path with the arm held mid-pose.
+    def closed_terminal(text):
+        raise OSError(5, "Input/output error")
+
+    chain, clock, port = make_sim()
+    rig = make_rig("rest_then_off", [("elbow_flexion", 0.5), ("wrist_flexion", -0.5)])
+    with (
+        pytest.raises(RuntimeError),
+        DynamixelBus(rig, port_handler=port, sleep=clock.advance, notify=closed_terminal) as bus,
+    ):
+        bus.torque_on()
+        raise RuntimeError("boom")
+    assert regs(chain, "Torque_Enable") == [1, 1, 1, 0, 1, 0, 1]  # lowered, then off
+    assert abs(chain.servo(4).read("Present_Position") - 2374) <= 23
+
+
 def test_ctrl_c_between_request_and_reply_still_moves_to_rest():
     # A KeyboardInterrupt inside an SDK transaction leaves the port marked busy; the exit path
     # must still reach every servo (it used to fail with "Port is in use!" and skip the rest move).

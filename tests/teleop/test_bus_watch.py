@@ -108,3 +108,25 @@ def test_a_status_printer_writes_to_the_stderr_of_now_not_of_import(monkeypatch)
     printer(LoopStatus(LoopState.ENGAGED, "following", 100.0, 1.0, (), True, 10))
     printer.finish()
     assert "ENGAGED" in now.getvalue()
+
+
+def test_the_status_printer_falls_silent_on_a_terminal_that_closed():
+    # After SIGHUP every write to the gone terminal fails with EIO: the loop and its exit path
+    # (lowering the arm) must go on; before, the notice raised and the arm was left mid-pose.
+    import io
+
+    from armik.teleop.states import LoopState, LoopStatus
+    from armik.teleop.status import StatusPrinter
+
+    class GoneTerminal(io.StringIO):
+        writes = 0
+
+        def write(self, text):
+            GoneTerminal.writes += 1
+            raise OSError(5, "Input/output error")
+
+    printer = StatusPrinter(GoneTerminal())
+    printer(LoopStatus(LoopState.ENGAGED, "following", 100.0, 1.0, (), True, 10))
+    printer.note("lowering the arm to rest (5.3 s), then torque off")  # no raise
+    printer.finish()
+    assert GoneTerminal.writes == 1  # then silent: nothing more is tried

@@ -243,3 +243,34 @@ def test_a_two_arm_recording_replayed_into_a_one_arm_rig_is_refused(tmp_path, ca
     assert main(["replay", str(record), "--rig", RIG, "--port", "/dev/null"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "two-arm recording (left, right)" in err[0] and "--rig" in err[0]
+
+
+def test_a_terminal_that_closes_still_lowers_the_arm_then_turns_torque_off(simulated_rig):
+    # A reviewer closed the terminal (an SSH drop): SIGHUP, then every write to the terminal
+    # fails (EIO). The exit path's "lowering the arm to rest" line raised there, and the arm was
+    # left holding mid-pose, torque on, exit 1. Seen from the simulator: every servo must end at
+    # rest with its torque off (the rig's rest_then_off), as after `kill -HUP`.
+    import os
+    import pty
+
+    chain, port = simulated_rig
+    command = [sys.executable, "-m", "armik.cli", "teleop", "--rig", RIG, "--port", port,
+               "--source", "motion:figure8", "--seconds", "30"]  # fmt: skip
+    pid, terminal = pty.fork()
+    if pid == 0:  # the child: a session of its own, the pty its controlling terminal
+        os.execv(sys.executable, command)
+    seen = b""
+    deadline = time.monotonic() + 60.0
+    while b"ENGAGED" not in seen and time.monotonic() < deadline:
+        try:
+            seen += os.read(terminal, 4096)
+        except OSError:
+            break
+    assert b"ENGAGED" in seen, seen.decode(errors="replace")
+    os.close(terminal)  # the terminal closes: SIGHUP to the session, EIO on every write after
+    deadline = time.monotonic() + 60.0
+    while time.monotonic() < deadline and os.waitpid(pid, os.WNOHANG) == (0, 0):
+        time.sleep(0.1)
+    # rest_then_off turns torque off only once the arm is at rest (no torque off away from it).
+    holding = [servo.id for servo in chain.servos if servo.read("Torque_Enable") == 1]
+    assert holding == [], f"left holding mid-pose: IDs {holding}"
