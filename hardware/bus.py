@@ -46,6 +46,7 @@ from armik_hardware.errors import (
     ServoFault,
     ServoMismatchError,
     ServoWatchdogTripped,
+    after_hardware_error,
 )
 from armik_hardware.health import ServoHealth, ServoHealthSnapshot
 from armik_hardware.mapping import JointCommandResult, JointMapper, signed32
@@ -352,14 +353,17 @@ class DynamixelBus:
                         if w
                     ],
                 )
+            torque = self._reg(self.rig.servos[0], "Torque_Enable")
+            lines = []
+            for joint, words in latched.items():
+                if words:
+                    spec = self.rig.servo(joint)
+                    holds = self.io.read(spec.id, torque)[0] == 1
+                    lines.append(
+                        f"ID {spec.id} ({joint}): {', '.join(words)}; {after_hardware_error(holds)}"
+                    )
             raise ServoMismatchError(
-                "a servo has a latched hardware error (its torque is shut down until it reboots)",
-                [
-                    f"ID {self.rig.servo(j).id} ({j}): {', '.join(words)}; remove the cause "
-                    "(load, heat, supply), then power-cycle it"
-                    for j, words in latched.items()
-                    if words
-                ],
+                "a servo has a latched hardware error (only a reboot clears it)", lines
             )
         keep = self._adopt()
         torque = self._reg(self.rig.servos[0], "Torque_Enable")

@@ -120,6 +120,23 @@ class ServoNotResponding(ServoFault):
         return (type(self), (self.servo_id, self.joint, self.silent_s, self.result))  # pickles
 
 
+def after_hardware_error(holding: bool | None) -> str:
+    """What a servo with a latched hardware error does, and what to do, for a message.
+
+    A servo shuts its torque off only for the errors its Shutdown register lists (the factory
+    mask leaves out the input-voltage error): one that still holds must be supported before it
+    is power-cycled or rebooted, or the arm drops.
+    """
+    if holding:
+        return (
+            "the servo still holds (its Shutdown register leaves this error out): support the "
+            "arm, fix the cause, then reboot the servo (power cycle or reboot)"
+        )
+    return (
+        "the servo has shut its torque off; fix the cause, then reboot it (power cycle or reboot)"
+    )
+
+
 class ServoHardwareError(ServoFault):
     """A servo raised its alert bit; its Hardware_Error_Status register is decoded to words.
 
@@ -128,22 +145,33 @@ class ServoHardwareError(ServoFault):
         joint: The joint it drives.
         status: Raw Hardware_Error_Status value (register 70).
         words: The set bits as words (e.g. ``("overload",)``).
+        holding: Its Torque_Enable read 1 after the error (None: not read): the error is not in
+            its Shutdown mask, and the joint still carries the arm.
     """
 
-    def __init__(self, servo_id: int, joint: str, status: int, words: tuple[str, ...]) -> None:
+    def __init__(
+        self,
+        servo_id: int,
+        joint: str,
+        status: int,
+        words: tuple[str, ...],
+        holding: bool | None = None,
+    ) -> None:
         self.servo_id = servo_id
         self.servo_ids = (servo_id,)
         self.joint = joint
         self.status = status
         self.words = words
+        self.holding = holding
         what = ", ".join(words) if words else "unknown alert"
         super().__init__(
-            f"servo ID {servo_id} ({joint}) hardware error 0x{status:02X}: {what}; the servo has "
-            "shut its torque off; fix the cause, then reboot it explicitly (power cycle or reboot)"
+            f"servo ID {servo_id} ({joint}) hardware error 0x{status:02X}: {what}; "
+            + after_hardware_error(holding)
         )
 
     def __reduce__(self) -> tuple[type, tuple[object, ...]]:
-        return (type(self), (self.servo_id, self.joint, self.status, self.words))  # pickles
+        args = (self.servo_id, self.joint, self.status, self.words, self.holding)
+        return (type(self), args)  # pickles
 
 
 class ServoWatchdogTripped(ServoFault):

@@ -244,4 +244,6 @@ class PresentReader:
 
     def _raise_hardware_error(self, spec: ServoSpec, status: int) -> None:
         words = self._units[spec.id].error_words(status)
-        raise ServoHardwareError(spec.id, spec.joint, status, words)
+        torque, _, _ = self.io.try_read(spec.id, self._torque_reg)  # does it still hold?
+        holding = None if torque is None else torque == 1
+        raise ServoHardwareError(spec.id, spec.joint, status, words, holding)

@@ -183,9 +183,9 @@ def apply_torque_policy(bus: DynamixelBus) -> None:
         )
     lost = {j: why for j, why in bus.faulted.items() if j not in faulted_before}
     if lost:  # the others are at rest with torque off; these never got there
-        raise BusError(
-            f"{', '.join(lost)} stopped answering while moving to rest "
-            f"({'; '.join(lost.values())}): left as it was (torque on, holding its last goal); "
-            "support it before turning torque off"
+        raise BusError(  # a silent servo still holds; a shut-down or rebooted one hangs limp
+            f"{', '.join(lost)} faulted while moving to rest ({'; '.join(lost.values())}): armik "
+            "sent it nothing more, so it is as the fault left it; support it before you turn its "
+            "torque off, reboot or power-cycle it"
         )
     logger.info("torque policy rest_then_off: torque off at rest")

@@ -19,6 +19,7 @@ from pathlib import Path
 
 from armik_hardware.configure import register_plan
 from armik_hardware.control_table import model_number_from_name, model_table
+from armik_hardware.errors import after_hardware_error
 from armik_hardware.mapping import JointMapper
 from armik_hardware.port import SYSFS_USB_SERIAL, latency_advice, read_latency_timer_ms
 from armik_hardware.probe import ServoProbe, bus_ticks, probe_servos
@@ -213,13 +214,15 @@ def _state(spec: ServoSpec, probe: ServoProbe) -> list[Finding]:
         )
     elif status or probe.alert:
         words = ", ".join(units.error_words(status or 0)) or "alert bit set"
+        holding = bool(probe.get("Torque_Enable"))
         found.append(
             Finding(
                 "hw error",
                 where,
                 "FAIL",
-                f"hardware error 0x{status or 0:02X}: {words} (torque is shut down)",
-                "remove the cause (load, heat, supply), then power-cycle or reboot the servo",
+                f"hardware error 0x{status or 0:02X}: {words} "
+                + ("(the servo still holds)" if holding else "(torque is shut down)"),
+                after_hardware_error(holding),
             )
         )
     else:

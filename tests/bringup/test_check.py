@@ -298,3 +298,19 @@ def test_an_ax_rig_on_a_low_supply_is_not_ready_and_says_supply():
     finding = find(report, "hw error", "ID 4 ")
     assert finding.status == "FAIL" and "supply" in finding.detail and not report.ready
     assert "power-cycle" not in finding.action  # a live condition: fix the supply
+
+
+def test_a_servo_holding_through_a_voltage_error_is_reported_holding(rig: Rig) -> None:
+    # A review: check said "(torque is shut down) ... power-cycle" under its own row "torque on
+    # (holding)" for an X servo whose voltage error is not in its Shutdown mask.
+    from armik_hardware.sim import ManualClock
+    from armik_hardware.sim.rig_chain import chain_from_rig
+
+    chain = chain_from_rig(rig, clock=ManualClock())
+    servo = chain.servo(2)
+    servo.write("Torque_Enable", 1)
+    chain.inject(2, "voltage")
+    assert servo.read("Torque_Enable") == 1  # the simulator: it holds
+    finding = find(run_check(rig, sim_port_handler(chain)), "hw error", "ID 2 ")
+    assert finding.status == "FAIL" and "still holds" in finding.detail
+    assert "support the arm" in finding.action and "shut down" not in finding.detail

@@ -113,6 +113,28 @@ def test_overload_is_decoded_to_words():
         assert bus.health()["forearm_pronation"].alerts >= 1
 
 
+@pytest.mark.parametrize(
+    ("fault", "holds"),
+    [("overload", False), ("voltage", True)],  # the factory Shutdown mask 0x34 leaves voltage out
+)
+def test_a_hardware_error_says_whether_the_servo_still_holds_as_the_servo_does(fault, holds):
+    # A review: an input-voltage error read "the servo has shut its torque off ... power cycle",
+    # while the servo kept holding the shoulder at 41°: following that advice drops the arm.
+    bus, chain, clock = make_bus()
+    with bus:
+        bus.torque_on()
+        cycle(bus, clock)
+        chain.inject(2, fault)
+        with pytest.raises(ServoHardwareError) as info:
+            cycle(bus, clock)
+        torque_on = chain.servo(2).read("Torque_Enable") == 1  # the simulator's own word
+        assert torque_on is holds
+        assert info.value.holding is holds
+        message = str(info.value)
+        assert ("still holds" in message and "support the arm" in message) is holds
+        assert ("shut its torque off" in message) is not holds
+
+
 def test_hardware_error_found_by_the_periodic_poll(monkeypatch):
     bus, chain, clock = make_bus(health_poll_s=0.05)
     with bus:
@@ -367,9 +389,11 @@ def test_a_servo_whose_latest_reply_was_good_is_not_silent_however_long_ago():
     assert health.silent_s(2.0) == 0.0
 
 
-def test_a_servo_lost_while_lowering_is_reported_and_left_holding():
-    # Seen from the simulator: the elbow is lowered and let go at rest; the wrist servo stops
-    # answering half-way down, keeps its torque (and its last goal), and the exit says so.
+@pytest.mark.parametrize(("fault", "still_holds"), [("silent", True), ("overload", False)])
+def test_a_servo_lost_while_lowering_is_reported_and_left_as_the_fault_left_it(fault, still_holds):
+    # Seen from the simulator: the elbow is lowered and let go at rest; the wrist servo faults
+    # half-way down and armik sends it nothing more. Silent, it keeps its torque and last goal;
+    # overloaded, it shut its torque off itself: the message claimed "torque on" for both.
     servos = tuple(
         ServoSpec(j, i + 1, "xm430-w350", -1.0, 1.0, 2.0) for i, j in enumerate(JOINT_NAMES)
     )
@@ -388,18 +412,19 @@ def test_a_servo_lost_while_lowering_is_reported_and_left_holding():
     def sleep(dt):
         sleeps.append(dt)
         if len(sleeps) == 30:  # part-way through the move to rest
-            chain.inject(6, "silent")
+            chain.inject(6, fault)
         clock.advance(dt)
 
     with (
-        pytest.raises(BusError, match=r"wrist_flexion stopped answering while moving to rest"),
+        pytest.raises(BusError, match=r"wrist_flexion faulted while moving to rest") as info,
         DynamixelBus(rig, port_handler=sim_port_handler(chain), sleep=sleep) as bus,
     ):
         bus.torque_on()
         cycle(bus, clock)
+    assert "torque on" not in str(info.value) and "support it" in str(info.value)
     assert chain.servo(4).read("Torque_Enable") == 0  # at rest: let go
     assert abs(chain.servo(4).read("Present_Position") - 2374) <= 23
-    assert chain.servo(6).read("Torque_Enable") == 1  # never got there: still holding
+    assert (chain.servo(6).read("Torque_Enable") == 1) is still_holds  # never sent torque off
     assert 1722 < chain.servo(6).read("Present_Position") < 2048  # stopped on the way
 
 
