@@ -12,12 +12,19 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import numpy as np
+
 from armik.config import load_body, load_swivel_prior
 from armik.errors import InputError
 from armik.kinematics._fast.wang1999 import WangParameters
 from armik.kinematics.arrays import FloatArray
 from armik.kinematics.body import ArmBody
-from armik.kinematics.frames import exact_if_near_rotation, numeric_array
+from armik.kinematics.frames import (
+    NEAR_ROTATION_TOLERANCE,
+    exact_if_near_rotation,
+    numeric_array,
+    orthonormality_error,
+)
 from armik.kinematics.limits import JointLimits
 from armik.kinematics.posture import ArmPosture
 from armik.kinematics.solver import IKResult, Method, Side
@@ -49,7 +56,7 @@ def solve(
             forward, Z up, origin at the shoulder).
         orientation: The hand frame, a 3×3 rotation matrix whose columns are u (towards the
             fingertips), v (the thumb) and w = u × v, or a scipy ``Rotation`` (body ← hand); one
-            within 1e-3 of a rotation (rounded to a few decimals) is taken as its nearest.
+            within 1e-2 of a rotation (printed to 3 decimals or more) is taken as its nearest.
         method: ``"optimization"``, ``"rules"``, ``"middle"`` or ``"human"``.
         start: Where the arm starts (default: hanging at rest).
         body: Segment lengths (default: the shipped body, ``config/body.toml``).
@@ -94,6 +101,11 @@ def solve_path(
     Raises:
         InputError: As `solve`, naming the pose.
     """
+    if isinstance(poses, (str, bytes)) or not hasattr(poses, "__iter__"):
+        raise InputError(
+            f"poses must be a list of (position, orientation) pairs or HandTargets, "
+            f"not {type(poses).__name__}"
+        )
     targets = []
     for index, pose in enumerate(poses):
         if isinstance(pose, HandTarget):
@@ -132,4 +144,12 @@ def _target(position: object, orientation: object) -> HandTarget:
     matrix = numeric_array(orientation, "orientation")
     if matrix.shape != (3, 3):
         raise InputError("orientation must be a 3×3 rotation matrix (columns u, v, w)")
+    if np.isfinite(matrix).all():
+        error = orthonormality_error(matrix)
+        if error > NEAR_ROTATION_TOLERANCE or np.linalg.det(matrix) <= 0.0:
+            raise InputError(
+                f"orientation is not a rotation (max |RᵀR − I|, |det − 1| = {error:.2g}; "
+                f"rounding stays within {NEAR_ROTATION_TOLERANCE:g}): give orthonormal columns "
+                "u, v, w = u × v"
+            )
     return HandTarget(numeric_array(position, "position"), exact_if_near_rotation(matrix))

@@ -76,3 +76,23 @@ def test_solve_path_is_at_the_front_door_with_the_shipped_defaults():
         assert math.isclose(np.linalg.norm(result.points.elbow), body.body.upper_arm_m)
     with pytest.raises(armik.errors.InputError, match="pose 1"):
         armik.solve_path([poses[0], ([0.0, 0.3], R)])
+
+
+def test_a_matrix_printed_to_three_decimals_is_taken_and_a_bad_one_names_the_tolerance():
+    # A review: 77 of 300 random rotations rounded to 3 decimals were refused ("error 0.0011 >
+    # 1e-06") by an API that promised to take rounding; a tracker printing 3 decimals stopped.
+    from scipy.spatial.transform import Rotation
+
+    for seed in range(60):
+        exact = Rotation.random(random_state=seed).as_matrix()
+        a, b = armik.solve(TARGET, exact), armik.solve(TARGET, np.round(exact, 3))
+        np.testing.assert_allclose(b.points.wrist, a.points.wrist, atol=2e-3)
+    with pytest.raises(InputError, match=r"0\.03; rounding stays within 0\.01"):
+        armik.solve(TARGET, np.eye(3) * 1.01)
+
+
+def test_empty_params_and_no_poses_are_one_line_errors():
+    with pytest.raises(InputError, match="params must be WangParameters"):
+        armik.solve(TARGET, np.eye(3)[:, [2, 0, 1]], params={})
+    with pytest.raises(InputError, match="poses must be a list"):
+        armik.solve_path(None)

@@ -30,9 +30,10 @@ from armik.kinematics.arrays import FloatArray as FloatArray
 #: Tolerance on ``R.T @ R - I`` and ``det(R) - 1`` for accepting a user-supplied rotation matrix.
 ORTHONORMAL_TOLERANCE = 1e-6
 
-#: A measured rotation (a tracker printing 6 decimals, a float32 quaternion turned into a matrix)
-#: this close to orthonormal is rounding, and is made exact; farther is a wrong convention.
-NEAR_ROTATION_TOLERANCE = 1e-3
+#: A measured rotation (a tracker printing 3 decimals or more, a float32 quaternion turned into a
+#: matrix) this close to orthonormal is rounding, and is made exact; farther is a wrong convention
+#: (3 decimals reach about 1.7e-3; a matrix 1 % too large, 2e-2).
+NEAR_ROTATION_TOLERANCE = 1e-2
 
 #: The mirror that turns a left arm into a right arm: X (lateral) negated.
 MIRROR_X: FloatArray = np.diag([-1.0, 1.0, 1.0])

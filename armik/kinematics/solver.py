@@ -465,8 +465,9 @@ def solve(
     Raises:
         InputError: Unknown method or side, ``"human"`` without a prior, or a bad hint.
     """
+    params = _PAPER_PARAMETERS if params is None else params  # {} is a wrong type, not "none"
     solver = Solver(
-        body, limits, method=method, side=side, params=params or _PAPER_PARAMETERS,
+        body, limits, method=method, side=side, params=params,
         posture=start or rest_posture(), prior=prior, prior_step_rad=None,
     )  # fmt: skip
     return solver.solve(
@@ -486,8 +487,9 @@ def solve_path(
     prior: SwivelPrior | None = None,
 ) -> list[IKResult]:
     """A one-off ``Solver(...).solve_path(targets)`` from ``start`` (default: rest)."""
+    params = _PAPER_PARAMETERS if params is None else params  # {} is a wrong type, not "none"
     solver = Solver(
-        body, limits, method=method, side=side, params=params or _PAPER_PARAMETERS,
+        body, limits, method=method, side=side, params=params,
         posture=start or rest_posture(), prior=prior,
     )  # fmt: skip
     return solver.solve_path(targets)

@@ -20,9 +20,9 @@ operator lets go.
 
 Orientation: exactly one of the three keys. Quaternions of any non-zero norm are normalised (a
 zero or non-finite one is rejected); the quaternion order is in the key and converted once, here,
-to scipy's ``xyzw``. A matrix within ``NEAR_ROTATION_TOLERANCE`` (1e-3) of orthonormal — a tracker
-printing 6 decimals — is replaced by the nearest rotation (polar decomposition); a worse one, or a
-reflection, means a wrong convention upstream and is rejected.
+to scipy's ``xyzw``. A matrix within ``NEAR_ROTATION_TOLERANCE`` (1e-2) of orthonormal — a tracker
+printing 3 decimals or more — is replaced by the nearest rotation (polar decomposition); a worse
+one, or a reflection, means a wrong convention upstream and is rejected.
 
 ``HandPose.R_body_hand`` is a 3×3 matrix (columns u, v, w of the hand frame of docs/algorithm.md in
 the body frame), not a scipy ``Rotation``: the hand frame ``H`` is a matrix everywhere else in the

@@ -78,7 +78,11 @@ def test_q_and_minus_q_are_the_same_orientation() -> None:
     np.testing.assert_allclose(a, b, atol=1e-12)
 
 
-NOT_ORTHONORMAL = [[1.0, 0.01, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+NOT_ORTHONORMAL = [
+    [1.0, 0.05, 0.0],
+    [0.0, 1.0, 0.0],
+    [0.0, 0.0, 1.0],
+]  # 3 decimals of rounding: 2e-3
 REFLECTION = [[-1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
 
 BAD_MESSAGES = [
