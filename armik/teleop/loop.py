@@ -10,8 +10,8 @@ positions → record → status. States (the same names in logs, status and reco
 * IDLE: torque on, holding where the arm was; waiting for the first usable pose.
 * ALIGNING: a smooth joint move from the measured posture to the first commanded one.
 * ENGAGED: following the operator.
-* HOLD: holding the last good posture — stale input (watchdog), dead-man released, or the IK did
-  not converge; the status says which.
+* HOLD: stopped where the bus last commanded the arm — stale input (watchdog), dead-man
+  released, or the IK did not converge; the status says which.
 * STOPPED: end of input, Ctrl-C, SIGTERM or SIGHUP. FAULT: a servo fault (the caller applies the
   torque policy and exits 1 naming the servo).
 """
@@ -142,6 +142,7 @@ class TeleopLoop:
         self._deadlines = DeadlineWatch()
         self._posture: ArmPosture | None = None  # last good commanded posture
         self._goals: dict[str, float] = {}
+        self._sent_rad: dict[str, float] = {}  # what the bus last sent: a HOLD stops there
         self._alignment: AlignmentMove | None = None
         self._refused: RefusedFirstPose | None = None
         self._align_started_s = 0.0
@@ -266,8 +267,17 @@ class TeleopLoop:
         return target
 
     def _hold(self, reason: str) -> None:
-        """HOLD the last good posture; the target limiter restarts from it (no jump later)."""
+        """HOLD where the bus last commanded the arm; the target limiter restarts from there.
+
+        The bus rate-limits each joint, so its last command can trail the IK's last answer by
+        tens of degrees after a fast move: holding that answer kept the arm going for a quarter
+        of a second after the dead-man switch was let go. The goals, and the posture the next
+        solve starts from, become the last commanded joint angles instead.
+        """
         self._enter(LoopState.HOLD, reason)
+        if self._sent_rad:
+            self._goals = {j: self._sent_rad.get(j, goal) for j, goal in self._goals.items()}
+            self._posture = self._present_posture(self._goals)
         assert self._posture is not None
         points = points_for_side(self._posture, self.body, self.config.side)
         self.limiter.reset(points.wrist, points.R_shoulder_hand)
@@ -396,6 +406,7 @@ class TeleopLoop:
                 result = self._step(t0, target)
                 t1 = self.clock()
                 sent = self.bus.write_goals(self._cycle_goals(), period)
+                self.note_sent(sent)
                 t2 = self.clock()
                 present = self.bus.read_present()
                 t3 = self.clock()
@@ -435,6 +446,10 @@ class TeleopLoop:
             summary.final_state = self.state
             summary.take_source_stats(self.source.stats(), summary.source_dropped)
         return summary
+
+    def note_sent(self, sent: Mapping[str, Any]) -> None:
+        """Keep the joint angles the bus sent this cycle (``JointCommandResult.sent_rad``)."""
+        self._sent_rad = {j: r.sent_rad for j, r in sent.items() if j in self._goals}
 
     def start_from(self, present: PresentState) -> None:
         """Take the arm's measured posture as the goals to hold before the first pose."""

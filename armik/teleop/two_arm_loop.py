@@ -255,6 +255,7 @@ class TwoArmLoop:
         """One arm's bookkeeping after the cycle's write and read: clamps, states, its record."""
         arm = loop.summary
         own_sent = self._arm_part(view, sent)
+        loop.note_sent(own_sent)
         clamped = tuple(j for j, command in own_sent.items() if command.clamps)
         for joint in clamped:
             arm.clamps[joint] = arm.clamps.get(joint, 0) + 1
