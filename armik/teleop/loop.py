@@ -243,6 +243,9 @@ class TeleopLoop:
         if target is not None and target.elbow_m is not None:
             target = self._with_usable_hint(target)
         self.watchdog.feed(now)
+        # A good pose: a later stale hold is about what came after it, not before.
+        self._last_drop = None
+        self._source_dropped_seen = self.source.stats().dropped
         self._raw_pose = pose
         self._gripper_value = pose.gripper
         self._arrived_s = pose.received_s if pose.received_s is not None else now

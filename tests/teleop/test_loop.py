@@ -745,3 +745,19 @@ def test_a_hold_on_poses_that_come_but_cannot_be_used_says_which(setup, virtual,
     assert summary.state_cycles.get("ENGAGED", 0) > 50
     assert summary.hold_reasons.get("stale input: only poses for the left arm came") == 1
     assert "stale input" not in summary.hold_reasons
+
+
+def test_a_stale_hold_after_good_poses_is_not_blamed_on_older_malformed_ones(
+    setup, virtual, tmp_path
+):
+    # A review: malformed messages first, then 2 s of good poses, then silence: the hold read
+    # "stale input: only malformed messages came", and one silence counted as two holds.
+    lines = ["{not json", "[1, 2, 3]", '{"t": 0.0, "position": "here"}']
+    poses = motion_poses(4.0, hold_s=1.5)
+    for pose in poses[:300] + poses[-1:]:  # 3 s of poses, 1 s of nothing, then one more
+        lines.append(json.dumps(message_from_pose(pose), default=list))
+    path = tmp_path / "malformed_first.jsonl"
+    path.write_text("\n".join(lines) + "\n")
+    summary = run_virtual(setup, virtual, FilePoseSource(path, virtual[2]))
+    assert summary.source_dropped == 3 and summary.state_cycles.get("ENGAGED", 0) > 50
+    assert summary.hold_reasons == {"stale input": 1}, summary.hold_reasons
