@@ -452,12 +452,19 @@ def _add_bringup(commands: argparse._SubParsersAction[_Parser]) -> None:
     from armik.bringup.init_rig import add_init_rig_command
 
     add_init_rig_command(commands)
-    add_check_command(commands)
+    add_check_command(commands, _session_reads)
     add_calibrate_command(commands)
     from armik.bringup.setup_command import add_restore_command, add_setup_servos_command
 
     add_setup_servos_command(commands)
     add_restore_command(commands)
+
+
+def _session_reads(path: str) -> object:
+    """A rig file read as ``armik teleop`` reads it (``armik check`` reports what it refuses)."""
+    from armik.teleop.session import load_setup
+
+    return load_setup(path)
 
 
 def _add_describe(commands: argparse._SubParsersAction[_Parser]) -> None:

@@ -97,7 +97,8 @@ def _open(rig: Rig, port: str) -> PortHandler:
 
 def _run_check(args: argparse.Namespace) -> int:
     check_writable(args.plot, "--plot")
-    rig = _load(_rig_path(args))
+    path = _rig_path(args)
+    rig = _load(path)
     port_name = args.port or rig.bus.port
     try:
         port = _open(rig, port_name)
@@ -111,6 +112,7 @@ def _run_check(args: argparse.Namespace) -> int:
             return 1
         finally:
             port.closePort()
+    report = replace(report, findings=(*_rig_file_findings(args, path), *report.findings))
     _say(format_findings(report.findings))
     if report.joints_rad:
         _print_posture(report.joints_rad)
@@ -125,21 +127,46 @@ def _run_check(args: argparse.Namespace) -> int:
     return 0 if report.ready else 1
 
 
-def add_check_command(commands: argparse._SubParsersAction[Any]) -> None:
-    """Register ``armik check`` on the CLI's subcommands."""
+def _rig_file_findings(args: argparse.Namespace, path: str) -> tuple[Finding, ...]:
+    """The rig file's other tables as the session reads them (``[teleop]``, ``[operator]``, …).
+
+    ``armik teleop`` refuses a rate or a limit of NaN, a negative time, an infinite speed; a
+    check that read only the servos' tables said "ready" for such a file.
+    """
+    session_reads = getattr(args, "session_reads", None)
+    if session_reads is None:
+        return ()
+    try:
+        session_reads(path)
+    except ArmikError as err:
+        return (Finding("rig file", path, "FAIL", str(err), "fix it: armik teleop refuses it"),)
+    read = "[teleop], [operator] and [filter] as armik teleop reads them"
+    return (Finding("rig file", path, "OK", read),)
+
+
+def add_check_command(
+    commands: argparse._SubParsersAction[Any],
+    session_reads: Callable[[str], object] | None = None,
+) -> None:
+    """Register ``armik check`` on the CLI's subcommands.
+
+    ``session_reads(path)`` reads a rig file as a teleop session does (raising ``ArmikError``
+    on a bad table): the CLI passes it in, since this package sits below ``armik.teleop``.
+    """
     parser = commands.add_parser(
         "check",
         help="pre-flight a rig without writing to the servos",
-        description="Read-only pre-flight: port, USB latency timer, IDs/models/firmware, the "
-        "settings connect would write, torque, hardware errors, present positions and the "
-        "posture they mean. Exit 0 only when every check passes (warnings allowed).",
+        description="Read-only pre-flight: the rig file as teleop reads it, port, USB latency "
+        "timer, IDs/models/firmware, the settings connect would write, torque, hardware errors, "
+        "present positions and the posture they mean. Exit 0 only when every check passes "
+        "(warnings allowed).",
         epilog=CHECK_EXAMPLE,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--rig", metavar="FILE", help="rig TOML file (default: the shipped one)")
     parser.add_argument("--port", help="serial device (default: the rig's [bus] port)")
     parser.add_argument("--plot", metavar="FILE", help="draw the present posture to a PNG")
-    parser.set_defaults(run=_run_check)
+    parser.set_defaults(run=_run_check, session_reads=session_reads)
 
 
 # --- calibrate -----------------------------------------------------------------------------------

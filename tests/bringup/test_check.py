@@ -314,3 +314,33 @@ def test_a_servo_holding_through_a_voltage_error_is_reported_holding(rig: Rig) -
     finding = find(run_check(rig, sim_port_handler(chain)), "hw error", "ID 2 ")
     assert finding.status == "FAIL" and "still holds" in finding.detail
     assert "support the arm" in finding.action and "shut down" not in finding.detail
+
+
+@pytest.mark.parametrize(
+    ("line", "words"),
+    [("rate_hz = nan", "rate_hz"), ("align_min_s = -5.0", "align_min_s")],
+)
+def test_check_reads_the_rig_files_teleop_table_as_teleop_does(
+    rig: Rig,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+    line: str,
+    words: str,
+) -> None:
+    # A review: check said "ready" (exit 0) on rig files that `armik teleop` refuses with exit 2.
+    from armik.cli import build_parser
+
+    text = RIG_PATH.read_text()
+    key = line.split(" = ")[0]
+    kept = [row for row in text.splitlines() if not row.startswith(f"{key} =")]
+    at = kept.index("[teleop]") + 1
+    bad = tmp_path / "bad_teleop.toml"
+    bad.write_text("\n".join([*kept[:at], line, *kept[at:]]) + "\n")
+    monkeypatch.setattr(command, "_open", lambda rig, port: sim_port_handler(rig_chain(rig)))
+    args = build_parser().parse_args(["check", "--rig", str(bad)])
+    assert args.run(args) == 1
+    out = capsys.readouterr().out
+    assert "rig file" in out and words in out and "NOT READY: 1 check(s) failed" in out
+    good = build_parser().parse_args(["check", "--rig", str(RIG_PATH)])
+    assert good.run(good) == 0
