@@ -129,29 +129,29 @@ def _run_solve(args: argparse.Namespace) -> int:
         for number, line in enumerate(stream, start=1):
             if not line.strip():
                 continue
-            try:
+            started = time.perf_counter()
+            try:  # a bad field, or a hint the solve refuses (2 m off): named with its line
                 request = request_from_message(load_json(line), config.body, args.side)
+                if not args.path:
+                    result = solve(
+                        request.target, request.start, body=request.body, limits=config.limits,
+                        method=args.method, side=args.side, elbow_hint=request.elbow_hint,
+                        prior=prior,
+                    )  # fmt: skip
+                else:
+                    first = path is None or request.start is not None or request.body != path.body
+                    if first:  # the first line, or one with its own start or body: a new stream
+                        path = Solver(
+                            request.body, config.limits, method=args.method, side=args.side,
+                            posture=request.start or rest_posture(), prior=prior,
+                            prior_step_rad=None,
+                        )  # fmt: skip
+                    assert path is not None  # narrowing
+                    result = path.solve(request.target, elbow_hint=request.elbow_hint)
+                    if first:  # later lines go on from here, as Solver.solve_path's do
+                        path.params, path.prior_step_rad = following, STREAM_PRIOR_STEP_RAD
             except InputError as err:
                 raise InputError(f"{args.file}: line {number}: {err}") from err
-            started = time.perf_counter()
-            if not args.path:
-                result = solve(
-                    request.target, request.start, body=request.body, limits=config.limits,
-                    method=args.method, side=args.side, elbow_hint=request.elbow_hint,
-                    prior=prior,
-                )  # fmt: skip
-            else:
-                first = path is None or request.start is not None or request.body != path.body
-                if first:  # the first line, or one with its own start or body: a new stream
-                    path = Solver(
-                        request.body, config.limits, method=args.method, side=args.side,
-                        posture=request.start or rest_posture(), prior=prior,
-                        prior_step_rad=None,
-                    )  # fmt: skip
-                assert path is not None  # narrowing
-                result = path.solve(request.target, elbow_hint=request.elbow_hint)
-                if first:  # later lines go on from here, as Solver.solve_path's do
-                    path.params, path.prior_step_rad = following, STREAM_PRIOR_STEP_RAD
             python_s += time.perf_counter() - started
             if python_s > SOLVE_PYTHON_BUDGET_S:
                 defer_loading(False)  # the same answers from here on, compiled

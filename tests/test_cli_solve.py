@@ -251,3 +251,12 @@ def test_a_line_that_is_not_utf8_is_a_one_line_error_after_the_earlier_answers(t
 def test_a_prior_without_method_human_is_bad_usage(monkeypatch, capsys):
     code, results, err = run(monkeypatch, capsys, [json.dumps(CYLINDER)], "--prior", "p.toml")
     assert code == 2 and results == [] and "--method human" in err
+
+
+@pytest.mark.parametrize("path", [[], ["--path"]])
+def test_a_hint_meters_off_names_its_line_as_every_field_error_does(monkeypatch, capsys, path):
+    # A review: "elbow hint 300 m from the shoulder" came without the line it was on.
+    far = {**CYLINDER, "elbow": [0, 300, 0]}
+    code, results, err = run(monkeypatch, capsys, [json.dumps(CYLINDER), json.dumps(far)], *path)
+    assert code == 2 and len(results) == 1  # the good line is answered
+    assert "line 2: elbow hint 300 m from the shoulder" in err and err.count("\n") == 1
