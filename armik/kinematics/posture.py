@@ -32,7 +32,16 @@ import numpy as np
 
 from armik.errors import InputError
 from armik.kinematics.body import ArmBody
-from armik.kinematics.frames import FloatArray, rot_x, rot_y, rot_z, rotation_about, unit
+from armik.kinematics.frames import (
+    ORTHONORMAL_TOLERANCE,
+    FloatArray,
+    orthonormality_error,
+    rot_x,
+    rot_y,
+    rot_z,
+    rotation_about,
+    unit,
+)
 
 #: The rig's joints, in servo order, with the names used in config, JSON and plots.
 JOINT_NAMES: tuple[str, ...] = (
@@ -65,6 +74,11 @@ HAND_FROM_CHAIN: FloatArray = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0,
 _STRAIGHT_SINE = 1e-9
 
 
+#: No joint angle of a posture lies beyond this (two turns either way), radians: 500 "radians"
+#: of elbow flexion are degrees, or a bug.
+MAX_JOINT_ANGLE_RAD = 4.0 * math.pi
+
+
 @dataclass(frozen=True, slots=True, eq=False)
 class ArmPosture:
     """One posture of a right arm (a left arm is solved mirrored), radians.
@@ -87,6 +101,11 @@ class ArmPosture:
         R = np.asarray(self.R_shoulder_humerus, dtype=float)
         if R.shape != (3, 3) or not np.all(np.isfinite(R)):
             raise InputError("R_shoulder_humerus must be a finite 3×3 rotation matrix")
+        error = orthonormality_error(R)
+        if error > ORTHONORMAL_TOLERANCE:  # a scale, shear or mirror: no arm, wrong answers
+            raise InputError(
+                f"R_shoulder_humerus is not a rotation (max |RᵀR − I|, |det − 1| = {error:.2g})"
+            )
         object.__setattr__(self, "R_shoulder_humerus", R)
         for name in (
             "elbow_flexion_rad",
@@ -95,8 +114,11 @@ class ArmPosture:
             "wrist_abduction_rad",
         ):
             value = float(getattr(self, name))
-            if not math.isfinite(value):
-                raise InputError(f"posture {name} is {value}: must be finite")
+            if not math.isfinite(value) or abs(value) > MAX_JOINT_ANGLE_RAD:
+                raise InputError(
+                    f"posture {name} is {value}: must be finite and within ±720° "
+                    "(radians here: degrees given as radians?)"
+                )
             object.__setattr__(self, name, value)
 
     @classmethod

@@ -318,3 +318,20 @@ def test_rotation_helpers_agree_with_hand_values():
     assert_close(rot_y(deg(90)) @ Z, X)
     assert_close(rot_z(deg(90)) @ X, Y)
     assert_close(rot_x(0.3) @ rot_x(-0.3), np.eye(3))
+
+
+@pytest.mark.parametrize(
+    ("args", "words"),
+    [
+        ((np.eye(3) * 2.0,), "not a rotation"),  # a scale: the elbow 0.6 m from the shoulder
+        ((np.diag([1.0, 1.0, -1.0]),), "not a rotation"),  # a mirror
+        ((np.array([[1.0, 0.2, 0], [0, 1, 0], [0, 0, 1]]),), "not a rotation"),  # a shear
+        ((np.eye(3), 500.0), "within ±720°"),  # degrees given as radians
+    ],
+)
+def test_a_posture_that_no_arm_can_hold_is_refused(args, words):
+    # A review: ArmPosture(np.eye(3) * 2) was taken, and a solve started from it "converged".
+    from armik.errors import InputError
+
+    with pytest.raises(InputError, match=words):
+        ArmPosture(*args)
