@@ -19,7 +19,14 @@ from armik_hardware.health import ServoHealthSnapshot
 
 from armik.teleop.states import PORT_LOST, LoopSummary
 
-__all__ = ["BusWatch", "DeadlineWatch", "absorb_exit_error", "bus_totals", "session_bus_row"]
+__all__ = [
+    "BusWatch",
+    "DeadlineWatch",
+    "StoppedWhileLowering",
+    "absorb_exit_error",
+    "bus_totals",
+    "session_bus_row",
+]
 
 logger = logging.getLogger(__name__)
 
@@ -144,6 +151,27 @@ def session_bus_row(health: Mapping[str, ServoHealthSnapshot], summary: LoopSumm
     if summary.stop_reason == PORT_LOST:  # its replies were fine until the port went
         return f"the port failed mid-run (see fault); before that: {totals}"
     return totals
+
+
+class StoppedWhileLowering(SystemExit):
+    """Ctrl-C or a stop signal while the exit path lowered the arm: it is left holding.
+
+    A ``SystemExit`` with the interrupt's exit code (130 for Ctrl-C, 128 + the signal's number
+    otherwise) that carries the run's summary, so the command still prints it: the stop had
+    lost the summary of the run, and with it a fault that ended the loop.
+
+    Attributes:
+        summary: The run's summary; ``after_stop`` says the arm was left holding.
+    """
+
+    def __init__(self, summary: LoopSummary, stop: BaseException) -> None:
+        code = stop.code if isinstance(stop, SystemExit) and isinstance(stop.code, int) else 130
+        super().__init__(code)
+        self.summary = summary
+        if summary.after_stop is None:
+            summary.after_stop = (
+                "interrupted while moving to rest: the arm is left holding where it stopped"
+            )
 
 
 def absorb_exit_error(summary: LoopSummary | None, error: BusError) -> bool:

@@ -17,9 +17,11 @@ if TYPE_CHECKING:
     from collections.abc import Sequence
 
     from armik.teleop.arm_routing import Binding
+    from armik.teleop.bus_watch import StoppedWhileLowering
     from armik.teleop.loop import LoopSummary
     from armik.teleop.session import SessionSetup
     from armik.teleop.sources import PoseSource
+    from armik.teleop.status import StatusPrinter
 
 
 def add_demo_command(commands: argparse._SubParsersAction[Any]) -> None:
@@ -60,6 +62,7 @@ def _run_demo(args: argparse.Namespace) -> int:
     import tempfile
     import time
 
+    from armik.teleop.bus_watch import StoppedWhileLowering
     from armik.teleop.motions import MOTIONS, with_lead_in
     from armik.teleop.plot import plot_run, trace_from_recording
     from armik.teleop.session import run_demo
@@ -81,16 +84,19 @@ def _run_demo(args: argparse.Namespace) -> int:
         record = args.record or f"{scratch}/demo.jsonl"
         print(f"armik demo: {motion.name} for {seconds:g} s on a simulated rig (dynamixel-sdk "
               "over a pseudo-terminal, 1 Mbps wire timing)", flush=True)  # fmt: skip
-        summary, setup, device = run_demo(
-            None if bindings else source,
-            bindings=bindings,
-            rig_path=rig_path,
-            duration_s=None,
-            record=record,
-            on_status=printer,
-            notify=printer.note,
-            on_cycle=getattr(args, "on_cycle", None),  # --view (armik.view.command)
-        )
+        try:
+            summary, setup, device = run_demo(
+                None if bindings else source,
+                bindings=bindings,
+                rig_path=rig_path,
+                duration_s=None,
+                record=record,
+                on_status=printer,
+                notify=printer.note,
+                on_cycle=getattr(args, "on_cycle", None),  # --view (armik.view.command)
+            )
+        except StoppedWhileLowering as stop:
+            return _summary_of_a_stopped_exit(printer, stop)
         printer.finish()
         print(f"simulated bus: {device}")
         print(summary_table(summary))
@@ -160,6 +166,21 @@ def _check_run_options(args: argparse.Namespace) -> None:
     if args.rate is not None and not 0 < args.rate <= MAX_RATE_HZ:
         raise UsageError(f"--rate must be within (0, {MAX_RATE_HZ:g}] Hz")
     check_writable(args.record, "--record")
+
+
+def _summary_of_a_stopped_exit(printer: StatusPrinter, stop: StoppedWhileLowering) -> int:
+    """A run whose lowering a second Ctrl-C or a signal cut short: its summary, then its code.
+
+    The summary holds how the run ended (a fault, say) and, in its "after the stop" row, that
+    the arm is left holding; the exit code is the interrupt's (130, 143 for SIGTERM).
+    """
+    from armik.teleop.status import summary_table
+
+    printer.finish()
+    print(summary_table(stop.summary))
+    if stop.summary.fault is not None:
+        print(f"armik: {stop.summary.fault}", file=sys.stderr)
+    return int(stop.code) if isinstance(stop.code, int) else EXIT_RUNTIME
 
 
 def _loop_exit_code(summary: LoopSummary) -> int:
@@ -293,6 +314,7 @@ def _run_rig_session(
     """Run a teleop or replay session on the rig of ``args`` (``setup``, if already loaded)."""
     import dataclasses
 
+    from armik.teleop.bus_watch import StoppedWhileLowering
     from armik.teleop.session import load_setup, run_session
     from armik.teleop.status import StatusPrinter, summary_table
 
@@ -312,18 +334,21 @@ def _run_rig_session(
     if args.rate is not None:
         teleop = dataclasses.replace(teleop, rate_hz=args.rate)
     printer = StatusPrinter()
-    summary = run_session(
-        setup,
-        source,
-        record=args.record,
-        duration_s=args.seconds,
-        on_status=printer,
-        teleop=teleop,
-        lower_to_configure=args.lower_to_configure,
-        notify=printer.note,
-        on_cycle=getattr(args, "on_cycle", None),  # --view (armik.view.command)
-        bindings=bindings,
-    )
+    try:
+        summary = run_session(
+            setup,
+            source,
+            record=args.record,
+            duration_s=args.seconds,
+            on_status=printer,
+            teleop=teleop,
+            lower_to_configure=args.lower_to_configure,
+            notify=printer.note,
+            on_cycle=getattr(args, "on_cycle", None),  # --view (armik.view.command)
+            bindings=bindings,
+        )
+    except StoppedWhileLowering as stop:
+        return _summary_of_a_stopped_exit(printer, stop)
     printer.finish()
     print(summary_table(summary))
     return _loop_exit_code(summary)

@@ -274,3 +274,33 @@ def test_a_terminal_that_closes_still_lowers_the_arm_then_turns_torque_off(simul
     # rest_then_off turns torque off only once the arm is at rest (no torque off away from it).
     holding = [servo.id for servo in chain.servos if servo.read("Torque_Enable") == 1]
     assert holding == [], f"left holding mid-pose: IDs {holding}"
+
+
+def test_a_signal_while_lowering_keeps_the_summary_and_leaves_the_arm_holding(simulated_rig):
+    # A review: SIGTERM during the lowering left stdout empty (no summary, and with it a fault
+    # that had ended the run), stderr one line, exit 143.
+    import threading
+
+    chain, port = simulated_rig
+    process = teleop(port, "--source", "motion:figure8", "--seconds", "3")
+    lowering = threading.Event()
+    lines = []
+
+    def read():
+        for line in process.stderr:
+            lines.append(line)
+            if "lowering" in line:
+                lowering.set()
+
+    reader = threading.Thread(target=read, daemon=True)
+    reader.start()
+    assert lowering.wait(60), "".join(lines)
+    time.sleep(0.5)  # part-way down (the move takes seconds)
+    process.send_signal(signal.SIGTERM)
+    out = process.stdout.read()
+    process.wait(30)
+    reader.join(10)
+    assert process.returncode == 128 + signal.SIGTERM, (process.returncode, out, lines)
+    assert "cycles" in out and "after the stop" in out and "left holding" in out
+    assert "Traceback" not in "".join(lines)
+    assert any(servo.read("Torque_Enable") == 1 for servo in chain.servos)  # held, not dropped
