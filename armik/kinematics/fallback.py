@@ -17,7 +17,7 @@ from armik.kinematics._fast.chain import chain_hand_from_design
 from armik.kinematics._fast.frames import array_from_mat
 from armik.kinematics._fast.swivel import humerus_at
 from armik.kinematics.body import ArmBody
-from armik.kinematics.frames import FloatArray, wrap_angle
+from armik.kinematics.frames import FloatArray, angle_between_rotations, wrap_angle
 from armik.kinematics.limits import LIMIT_NAMES, JointLimits, RangeLimit
 from armik.kinematics.posture import (
     AnatomicalAngles,
@@ -116,7 +116,7 @@ def swivel_fallback(
         assert nearest is not None  # narrowing: arcs is not empty
         posture = _on_arc(circle, target, limits, nearest, nearest.clamp(psi_start))
         return Fallback(posture, "swivel", True)
-    posture = closest_in_limits(circle, target, limits, psi_start)
+    posture = closest_in_limits(circle, target, limits, psi_start, body)
     moved = abs(wrap_angle(circle.psi_of(forward_kinematics(posture, body).elbow) - psi_start))
     return Fallback(posture, "closest_in_limits", moved > DISCONTINUITY_RAD)
 
@@ -152,14 +152,17 @@ def closest_in_limits(
     target: HandTarget,
     limits: JointLimits,
     psi_from: float,
+    body: ArmBody,
 ) -> ArmPosture:
     """An in-limit posture as near the target as the limits allow: position first, then the hand.
 
     On the target's swivel circle, the swivels are ranked by what clamping them into the limits
     would cost: first the shoulder's violation (clamping the shoulder moves the wrist off the
     target), then the forearm's and wrist's (clamping those only turns the hand), then the
-    distance from ``psi_from`` (continuity). The best is clamped into every limit, with a margin,
-    so the answer is always inside.
+    distance from ``psi_from`` (continuity). The violations only stand in for the errors: the
+    `CLOSEST_CANDIDATES` best swivels are clamped into every limit, with a margin (so the answer
+    is always inside), and the one whose clamped posture holds the wrist nearest the target wins,
+    then the one that turns the hand least from it, then the nearest ``psi_from``.
     """
     grid = np.linspace(-math.pi, math.pi, 720, endpoint=False)
     excess = np.clip(
@@ -169,8 +172,34 @@ def closest_in_limits(
     proximal = np.round(excess[:, _PROXIMAL].sum(axis=1), 6)
     distal = np.round(excess[:, _DISTAL].sum(axis=1), 6)
     distance = np.abs(np.angle(np.exp(1j * (grid - psi_from))))
-    psi = float(grid[np.lexsort((distance, distal, proximal))[0]])
-    return clamp_into_limits(posture_on_circle(circle, target.R_shoulder_hand, psi), limits)
+    ranked = np.lexsort((distance, distal, proximal))
+    least = np.flatnonzero(proximal == proximal[ranked[0]])  # as near the target as it gets
+    spread = least[:: max(1, len(least) // CLOSEST_SPREAD)]
+    candidates = dict.fromkeys([*ranked[:CLOSEST_CANDIDATES].tolist(), *spread.tolist()])
+    best: tuple[float, float, float] | None = None
+    answer = None
+    for index in candidates:
+        posture = clamp_into_limits(
+            posture_on_circle(circle, target.R_shoulder_hand, float(grid[index])), limits
+        )
+        reached = forward_kinematics(posture, body)
+        score = (
+            round(float(np.linalg.norm(reached.wrist - target.position_m)), 4),  # 0.1 mm
+            round(angle_between_rotations(reached.R_shoulder_hand, target.R_shoulder_hand), 4),
+            float(distance[index]),
+        )
+        if best is None or score < best:
+            best, answer = score, posture
+    assert answer is not None  # narrowing: the grid is never empty
+    return answer
+
+
+#: How many of the best-ranked swivels ``closest_in_limits`` clamps and measures, and how many
+#: more it samples evenly among those that hold the wrist as near: the ranking by violation alone
+#: picked a hand turned 118° from the target where one 95° off held the wrist as well (a review:
+#: 33 of 272 random unreachable targets). Each clamped posture costs about 0.13 ms.
+CLOSEST_CANDIDATES = 24
+CLOSEST_SPREAD = 24
 
 
 _PROXIMAL = [

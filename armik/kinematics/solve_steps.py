@@ -450,6 +450,6 @@ def solve_middle(
         posture = posture_on_circle(circle, target.R_shoulder_hand, arc.middle_rad)
         fallback = None
     else:
-        posture = closest_in_limits(circle, target, limits, psi_start)
+        posture = closest_in_limits(circle, target, limits, psi_start, body)
         fallback = "closest_in_limits"
     return _result(posture, target, body, limits, "middle", 0, fallback, side, (), None, params)

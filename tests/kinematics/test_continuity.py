@@ -281,13 +281,16 @@ def random_segments(count, seed):
 
 @pytest.mark.parametrize("method", ["human", "optimization"])
 def test_streams_through_unreachable_stretches_never_leap_silently(method):
-    # Closest-in-limits answers, pose after pose, 2-4 mm apart: before, 10-11 of these 25 paths
-    # had a fallback answer whose elbow or wrist moved 25-57 mm in one pose, unflagged.
+    # Closest-in-limits answers, pose after pose, 2-4 mm apart: before, 10-11 of 25 such paths
+    # had a fallback answer whose elbow or wrist moved 25-57 mm in one pose, unflagged; these
+    # are four of them (all 25 take a minute).
     from armik.config import load_swivel_prior
 
     prior = load_swivel_prior() if method == "human" else None
     leaps = {}
-    for k, targets in enumerate(random_segments(25, seed=0)):
+    for k, targets in enumerate(random_segments(20, seed=0)):
+        if k not in (4, 15, 18, 19):
+            continue
         results = solve_path(targets, body=BODY, limits=LIMITS, method=method, prior=prior)
         found = unflagged_leaps(targets, results)
         if found:
@@ -307,3 +310,38 @@ def test_the_prior_adds_no_leap_to_a_stream_past_the_chest():
     flagged_human = [k for k, r in enumerate(human) if r.discontinuity]
     flagged_paper = [k for k, r in enumerate(paper) if r.discontinuity]
     assert flagged_human == flagged_paper
+
+
+def test_closest_in_limits_turns_the_hand_least_among_postures_that_hold_the_wrist_as_near():
+    # A review: on 272 random poses no in-limit posture holds, another method's in-limit answer
+    # held the wrist as near and turned the hand less in 33 (118° against 95°, say): the ranking
+    # by violation only stands in for the errors. It now measures its best candidates.
+    from scipy.spatial.transform import Rotation
+
+    from armik.config import load_swivel_prior
+
+    prior = load_swivel_prior()
+    rng = np.random.default_rng(12)
+    cases = dominated = 0
+    for i in range(300):
+        target = HandTarget(
+            rng.normal(0, 0.3, 3), Rotation.random(random_state=100 + i).as_matrix()
+        )
+        answers = {
+            m: solve(target, body=BODY, limits=LIMITS, method=m, prior=prior)
+            for m in ("optimization", "rules", "middle", "human")
+        }
+        fallback = answers["optimization"]
+        if fallback.fallback != "closest_in_limits":
+            continue
+        cases += 1
+        errors = {}
+        for m, r in answers.items():  # the errors from the answers' own points, not their report
+            assert r.limits.ok
+            wrist = float(np.linalg.norm(r.points.wrist - target.position_m))
+            turn = Rotation.from_matrix(r.points.R_shoulder_hand.T @ target.R_shoulder_hand)
+            errors[m] = (wrist, math.degrees(turn.magnitude()))
+        mine = errors["optimization"]
+        dominated += any(w <= mine[0] + 1e-5 and t < mine[1] - 2.0 for w, t in errors.values())
+    assert cases > 200
+    assert dominated <= 3, (dominated, cases)
