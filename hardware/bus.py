@@ -718,8 +718,12 @@ class DynamixelBus:
             finally:
                 self._sigterm.restore()
         else:
-            if self.torque_enabled:
-                logger.error("leaving the bus on %s: applying torque policy", exc_type.__name__)
+            if self.torque_enabled and isinstance(exc, (KeyboardInterrupt, SystemExit)):
+                plain = "Ctrl-C" if isinstance(exc, KeyboardInterrupt) else "an exit"
+                why = getattr(exc, "signal_name", plain)  # SignalExit: "SIGTERM", "SIGHUP"
+                logger.warning("stopped by %s with torque on: applying the torque policy", why)
+            elif self.torque_enabled:
+                logger.error("leaving the bus on an error (%s): applying the torque policy", exc)
             self._exit_quietly()
 
     def _exit_quietly(self) -> None:

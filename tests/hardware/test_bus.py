@@ -388,3 +388,25 @@ def test_real_chain_scan_connect_and_read():
     with DynamixelBus(replace(rig, torque=TorquePolicy("off"))) as bus:
         state = bus.read_present()
         assert state.stale == ()
+
+
+def test_a_stop_signal_at_torque_on_is_said_in_words_not_as_a_class(caplog):
+    # A review: SIGTERM right at torque-on printed "ERROR: leaving the bus on SignalExit".
+    import logging
+    import signal
+
+    from armik_hardware.sigterm import SignalExit
+
+    chain, clock, port = make_sim()
+    rig = make_rig("rest_then_off", [("elbow_flexion", 0.5)])
+    with (
+        caplog.at_level(logging.WARNING),
+        pytest.raises(SignalExit),
+        DynamixelBus(rig, port_handler=port, sleep=clock.advance) as bus,
+    ):
+        bus.torque_on()
+        raise SignalExit(signal.SIGTERM)
+    said = " ".join(r.getMessage() for r in caplog.records)
+    assert "stopped by SIGTERM with torque on" in said and "SignalExit" not in said
+    assert all(r.levelno < logging.ERROR for r in caplog.records)
+    assert chain.servo(4).read("Torque_Enable") == 0  # the policy still ran: lowered, then off
