@@ -185,7 +185,8 @@ def restore_backup(io: Any, backup: dict[str, Any], servo_id: int | None = None)
         raise RestoreError(
             f"ID {current} holds torque; armik writes no EEPROM into a holding servo (on X "
             "servos it is writable only with torque off) and never drops a holding joint: "
-            "lower the arm to rest and turn torque off first"
+            "lower the arm to rest and turn torque off first (`armik teleop --lower-to-configure` "
+            "with the rig's torque policy rest_then_off, or support the joint by hand)"
         )
     saved: dict[str, int] = {str(k): int(v) for k, v in backup["eeprom"].items()}
     wanted_id = saved.get("ID", current)
