@@ -57,6 +57,8 @@ PAGE_FILES = {
 #: A WebSocket frame larger than this closes the connection (the page reconnects); a message
 #: over the parser's bound but under this one is dropped and counted like any other.
 MAX_FRAME_BYTES = 65536
+#: The close code of a frame over ``MAX_FRAME_BYTES`` (RFC 6455: message too big).
+MESSAGE_TOO_BIG = 1009
 #: How long closing waits for a browser to answer: a session's end must not wait on a headset.
 CLOSE_TIMEOUT_S = 1.0
 #: The WebSocket close code telling a page that a newer one drives now (it then stays closed).
@@ -132,6 +134,7 @@ class WebXrPoseSource(_CountingSource):
         self._lock = threading.Lock()
         self._inbox: list[tuple[tuple[WebXrSpace, str | bytes], float]] = []
         self._overflow = 0
+        self._oversized = 0  # frames the library refused as too big, since the last poll
         self._closed = False
         self._driver: Any = None
         self.connections = 0
@@ -230,6 +233,9 @@ class WebXrPoseSource(_CountingSource):
                         self._overflow += 1
         except ConnectionClosed as closed:  # taken over (4001) or dropped: said once above
             logger.debug("%s: a browser's connection closed: %s", self.name, closed)
+            if closed.sent is not None and closed.sent.code == MESSAGE_TOO_BIG:
+                with self._lock:  # the library refused a frame over MAX_FRAME_BYTES: one drop
+                    self._oversized += 1
 
     # --- the loop's side -----------------------------------------------------------------
 
@@ -238,8 +244,12 @@ class WebXrPoseSource(_CountingSource):
         with self._lock:
             received, self._inbox = self._inbox, []
             overflow, self._overflow = self._overflow, 0
-        self._received += len(received) + overflow
+            oversized, self._oversized = self._oversized, 0
+        self._received += len(received) + overflow + oversized
         self._superseded += overflow
+        for _ in range(oversized):
+            too_big = InputError(f"larger than {MAX_FRAME_BYTES} bytes (the page reconnects)")
+            self._drop("a message", too_big)
         if not received:
             return None
         before = self._superseded

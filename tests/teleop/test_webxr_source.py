@@ -202,3 +202,19 @@ def test_the_spec_forms_and_a_port_in_use(source):
         source_from_spec("udp://127.0.0.1:0", tls=TlsFiles("a", "b"))
     with pytest.raises(InputError, match="host and a port"):
         source_from_spec("webxr://127.0.0.1")
+
+
+def test_a_frame_over_the_socket_bound_is_counted_as_dropped(source):
+    # A review: a 70,000-byte frame made the library close the socket (1009), uncounted: the
+    # summary read "40 poses, 0 dropped" although the docs say such a message is counted.
+    with websockets_client.connect(ws_url(source)) as socket:
+        socket.send(message(0.0, [0.0, 1.0, 0.0]))
+        assert len(poll_until(source, 1, timeout_s=5.0)) == 1
+        socket.send("x" * 70_000)
+        with pytest.raises(Exception, match="1009"):
+            socket.recv(timeout=5)
+    deadline = time.monotonic() + 5.0
+    while source.stats().dropped == 0 and time.monotonic() < deadline:
+        source.poll()
+        time.sleep(0.02)
+    assert source.stats().received == 2 and source.stats().dropped == 1
