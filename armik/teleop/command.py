@@ -392,6 +392,11 @@ def _run_replay(args: argparse.Namespace) -> int:
                 f"{args.recording} is a two-arm recording ({', '.join(source.recorded_arms)}) "
                 f"and {setup.rig_path} has one arm: give its two-arm rig with --rig FILE"
             )
+        if not source.recorded_arms and setup.arms:  # which arm? one would follow, one idle
+            raise UsageError(
+                f"{args.recording} is a one-arm recording and {setup.rig_path} has two arms: "
+                "give its one-arm rig with --rig FILE (armik view refuses it too)"
+            )
     except BaseException:
         source.close()
         raise

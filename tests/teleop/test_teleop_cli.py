@@ -245,6 +245,25 @@ def test_a_two_arm_recording_replayed_into_a_one_arm_rig_is_refused(tmp_path, ca
     assert len(err) == 1 and "two-arm recording (left, right)" in err[0] and "--rig" in err[0]
 
 
+def test_a_one_arm_recording_replayed_into_a_two_arm_rig_is_refused(tmp_path, capsys):
+    # A review: it ran, the right arm following and the left one idle; armik view refuses it.
+    from armik.cli import main
+    from armik.teleop.motions import MOTIONS
+    from armik.teleop.pose import message_from_pose
+    from armik.teleop.recording import RecordingWriter
+
+    record = tmp_path / "one.jsonl"
+    pose = MOTIONS["figure8"].pose_at(0.0)
+    with RecordingWriter(record, rig_name="rig", rig_path=None, config={}) as rec:
+        for k in range(4):
+            raw = message_from_pose(type(pose)(k / 100, pose.position_m, pose.R_body_hand))
+            rec.write({"t": k / 100, "state": "ENGAGED", "raw_pose": raw})
+    two_arms = str(Path(RIG).parent / "two_arms.toml")
+    assert main(["replay", str(record), "--rig", two_arms, "--port", "/dev/null"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "one-arm recording" in err[0] and "--rig" in err[0]
+
+
 def test_a_terminal_that_closes_still_lowers_the_arm_then_turns_torque_off(simulated_rig):
     # A reviewer closed the terminal (an SSH drop): SIGHUP, then every write to the terminal
     # fails (EIO). The exit path's "lowering the arm to rest" line raised there, and the arm was
