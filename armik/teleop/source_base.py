@@ -212,8 +212,12 @@ class _CountingSource:
 
     def _log_summary(self) -> None:
         if self._dropped:
+            # The loop drops more (another arm's poses, late ones): its summary counts them all.
             logger.warning(
-                "%s: dropped %d of %d messages", self.name, self._dropped, self._received
+                "%s: dropped %d of %d messages as malformed",
+                self.name,
+                self._dropped,
+                self._received,
             )
 
     def stats(self) -> SourceStats:
