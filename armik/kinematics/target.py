@@ -32,8 +32,9 @@ __all__ = [
     "checked_position",
 ]
 
-#: Farther than this from the shoulder a "hand target" is a unit or frame mistake, not a reach.
-MAX_TARGET_DISTANCE_M = 100.0
+#: Farther than this from the shoulder a "hand target" is a unit or frame mistake, not a reach
+#: (an arm reaches under 1 m; a position in centimetres is 30 or more "metres" away).
+MAX_TARGET_DISTANCE_M = 10.0
 
 #: Farther than this from the shoulder a measured elbow is a unit or frame mistake (an upper arm
 #: is 0.2–0.4 m long).

@@ -158,7 +158,8 @@ def test_a_bad_pose_in_a_stream_is_an_input_error_and_keeps_the_posture(body, li
         ([10**400, 0.0, 0.0], np.eye(3), "array of numbers"),
         (["0.1", "0.2", "0.3"], np.eye(3), "array of numbers"),
         ([None, 0.0, 0.0], np.eye(3), "array of numbers"),
-        ([60.0, 60.0, 60.0], np.eye(3), "within 100 m"),  # each axis under 100 m, not the point
+        ([6.0, 6.0, 6.0], np.eye(3), "within 10 m"),  # each axis under 10 m, not the point
+        ([0.0, 24.5, -15.0], np.eye(3), "within 10 m"),  # centimetres given as metres
         ([0.2, 0.2, -0.2], [[10**400, 0, 0], [0, 1, 0], [0, 0, 1]], "array of numbers"),
         ([0.2, 0.2, -0.2], "eye", "array of numbers"),
     ],
