@@ -76,7 +76,8 @@ def add_setup_servos_command(commands: argparse._SubParsersAction[Any]) -> None:
         help="give servos straight out of the box their rig ID and baud, one at a time",
         description="For each joint of the rig, in order: connect only that servo and press "
         "Enter; it is found at any standard baud (in the rig's protocol), its EEPROM is backed "
-        "up, and it gets the rig's ID and baud. Servos already set up may stay connected.",
+        "up, and it gets the rig's ID and baud. Servos set up earlier in the same run may stay "
+        "connected (a new run knows none: connect only the servos it has still to set up).",
         epilog=SETUP_EXAMPLE,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
