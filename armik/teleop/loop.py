@@ -278,9 +278,10 @@ class TeleopLoop:
         solve starts from, become the last commanded joint angles instead.
         """
         self._enter(LoopState.HOLD, reason)
-        if self._sent_rad:
-            self._goals = {j: self._sent_rad.get(j, goal) for j, goal in self._goals.items()}
-            self._posture = self._present_posture(self._goals)
+        stopped = {j: self._sent_rad.get(j, goal) for j, goal in self._goals.items()}
+        if stopped != self._goals:  # once held, the bus sends the goals: nothing to rebuild
+            self._goals = stopped
+            self._posture = self._present_posture(stopped)
         assert self._posture is not None
         points = points_for_side(self._posture, self.body, self.config.side)
         self.limiter.reset(points.wrist, points.R_shoulder_hand)
