@@ -248,11 +248,7 @@ class Solver:
                 FALLBACK_JUMP_M + 2.0 * target_step
             ):
                 result = result._replace(discontinuity=True)
-        self._last_wrist_target = (
-            float(wrist_target[0]),
-            float(wrist_target[1]),
-            float(wrist_target[2]),
-        )
+        self._last_wrist_target = wrist_target  # floats already: (W[0], W[1], W[2]) or tolist()
         self.posture = self._state_of = result.posture
         return result
 
