@@ -26,6 +26,7 @@ __all__ = [
     "absorb_exit_error",
     "bus_totals",
     "session_bus_row",
+    "stop_with_summary",
 ]
 
 logger = logging.getLogger(__name__)
@@ -172,6 +173,17 @@ class StoppedWhileLowering(SystemExit):
             summary.after_stop = (
                 "interrupted while moving to rest: the arm is left holding where it stopped"
             )
+
+
+def stop_with_summary(summary: LoopSummary | None, stop: BaseException) -> BaseException:
+    """What a session raises for a Ctrl-C or stop signal out of its bus's exit path.
+
+    Once the loop has returned (``summary`` set) it is `StoppedWhileLowering`, carrying the
+    summary; before that, or if it already is one, the stop itself.
+    """
+    if summary is None or isinstance(stop, StoppedWhileLowering):
+        return stop
+    return StoppedWhileLowering(summary, stop)
 
 
 def absorb_exit_error(summary: LoopSummary | None, error: BusError) -> bool:

@@ -24,7 +24,7 @@ from armik.config import BodyConfig
 from armik.errors import ConfigError
 from armik.teleop.arm_routing import ArmRouter, Binding
 from armik.teleop.arms_setup import ArmSetup
-from armik.teleop.bus_watch import StoppedWhileLowering, absorb_exit_error, session_bus_row
+from armik.teleop.bus_watch import absorb_exit_error, session_bus_row, stop_with_summary
 from armik.teleop.filters import PoseFilter
 from armik.teleop.frozen_heap import heap_frozen
 from armik.teleop.gripper import GripperCommand
@@ -163,9 +163,10 @@ def run_two_arm_session(
             raise
     except (KeyboardInterrupt, SystemExit) as err:  # the loop handles its own: this is the exit
         error = err
-        if summary is None or isinstance(err, StoppedWhileLowering):
+        stop = stop_with_summary(summary, err)
+        if stop is err:
             raise
-        raise StoppedWhileLowering(summary, err) from err
+        raise stop from err
     except BaseException as err:
         error = err
         raise
