@@ -129,9 +129,9 @@ def _run_solve(args: argparse.Namespace) -> int:
         for number, line in enumerate(stream, start=1):
             if not line.strip():
                 continue
-            started = time.perf_counter()
             try:  # a bad field, or a hint the solve refuses (2 m off): named with its line
                 request = request_from_message(load_json(line), config.body, args.side)
+                started = time.perf_counter()  # the budget counts solves, not parsing
                 if not args.path:
                     result = solve(
                         request.target, request.start, body=request.body, limits=config.limits,
