@@ -26,7 +26,7 @@ __all__ = [
     "absorb_exit_error",
     "bus_totals",
     "session_bus_row",
-    "stop_with_summary",
+    "session_exit_error",
 ]
 
 logger = logging.getLogger(__name__)
@@ -175,15 +175,19 @@ class StoppedWhileLowering(SystemExit):
             )
 
 
-def stop_with_summary(summary: LoopSummary | None, stop: BaseException) -> BaseException:
-    """What a session raises for a Ctrl-C or stop signal out of its bus's exit path.
+def session_exit_error(summary: LoopSummary | None, error: BaseException) -> BaseException | None:
+    """What a session raises for ``error`` out of its run (the bus's exit path included).
 
-    Once the loop has returned (``summary`` set) it is `StoppedWhileLowering`, carrying the
-    summary; before that, or if it already is one, the stop itself.
+    None: a torque-policy error kept in the summary (`absorb_exit_error`). A Ctrl-C or stop
+    signal once the loop has returned (``summary`` set): `StoppedWhileLowering`, carrying the
+    summary (the loop handles its own). Anything else: ``error`` itself.
     """
-    if summary is None or isinstance(stop, StoppedWhileLowering):
-        return stop
-    return StoppedWhileLowering(summary, stop)
+    if isinstance(error, BusError):
+        return None if absorb_exit_error(summary, error) else error
+    stopped = isinstance(error, (KeyboardInterrupt, SystemExit))
+    if stopped and summary is not None and not isinstance(error, StoppedWhileLowering):
+        return StoppedWhileLowering(summary, error)
+    return error
 
 
 def absorb_exit_error(summary: LoopSummary | None, error: BusError) -> bool:

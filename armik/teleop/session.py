@@ -29,7 +29,7 @@ from armik.kinematics.limits import JointLimits
 from armik.kinematics.solver import warm_up
 from armik.teleop.arm_routing import Binding
 from armik.teleop.arms_setup import ArmSetup, arm_setups
-from armik.teleop.bus_watch import absorb_exit_error, session_bus_row, stop_with_summary
+from armik.teleop.bus_watch import session_bus_row, session_exit_error
 from armik.teleop.filters import PoseFilter, PoseFilterParams
 from armik.teleop.frozen_heap import heap_frozen
 from armik.teleop.gripper import GripperCommand
@@ -240,19 +240,13 @@ def run_session(
             summary = loop.run(duration_s)
             summary.bus = session_bus_row(bus.health(), summary)
             summary.telemetry = bus.telemetry.summary_rows()
-    except BusError as err:
-        error = err
-        if not absorb_exit_error(summary, err):
-            raise
-    except (KeyboardInterrupt, SystemExit) as err:  # the loop handles its own: this is the exit
-        error = err
-        stop = stop_with_summary(summary, err)
-        if stop is err:
-            raise
-        raise stop from err
     except BaseException as err:
         error = err
-        raise
+        raised = session_exit_error(summary, err)
+        if raised is err:
+            raise
+        if raised is not None:
+            raise raised from err
     finally:
         source.close()
         if recorder is not None:

@@ -17,14 +17,13 @@ from pathlib import Path
 from typing import Any
 
 from armik_hardware.bus import DynamixelBus
-from armik_hardware.errors import BusError
 from armik_hardware.rig import Rig
 
 from armik.config import BodyConfig
 from armik.errors import ConfigError
 from armik.teleop.arm_routing import ArmRouter, Binding
 from armik.teleop.arms_setup import ArmSetup
-from armik.teleop.bus_watch import absorb_exit_error, session_bus_row, stop_with_summary
+from armik.teleop.bus_watch import session_bus_row, session_exit_error
 from armik.teleop.filters import PoseFilter
 from armik.teleop.frozen_heap import heap_frozen
 from armik.teleop.gripper import GripperCommand
@@ -157,19 +156,13 @@ def run_two_arm_session(
                 health.update(bus.health())
             summary.bus = session_bus_row(health, summary)
             summary.telemetry = tuple(row for bus in buses for row in bus.telemetry.summary_rows())
-    except BusError as err:
-        error = err
-        if not absorb_exit_error(summary, err):
-            raise
-    except (KeyboardInterrupt, SystemExit) as err:  # the loop handles its own: this is the exit
-        error = err
-        stop = stop_with_summary(summary, err)
-        if stop is err:
-            raise
-        raise stop from err
     except BaseException as err:
         error = err
-        raise
+        raised = session_exit_error(summary, err)
+        if raised is err:
+            raise
+        if raised is not None:
+            raise raised from err
     finally:
         router.close()
         if recorder is not None:
