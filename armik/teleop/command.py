@@ -419,7 +419,7 @@ def read_the_rigs_arm(source: Any, side: str) -> None:
 def _run_replay(args: argparse.Namespace) -> int:
     import time
 
-    from armik.teleop.recording import config_hash
+    from armik.teleop.recording import config_hash, session_config
     from armik.teleop.replay import RecordingPoseSource
     from armik.teleop.session import load_setup
 
@@ -428,11 +428,17 @@ def _run_replay(args: argparse.Namespace) -> int:
     try:
         args.rig = _replay_rig(args, source.header)  # the session's shipped-rig notice reads it
         setup = load_setup(args.rig, args.port)
-        if config_hash(setup.raw) != source.header.config_sha256:
+        rig_rate_hz = setup.teleop.rate_hz
+        rate_hz = rig_rate_hz if args.rate is None else args.rate
+        if config_hash(session_config(setup.raw, rate_hz, rig_rate_hz)) != (
+            source.header.config_sha256
+        ):
             logger.warning(
-                "%s is not the configuration %s was recorded with: its poses go through this "
-                "rig's [operator] mapping, filter and limits, so the commands will differ",
+                "%s at %g Hz is not the configuration %s was recorded with: its poses go "
+                "through this rig's [operator] mapping, filter and limits at this rate, so the "
+                "commands will differ",
                 setup.rig_path,
+                rate_hz,
                 args.recording,
             )
         if len(source.recorded_arms) > 1 and not setup.arms:  # its other arm's poses would vanish

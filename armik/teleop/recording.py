@@ -109,6 +109,21 @@ def config_hash(config: Mapping[str, object]) -> str:
     return hashlib.sha256(canonical.encode("utf-8")).hexdigest()
 
 
+def session_config(
+    raw: Mapping[str, object], rate_hz: float, rig_rate_hz: float
+) -> dict[str, object]:
+    """The configuration a session records and a replay compares.
+
+    The rig file's tables, and the control rate when ``--rate`` set one other than the rig's
+    (``rig_rate_hz``). The rate decides how a pose stream is filtered and speed-limited per
+    cycle, so a replay at another rate makes other commands: its hash must differ, as a changed
+    rig file's does.
+    """
+    if rate_hz == rig_rate_hz:
+        return dict(raw)  # what a session without --rate hashed before: old recordings match
+    return {**raw, "command_line": {"rate_hz": rate_hz}}
+
+
 @dataclasses.dataclass(frozen=True, slots=True)
 class RecordingHeader:
     """The first line of a recording.

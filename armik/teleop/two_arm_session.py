@@ -28,7 +28,7 @@ from armik.teleop.filters import PoseFilter
 from armik.teleop.frozen_heap import heap_frozen
 from armik.teleop.gripper import GripperCommand
 from armik.teleop.loop import LoopStatus, LoopSummary, TeleopConfig, TeleopLoop
-from armik.teleop.recording import RecordingWriter, tell_observer_end
+from armik.teleop.recording import RecordingWriter, session_config, tell_observer_end
 from armik.teleop.sources import Clock
 from armik.teleop.two_arm_loop import ArmBusView, TwoArmLoop
 
@@ -105,7 +105,7 @@ def run_two_arm_session(
             record,
             rig_name=setup.rig_path.stem,
             rig_path=str(setup.rig_path.resolve()),  # a viewer finds it from any folder
-            config=setup.raw,
+            config=session_config(setup.raw, rate_hz, setup.teleop.rate_hz),
         )
     summary: LoopSummary | None = None
     error: BaseException | None = None  # what escaped the loop, for the recording's end line

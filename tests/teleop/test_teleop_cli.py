@@ -359,3 +359,40 @@ def test_a_replay_on_another_configuration_says_its_commands_will_differ(tmp_pat
     record = one_arm_recording(tmp_path / "one.jsonl", RIG, config)
     main(["replay", str(record), "--port", str(tmp_path / "no-such-port")])  # fails to open
     assert ("is not the configuration" in caplog.text) is not same, caplog.text
+
+
+@pytest.fixture(scope="module")
+def recorded_at_250_hz(tmp_path_factory):
+    """A session's recording made with ``--rate 250`` (the rig's own rate is 100 Hz)."""
+    import dataclasses
+
+    from armik_hardware.sim import ManualClock, sim_port_handler
+
+    from armik.teleop.motions import MOTIONS
+    from armik.teleop.session import load_setup, run_session
+
+    from .conftest import ListSource
+
+    setup = load_setup(RIG)
+    assert setup.teleop.rate_hz != 250.0
+    clock = ManualClock()
+    record = tmp_path_factory.mktemp("fast") / "fast.jsonl"
+    poses = [MOTIONS["figure8"].pose_at(k / 250.0) for k in range(5)]
+    run_session(setup, ListSource(poses), port_handler=sim_port_handler(
+        chain_from_rig(setup.rig, clock=clock)), clock=clock, sleep=clock.advance,
+        record=record, teleop=dataclasses.replace(setup.teleop, rate_hz=250.0))  # fmt: skip
+    return record
+
+
+@pytest.mark.parametrize("replay_rate", [None, 250.0])
+def test_a_replay_at_another_rate_than_the_session_says_its_commands_will_differ(
+    recorded_at_250_hz, tmp_path, caplog, replay_rate
+):
+    # The header hashed the rig file only: a session run with --rate 250 replayed at the rig's
+    # 100 Hz filtered and speed-limited every pose differently, and nothing said so.
+    from armik.cli import main
+
+    rate = [] if replay_rate is None else ["--rate", str(replay_rate)]
+    main(["replay", str(recorded_at_250_hz), "--rig", RIG, "--port", str(tmp_path / "no"), *rate])
+    differs = "is not the configuration" in caplog.text
+    assert differs is (replay_rate is None), caplog.text
