@@ -15,6 +15,7 @@ writable only with torque off and a holding joint may be carrying a load.
 
 from __future__ import annotations
 
+import difflib
 import hashlib
 import json
 import logging
@@ -176,8 +177,8 @@ def _check_backup(data: dict[str, Any], path: str) -> None:
     servo to 44 without a word (a review).
 
     Raises:
-        RestoreError: A field is missing or of the wrong type, the model is unknown, or a value
-            does not fit its register (an ID above `max_id`).
+        RestoreError: A field is missing or of the wrong type, the model is unknown, a register
+            is not the model's, or a value does not fit its register (an ID above `max_id`).
     """
     for key in ("id", "model_number"):
         if not _integer(data.get(key)):
@@ -193,8 +194,13 @@ def _check_backup(data: dict[str, Any], path: str) -> None:
     for name, value in data["eeprom"].items():
         if not _integer(value):
             raise RestoreError(f"{path}: eeprom '{name}' must be an integer, got {value!r}")
-        if not table.has(name):
-            continue  # not this model's: restore skips it
+        if not table.has(name):  # misspelt by hand: restore skipped it without a word
+            near = difflib.get_close_matches(name, sorted(table.registers), n=1)
+            hint = f" (did you mean '{near[0]}'?)" if near else ""
+            raise RestoreError(
+                f"{path}: eeprom '{name}' is not a register of the {table.model_name}{hint}; "
+                "nothing was written"
+            )
         size = table[name].size
         top = max_id(data.get("protocol", 2.0)) if name == "ID" else 256**size - 1
         low = 0 if name == "ID" else -(256**size // 2)  # written by hand as a signed number
