@@ -230,6 +230,12 @@ def load_answers(path: str) -> list[tuple[str | None, str]]:
             out.append((str(step) if step is not None else None, str(item.get("answer", "ready"))))
         else:
             raise InputError(f"{path}: answer {number}: expected a string or {{step, answer}}")
+        said = out[-1][1].strip().lower()
+        if said not in READY_WORDS and said not in SKIP_WORDS:  # found before any step runs
+            words = ", ".join(repr(w) for w in (*READY_WORDS, *SKIP_WORDS) if w)
+            raise InputError(
+                f"{path}: answer {number} {out[-1][1]!r} is not an answer: give one of {words}"
+            )
     return out
 
 

@@ -250,6 +250,10 @@ def test_load_answers_rejects_garbage(tmp_path: Path) -> None:
     (tmp_path / "a.toml").write_text("answers = 3")
     with pytest.raises(InputError, match="expected a list"):
         load_answers(str(tmp_path / "a.toml"))
+    # A word calibrate does not take was found only at its step, with the steps before it done.
+    (tmp_path / "a.toml").write_text('answers = ["ready", " OK ", {step = "zero", answer = "no"}]')
+    with pytest.raises(InputError, match=r"answer 3 'no' is not an answer: give one of 'ready'"):
+        load_answers(str(tmp_path / "a.toml"))
 
 
 # --- the command -------------------------------------------------------------------------------
