@@ -33,7 +33,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
-from armik_hardware.errors import BusError, PortLost, ServoFault
+from armik_hardware.errors import BusError, CommError, PortLost, ServoFault
 from armik_hardware.joint_move import JointMove
 from armik_hardware.rig import ServoSpec, arm_of, servo_order
 from armik_hardware.servo_bus import PresentState
@@ -167,13 +167,23 @@ def release_at_rest(bus: DynamixelBus, outcome: RestOutcome) -> Release:
     an elbow hangs only if the shoulder does. So a joint above that may still hold torque away
     from rest — faulted but not known limp (`DynamixelBus.limp`), or without a rest angle —
     keeps the joints after it holding; a limp one has already let what hangs from it down.
+
+    Raises:
+        CommError: A servo to release could not be reached (the others are off); its message
+            names the joints kept holding, if any.
     """
     above = _faulted_but_maybe_holding(bus) + list(outcome.unlisted)
     kept = tuple(s.joint for s in outcome.at_rest if any(_after(h, s.joint) for h in above))
     release = [s for s in outcome.at_rest if s.joint not in kept]
-    bus.torque_off(release)
     holders = tuple(h for h in above if any(_after(h, k) for k in kept))
-    return Release(tuple(s.joint for s in release), kept, holders)
+    done = Release(tuple(s.joint for s in release), kept, holders)
+    try:
+        bus.torque_off(release)
+    except CommError as err:  # the kept joints still hold: the failure must not hide them
+        if not kept:
+            raise
+        raise CommError(f"{err}; {done.kept_note()}") from err
+    return done
 
 
 def _faulted_but_maybe_holding(bus: DynamixelBus) -> list[str]:

@@ -9,6 +9,7 @@ import pytest
 from armik_hardware.bus import DynamixelBus
 from armik_hardware.errors import (
     BusError,
+    CommError,
     PortLost,
     ServoFault,
     ServoHardwareError,
@@ -445,3 +446,34 @@ def test_every_servo_silent_is_the_bus_named_by_its_port_not_one_servo():
             chain.inject(servo_id, "silent")
         for _ in range(40):
             cycle(bus, clock)
+
+
+def test_a_torque_off_that_fails_still_names_the_joints_kept_holding():
+    # The shoulder's abduction servo faulted and may still hold (an input-voltage error keeps
+    # torque on): what hangs from it stays holding at rest. The flexion servo above it goes
+    # silent just before its torque off: the error said only "torque off failed", and the
+    # joints left holding were named nowhere.
+    from armik_hardware.torque_policy import move_to_rest, release_at_rest
+
+    servos = tuple(
+        ServoSpec(j, i + 1, "xm430-w350", -1.0, 1.0, 2.0) for i, j in enumerate(JOINT_NAMES)
+    )
+    rest = TorquePolicy("rest_then_off", rest_rad=tuple((j, 0.0) for j in JOINT_NAMES))
+    rig = Rig(servos=servos, bus=BusSpec(rx_timeout_s=0.02, retries=1), torque=rest)
+    clock = ManualClock()
+    chain = make_chain(
+        range(1, 8), clock=clock, initial={i: {"Present_Position": 2048} for i in range(1, 8)}
+    )
+    bus = DynamixelBus(rig, port_handler=sim_port_handler(chain), sleep=clock.advance)
+    bus.connect()
+    bus.torque_on()
+    bus.mark_faulted([bus.rig.servos[1]], "input voltage error", limp=False)
+    outcome = move_to_rest(bus)
+    assert outcome.arrived
+    chain.inject(1, "silent")
+    with pytest.raises(CommError, match="torque off failed") as info:
+        release_at_rest(bus, outcome)
+    said = str(info.value)
+    assert "elbow_flexion" in said.split("kept holding at rest")[0]
+    assert "shoulder_abduction above them may still hold" in said
+    assert [chain.servo(i).read("Torque_Enable") for i in range(3, 8)] == [1] * 5
