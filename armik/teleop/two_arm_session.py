@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from armik_hardware.bus import DynamixelBus
+from armik_hardware.errors import BusError
 from armik_hardware.rig import Rig
 
 from armik.config import BodyConfig
@@ -156,6 +157,7 @@ def run_two_arm_session(
                 health.update(bus.health())
             summary.bus = session_bus_row(health, summary)
             summary.telemetry = tuple(row for bus in buses for row in bus.telemetry.summary_rows())
+            _close_each(buses)
     except BaseException as err:
         error = err
         raised = session_exit_error(summary, err)
@@ -170,3 +172,27 @@ def run_two_arm_session(
         tell_observer_end(on_cycle, summary, error)
     assert summary is not None  # narrowing: every other path raised
     return summary
+
+
+def _close_each(buses: Sequence[DynamixelBus]) -> None:
+    """Apply every bus's torque policy, the last bus first (as their stack unwinds).
+
+    Left to the stack, a bus whose policy failed was the error the other bus's exit saw, and
+    that bus's own failure went to the log only, not to the summary's ``after the stop`` row.
+
+    Raises:
+        BusError: One bus's policy failed (its own error), or several (one error naming the
+            arms of each).
+    """
+    failed: list[tuple[DynamixelBus, BusError]] = []
+    for bus in reversed(buses):
+        try:
+            bus.close()  # the stack's exit then has nothing left to do but restore the guard
+        except BusError as err:
+            failed.append((bus, err))
+    if len(failed) == 1:
+        raise failed[0][1]
+    if failed:
+        raise BusError(
+            "; ".join(f"{' and '.join(bus.rig.arms)} arm: {err}" for bus, err in failed)
+        ) from failed[0][1]

@@ -632,3 +632,35 @@ def test_a_third_ctrl_c_while_the_other_bus_is_left_holding_still_restores_the_g
     outcome, _, _ = _two_buses_stopped(tmp_path, [(0, "SIGINT"), (1, "SIGINT")])
     assert isinstance(outcome, BaseException)
     assert signals.getsignal(signals.SIGTERM) is before
+
+
+def test_both_buses_failing_their_torque_policy_are_both_in_the_summary(tmp_path):
+    # Each arm's shoulder gets an input-voltage error, which X servos hold torque through: each
+    # bus keeps what hangs from it holding at rest and says so. The second bus to close saw the
+    # first one's error as its exit's cause, and its own went to the log only.
+    own_port = ('[arm.left]\n# port = "/dev/ttyUSB1"', '[arm.left]\nport = "/dev/ttyUSB1"')
+    setup = load_setup(brisk_copy(tmp_path, [own_port]))
+    poses = two_hand_poses(tmp_path, 3.0)
+    clock = ManualClock()
+    chains = [chain_from_rig(rig, clock=clock, gravity=True) for rig in setup.buses]
+    shoulders = [next(s.id for s in r.servos if s.joint.endswith("shoulder_abduction"))
+                 for r in setup.buses]  # fmt: skip
+    injected = [False]
+
+    def sleep(dt):
+        if not injected[0] and clock() > 2.0:
+            injected[0] = True
+            for chain, shoulder in zip(chains, shoulders, strict=True):
+                chain.inject(shoulder, "voltage")
+        clock.advance(dt)
+
+    handlers = {r.bus.port: sim_port_handler(c) for r, c in zip(setup.buses, chains, strict=True)}
+    summary = run_session(
+        setup, FilePoseSource(poses, clock), port_handler=handlers, clock=clock, sleep=sleep,
+    )  # fmt: skip
+    assert summary.final_state is LoopState.FAULT
+    after = summary.after_stop or ""
+    assert "left arm: " in after and "right arm: " in after, after
+    assert "left.elbow_flexion" in after and "right.elbow_flexion" in after, after
+    for chain, shoulder in zip(chains, shoulders, strict=True):  # held: nothing was let fall
+        assert [s.id for s in chain.servos if s.id > shoulder and not s.torque_enabled] == []
