@@ -82,6 +82,20 @@ class _Once:
         return self.pose
 
 
+def two_bus_rig(tmp_path, seconds: float):
+    """The brisk two-arm rig with each arm on an adapter of its own, simulated in virtual time.
+
+    Returns:
+        (setup, both hands' poses, clock, the chains in arm order, port → handler).
+    """
+    own_port = ('[arm.left]\n# port = "/dev/ttyUSB1"', '[arm.left]\nport = "/dev/ttyUSB1"')
+    setup = load_setup(brisk_copy(tmp_path, [own_port]))
+    clock = ManualClock()
+    chains = [chain_from_rig(rig, clock=clock, gravity=True) for rig in setup.buses]
+    handlers = {r.bus.port: sim_port_handler(c) for r, c in zip(setup.buses, chains, strict=True)}
+    return setup, two_hand_poses(tmp_path, seconds), clock, chains, handlers
+
+
 def joint_angles(arm_rig, ticks) -> dict[str, float]:
     return {
         s.joint: rad_from_ticks(ticks[s.joint], s.zero_ticks, s.direction, s.gear_ratio)
@@ -265,11 +279,7 @@ def test_a_bound_source_feeds_its_arm_and_refuses_the_other_arms_poses():
 
 def test_a_fault_on_the_left_arms_bus_takes_both_arms_to_rest_in_virtual_time(tmp_path):
     """Each arm on a bus (adapter) of its own, one pose stream for both, through the real SDK."""
-    own_port = ('[arm.left]\n# port = "/dev/ttyUSB1"', '[arm.left]\nport = "/dev/ttyUSB1"')
-    setup = load_setup(brisk_copy(tmp_path, [own_port]))
-    poses = two_hand_poses(tmp_path, 3.0)
-    clock = ManualClock()
-    chains = [chain_from_rig(rig, clock=clock, gravity=True) for rig in setup.buses]
+    setup, poses, clock, chains, handlers = two_bus_rig(tmp_path, 3.0)
     left_chain, right_chain = chains  # the buses come in arm order: left, right
     fault_at = [None]
 
@@ -281,7 +291,6 @@ def test_a_fault_on_the_left_arms_bus_takes_both_arms_to_rest_in_virtual_time(tm
             left_chain.inject(LEFT_WRIST_FLEXION_ID, "overload")
         clock.advance(dt)
 
-    handlers = {r.bus.port: sim_port_handler(c) for r, c in zip(setup.buses, chains, strict=True)}
     summary = run_session(
         setup, FilePoseSource(poses, clock), port_handler=handlers, clock=clock, sleep=sleep,
         record=tmp_path / "run.jsonl",
@@ -532,11 +541,7 @@ def _two_buses_stopped(tmp_path, stops):
     import os
     import signal as signals
 
-    own_port = ('[arm.left]\n# port = "/dev/ttyUSB1"', '[arm.left]\nport = "/dev/ttyUSB1"')
-    setup = load_setup(brisk_copy(tmp_path, [own_port]))
-    poses = two_hand_poses(tmp_path, 4.0)
-    clock = ManualClock()
-    chains = [chain_from_rig(rig, clock=clock, gravity=True) for rig in setup.buses]
+    setup, poses, clock, chains, handlers = two_bus_rig(tmp_path, 4.0)
     state = {"lowering": 0, "since": 0.0, "sent": 0, "t_stop": None}
 
     def notify(text):
@@ -557,7 +562,6 @@ def _two_buses_stopped(tmp_path, stops):
             state["t_stop"] = state["t_stop"] or clock()
             os.kill(os.getpid(), getattr(signals, stop))
 
-    handlers = {r.bus.port: sim_port_handler(c) for r, c in zip(setup.buses, chains, strict=True)}
     try:
         outcome = run_session(
             setup, FilePoseSource(poses, clock), port_handler=handlers, clock=clock,
@@ -638,11 +642,7 @@ def test_both_buses_failing_their_torque_policy_are_both_in_the_summary(tmp_path
     # Each arm's shoulder gets an input-voltage error, which X servos hold torque through: each
     # bus keeps what hangs from it holding at rest and says so. The second bus to close saw the
     # first one's error as its exit's cause, and its own went to the log only.
-    own_port = ('[arm.left]\n# port = "/dev/ttyUSB1"', '[arm.left]\nport = "/dev/ttyUSB1"')
-    setup = load_setup(brisk_copy(tmp_path, [own_port]))
-    poses = two_hand_poses(tmp_path, 3.0)
-    clock = ManualClock()
-    chains = [chain_from_rig(rig, clock=clock, gravity=True) for rig in setup.buses]
+    setup, poses, clock, chains, handlers = two_bus_rig(tmp_path, 3.0)
     shoulders = [next(s.id for s in r.servos if s.joint.endswith("shoulder_abduction"))
                  for r in setup.buses]  # fmt: skip
     injected = [False]
@@ -654,7 +654,6 @@ def test_both_buses_failing_their_torque_policy_are_both_in_the_summary(tmp_path
                 chain.inject(shoulder, "voltage")
         clock.advance(dt)
 
-    handlers = {r.bus.port: sim_port_handler(c) for r, c in zip(setup.buses, chains, strict=True)}
     summary = run_session(
         setup, FilePoseSource(poses, clock), port_handler=handlers, clock=clock, sleep=sleep,
     )  # fmt: skip
