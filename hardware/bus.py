@@ -191,7 +191,8 @@ class DynamixelBus:
         """Faulted joints known to have no torque (shut down, rebooted, never turned on).
 
         The others faulted may still hold their joint where it is (a silent servo, an error
-        its Shutdown register leaves out): the torque policy keeps the joints after them holding.
+        its Shutdown register leaves out): the torque policy keeps the other joints of their
+        arm holding.
         """
         return frozenset(self.rig.servo_by_id(i).joint for i in self._limp)
 

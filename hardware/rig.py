@@ -292,7 +292,7 @@ class TorquePolicy:
             not get there it is left holding; ``"off"`` turns torque off at once (the arm goes
             limp). A faulty servo is left as it is under every policy.
         rest_rad: Rest posture, joint name -> radians; joints not listed stay where they are
-            (and the joints after them hold at rest: `torque_policy.release_at_rest`).
+            (and the other joints of their arm hold at rest: `torque_policy.release_at_rest`).
         rest_timeout_s: How long the joints may take to arrive after the planned move has
             ended, seconds; past it the arm is left holding instead of dropped.
         rest_speed_rad_s: Peak joint speed of the move to rest, rad/s (also capped at each

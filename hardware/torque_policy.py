@@ -18,9 +18,11 @@ ends with. Then:
   dropped from the move, the others go on. If the arm does not arrive, or the move is interrupted
   (a second Ctrl-C), it is left holding where it stopped: torque never goes off away from rest. A
   joint without a rest angle is left holding where it is. Torque goes off on a joint at rest only
-  when nothing above it in its arm may still hold the arm up (`release_at_rest`): under a faulted
-  shoulder that still holds (an input-voltage error, a silent servo) or one without a rest angle,
-  the elbow at its rest angle carries the forearm, and released it would let it fall.
+  when no other joint of its arm may still hold away from rest (`release_at_rest`): under a
+  faulted shoulder that still holds (an input-voltage error, a silent servo) or one without a
+  rest angle, the elbow at its rest angle carries the forearm, and released it would let it fall;
+  above an elbow that still holds bent, the shoulder at rest carries the forearm held out in
+  front, and released it would let the arm swing.
 * ``off``: torque off at once on the healthy servos (the user asked for a limp arm).
 """
 
@@ -35,7 +37,7 @@ from typing import TYPE_CHECKING
 
 from armik_hardware.errors import BusError, CommError, PortLost, ServoFault
 from armik_hardware.joint_move import JointMove
-from armik_hardware.rig import ServoSpec, arm_of, servo_order
+from armik_hardware.rig import GRIPPER, ServoSpec, arm_of
 from armik_hardware.servo_bus import PresentState
 
 if TYPE_CHECKING:
@@ -112,7 +114,7 @@ def move_to_rest(bus: DynamixelBus) -> RestOutcome:
     move = JointMove.plan({j: state.positions_rad[j] for j in rest}, rest, speeds)
     holders = [f"{j} (faulted, may still hold)" for j in _faulted_but_maybe_holding(bus)]
     holders += [f"{j} (no rest angle)" for j in unlisted]
-    under = f", except under {', '.join(holders)}" if holders else ""
+    under = f", except in the arm of {', '.join(holders)}" if holders else ""
     bus.notify(
         f"lowering {_arms_of(bus)} to rest ({move.duration_s:.1f} s), then torque off{under}"
     )
@@ -141,8 +143,9 @@ class Release:
 
     Attributes:
         released: The joints whose torque went off.
-        kept: Joints at rest kept holding, because a joint above them may hold the arm up.
-        above: Those joints above: faulted and maybe holding, or without a rest angle.
+        kept: Joints at rest kept holding, because another joint of their arm may hold it away
+            from rest.
+        above: Those other joints: faulted and maybe holding, or without a rest angle.
     """
 
     released: tuple[str, ...]
@@ -155,27 +158,29 @@ class Release:
             return ""
         return (
             f"{', '.join(self.kept)} kept holding at rest (torque on), since "
-            f"{', '.join(self.above)} above them may still hold the arm up and they would fall "
-            "released"
+            f"{', '.join(self.above)} in the same arm may still hold it away from rest, and "
+            "released the arm would fall or swing"
         )
 
 
 def release_at_rest(bus: DynamixelBus, outcome: RestOutcome) -> Release:
-    """Torque off on the joints at rest that no joint above them in their arm may hold up.
+    """Torque off on the joints at rest whose arm no other joint may hold away from rest.
 
-    A joint's load depends on every joint before it in its arm (`servo_order`): at its rest angle
-    an elbow hangs only if the shoulder does. So a joint above that may still hold torque away
-    from rest — faulted but not known limp (`DynamixelBus.limp`), or without a rest angle —
-    keeps the joints after it holding; a limp one has already let what hangs from it down.
+    A joint's load depends on the whole arm's posture: at its rest angle an elbow hangs only if
+    the shoulder does, and a shoulder at rest carries no load only if the elbow hangs too (a
+    review: with the elbow locked at 90° the forearm's weight sits in front of the shoulder). So
+    an arm joint that may still hold torque away from rest — faulted but not known limp
+    (`DynamixelBus.limp`), or without a rest angle — keeps every other joint of its arm holding;
+    a limp one has already let the arm hang. A gripper holds nothing of the arm's posture.
 
     Raises:
         CommError: A servo to release could not be reached (the others are off); its message
             names the joints kept holding, if any.
     """
     above = _faulted_but_maybe_holding(bus) + list(outcome.unlisted)
-    kept = tuple(s.joint for s in outcome.at_rest if any(_after(h, s.joint) for h in above))
+    kept = tuple(s.joint for s in outcome.at_rest if any(_loads(h, s.joint) for h in above))
     release = [s for s in outcome.at_rest if s.joint not in kept]
-    holders = tuple(h for h in above if any(_after(h, k) for k in kept))
+    holders = tuple(h for h in above if any(_loads(h, k) for k in kept))
     done = Release(tuple(s.joint for s in release), kept, holders)
     try:
         bus.torque_off(release)
@@ -191,10 +196,13 @@ def _faulted_but_maybe_holding(bus: DynamixelBus) -> list[str]:
     return [j for j in bus.faulted if j not in bus.limp]
 
 
-def _after(upper: str, joint: str) -> bool:
-    """True when ``joint`` comes after ``upper`` in the same arm (it hangs from it)."""
-    (arm_up, index_up), (arm, index) = servo_order(upper), servo_order(joint)
-    return arm == arm_up and index > index_up
+def _loads(holder: str, joint: str) -> bool:
+    """True when ``holder``, held away from rest, loads ``joint``: another joint of its arm.
+
+    The gripper loads nothing (its jaws do not move the arm's weight).
+    """
+    (arm_h, servo_h), (arm, servo) = arm_of(holder), arm_of(joint)
+    return arm == arm_h and servo != servo_h and servo_h != GRIPPER
 
 
 def _away_from_rest(

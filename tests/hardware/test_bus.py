@@ -210,12 +210,20 @@ def test_exception_exit_moves_to_rest_then_off():
     assert chain.servo(1).read("Goal_Position") == START[1]  # not in the rest posture: stays
 
 
-def test_a_joint_without_a_rest_angle_keeps_only_the_joints_after_it_holding():
+def test_a_joint_without_a_rest_angle_keeps_its_whole_arm_holding():
+    # It holds where it is, maybe away from rest, and the joints above it carry that: released
+    # at rest they let the arm swing (before, only the joints after it were kept).
     chain, clock, port = make_sim()
     rig = make_rig("rest_then_off", full_rest()[:-1])  # none for wrist_abduction
+    said = []
+    with DynamixelBus(rig, port_handler=port, sleep=clock.advance, notify=said.append) as bus:
+        bus.torque_on()
+    assert regs(chain, "Torque_Enable") == [1] * 7
+    assert "wrist_abduction: no rest angle" in said[-1] and "elbow_flexion" in said[-1]
+    rig = make_rig("rest_then_off", full_rest())  # the gripper-less arm, every rest angle
     with DynamixelBus(rig, port_handler=port, sleep=clock.advance) as bus:
         bus.torque_on()
-    assert regs(chain, "Torque_Enable") == [0, 0, 0, 0, 0, 0, 1]  # nothing hangs from the last
+    assert regs(chain, "Torque_Enable") == [0] * 7
 
 
 def test_a_notice_that_fails_never_stops_the_arm_being_lowered():

@@ -426,13 +426,14 @@ def test_a_servo_lost_while_lowering_is_reported_and_left_as_the_fault_left_it(f
         cycle(bus, clock)
     said = str(info.value)
     assert "torque on" not in said.split("kept holding")[0] and "support it" in said
-    assert chain.servo(4).read("Torque_Enable") == 0  # at rest: let go
+    # at rest, let go only under a limp wrist: above one that may hold it bent, kept holding
+    assert (chain.servo(4).read("Torque_Enable") == 1) is still_holds
     assert abs(chain.servo(4).read("Present_Position") - 2374) <= 23
     assert (chain.servo(6).read("Torque_Enable") == 1) is still_holds  # never sent torque off
     assert 1722 < chain.servo(6).read("Present_Position") < 2048  # stopped on the way
     # what hangs from a wrist that may still hold it bent is kept holding; under a limp one, not
     assert (chain.servo(7).read("Torque_Enable") == 1) is still_holds
-    assert ("wrist_abduction kept holding at rest" in str(info.value)) is still_holds
+    assert ("elbow_flexion, forearm_pronation, wrist_abduction kept holding" in said) is still_holds
 
 
 def test_every_servo_silent_is_the_bus_named_by_its_port_not_one_servo():
@@ -449,31 +450,34 @@ def test_every_servo_silent_is_the_bus_named_by_its_port_not_one_servo():
 
 
 def test_a_torque_off_that_fails_still_names_the_joints_kept_holding():
-    # The shoulder's abduction servo faulted and may still hold (an input-voltage error keeps
-    # torque on): what hangs from it stays holding at rest. The flexion servo above it goes
-    # silent just before its torque off: the error said only "torque off failed", and the
-    # joints left holding were named nowhere.
+    # Two arms on one bus. The left shoulder's abduction servo faulted and may still hold (an
+    # input-voltage error keeps torque on): its arm stays holding at rest. The right arm's
+    # shoulder goes silent just before its torque off: the error said only "torque off failed",
+    # and the joints left holding were named nowhere.
     from armik_hardware.torque_policy import move_to_rest, release_at_rest
 
+    arms = (("right", 1), ("left", 11))
     servos = tuple(
-        ServoSpec(j, i + 1, "xm430-w350", -1.0, 1.0, 2.0) for i, j in enumerate(JOINT_NAMES)
+        ServoSpec(f"{arm}.{j}", first + i, "xm430-w350", -1.0, 1.0, 2.0)
+        for arm, first in arms
+        for i, j in enumerate(JOINT_NAMES)
     )
-    rest = TorquePolicy("rest_then_off", rest_rad=tuple((j, 0.0) for j in JOINT_NAMES))
+    rest = TorquePolicy("rest_then_off", rest_rad=tuple((s.joint, 0.0) for s in servos))
     rig = Rig(servos=servos, bus=BusSpec(rx_timeout_s=0.02, retries=1), torque=rest)
     clock = ManualClock()
-    chain = make_chain(
-        range(1, 8), clock=clock, initial={i: {"Present_Position": 2048} for i in range(1, 8)}
-    )
+    ids = [s.id for s in servos]
+    chain = make_chain(ids, clock=clock, initial={i: {"Present_Position": 2048} for i in ids})
     bus = DynamixelBus(rig, port_handler=sim_port_handler(chain), sleep=clock.advance)
     bus.connect()
     bus.torque_on()
-    bus.mark_faulted([bus.rig.servos[1]], "input voltage error", limp=False)
+    bus.mark_faulted([rig.servo_by_id(12)], "input voltage error", limp=False)
     outcome = move_to_rest(bus)
     assert outcome.arrived
     chain.inject(1, "silent")
     with pytest.raises(CommError, match="torque off failed") as info:
         release_at_rest(bus, outcome)
     said = str(info.value)
-    assert "elbow_flexion" in said.split("kept holding at rest")[0]
-    assert "shoulder_abduction above them may still hold" in said
-    assert [chain.servo(i).read("Torque_Enable") for i in range(3, 8)] == [1] * 5
+    assert "left.elbow_flexion" in said.split("kept holding at rest")[0]
+    assert "left.shoulder_abduction in the same arm may still hold" in said
+    assert [chain.servo(i).read("Torque_Enable") for i in (11, *range(13, 18))] == [1] * 6
+    assert [chain.servo(i).read("Torque_Enable") for i in range(2, 8)] == [0] * 6

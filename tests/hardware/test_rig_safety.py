@@ -366,9 +366,36 @@ def test_under_a_shoulder_that_faulted_but_holds_the_arm_stays_holding(caplog):
             clock.advance(rig.bus.cycle_s)
     assert host_drops(chain, t_fault) == [] and holding(chain) == list(range(1, 8))
     assert (
-        "elbow_flexion, forearm_pronation, wrist_flexion, wrist_abduction kept holding at "
-        "rest (torque on), since shoulder_flexion above them" in caplog.text
+        "shoulder_abduction, shoulder_rotation, elbow_flexion, forearm_pronation, wrist_flexion, "
+        "wrist_abduction kept holding at rest (torque on), since shoulder_flexion in the same "
+        "arm may still hold it away from rest" in caplog.text
     )
+
+
+def test_above_an_elbow_that_went_silent_bent_the_shoulders_stay_holding_at_rest(caplog):
+    # A review: the elbow went silent 90° bent (it keeps holding its last goal, if powered).
+    # The exit path lowered the shoulders to rest and let them go: with the forearm held out in
+    # front of the shoulder, a limp shoulder lets the arm swing.
+    rig = shipped_rig("rest_then_off")
+    chain, clock, port = virtual_rig(rig)
+    bent = {**RAISED, "elbow_flexion": math.radians(90.0)}
+    with (
+        pytest.raises(BusError, match="elbow_flexion"),
+        DynamixelBus(rig, port_handler=port, sleep=clock.advance) as bus,
+    ):
+        bus.torque_on()
+        run_cycles(bus, clock, bent, 2.5)
+        t_fault = clock()
+        chain.inject(4, "silent")
+        for _ in range(50):  # the next readings make it a fault
+            bus.write_goals({})
+            bus.read_present()
+            clock.advance(rig.bus.cycle_s)
+    assert host_drops(chain, t_fault) == []
+    assert holding(chain) == list(range(1, 8))  # the silent elbow too: nothing was sent to it
+    rest = expected_ticks(rig, rig.torque.rest)
+    assert abs(chain.servo(1).present_position_ticks - rest[1]) <= AT_REST_TICKS  # lowered
+    assert "shoulder_flexion, shoulder_abduction, shoulder_rotation" in caplog.text
 
 
 def test_hold_says_so_when_a_servo_rebooted_since_the_last_health_poll():
