@@ -196,17 +196,21 @@ class TorqueSwitch:
 
         Each servo is written on its own and acknowledged, so that one that cannot be reached is
         known (logged at debug level: the exit path asks again, and says which it gave up on).
+        Servos without a watchdog (AX, MX on Protocol 1.0, XL-320) have their Torque_Enable
+        read instead: the exit path asks this of every servo to learn which still answer, and on
+        those a silent one was reported holding (a review).
 
         Returns:
             The servos that could not be reached.
         """
         self.io.release_port()
         unreachable: list[ServoSpec] = []
-        if self._watchdog is None:
-            return unreachable
         for spec in self.rig.servos if servos is None else servos:
             try:
-                self.io.write(spec.id, self._watchdog, 0)
+                if self._watchdog is None:
+                    self.io.read(spec.id, self._torque)  # nothing to switch off: is it there?
+                else:
+                    self.io.write(spec.id, self._watchdog, 0)
             except CommError as err:
                 logger.debug("could not switch the watchdog off: %s", err)
                 unreachable.append(spec)

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 from armik_hardware.bus import DynamixelBus
-from armik_hardware.errors import ServoHardwareError, ServoMismatchError
+from armik_hardware.errors import BusError, ServoHardwareError, ServoMismatchError
 from armik_hardware.register_map import register_map
 from armik_hardware.rig import JOINT_NAMES, BusSpec, Rig, ServoSpec, TorquePolicy
 from armik_hardware.rig_toml import load_rig
@@ -121,6 +121,24 @@ def test_an_ax_rig_restarted_after_hold_keeps_holding_without_a_torque_change(ax
     assert chain.torque_events(since_s=t_restart) == ()  # never dropped, never re-enabled
     assert all(s.torque_enabled for s in chain.servos)
     assert abs(elbow.read("Present_Position") - raised) <= 1
+
+
+def test_an_ax_servo_silent_at_a_hold_exit_is_named_not_said_holding(ax_rig):
+    # A review: AX servos have no bus watchdog, so the exit path's "watchdog off" pass, which
+    # also learns who still answers, asked none of them: an elbow gone silent just before the
+    # end (maybe unpowered, so maybe limp) ended "servos keep holding", exit 0. X servos said it.
+    rig = dataclasses.replace(ax_rig, torque=dataclasses.replace(ax_rig.torque, policy="hold"))
+    clock = ManualClock()
+    chain = chain_from_rig(rig, clock=clock, gravity=True)
+    bus = DynamixelBus(rig, port_handler=sim_port_handler(chain), sleep=clock.advance)
+    with pytest.raises(BusError, match=r"elbow_flexion did not answer at exit"), bus:
+        bus.torque_on()
+        for _ in range(50):
+            bus.write_goals({}, dt_s=0.01)
+            clock.advance(0.01)
+            bus.read_present()
+        chain.inject(rig.servo("elbow_flexion").id, "silent")
+    assert all(s.torque_enabled for s in chain.servos)  # and nothing was let go
 
 
 def test_an_ax_overload_names_the_servo_and_the_others_go_to_rest(ax_rig):
