@@ -178,7 +178,8 @@ def _check_backup(data: dict[str, Any], path: str) -> None:
 
     Raises:
         RestoreError: A field is missing or of the wrong type, the model is unknown, a register
-            is not the model's, or a value does not fit its register (an ID above `max_id`).
+            is not the model's or not in its EEPROM, or a value does not fit its register (an
+            ID above `max_id`).
     """
     for key in ("id", "model_number"):
         if not _integer(data.get(key)):
@@ -200,6 +201,11 @@ def _check_backup(data: dict[str, Any], path: str) -> None:
             raise RestoreError(
                 f"{path}: eeprom '{name}' is not a register of the {table.model_name}{hint}; "
                 "nothing was written"
+            )
+        if not table[name].eeprom:  # Torque_Enable or Goal_Position: it would move the joint
+            raise RestoreError(
+                f"{path}: '{name}' is a RAM register of the {table.model_name}, not EEPROM: a "
+                "backup restores EEPROM only; nothing was written"
             )
         size = table[name].size
         top = max_id(data.get("protocol", 2.0)) if name == "ID" else 256**size - 1

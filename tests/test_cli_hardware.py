@@ -285,6 +285,8 @@ def test_restore_refuses_values_no_register_holds_and_says_what_the_servo_refuse
         assert "refused Max_Position_Limit" in err and len(err.strip().splitlines()) == 1
         code, out, err = restore({"Homing_Offset": -100})  # signed, as a person writes it
         assert code == 0 and f"Homing_Offset: 0 -> {2**32 - 100}" in out, err
+        code, out, err = restore({"Torque_Enable": 1, "Goal_Position": 10})  # RAM: it moved
+        assert code == 2 and out == "" and "'Torque_Enable' is a RAM register" in err
         code, out, err = restore({"Homing_Ofset": 100})  # misspelt: it was skipped, exit 0
         assert code == 2 and out == "" and "did you mean 'Homing_Offset'" in err
         code, out, err = restore({"Homing_Offset": -(2**31) - 1})
