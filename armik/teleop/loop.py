@@ -156,6 +156,7 @@ class TeleopLoop:
         self._alignment: AlignmentMove | None = None
         self._refused: RefusedFirstPose | None = None
         self._align_started_s = 0.0
+        self._align_again = False  # the move to the first pose was stopped: the next pose re-plans
         self._body_target: HandPose | None = None
         self._raw_pose: HandPose | None = None  # the pose polled this cycle, for the recording
         self._released = False  # the last pose had the dead-man switch released
@@ -326,6 +327,28 @@ class TeleopLoop:
         points = points_for_side(self._posture, self.body, self.config.side)
         self.limiter.reset(points.wrist, points.R_shoulder_hand)
 
+    def _hold_without_input(self, now: float, aligning: bool = False) -> None:
+        """HOLD for stale input or a released dead-man switch, which re-anchors the clutch.
+
+        Released, the clutch kept its own last target, which the arm had not reached when it
+        stopped (the speed limits trail it): engaging again with the hand still then drove the
+        arm the rest of the way, 17 cm in a review. It now holds the hand pose the arm stopped
+        at, so the next engagement moves the arm from there. Only a stopped move to an
+        ``absolute`` first pose (``aligning``) leaves the next engagement absolute: it is
+        planned again. Stale input keeps the anchor: the operator never let go, and a sender
+        gone wrong (centimetres, say) must not become the new zero.
+        """
+        stale = self.watchdog.stale(now) or not self._released
+        self._hold(self._stale_reason(now) if stale else "dead-man released")
+        if stale:
+            return
+        if aligning and self.operator_map.engage == "absolute":
+            self.clutch.reset(None)
+            return
+        assert self._posture is not None
+        hand = points_for_side(self._posture, self.body, self.config.side)
+        self.clutch.reset(HandPose(now, hand.wrist, hand.R_shoulder_hand))
+
     def _unwrapped_goals(self, posture: ArmPosture) -> dict[str, float]:
         """The posture's rig joints, each taken in the turn nearest the current goal.
 
@@ -351,9 +374,10 @@ class TeleopLoop:
         """Advance the state machine one cycle; sets ``self._goals`` and ``self.solved``."""
         dt = self.config.period_s
         self.solved = False
-        if self.state is LoopState.IDLE:
+        if self.state is LoopState.IDLE or self._align_again:
             if target is None:
                 return None
+            self._align_again = False
             refused = self._refused
             if refused is not None and refused.covers(now, target.position_m, target.R_body_hand):
                 return refused.answer  # the same pose, refused lately: not solved again
@@ -384,6 +408,10 @@ class TeleopLoop:
             return result
         if self.state is LoopState.ALIGNING:
             assert self._alignment is not None
+            if target is None:  # released or stale: the start-up move stops too (a review)
+                self._hold_without_input(now, aligning=True)
+                self._align_again = True  # from where it stopped, at the alignment's speed
+                return None
             elapsed = now - self._align_started_s
             self._goals = self._alignment.at(elapsed)
             if self._alignment.done(elapsed):
@@ -391,8 +419,7 @@ class TeleopLoop:
             return None
         # ENGAGED or HOLD
         if target is None:
-            stale = self.watchdog.stale(now) or not self._released
-            self._hold(self._stale_reason(now) if stale else "dead-man released")
+            self._hold_without_input(now)
             return None
         position, R, limited = self.limiter.step(target.position_m, target.R_body_hand, dt)
         self.summary.target_limited += int(limited)

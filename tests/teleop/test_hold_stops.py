@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 from armik_hardware.sim import ManualClock, sim_port_handler
 from armik_hardware.sim.rig_chain import chain_from_rig
 
@@ -56,3 +57,69 @@ def test_releasing_the_dead_man_stops_the_arm_at_once(tmp_path):
     # A review: the shoulder went on 19-20° after the release, catching up with the last answer.
     cycles = run(tmp_path, poses_file(tmp_path / "poses.jsonl"), 6.0)
     assert moved_after_first_hold(cycles, "dead-man released") <= 1
+
+
+def poses_in_phases(path, phases):
+    """A pose file of (seconds, position, enabled) phases, one pose each 10 ms."""
+    lines, k = [], 0
+    for seconds, position, enabled in phases:
+        for _ in range(round(seconds * 100)):
+            lines.append({"t": k / 100.0, "position": list(position), "orientation": HAND,
+                          "enabled": enabled})  # fmt: skip
+            k += 1
+    path.write_text("".join(json.dumps(line) + "\n" for line in lines))
+    return path
+
+
+def commanded_wrist(cycle):
+    """The wrist the commanded ticks put the arm's hand at (the rig's own tick mapping)."""
+    from armik_hardware.mapping import rad_from_ticks
+
+    from armik.kinematics import forward_kinematics, posture_from_joints
+
+    setup = load_setup()
+    servos = {s.joint: s for s in setup.rig.servos}
+    joints = {
+        j: rad_from_ticks(t, servos[j].zero_ticks, servos[j].direction, servos[j].gear_ratio)
+        for j, t in cycle["commanded_ticks"].items()
+        if j in servos and j != "gripper"
+    }
+    return forward_kinematics(posture_from_joints(joints), setup.body.body).wrist
+
+
+def test_releasing_the_dead_man_during_the_start_up_move_stops_it_and_engaging_resumes_it(
+    tmp_path,
+):
+    # A review: the move to the first pose ignored the switch (and stale input) and went on for
+    # 2.4 s, 76° of joint travel, before the arm held.
+    far = (0.05, 0.45, -0.05)
+    poses = poses_in_phases(tmp_path / "p.jsonl", [(0.1, far, True), (2.0, far, False),
+                                                    (5.0, far, True)])  # fmt: skip
+    cycles = run(tmp_path, poses, 7.0)
+    states = [c["state"] for c in cycles]
+    first_hold = states.index("HOLD")
+    assert (
+        states[first_hold - 1] == "ALIGNING" and "dead-man released" in cycles[first_hold]["reason"]
+    )
+    stopped = cycles[first_hold - 1]["commanded_ticks"]
+    held = [c for c in cycles[first_hold:] if c["state"] == "HOLD"]
+    assert len(held) > 150  # the 2 s released
+    assert max(abs(c["commanded_ticks"][j] - stopped[j]) for c in held for j in stopped) <= 1
+    after = states[first_hold + len(held) :]
+    assert after[0] == "ALIGNING" and after[-1] == "ENGAGED"  # engaged again: the move goes on
+    assert np.linalg.norm(commanded_wrist(cycles[-1]) - np.array(far)) < 0.01
+
+
+def test_engaging_again_with_the_hand_still_leaves_the_arm_where_it_stopped(tmp_path):
+    # A review: after a fast move and a release the clutch held its own last target, which the
+    # arm (speed-limited) had not reached; engaging again, hand still, drove it 17 cm on.
+    near, high = (0.05, 0.35, -0.15), (0.05, 0.35, 0.10)
+    rise = [(0.01, (0.05, 0.35, -0.15 + 0.025 * k), True) for k in range(1, 11)]
+    poses = poses_in_phases(tmp_path / "p.jsonl", [(4.5, near, True), *rise,
+                                                    (1.0, high, False), (2.0, high, True)])  # fmt: skip
+    cycles = run(tmp_path, poses, 8.0)
+    released = next(k for k, c in enumerate(cycles) if "dead-man released" in c["reason"])
+    stopped = commanded_wrist(cycles[released])
+    engaged = [c for c in cycles[released:] if c["state"] == "ENGAGED"]
+    assert len(engaged) > 150
+    assert max(np.linalg.norm(commanded_wrist(c) - stopped) for c in engaged) < 0.005
