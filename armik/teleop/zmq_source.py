@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import logging
 import time
+from collections import deque
 from typing import TYPE_CHECKING
 
 from armik.errors import InputError
@@ -28,8 +29,12 @@ if TYPE_CHECKING:
 logger = logging.getLogger(__name__)
 
 DEFAULT_ZMQ_PORT = 5556
-#: Messages ZeroMQ queues for a loop that fell behind; older ones beyond it are discarded unseen.
+#: Messages ZeroMQ queues for a loop that fell behind; newer ones beyond it are discarded unseen.
 RECEIVE_HIGH_WATER_MARK = 1000
+#: A gap between polls up to this long stamps what came in it with the poll's time; after a
+#: longer one (the loop starting, a stall) nothing says when within the gap a message came, so
+#: it is stamped with the gap's start, and the loop drops it as having arrived too long ago.
+MAX_UNSTAMPED_GAP_S = 0.1
 
 
 class ZmqPoseSource(_CountingSource):
@@ -40,7 +45,8 @@ class ZmqPoseSource(_CountingSource):
             reconnects by itself, so a publisher that starts later, or restarts, is picked up.
         max_message_bytes: Larger messages are dropped unparsed.
         clock: The loop's clock; a pose's ``received_s`` is its reading when ``poll`` took the
-            message (ZeroMQ gives no arrival stamp).
+            message (ZeroMQ gives no arrival stamp), or the previous poll's after a gap longer
+            than `MAX_UNSTAMPED_GAP_S` (see there).
 
     Raises:
         InputError: pyzmq is not installed, or the endpoint is malformed.
@@ -72,6 +78,7 @@ class ZmqPoseSource(_CountingSource):
         self._socket.setsockopt(zmq.IPV6, 1)  # so tcp://[::1]:PORT works too
         self._socket.setsockopt(zmq.SUBSCRIBE, b"")
         self._closed = False
+        self._last_poll_s = clock()  # messages come from the connect on
         try:
             self._socket.connect(endpoint)
         except zmq.ZMQError as err:
@@ -84,27 +91,35 @@ class ZmqPoseSource(_CountingSource):
         return False
 
     def poll(self) -> HandPose | None:
-        """Drain the queued messages (up to a bound); return the newest valid pose.
+        """Drain the queued messages; return the newest valid pose.
 
         As for UDP, only the newest messages are parsed: older ones behind a valid pose are
-        counted as superseded unread.
+        counted as superseded unread. The whole queue is drained (a review: reading the oldest
+        256 of a queue of 1000 a poll kept a loop that started late seconds behind its
+        publisher), and after a long gap its messages are stamped with the gap's start, so the
+        loop never follows a pose that may have been queued since then.
         """
         if self._closed:
             return None
         held = self._take_held()
         if held is not None:
             return held
-        messages: list[list[bytes]] = []
-        while len(messages) < MAX_DATAGRAMS_PER_POLL:
+        now = self._clock()
+        since, self._last_poll_s = self._last_poll_s, now
+        messages: deque[list[bytes]] = deque(maxlen=MAX_DATAGRAMS_PER_POLL)
+        count = 0
+        while count < RECEIVE_HIGH_WATER_MARK + MAX_DATAGRAMS_PER_POLL:  # a flood ends the poll
             try:
                 messages.append(self._socket.recv_multipart(self._zmq.NOBLOCK))
             except self._zmq.Again:
                 break
+            count += 1
         if not messages:
             return None
-        now = self._clock()
-        self._received += len(messages)
-        received = [(frames, now) for frames in messages]
+        self._received += count
+        self._superseded += count - len(messages)
+        stamp = now if now - since <= MAX_UNSTAMPED_GAP_S else since
+        received = [(frames, stamp) for frames in messages]
         return self._newest_valid(received, _json_frame, self.max_message_bytes, "message")
 
     def close(self) -> None:

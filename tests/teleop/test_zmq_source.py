@@ -85,7 +85,7 @@ def test_newest_wins_and_the_rest_are_superseded(
     pub, source = subscribed
     assert source.poll() is None and not source.exhausted
     before = source.stats()
-    clock.advance(1.5)
+    clock.advance(0.05)
     for i in range(5):
         pub.send(msg(float(i), x=0.01 * i))
     time.sleep(0.05)  # all five queued before the first poll
@@ -96,6 +96,25 @@ def test_newest_wins_and_the_rest_are_superseded(
     after = source.stats()
     assert after.received - before.received == 5 and after.dropped == before.dropped
     assert after.superseded - before.superseded == 5 - len(poses) > 0
+
+
+def test_a_queue_longer_than_a_poll_reads_gives_its_newest_stamped_with_the_gaps_start(
+    subscribed: tuple[zmq.Socket, ZmqPoseSource], clock: FakeClock
+) -> None:
+    # A review: a poll read the oldest 256 queued messages, each stamped with the poll's time;
+    # a loop that started late (the IK compiling) followed poses 16 s old, as if just arrived.
+    pub, source = subscribed
+    source.poll()
+    gap_start = clock.t
+    before = source.stats()
+    for i in range(600):
+        pub.send(msg(float(i)))
+    time.sleep(0.2)  # all queued while the loop does not read
+    clock.advance(1.5)
+    poses = poll_until(source, before.received + 600)
+    assert [p.t_s for p in poses][:1] == [599.0]  # the newest, from the first poll on
+    assert poses[0].received_s == gap_start  # queued somewhere in the gap: the loop drops it
+    assert source.stats().superseded - before.superseded == 599
 
 
 def test_malformed_messages_are_dropped_and_counted(
