@@ -159,7 +159,10 @@ class FilePoseSource(_CountingSource):
 
     A line is due when ``(t − t_first) / speed`` seconds have passed on ``clock`` since the first
     ``poll`` (``t_first`` is the first valid line's ``t``). Blank lines are skipped; malformed
-    lines are dropped, counted and logged once.
+    lines are dropped, counted and logged once. A ``t`` that goes back (a sender that restarted
+    its clock) plays on right after the line before, and a gap longer than `MAX_GAP_S` (a clock
+    that jumped) plays as that long; each is said once (a review: a second run of a sender
+    recorded in one file came as one burst, and a ``t`` of 1e9 stalled the replay for good).
 
     Args:
         path: The ``.jsonl`` file.
@@ -171,6 +174,8 @@ class FilePoseSource(_CountingSource):
     """
 
     splits_arms = True  # keeps the newest pose of each arm when asked (per_arm)
+    #: A longer gap between two lines' ``t`` is played as this long, seconds (None: as it is).
+    MAX_GAP_S: float | None = 10.0
 
     def __init__(self, path: str | Path, clock: Clock, speed: float = 1.0) -> None:
         if not speed > 0.0:
@@ -187,11 +192,42 @@ class FilePoseSource(_CountingSource):
         self._eof = False
         self._start_s: float | None = None
         self._t_first: float | None = None
+        self._pending_at = 0.0  # the pending line's time on the replay's own timeline
+        self._last_at: float | None = None
+        self._t_offset = 0.0  # what the jumps taken out so far add to a line's time
+        self._jumps_said: set[str] = set()
 
     @property
     def exhausted(self) -> bool:
         """True once every line has been read and delivered."""
         return self._eof and self._pending is None
+
+    def _line_t(self, pose: HandPose) -> float:
+        """The time a line is scheduled by (its ``t``; a recording's replay takes its cycle's)."""
+        return pose.t_s
+
+    def _timeline(self, pose: HandPose) -> float:
+        """The line's time on the replay's timeline: its time with the jumps taken out."""
+        at = self._line_t(pose) + self._t_offset
+        if self._last_at is not None:
+            gap = at - self._last_at
+            if gap < 0.0:
+                self._say_jump("back", f"t goes back {-gap:.3g} s (a sender that restarted its "
+                               "clock?): played on right after the line before")  # fmt: skip
+                self._t_offset -= gap
+                at = self._last_at
+            elif self.MAX_GAP_S is not None and gap > self.MAX_GAP_S:
+                self._say_jump("ahead", f"t jumps {gap:.3g} s ahead: played {self.MAX_GAP_S:g} "
+                               "s after the line before")  # fmt: skip
+                self._t_offset -= gap - self.MAX_GAP_S
+                at = self._last_at + self.MAX_GAP_S
+        self._last_at = at
+        return at
+
+    def _say_jump(self, kind: str, what: str) -> None:
+        level = logging.DEBUG if kind in self._jumps_said else logging.WARNING
+        self._jumps_said.add(kind)
+        logger.log(level, "%s line %d: %s", self.name, self._line_number, what)
 
     def _read_next(self) -> HandPose | None:
         """The next valid pose in the file, or ``None`` at end of file."""
@@ -230,15 +266,16 @@ class FilePoseSource(_CountingSource):
                 self._pending = self._read_next()
                 if self._pending is None:
                     break
+                self._pending_at = self._timeline(self._pending)
             if self._t_first is None:
-                self._t_first = self._pending.t_s
-            if self._pending.t_s - self._t_first > elapsed:
+                self._t_first = self._pending_at
+            if self._pending_at - self._t_first > elapsed:
                 break
             arm = self._pending.arm if self.per_arm else None
             if arm in newest:
                 self._superseded += 1
                 del newest[arm]  # re-inserted last: the order stays that of arrival
-            due_s = self._start_s + (self._pending.t_s - self._t_first) / self._speed
+            due_s = self._start_s + (self._pending_at - self._t_first) / self._speed
             newest[arm], self._pending = self._pending.derived(received_s=due_s), None
         return self._keep_others(list(newest.values())[::-1])
 

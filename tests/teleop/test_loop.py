@@ -237,6 +237,30 @@ def test_recording_replays_to_the_same_commands(setup, tmp_path):
     assert abs(len(first) - len(again)) <= 2
 
 
+def test_a_recording_whose_sender_restarted_its_clock_replays_to_the_same_commands(setup, tmp_path):
+    # A review: a sender that restarted its clock mid-session (a second `armik send-test`)
+    # replayed its second run as one burst, ending "end of input" early: the replay scheduled
+    # the recording's poses by the sender's t, not by the session times they came at.
+    def session(source_factory, record):
+        clock = ManualClock()
+        chain = chain_from_rig(setup.rig, clock=clock)
+        run_session(setup, source_factory(clock), port_handler=sim_port_handler(chain), clock=clock,
+                    sleep=clock.advance, record=record, duration_s=10.0)  # fmt: skip
+        return [c["commanded_ticks"] for c in read_recording(record)[1]]
+
+    poses = [
+        p if p.t_s < 4.0 else p.derived(t_s=p.t_s - 4.0) for p in motion_poses(6.0, hold_s=2.5)
+    ]
+    sent = write_poses(tmp_path / "poses.jsonl", poses)
+    first = session(lambda clock: FilePoseSource(sent, clock), tmp_path / "first.jsonl")
+    again = session(
+        lambda clock: RecordingPoseSource(tmp_path / "first.jsonl", clock), tmp_path / "again.jsonl"
+    )
+    assert 550 < len(first) < 1000  # the whole 6 s (the file plays on across the restart)
+    assert again[: len(first)] == first[: len(again)]
+    assert abs(len(first) - len(again)) <= 2
+
+
 def test_over_a_pseudo_terminal_in_real_time(setup, tmp_path):
     from dataclasses import replace
 

@@ -149,6 +149,27 @@ def test_file_skips_to_the_newest_due_line(tmp_path: Path, clock: FakeClock) -> 
         assert source.stats().superseded == 4
 
 
+def test_file_plays_a_clock_that_went_back_or_jumped_on_without_a_burst_or_a_stall(
+    tmp_path: Path, clock: FakeClock, caplog: pytest.LogCaptureFixture
+) -> None:
+    # A review: a sender restarted (t back to 0) came as one burst, and a t of 1e9 stalled the
+    # replay for good, the session holding on stale input.
+    times = [5.0, 5.1, 0.0, 0.1, 1e9, 1e9 + 0.1]
+    source = FilePoseSource(write_lines(tmp_path / "p.jsonl", [msg(t) for t in times]), clock)
+    due, start = [], clock.t
+    for _ in range(3000):  # 30 s in 10 ms steps
+        pose = source.poll()
+        if pose is not None:
+            due.append((pose.t_s, round(clock.t - start, 2)))
+        clock.advance(0.01)
+    assert [t for t, _ in due] == [5.0, 0.0, 0.1, 1e9, 1e9 + 0.1]
+    assert [at for _, at in due] == pytest.approx([0.0, 0.1, 0.2, 10.2, 10.3], abs=0.011)
+    assert source.exhausted and source.stats().superseded == 1  # 5.1 and 0.0, due together
+    said = [r.getMessage() for r in caplog.records if r.levelname == "WARNING"]
+    assert any("line 3: t goes back 5.1 s" in m for m in said)
+    assert any("line 5: t jumps 1e+09 s ahead: played 10 s after" in m for m in said)
+
+
 def test_file_speed_factor(tmp_path: Path, clock: FakeClock) -> None:
     path = write_lines(tmp_path / "p.jsonl", [msg(0.0), msg(1.0)])
     source = FilePoseSource(path, clock, speed=2.0)
