@@ -9,14 +9,18 @@ Message (a UDP datagram, or one line of a JSON Lines file)::
 
 ``t`` is in seconds, ``position`` in metres. Optional: ``enabled`` (default ``true``; ``false``
 means the dead-man switch is released: hold), ``seq`` (the sender's message counter), ``gripper``
-(0–1, recorded), ``elbow`` (``[x, y, z]``, a measured elbow in the same frame as ``position``:
-the IK then takes the in-limit swivel nearest it), ``arm`` (``"left"`` or ``"right"``: the arm of
-a two-arm rig the pose is for; without it, the rig's only arm, or its right one). Any other
-top-level key is ignored and reported (`unknown_fields`), never a reason to drop a pose: senders
-add fields. A key that is a near miss of one armik reads (``"enable"``, ``"ENABLED"``), or another
-common name of a dead-man switch (``"deadman"``, ``"isEnabled"``, ``"engaged"``), is a typo, not
-an extra, and drops the message: a misspelt ``enabled`` must never keep the arm moving after the
-operator lets go.
+(0–1, recorded; up to 0.01 past either end is clamped), ``elbow`` (``[x, y, z]``, a measured
+elbow in the same frame as ``position``: the IK then takes the in-limit swivel nearest it),
+``arm`` (``"left"`` or ``"right"``: the arm of a two-arm rig the pose is for; without it, the
+rig's only arm, or its right one). Any other
+top-level key is ignored and reported (`unknown_fields`, with the key it may misspell), never a
+reason to drop a pose: senders add fields (``"position_m"`` beside ``"position"``, a debug
+``"gripper_raw"``). Only a near miss of a key the message lacks and that decides where the arm
+goes or whether it may move — ``enabled`` (``"enable"``, ``"ENABLED"``, or another common name of
+a dead-man switch: ``"deadman"``, ``"isEnabled"``, ``"engaged"``), ``arm`` (``"arms"``), or a
+required key — is a typo, not an extra, and drops the message, as does a second switch beside
+``enabled`` (``"enable": false``): a misspelt ``enabled`` must never keep the arm moving after the
+operator lets go, nor a misspelt ``arm`` move the other arm.
 
 Orientation: exactly one of the three keys. Quaternions of any non-zero norm are normalised (a
 zero or non-finite one is rejected); the quaternion order is in the key and converted once, here,
@@ -309,9 +313,24 @@ def orientation_from_message(value: object, field: str = "orientation") -> Float
 DEAD_MAN_NAMES = frozenset({"deadman", "isenabled", "enable", "engaged", "isengaged"})
 
 
+#: How far past 0 or 1 a gripper value may be (a trigger's rounding, float arithmetic: 1.0000001
+#: dropped the whole pose, a review); it is clamped to 0..1.
+GRIPPER_SLACK = 0.01
+#: The keys whose misspelling, where the message lacks them, drops it (module docstring).
+DECISIVE_KEYS = frozenset({"t", "position", "orientation", "enabled", "arm"})
+
+
 def _spelling(key: str) -> str:
     """A key as compared with armik's: lower case, without ``_`` and ``-`` (``"Is_Enabled"``)."""
     return key.lower().replace("_", "").replace("-", "")
+
+
+def misspelt_field(key: str) -> str | None:
+    """The message key ``key`` may be a misspelling of (`MESSAGE_KEYS`), or None."""
+    near = difflib.get_close_matches(_spelling(key), MESSAGE_KEYS, n=1, cutoff=0.8)
+    if near:
+        return near[0]
+    return "enabled" if _spelling(key) in DEAD_MAN_NAMES else None
 
 
 def pose_from_message(obj: object) -> HandPose:
@@ -323,9 +342,9 @@ def pose_from_message(obj: object) -> HandPose:
     if not isinstance(obj, dict):
         raise MessageFieldError("message", f"expected a JSON object, got {type(obj).__name__}")
     for key in unknown_fields(obj):
-        near = difflib.get_close_matches(_spelling(key), MESSAGE_KEYS, n=1, cutoff=0.8)
-        if near or _spelling(key) in DEAD_MAN_NAMES:  # never keep the arm moving after a release
-            meant = near[0] if near else "enabled"
+        meant = misspelt_field(key)
+        switch = meant == "enabled" and isinstance(obj[key], bool)  # a second switch: which?
+        if meant in DECISIVE_KEYS and (meant not in obj or switch):  # never move on a typo
             raise MessageFieldError(key, f"unknown field; did you mean {meant!r}?")
     for key in ("t", "position", "orientation"):
         if key not in obj:
@@ -336,8 +355,9 @@ def pose_from_message(obj: object) -> HandPose:
     gripper = None
     if obj.get("gripper") is not None:
         gripper = number_from_message(obj["gripper"], "gripper")
-        if not 0.0 <= gripper <= 1.0:
+        if not -GRIPPER_SLACK <= gripper <= 1.0 + GRIPPER_SLACK:
             raise MessageFieldError("gripper", f"{gripper!r} outside 0 (open) .. 1 (closed)")
+        gripper = min(max(gripper, 0.0), 1.0)
     seq = obj.get("seq")
     if seq is not None and (isinstance(seq, bool) or not isinstance(seq, int)):
         raise MessageFieldError("seq", f"expected an integer, got {seq!r}")

@@ -21,7 +21,13 @@ from types import TracebackType
 from typing import Protocol, Self, TypeVar
 
 from armik.errors import InputError
-from armik.teleop.pose import HandPose, load_json, pose_from_message, unknown_fields
+from armik.teleop.pose import (
+    HandPose,
+    load_json,
+    misspelt_field,
+    pose_from_message,
+    unknown_fields,
+)
 
 __all__ = [
     "DEFAULT_MAX_DATAGRAM_BYTES",
@@ -135,7 +141,7 @@ class _CountingSource:
                 logger.warning(
                     "%s: ignoring fields armik does not read: %s (further ones are counted)",
                     self.name,
-                    ", ".join(ignored),
+                    ", ".join(_with_near_miss(key) for key in ignored),
                 )
         return pose
 
@@ -264,3 +270,9 @@ def bind_hint(err: OSError) -> str:
     if err.errno in (errno.EADDRINUSE, errno.EACCES):
         return "; pick another port"
     return "; check the host: a name or address of this machine, e.g. 127.0.0.1"
+
+
+def _with_near_miss(key: str) -> str:
+    """An ignored key, with the key it may misspell (``"gripper_raw (not 'gripper'?)"``)."""
+    meant = misspelt_field(key)
+    return key if meant is None else f"{key} (not {meant!r}?)"

@@ -310,3 +310,49 @@ def test_a_key_given_twice_is_refused_not_taken_last_wins():
         load_json('{"t": 1, "enabled": false, "enabled": true}')
     with pytest.raises(MessageFieldError, match="w: given twice"):
         load_json('{"orientation": {"quat_wxyz": [1, 0, 0, 0]}, "x": {"w": 1, "w": 2}}')
+
+
+@pytest.mark.parametrize(
+    "extra",
+    [{"position_m": [0.1, 0.2, 0.3]}, {"positions": 3}, {"orientation_deg": [0, 0, 0]},
+     {"gripper_raw": 0}, {"elbow_m": [0, 0, 0]}, {"enabled_at": 12.5}],
+)  # fmt: skip
+def test_an_extra_field_like_one_armik_reads_is_ignored_not_a_dropped_pose(extra):
+    # A review: these dropped the whole pose ("did you mean ..."), so a sender with such a
+    # debug field never moved the arm; DESIGN: unknown fields are ignored and counted.
+    pose = pose_from_message({**message(enabled=True), **extra})
+    assert pose.enabled and pose.position_m.shape == (3,)
+
+
+@pytest.mark.parametrize(
+    ("fields", "meant"),
+    [({"arms": "left"}, "arm"), ({"enabled": True, "enable": False}, "enabled"),
+     ({"gripper": 0.5, "Enabled": False}, "enabled"), ({"positon": [0, 0.3, 0]}, "position")],
+)  # fmt: skip
+def test_a_misspelt_switch_arm_or_required_field_still_drops_the_pose(fields, meant):
+    base = message()
+    if "positon" in fields:
+        del base["position"]
+    with pytest.raises(MessageFieldError, match=f"did you mean {meant!r}"):
+        pose_from_message({**base, **fields})
+
+
+def test_the_ignored_fields_warning_names_the_field_each_may_misspell(tmp_path, caplog):
+    import json as json_
+
+    from armik.teleop.sources import FilePoseSource
+
+    line = {**message(), "gripper_raw": 0, "confidence": 0.9}
+    path = tmp_path / "p.jsonl"
+    path.write_text(json_.dumps(line, default=list) + "\n")
+    with FilePoseSource(path, lambda: 0.0) as source:
+        assert source.poll() is not None
+    assert "confidence, gripper_raw (not 'gripper'?) (further" in caplog.text
+
+
+@pytest.mark.parametrize(("sent", "taken"), [(-1e-17, 0.0), (1.0000001, 1.0), (1.009, 1.0)])
+def test_a_gripper_value_a_rounding_past_its_range_is_clamped_not_a_dropped_pose(sent, taken):
+    # A review: 1.0000001 from a sender's float arithmetic dropped the whole arm pose.
+    assert pose_from_message(message(gripper=sent)).gripper == taken
+    with pytest.raises(MessageFieldError, match="gripper"):
+        pose_from_message(message(gripper=1.02))
