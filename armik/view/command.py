@@ -10,11 +10,13 @@ from __future__ import annotations
 
 import argparse
 import itertools
+import math
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
-from armik.errors import EXIT_OK, UsageError
+from armik.config import check_writable
+from armik.errors import EXIT_OK, InputError, UsageError
 
 VIEW_EXAMPLE = """examples:
   armik demo --record run.jsonl && armik view run.jsonl          # opens the Rerun viewer
@@ -70,7 +72,12 @@ def _with_view(run: Callable[[argparse.Namespace], int]) -> Callable[[argparse.N
         from armik.view.rerun_view import check_view
 
         live = check_view(live=args.view, save=args.save)
-        _check_rrd(args.save)
+        _check_rrd(
+            args.save,
+            recording_to_write=getattr(args, "record", None),
+            recording_replayed=getattr(args, "recording", None),
+            plot=getattr(args, "plot", None),
+        )
         from armik.teleop.command import demo_rig_path
 
         scene = _scene(demo_rig_path(args))  # the rig the command runs (demo --two-arms too)
@@ -92,17 +99,30 @@ def _with_view(run: Callable[[argparse.Namespace], int]) -> Callable[[argparse.N
     return run_with_view
 
 
-def _check_rrd(path: str | None) -> None:
-    """Refuse a view file that cannot be written before the run, not after it.
+def _check_rrd(path: str | None, **others: str | None) -> None:
+    """Refuse a view file that cannot be written, or names another file of the run, up front.
+
+    ``others``: what else the command reads or writes, by what it is (``recording=...``):
+    ``armik view run.jsonl --save run.jsonl`` overwrote the recording with the view (a review).
 
     Raises:
-        UsageError: The folder is missing or not writable.
+        UsageError: The folder is missing or not writable, the path is a folder, or it is one
+            of ``others``.
     """
     if path is None:
         return
     target = Path(path)
+    for what, other in others.items():
+        if other and target.resolve() == Path(other).resolve():
+            raise UsageError(
+                f"--save {path} is the {what.replace('_', ' ')} too: give the view file a name "
+                "of its own (FILE.rrd)"
+            )
     if not target.parent.is_dir():
         raise UsageError(f"--save {path}: folder {target.parent} does not exist")
+    if target.is_dir():
+        raise UsageError(f"--save {path}: that is a folder; give a file (FILE.rrd)")
+    check_writable(path, "--save")
 
 
 def _run_view(args: argparse.Namespace) -> int:
@@ -113,7 +133,7 @@ def _run_view(args: argparse.Namespace) -> int:
     rig_path = args.rig
     if rig_path is None and header.rig_path is not None:
         rig_path = _recorded_rig(header.rig_path, args.recording, cycles)
-    _check_rrd(args.save)
+    _check_rrd(args.save, recording=args.recording)
     scene = _scene(rig_path)
     records = iter(cycles)
     first = next(records, None)
@@ -131,12 +151,18 @@ def _run_view(args: argparse.Namespace) -> int:
     try:
         for cycle in itertools.chain([] if first is None else [first], records):
             view.log_cycle(cycle)
-            last_t = float(cycle.get("t", last_t))
+            t = cycle.get("t")
+            if isinstance(t, (int, float)) and not isinstance(t, bool) and math.isfinite(t):
+                last_t = float(t)  # a malformed one the view leaves out, counted
         if cycles.end is not None:
             view.log_end(cycles.end, last_t)
     finally:
         cycles.close()
         view.close()
+    if view.failure is not None:
+        raise InputError(
+            f"{args.recording}: the view stopped after {view.cycles} cycles ({view.failure})"
+        )
     where = args.save if args.save else "the Rerun viewer"
     what = f"{view.cycles} cycles"
     if view.scene.two_arms:
@@ -146,7 +172,10 @@ def _run_view(args: argparse.Namespace) -> int:
         if cycles.end is not None
         else "no end line (the session crashed, or an older armik recorded it)"
     )
-    print(f"view: {what} of {args.recording} → {where}; {ended}")
+    left_out = [f"{view.skipped} of an arm this rig lacks"] if view.skipped else []
+    left_out += [f"{view.malformed} without a time 't'"] if view.malformed else []
+    left_out_text = f" (left out: {'; '.join(left_out)})" if left_out else ""
+    print(f"view: {what} of {args.recording} → {where}{left_out_text}; {ended}")
     return EXIT_OK
 
 

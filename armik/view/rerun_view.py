@@ -31,6 +31,7 @@ worker thread: the loop's ``on_cycle`` only appends the record to a queue.
 from __future__ import annotations
 
 import logging
+import math
 import os
 import sys
 import threading
@@ -198,9 +199,13 @@ class RerunView:
         rr = import_rerun()
         self.rr = rr
         self.scene = RigScene.of(scene)
-        #: Records drawn (a two-arm rig has one per arm per cycle); records of no known arm.
+        #: Records drawn (a two-arm rig has one per arm per cycle); records of no known arm;
+        #: records without a usable time ``t`` (not drawn: a hand-edited recording).
         self.cycles = 0
         self.skipped = 0
+        self.malformed = 0
+        #: Why the view stopped (it never stops a run), or None.
+        self.failure: str | None = None
         self._scene_period_s = 1.0 / scene_rate_hz
         self._failed = False
         self.stream = rr.RecordingStream(APPLICATION_ID)
@@ -265,6 +270,7 @@ class RerunView:
             work(*args)
         except Exception as err:  # noqa: BLE001 - a view must never stop the arm's loop
             self._failed = True
+            self.failure = f"{type(err).__name__}: {err}"
             logger.warning("the view stopped after %d cycles: %s", self.cycles, err)
 
     def _work(self) -> None:
@@ -303,8 +309,12 @@ class RerunView:
         if builder is None:  # a record of an arm this rig lacks: not drawn, counted
             self.skipped += 1
             return
+        t = cycle.get("t")
+        if isinstance(t, bool) or not isinstance(t, (int, float)) or not math.isfinite(t):
+            self.malformed += 1  # nowhere on the timeline to put it
+            return
         self.cycles += 1
-        self.arms[builder.arm].ingest(cycle, float(cycle.get("t", 0.0)))
+        self.arms[builder.arm].ingest(cycle, float(t))
 
     def _flush(self) -> None:
         for arm in self.arms.values():

@@ -7,6 +7,7 @@ rig's tick formula, and the drawn geometry is checked against the arm's lengths.
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -179,6 +180,41 @@ def test_armik_view_turns_a_recording_into_a_view_file(viewed_run, tmp_path, cap
     ended = [(t, row["TextLog:text"][0]) for t, row in rrd["/loop/log"]]
     assert ended[-1][1] == "session ended STOPPED (end of input)"
     assert ended[-1][0] == pytest.approx(cycles[-1]["t"], abs=1e-6)  # at the last cycle
+
+
+def test_a_view_file_named_as_the_recording_or_a_folder_is_refused_and_nothing_written(
+    viewed_run, tmp_path, capsys
+):
+    # A review: `--save run.jsonl` overwrote the recording with Rerun data (it was gone), and
+    # `--save FOLDER` was an internal error; `demo --record X --save X` wrote both into X.
+    import shutil
+
+    record = tmp_path / "run.jsonl"
+    shutil.copy(viewed_run[3], record)
+    kept = record.read_bytes()
+    assert main(["view", str(record), "--save", str(record)]) == 2
+    assert "is the recording too" in capsys.readouterr().err and record.read_bytes() == kept
+    assert main(["view", str(record), "--save", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "that is a folder" in err
+    demo = ["demo", "--seconds", "1", "--plot", ""]
+    assert main([*demo, "--record", str(tmp_path / "x"), "--save", str(tmp_path / "x")]) == 2
+    assert "is the recording to write too" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
+
+
+def test_a_record_with_a_malformed_time_is_skipped_not_an_internal_error(
+    viewed_run, tmp_path, capsys
+):
+    lines = viewed_run[3].read_text().splitlines()
+    bad = json.loads(lines[5])
+    bad["t"] = "abc"
+    path = tmp_path / "bad.jsonl"
+    path.write_text("\n".join([*lines[:5], json.dumps(bad), *lines[6:]]) + "\n")
+    assert main(["view", str(path), "--save", str(tmp_path / "bad.rrd")]) == 0
+    said = capsys.readouterr().out
+    assert f"{len(lines) - 3} cycles" in said  # not the header, the end line, nor the bad one
+    assert "(left out: 1 without a time 't')" in said
 
 
 def header_only_recording(path):
