@@ -194,12 +194,14 @@ class Solver:
         without building the target unless a fallback needs it.
 
         Raises:
-            InputError: A position or hand frame that ``HandTarget`` rejects.
+            InputError: A position or hand frame that ``HandTarget`` rejects, or a ``start``
+                that is no ``ArmPosture``; the solver is left as it was.
         """
-        if start is not None and start is not self.posture:
-            self.posture = start
         position, W = checked_position(position_m)
         R, R_values = checked_rotation(R_shoulder_hand, "hand frame")
+        if start is not None and start is not self.posture:
+            _check_start(start)  # a rig's reading, as the teleop loop gives it: any angles
+            self.posture = start
         if self.method == "middle":
             return self.solve(HandTarget(position, R))
         if self.side == "left":  # the right arm's cycle on the mirrored pose (module docstring)
@@ -348,8 +350,9 @@ class Solver:
 
         ``posture`` becomes the stream's start too: the prior of ``"human"`` reads its swivel.
         """
-        self.posture = posture if posture is not None else rest_posture()
-        _check_start(self.posture)
+        start = posture if posture is not None else rest_posture()
+        _check_start(start)  # before anything changes: a bad one leaves the stream as it was
+        self.posture = start
         self._state = self._state_of = None
         self._first_posture, self._start_out = self.posture, None
         self._last_wrist_target = None

@@ -104,6 +104,29 @@ def test_a_start_given_to_solve_replaces_the_current_posture(body, limits):
     assert_same_result(after_reset, from_rest)
 
 
+def test_a_bad_start_or_target_is_refused_and_leaves_the_stream_as_it_was(body, limits):
+    # A review: update(start={...joint angles...}) stored the dict and raised AttributeError,
+    # and every later update failed the same way; reset({...}) stored it before refusing it;
+    # and update(bad_position, R, start=X) was refused but had taken X as the start.
+    stream = StreamingSolver(body, limits, params=FOLLOW)
+    path = list(hand_path(10, body))
+    for target in path[:3]:
+        stream.solve(target)
+    before = stream.posture
+    position, R = path[3].position_m, path[3].R_shoulder_hand
+    with pytest.raises(InputError, match="start posture"):
+        stream.update(position, R, start={"elbow_flexion": 0.3})
+    with pytest.raises(InputError, match="start posture"):
+        stream.reset({"x": 1})
+    with pytest.raises(InputError):
+        stream.update(np.array([np.nan, 0.0, 0.0]), R, start=rest_posture())
+    assert stream.posture is before
+    expected = StreamingSolver(body, limits, params=FOLLOW)
+    for target in path[:4]:
+        want = expected.solve(target)
+    assert_same_result(stream.update(position, R), want)
+
+
 def test_a_blocked_target_in_a_stream_takes_the_swivel_fallback_like_solve(body, limits, rng):
     # Targets FK'd from random in-limit postures: some stall and need the swivel search.
     from armik.kinematics.sampling import random_inlimit_postures
