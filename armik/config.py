@@ -7,6 +7,7 @@ returned is SI (metres, radians).
 
 from __future__ import annotations
 
+import logging
 import math
 import tomllib
 from collections.abc import Callable
@@ -26,6 +27,8 @@ from armik.kinematics.limits import (
     WristEllipse,
 )
 from armik.kinematics.swivel_prior import PRIOR_FEATURES, SwivelPrior
+
+logger = logging.getLogger(__name__)
 
 _T = TypeVar("_T")
 
@@ -164,12 +167,24 @@ LIMIT_TABLES = (
 def _body_of(root: _Section) -> ArmBody:
     """The ``[body]`` table: the segment lengths, or a stature they are scaled from."""
     body_table = root.table("body").only("stature_m", "upper_arm_m", "forearm_m", "hand_m")
-    if "stature_m" in body_table.data:
-        return ArmBody.from_stature(body_table.number("stature_m"))
-    lengths = (body_table.number("upper_arm_m"), body_table.number("forearm_m"))
-    if "hand_m" not in body_table.data:  # the IK never reads it (drawings, grip offsets)
-        return ArmBody(*lengths)
-    return ArmBody(*lengths, body_table.number("hand_m"))
+    given = [k for k in ("upper_arm_m", "forearm_m", "hand_m") if k in body_table.data]
+    try:
+        if "stature_m" in body_table.data:
+            if given:  # as the shipped file's comment says; but no longer silently (a review)
+                logger.warning(
+                    "%s: stature_m is given, so the lengths are scaled from it and %s ignored",
+                    body_table.where,
+                    ", ".join(given),
+                )
+            return ArmBody.from_stature(body_table.number("stature_m"))
+        lengths = (body_table.number("upper_arm_m"), body_table.number("forearm_m"))
+        if "hand_m" not in body_table.data:  # the IK never reads it (drawings, grip offsets)
+            return ArmBody(*lengths)
+        return ArmBody(*lengths, body_table.number("hand_m"))
+    except ConfigError as err:  # the file's name first, as every other body-file error says it
+        if str(err).startswith(body_table.where):
+            raise
+        raise ConfigError(f"{body_table.where}: {err}") from err
 
 
 def body_config_from_dict(data: dict[str, Any], where: str = "body config") -> BodyConfig:
@@ -293,6 +308,10 @@ def swivel_prior_from_dict(data: dict[str, Any], source: str) -> SwivelPrior:
     except KeyError as err:
         raise ConfigError(f"{source}: model.{err.args[0]} is missing") from err
     except (TypeError, ValueError) as err:
+        raise ConfigError(f"{source}: [model]: {err}") from err
+    except ConfigError as err:  # SwivelPrior's own checks: the file's name first
+        if str(err).startswith(source):
+            raise
         raise ConfigError(f"{source}: [model]: {err}") from err
 
 

@@ -302,3 +302,22 @@ def test_a_hint_meters_off_names_its_line_as_every_field_error_does(monkeypatch,
     code, results, err = run(monkeypatch, capsys, [json.dumps(CYLINDER), json.dumps(far)], *path)
     assert code == 2 and len(results) == 1  # the good line is answered
     assert "line 2: elbow hint 300 m from the shoulder" in err and err.count("\n") == 1
+
+
+def test_a_body_file_says_which_of_its_settings_it_ignored_and_names_itself_in_errors(
+    tmp_path, caplog
+):
+    # A review: stature_m beside explicit lengths silently took the stature's (|elbow| 0.326 m
+    # for upper_arm_m = 0.5), and a bad length's error did not name the file.
+    from armik.config import load_body
+    from armik.errors import ConfigError
+
+    both = tmp_path / "both.toml"
+    both.write_text("[body]\nstature_m = 1.75\nupper_arm_m = 0.5\nforearm_m = 0.45\n")
+    body = load_body(both).body
+    assert math.isclose(body.upper_arm_m, 0.186 * 1.75)  # Drillis & Contini, as documented
+    assert "upper_arm_m, forearm_m ignored" in caplog.text
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[body]\nupper_arm_m = -0.3\nforearm_m = 0.25\n")
+    with pytest.raises(ConfigError, match=r"bad\.toml \[body\]: .*upper_arm_m"):
+        load_body(bad)
