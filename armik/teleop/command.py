@@ -82,7 +82,7 @@ def _run_demo(args: argparse.Namespace) -> int:
     seconds = args.seconds if args.seconds is not None else motion.duration_s
     source = MotionSource(motion, time.monotonic, duration_s=seconds)
     rig_path = demo_rig_path(args)
-    bindings = _demo_bindings(rig_path, source, motion, seconds)
+    source, bindings = _demo_sources(rig_path, source, motion, seconds, args.two_arms)
     printer = StatusPrinter()
     with tempfile.TemporaryDirectory() as scratch:
         record = args.record or f"{scratch}/demo.jsonl"
@@ -142,8 +142,18 @@ def demo_rig_path(args: argparse.Namespace) -> Any:
     return rig_path
 
 
-def _demo_bindings(rig_path: Any, source: PoseSource, motion: Any, seconds: float) -> list[Any]:
-    """A two-arm rig's demo sources: the motion to the right arm, its mirror to the left."""
+def _demo_sources(
+    rig_path: Any, source: PoseSource, motion: Any, seconds: float, two_arms: bool
+) -> tuple[PoseSource, list[Any]]:
+    """The demo's motion for the rig's arms: (the one arm's source, or the two arms' bindings).
+
+    The motions are a right hand's: a two-arm rig's left arm, or a one-arm left rig, takes
+    their mirror image (a review: a left rig was fed the right hand's motion, a reach across
+    its body that held in a quarter of the cycles).
+
+    Raises:
+        UsageError: ``--two-arms`` with a one-arm ``--rig``.
+    """
     import time
 
     from armik.teleop.arm_routing import Binding
@@ -151,10 +161,18 @@ def _demo_bindings(rig_path: Any, source: PoseSource, motion: Any, seconds: floa
     from armik.teleop.sources import MotionSource
     from armik.teleop.two_hands import MirroredSource
 
-    if rig_path is None or not load_setup(rig_path).arms:
-        return []
+    if rig_path is None:
+        return source, []
+    setup = load_setup(rig_path)
+    if not setup.arms:
+        if two_arms:
+            raise UsageError(
+                f"--two-arms: {rig_path} has one arm; give a two-arm rig with --rig, or leave "
+                "--rig out for the shipped one"
+            )
+        return (MirroredSource(source) if setup.teleop.side == "left" else source), []
     left = MirroredSource(MotionSource(motion, time.monotonic, duration_s=seconds))
-    return [Binding(source, "right"), Binding(left, "left")]
+    return source, [Binding(source, "right"), Binding(left, "left")]
 
 
 def _check_run_options(args: argparse.Namespace) -> None:

@@ -9,7 +9,9 @@ import subprocess
 import sys
 import threading
 import time
+from pathlib import Path
 
+import numpy as np
 import pytest
 
 
@@ -148,3 +150,26 @@ def test_view_and_save_without_a_display_write_the_file_and_say_the_window_could
     warnings = [line for line in err.splitlines() if "WARNING" in line]
     assert len(warnings) == 1 and f"the view goes to {saved} only" in warnings[0]
     assert saved.stat().st_size > 10_000 and f"view: {saved} (" in out
+
+
+def test_the_demo_mirrors_its_motion_for_a_left_rig_and_refuses_two_arms_on_one(tmp_path):
+    # A review: a one-arm left rig was fed the right hand's motion (a reach across its body,
+    # held in 244 of 1002 cycles), and --two-arms with a one-arm --rig ran one arm, exit 0.
+    from armik.config import shipped_config_path
+    from armik.errors import UsageError
+    from armik.teleop.command import _demo_sources
+    from armik.teleop.motions import MOTIONS
+    from armik.teleop.sources import MotionSource
+
+    rig = shipped_config_path("rig.toml")
+    left = tmp_path / "left.toml"
+    left.write_text(Path(rig).read_text().replace('\nside = "right"', '\nside = "left"', 1))
+    motion, clock = MOTIONS["figure8"], (lambda: 0.0)
+    source, bindings = _demo_sources(left, MotionSource(motion, clock), motion, 5.0, False)
+    pose, right = source.poll(), motion.pose_at(0.0)
+    assert bindings == [] and pose is not None
+    np.testing.assert_allclose(pose.position_m, right.position_m * [-1.0, 1.0, 1.0])
+    right_source = MotionSource(motion, clock)
+    assert _demo_sources(rig, right_source, motion, 5.0, False) == (right_source, [])
+    with pytest.raises(UsageError, match="has one arm"):
+        _demo_sources(rig, right_source, motion, 5.0, True)
