@@ -91,6 +91,26 @@ def test_a_matrix_printed_to_three_decimals_is_taken_and_a_bad_one_names_the_tol
         armik.solve(TARGET, np.eye(3) * 1.01)
 
 
+def test_a_hand_target_and_a_stream_take_three_decimals_as_armik_solve_does():
+    # A review: armik.solve took a matrix printed to 3 decimals, HandTarget and Solver.update
+    # refused it ("0.0003 > 1e-06"), so the README's tracker stream stopped on tracker data.
+    from scipy.spatial.transform import Rotation
+
+    body = load_body()
+    stream = armik.Solver(body.body, body.limits)
+    for seed in range(20):
+        exact = Rotation.random(random_state=seed).as_matrix()
+        rounded = np.round(exact, 3)
+        target = armik.HandTarget(TARGET, rounded)
+        np.testing.assert_allclose(target.R_shoulder_hand @ target.R_shoulder_hand.T, np.eye(3),
+                                   atol=1e-12)  # fmt: skip
+        assert np.abs(target.R_shoulder_hand - exact).max() < 2e-3
+        result = stream.update(np.asarray(TARGET, float), rounded)
+        assert result.position_error_m < 1e-3 or result.fallback
+    with pytest.raises(InputError, match="not a rotation"):
+        armik.HandTarget(TARGET, np.diag([1.0, 1.0, -1.0]))  # a mirror is no rounding
+
+
 def test_empty_params_and_no_poses_are_one_line_errors():
     with pytest.raises(InputError, match="params must be WangParameters"):
         armik.solve(TARGET, np.eye(3)[:, [2, 0, 1]], params={})

@@ -200,9 +200,13 @@ def numeric_array(value: object, what: str) -> FloatArray:
 def check_rotation_matrix(R: object, what: str = "rotation matrix") -> FloatArray:
     """Return ``R`` as a float (3, 3) array if it is a proper rotation, else raise.
 
+    A matrix that is a rotation up to rounding (within `NEAR_ROTATION_TOLERANCE`: a tracker's
+    3 decimals) is made its nearest rotation, as ``armik.solve``, ``armik solve`` and the pose
+    stream make it; before, ``HandTarget`` and the ``Solver`` refused it (a review).
+
     Raises:
-        InputError: ``R`` is not 3×3, not finite, or not orthonormal with determinant +1
-            within ``ORTHONORMAL_TOLERANCE``. A bad matrix is never silently "fixed".
+        InputError: ``R`` is not 3×3, not finite, or farther than `NEAR_ROTATION_TOLERANCE`
+            from a rotation (a reflection, a scaled matrix, another convention): never "fixed".
     """
     return checked_rotation(R, what)[0]
 
@@ -220,12 +224,15 @@ def checked_rotation(R: object, what: str = "rotation matrix") -> tuple[FloatArr
     if not all(map(math.isfinite, values)):
         raise InputError(f"{what} contains NaN or infinity")
     error = orthonormality_error_of(values)
-    if error > ORTHONORMAL_TOLERANCE:
+    if error <= ORTHONORMAL_TOLERANCE:
+        return array, values
+    if error > NEAR_ROTATION_TOLERANCE or np.linalg.det(array) <= 0.0:
         raise InputError(
             f"{what} is not a rotation (orthonormality/determinant error {error:.2g} > "
-            f"{ORTHONORMAL_TOLERANCE:g}); give orthonormal columns u, v, w = u × v"
+            f"{NEAR_ROTATION_TOLERANCE:g}); give orthonormal columns u, v, w = u × v"
         )
-    return array, values
+    exact = nearest_rotation(array)  # rounding: the rotation it rounds
+    return exact, exact.ravel().tolist()
 
 
 def mirror_point(point: FloatArray) -> FloatArray:
