@@ -176,3 +176,12 @@ def test_a_rigs_own_start_is_taken_as_it_is_and_a_path_line_start_is_checked(mon
     monkeypatch.setattr("sys.stdin", io.StringIO(line))
     assert main(["solve", "--path"]) == 2
     assert "elbow_flexion 200.0° is no arm's" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("step", [-0.1, 0.0, float("nan"), float("inf"), True, "0.1"])
+def test_a_hint_step_that_is_no_positive_number_is_refused(step):
+    # A review: -0.1 moved the elbow away from the hint (119.5 -> 122.1 mm; +0.1: 97.1 mm).
+    stream = armik.Solver(SHIPPED.body, SHIPPED.limits)
+    target = armik.HandTarget(np.array(TARGET), np.eye(3)[:, [2, 0, 1]])
+    with pytest.raises(InputError, match="hint_step_rad must be a positive number"):
+        stream.solve(target, elbow_hint=np.array([0.1, 0.1, -0.25]), hint_step_rad=step)

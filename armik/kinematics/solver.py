@@ -151,13 +151,20 @@ class Solver:
             record_path: Keep every iteration's posture in the result.
 
         Raises:
-            InputError: A bad hint.
+            InputError: A bad hint, or a ``hint_step_rad`` that is not a positive number (a
+                negative one moved the elbow away from the hint, a review).
         """
         if not isinstance(target, HandTarget):
             raise InputError(
                 f"target must be a HandTarget(position, R), not {type(target).__name__} "
                 "(or give the arrays to update)"
             )
+        if hint_step_rad is not None and (
+            isinstance(hint_step_rad, bool)
+            or not isinstance(hint_step_rad, (int, float))
+            or not 0.0 < hint_step_rad < math.inf
+        ):
+            raise InputError(f"hint_step_rad must be a positive number, got {hint_step_rad!r}")
         if start is not None and start is not self.posture:
             _check_start(start, given=True)
             self.posture = start
