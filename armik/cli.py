@@ -139,13 +139,15 @@ def _run_solve(args: argparse.Namespace) -> int:
                         prior=prior,
                     )  # fmt: skip
                 else:
-                    first = path is None or request.start is not None or request.body != path.body
-                    if first:  # the first line, or one with its own start or body: a new stream
+                    first = path is None or request.start is not None
+                    if first or request.body != path.body:  # another body: from the last answer
+                        start = request.start or (rest_posture() if path is None else path.posture)
                         path = Solver(
                             request.body, config.limits, method=args.method, side=args.side,
-                            posture=request.start or rest_posture(), prior=prior,
-                            prior_step_rad=None,
+                            posture=start, prior=prior, prior_step_rad=None,
                         )  # fmt: skip
+                        if not first:  # the path goes on, on the new lengths (DESIGN)
+                            path.params, path.prior_step_rad = following, STREAM_PRIOR_STEP_RAD
                     assert path is not None  # narrowing
                     result = path.solve(request.target, elbow_hint=request.elbow_hint)
                     if first:  # later lines go on from here, as Solver.solve_path's do

@@ -321,3 +321,21 @@ def test_a_body_file_says_which_of_its_settings_it_ignored_and_names_itself_in_e
     bad.write_text("[body]\nupper_arm_m = -0.3\nforearm_m = 0.25\n")
     with pytest.raises(ConfigError, match=r"bad\.toml \[body\]: .*upper_arm_m"):
         load_body(bad)
+
+
+def test_a_path_line_with_its_own_body_goes_on_from_the_previous_answer(monkeypatch, capsys):
+    # A review: a --path line with a "body" (even one changing only hand_m, which the IK never
+    # reads) was solved from rest: 23 iterations and another elbow; DESIGN: each line starts
+    # from the previous answer unless it gives its own start.
+    hand = {"matrix": [[0, 0, 1], [1, 0, 0], [0, 1, 0]]}
+    first = {"position": [0.05, 0.3, 0.0], "orientation": hand}
+    second = {"position": [0.05, 0.305, 0.0], "orientation": hand}
+    body = {"upper_arm_m": 0.30, "forearm_m": 0.27, "hand_m": 0.081}  # the shipped lengths
+    lines = [json.dumps(first), json.dumps(second)]
+    _, plain, _ = run(monkeypatch, capsys, lines, "--path")
+    lines[1] = json.dumps({**second, "body": body})
+    code, with_body, _ = run(monkeypatch, capsys, lines, "--path")
+    assert code == 0 and with_body[1]["iterations"] == plain[1]["iterations"] <= 3
+    np.testing.assert_allclose(
+        with_body[1]["points_m"]["elbow"], plain[1]["points_m"]["elbow"], atol=1e-9
+    )
