@@ -89,3 +89,11 @@ def test_the_solve_example_prints_what_the_readme_shows(monkeypatch, capsys):
     )
     for key, text in shown.items():
         assert found[key] == json.loads(text), key
+
+
+def test_every_public_name_has_its_row_in_the_api_page():
+    import armik
+
+    page = (ROOT / "docs" / "api.md").read_text(encoding="utf-8")
+    rows = {line.split("`")[1].split("(")[0] for line in page.splitlines() if line.startswith("| `")}
+    assert rows == set(armik.__all__)
