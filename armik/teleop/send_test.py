@@ -27,7 +27,7 @@ from urllib.parse import urlsplit
 from armik.errors import EXIT_OK, UsageError
 from armik.teleop.motions import MOTIONS, Motion, with_lead_in
 from armik.teleop.pose import message_from_pose, pose_from_message
-from armik.teleop.sources import DEFAULT_UDP_PORT
+from armik.teleop.sources import DEFAULT_UDP_PORT, udp_family
 from armik.teleop.two_hands import mirrored
 
 __all__ = [
@@ -123,7 +123,7 @@ def send_motion(
     """
     report = SendReport()
     period = 1.0 / rate_hz
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+    with socket.socket(udp_family(address[0]), socket.SOCK_DGRAM) as sock:
         sock.connect(address)  # connected: a refusal from the loopback shows up on the next send
         start = clock()
         next_s = start

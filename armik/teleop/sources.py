@@ -50,6 +50,16 @@ _SO_TIMESTAMP = getattr(socket, "SO_TIMESTAMP", 29 if sys.platform.startswith("l
 _TIMEVAL = struct.Struct("@ll")
 
 
+def udp_family(host: str) -> socket.AddressFamily:
+    """The socket family of a host: IPv6 for an address with colons (``::1``), else IPv4."""
+    return socket.AF_INET6 if ":" in host else socket.AF_INET
+
+
+def udp_spec(host: str, port: int) -> str:
+    """``udp://HOST:PORT``, an IPv6 host in brackets (``udp://[::1]:9870``)."""
+    return f"udp://[{host}]:{port}" if ":" in host else f"udp://{host}:{port}"
+
+
 def _ask_for_arrival_stamps(sock: socket.socket) -> bool:
     """Ask the kernel to stamp arrivals; False where it cannot (then the poll time is used)."""
     if _SO_TIMESTAMP is None or not hasattr(sock, "recvmsg"):
@@ -85,20 +95,20 @@ class UdpPoseSource(_CountingSource):
     ) -> None:
         self.max_datagram_bytes = max_datagram_bytes
         self._clock = clock
-        super().__init__(f"udp://{host}:{port}")
-        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        super().__init__(udp_spec(host, port))
+        self._sock = socket.socket(udp_family(host), socket.SOCK_DGRAM)
         try:
             self._sock.bind((host, port))
         except OSError as err:
             self._sock.close()
             raise InputError(
-                f"cannot listen on udp://{host}:{port}: {err.strerror}{bind_hint(err)}"
+                f"cannot listen on {udp_spec(host, port)}: {err.strerror}{bind_hint(err)}"
             ) from err
         self._sock.setblocking(False)
         self._stamped = _ask_for_arrival_stamps(self._sock)
-        if not host.startswith("127.") and host != "localhost":
+        if not host.startswith("127.") and host not in ("localhost", "::1"):
             logger.warning("listening for poses on non-loopback address %s", host)
-        self.name = "udp://{}:{}".format(*self.address)
+        self.name = udp_spec(*self.address)
 
     @property
     def address(self) -> tuple[str, int]:

@@ -65,6 +65,21 @@ def test_udp_binds_loopback_on_an_ephemeral_port(udp: Udp) -> None:
     assert not source.exhausted
 
 
+def test_udp_listens_and_sends_on_ipv6_loopback_too(clock: FakeClock) -> None:
+    # A review: udp://[::1]:PORT failed ("Address family ... not supported", exit 2) while zmq
+    # and webxr took IPv6; send-test could not reach it either.
+    from armik.teleop.send_test import send_motion, udp_address
+
+    source = source_from_spec("udp://[::1]:0", clock)
+    try:
+        assert source.name.startswith("udp://[::1]:")
+        report = send_motion(MOTIONS["figure8"], udp_address(source.name), seconds=0.05)
+        assert report.sent > 0 and report.refused == 0
+        assert poll_until(source, 1) != []
+    finally:
+        source.close()
+
+
 def test_udp_receives_and_keeps_only_the_newest(udp: Udp) -> None:
     source, sender = udp
     for i in range(5):
