@@ -234,7 +234,7 @@ def _add_sim(commands: argparse._SubParsersAction[_Parser]) -> None:
         action="store_true",
         help="factory servos: every one ID 1 at its factory baud, one plugged in; SIGUSR1 "
         "plugs in the next (as many servos as --ids lists, or with --rig the rig's models in "
-        "its order)",
+        "its order), SIGUSR2 disconnects those plugged in so far",
     )
     parser.add_argument(
         "--wire-timing", action="store_true", help="delay replies by their time on the wire"
@@ -349,7 +349,7 @@ def _sim_setup(args: argparse.Namespace) -> tuple[SimChain, int]:
 
 def _run_sim(args: argparse.Namespace) -> int:
     from armik_hardware.sim import PtyServer, serve_forever
-    from armik_hardware.sim.box import plug_next
+    from armik_hardware.sim.box import plug_next, set_aside
 
     chain, baud = _sim_setup(args)
     if args.link is not None:
@@ -365,6 +365,7 @@ def _run_sim(args: argparse.Namespace) -> int:
         import signal
 
         signal.signal(signal.SIGUSR1, lambda *_: plug_next(chain))
+        signal.signal(signal.SIGUSR2, lambda *_: set_aside(chain))
     server = PtyServer(chain, link=args.link, wire_timing=args.wire_timing, baud=baud)
     if args.torque_log is None:
         serve_forever(server, on_ready=lambda path: print(path, flush=True))

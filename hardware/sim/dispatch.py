@@ -48,13 +48,19 @@ def _answer(
 
 
 def _ping(chain: SimChain, frame: Frame, now: float) -> list[Reply]:
-    replies: list[Reply] = []
+    by_id: dict[int, list[Reply]] = {}
     for servo in _targets(chain, frame):
         servo.note_traffic(now)
         model = servo.model_number
         data = bytes([model & 0xFF, model >> 8, servo.firmware])
-        replies += chain.reply(servo, ErrorCode.NONE, data)
-    return replies
+        by_id.setdefault(servo.id, []).extend(chain.reply(servo, ErrorCode.NONE, data))
+    if frame.packet_id != BROADCAST_ID:
+        return [r for group in by_id.values() for r in group]  # `dispatch` collides a clash
+    # A broadcast ping's replies come in slots by ID: two servos sharing one answer in the same
+    # slot and collide, as a unicast ping's do (a review: a scan saw one clean ID 1).
+    return [
+        r for group in by_id.values() for r in (chain.collide(group) if len(group) > 1 else group)
+    ]
 
 
 def _read(chain: SimChain, frame: Frame, now: float) -> list[Reply]:

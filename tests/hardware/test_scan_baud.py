@@ -97,3 +97,17 @@ def test_out_of_the_box_every_servo_is_id_1_at_57600_one_plugged_in():
     ph = PacketHandler(2.0)
     # Three servos at ID 1 answer at once: their replies collide into a corrupt packet.
     assert ph.ping(sim_port_handler(chain, baudrate=57_600), 1)[1] != COMM_SUCCESS
+    # So do a broadcast ping's, in ID 1's slot (a review: the scan saw one clean ID 1).
+    assert scan_handler(sim_port_handler(chain), (57_600,), (2.0,)) == []
+
+
+def test_protocol_1_servos_sharing_an_id_collide_on_a_ping_too():
+    from armik_hardware.sim.box import set_aside
+
+    clock = ManualClock()
+    chain = out_of_the_box_chain(2, "ax-12a", protocol=1.0, clock=clock)
+    port = sim_port_handler(chain, baudrate=1_000_000)
+    assert [r.id for r in scan_handler(port, (1_000_000,), (1.0,))] == [1]
+    assert plug_next(chain) and scan_handler(port, (1_000_000,), (1.0,)) == []
+    assert set_aside(chain) == 2 and scan_handler(port, (1_000_000,), (1.0,)) == []
+    assert plug_next(chain) and len(scan_handler(port, (1_000_000,), (1.0,))) == 0  # both back
