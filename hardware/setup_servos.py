@@ -10,7 +10,10 @@ one: before the first prompt, every servo already answering at its rig ID and th
 as the rig's model, is named and left as it is (no prompt, no write), so a set-up cut short
 goes on where it stopped; the servos set up as the run goes are recognised the same way. Once
 one of them is ID 1 (an AX rig's first joint at 1 Mbps is a factory AX exactly), the owner is
-asked to disconnect them first, since every new servo answers as ID 1 too.
+asked to disconnect them first, since every new servo answers as ID 1 too; that servo's LED is
+lit (a RAM register, off again at power-up), so a servo at ID 1 whose LED reads on is the set-up
+one still connected, never taken for the new one and renumbered (a review: Enter pressed without
+disconnecting it renamed the first joint's servo to the second joint's ID).
 
 A servo that holds torque is refused rather than torqued off: EEPROM is writable only with
 torque off, and a holding joint may carry a load.
@@ -25,7 +28,7 @@ from pathlib import Path
 from armik_hardware.baud import SCAN_BAUDS, baud_from_register, register_from_baud
 from armik_hardware.control_table import ModelTable, Register, model_table
 from armik_hardware.eeprom_backup import EepromGuard
-from armik_hardware.errors import SetupError
+from armik_hardware.errors import CommError, SetupError
 from armik_hardware.rig import Rig, ServoSpec
 from armik_hardware.scan import ScanResult, scan_handler
 from armik_hardware.servo_io import ServoIO
@@ -89,8 +92,16 @@ def _find_one(
     while True:
         ask(prompt)
         found = scan_handler(handler, bauds, (rig.bus.protocol,))
-        # With the servos set up so far disconnected (``at_one``), a servo at ID 1 is a new one.
+        # With the servos set up so far disconnected (``at_one``), a servo at ID 1 is a new one,
+        # unless its LED is lit: the set-up one, still connected.
         new = [r for r in found if (r.id, r.baud) not in done or (at_one and r.id == FACTORY_ID)]
+        marked = [r for r in new if (r.id, r.baud) in done and _marked(handler, rig, r)]
+        if marked:
+            tell(
+                f"the servo at ID {FACTORY_ID} ({marked[0].baud} baud) has its LED lit: it is "
+                "one set up already, still connected; disconnect it"
+            )
+            continue
         if len(new) == 1 and new[0].model_number == want.model_number:
             return new[0]
         if not new:
@@ -108,6 +119,30 @@ def _find_one(
                 f"that servo is a {new[0].model_name}; the rig says {spec.joint} is a "
                 f"{spec.model}: connect the right one, or fix the rig file"
             )
+
+
+def _io(handler: PortHandler, rig: Rig, baud: int) -> ServoIO:
+    """A `ServoIO` on the port at ``baud``, in the rig's protocol."""
+    handler.setBaudRate(baud)
+    return ServoIO(handler, {}, 2, rig.bus.rx_timeout_s, protocol=rig.bus.protocol)
+
+
+def _mark(handler: PortHandler, rig: Rig, found: ScanResult) -> None:
+    """Light the LED of a servo set up at `FACTORY_ID` (module docstring)."""
+    table = model_table(found.model_number)
+    if found.id == FACTORY_ID and table.has("LED"):
+        _io(handler, rig, found.baud).write(found.id, table["LED"], 1)
+
+
+def _marked(handler: PortHandler, rig: Rig, found: ScanResult) -> bool:
+    """True when the servo answering as ``found`` has its LED lit (or cannot be read: unsure)."""
+    table = model_table(found.model_number)
+    if not table.has("LED"):
+        return False
+    try:
+        return bool(_io(handler, rig, found.baud).read(found.id, table["LED"])[0])
+    except CommError:
+        return True
 
 
 def _already_set_up(rig: Rig, handler: PortHandler) -> dict[str, ScanResult]:
@@ -154,6 +189,8 @@ def setup_servos(
         names = ", ".join(f"{joint} (ID {r.id})" for joint, r in ready.items())
         tell(f"already set up, left as they are: {names} at {rig.bus.baud} baud")
     done = {(r.id, r.baud) for r in ready.values()}
+    for r in ready.values():
+        _mark(handler, rig, r)
     results: list[SetupResult] = []
     for spec in rig.servos:
         if spec.joint in ready:
@@ -188,6 +225,7 @@ def setup_servos(
         if model != table.model_number:
             raise SetupError(f"{spec.joint}: after setup, ID {spec.id} reads model {model}")
         done.add((spec.id, rig.bus.baud))
+        _mark(handler, rig, ScanResult(spec.id, table.model_number, "", None, 0.0, rig.bus.baud))
         result = SetupResult(
             spec.joint,
             found.model_name,

@@ -313,6 +313,43 @@ def test_a_rig_whose_first_servo_is_id_1_asks_to_disconnect_it_before_the_next(t
     assert all(p.startswith("Disconnect the servos set up so far") for p in owner.prompts[1:])
 
 
+def test_enter_pressed_with_the_id_1_servo_still_connected_never_renumbers_it(tmp_path):
+    # A review: on the AX rig (first joint ID 1 at 1 Mbps, a factory AX exactly), Enter pressed
+    # at the second prompt without disconnecting the first servo or connecting a new one took
+    # the first joint's servo for the new one and gave it ID 2. It has its LED lit now.
+    from dataclasses import replace
+
+    from armik_hardware.sim.box import plug_next, set_aside
+
+    class Careless:
+        def __init__(self) -> None:
+            self.prompts: list[str] = []
+
+        def ask(self, prompt: str) -> str:
+            self.prompts.append(prompt)
+            if len(self.prompts) == 1:
+                return ""  # the first servo is plugged in already
+            if len(self.prompts) == 2:
+                return ""  # Enter, nothing done
+            set_aside(chain)  # then as the prompt says: disconnect, connect the next one
+            plug_next(chain)
+            return ""
+
+    clock = ManualClock()
+    chain = out_of_the_box_chain(3, "ax-12a", protocol=1.0, clock=clock)
+    first, second, third = chain.all_servos
+    port = sim_port_handler(chain, baudrate=1_000_000)
+    base = rig_of("ax-12a", 1.0, 3)
+    rig = replace(base, servos=tuple(replace(s, id=i + 1) for i, s in enumerate(base.servos)))
+    owner, told = Careless(), []
+    results = setup_servos(rig, port, ask=owner.ask, tell=told.append, backup_dir=tmp_path,
+                           bauds=(1_000_000,))  # fmt: skip
+    assert any("has its LED lit" in t for t in told), told
+    assert [(r.old_id, r.new_id) for r in results] == [(1, 1), (1, 2), (1, 3)]
+    assert (first.id, second.id, third.id) == (1, 2, 3)  # each servo its own joint's ID
+    assert plug_next(chain) and all(s.connected for s in chain.all_servos)  # all back on the bus
+
+
 def test_a_new_run_leaves_the_servos_an_earlier_one_set_up_and_goes_on_from_there(tmp_path):
     # A review: a second run knew none of the servos the first had set up, and asked for each
     # again; with them left connected, every prompt found them and said so.
