@@ -140,7 +140,7 @@ def _run_solve(args: argparse.Namespace) -> int:
                     )  # fmt: skip
                 else:
                     first = path is None or request.start is not None
-                    if first or request.body != path.body:  # another body: from the last answer
+                    if first or (path is not None and request.body != path.body):  # goes on
                         start = request.start or (rest_posture() if path is None else path.posture)
                         path = Solver(
                             request.body, config.limits, method=args.method, side=args.side,

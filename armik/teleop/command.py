@@ -82,7 +82,7 @@ def _run_demo(args: argparse.Namespace) -> int:
     seconds = args.seconds if args.seconds is not None else motion.duration_s
     source = MotionSource(motion, time.monotonic, duration_s=seconds)
     rig_path = demo_rig_path(args)
-    source, bindings = _demo_sources(rig_path, source, motion, seconds, args.two_arms)
+    feed, bindings = _demo_sources(rig_path, source, motion, seconds, args.two_arms)
     printer = StatusPrinter()
     with tempfile.TemporaryDirectory() as scratch:
         record = args.record or f"{scratch}/demo.jsonl"
@@ -90,7 +90,7 @@ def _run_demo(args: argparse.Namespace) -> int:
               "over a pseudo-terminal, 1 Mbps wire timing)", flush=True)  # fmt: skip
         try:
             summary, setup, device = run_demo(
-                None if bindings else source,
+                None if bindings else feed,
                 bindings=bindings,
                 rig_path=rig_path,
                 duration_s=None,
