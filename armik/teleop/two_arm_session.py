@@ -156,7 +156,7 @@ def run_two_arm_session(
             for bus in buses:
                 health.update(bus.health())
             summary.bus = session_bus_row(health, summary)
-            summary.telemetry = tuple(row for bus in buses for row in bus.telemetry.summary_rows())
+            summary.telemetry = _telemetry_rows(buses)
             _close_each(buses)
     except BaseException as err:
         error = err
@@ -196,3 +196,17 @@ def _close_each(buses: Sequence[DynamixelBus]) -> None:
         raise BusError(
             "; ".join(f"{' and '.join(bus.rig.arms)} arm: {err}" for bus, err in failed)
         ) from failed[0][1]
+
+
+def _telemetry_rows(buses: Sequence[DynamixelBus]) -> tuple[tuple[str, str], ...]:
+    """Every bus's telemetry rows; with two buses, each row names its bus's arm.
+
+    A review: a two-adapter summary printed "input voltage (V)" and "telemetry warnings" twice,
+    nothing saying which bus each was.
+    """
+    rows: list[tuple[str, str]] = []
+    for bus in buses:
+        arms = " and ".join(bus.rig.arms)
+        for key, value in bus.telemetry.summary_rows():
+            rows.append((f"{key}, {arms} arm's bus" if len(buses) > 1 else key, value))
+    return tuple(rows)

@@ -301,6 +301,8 @@ def test_a_fault_on_the_left_arms_bus_takes_both_arms_to_rest_in_virtual_time(tm
     }  # fmt: skip
     temperatures = " ".join(v for k, v in summary.telemetry if k.startswith("max temperature"))
     assert "left.elbow_flexion" in temperatures and "right.elbow_flexion" in temperatures
+    keys = [k for k, _ in summary.telemetry]  # each bus's rows say whose they are (a review)
+    assert len(keys) == len(set(keys)) and "input voltage (V), left arm's bus" in keys, keys
     reader = read_recording(tmp_path / "run.jsonl")[1]
     cycles = list(reader)
     engaged = {arm: [c for c in cycles if c.get("arm") == arm and c["state"] == "ENGAGED"]
