@@ -396,6 +396,8 @@ def test_armik_sim_serves_one_bus_of_a_two_bus_rig_per_arm(tmp_path, capsys):
     assert "--arm left" in err and "/dev/ttyUSB1" in err and "Traceback" not in err
     assert main(["sim", "--rig", str(shipped_config_path("rig.toml")), "--arm", "left"]) == 2
     assert "has no left arm" in capsys.readouterr().err
+    assert main(["sim", "--arm", "left", "--ids", "1-2"]) == 2  # without --rig: was ignored
+    assert "--arm picks a bus of a two-arm rig" in capsys.readouterr().err
 
 
 # -- over a pseudo-terminal: armik teleop as a user runs it ----------------------------------
