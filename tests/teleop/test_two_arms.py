@@ -359,19 +359,20 @@ def test_a_fault_on_the_left_arms_bus_takes_both_arms_to_rest_in_virtual_time(tm
 
 def test_armik_sim_serves_both_arms_and_the_demo_mirrors_the_left_hand():
     from armik.cli import build_parser, sim_chain
-    from armik.teleop.command import _demo_bindings
+    from armik.teleop.command import _demo_sources
     from armik.teleop.sources import MotionSource
 
     chain = sim_chain(build_parser().parse_args(["sim", "--rig", str(TWO_ARMS)]))
     assert sorted(s.id for s in chain.servos) == [*range(1, 9), *range(11, 19)]
     clock = ManualClock()
     motion = MOTIONS["figure8"]
-    right, left = _demo_bindings(TWO_ARMS, MotionSource(motion, clock), motion, 5.0)
+    _, (right, left) = _demo_sources(TWO_ARMS, MotionSource(motion, clock), motion, 5.0, True)
     assert (right.arm, left.arm) == ("right", "left")
     clock.advance(1.0)
     a, b = right.source.poll(), left.source.poll()
     assert np.allclose(mirror_point(a.position_m), b.position_m) and b.arm == "left"
-    assert _demo_bindings(shipped_config_path("rig.toml"), right.source, motion, 5.0) == []
+    one_arm = shipped_config_path("rig.toml")
+    assert _demo_sources(one_arm, right.source, motion, 5.0, False) == (right.source, [])
 
 
 def test_armik_sim_serves_one_bus_of_a_two_bus_rig_per_arm(tmp_path, capsys):
