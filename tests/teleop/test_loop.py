@@ -219,28 +219,10 @@ def test_a_lost_servo_faults_naming_it(setup, virtual):
     assert "4" in summary.fault and "elbow_flexion" in summary.fault
 
 
-def test_recording_replays_to_the_same_commands(setup, tmp_path):
-    def session(source_factory, record):
-        clock = ManualClock()
-        chain = chain_from_rig(setup.rig, clock=clock)
-        run_session(setup, source_factory(clock), port_handler=sim_port_handler(chain), clock=clock,
-                    sleep=clock.advance, record=record)  # fmt: skip
-        return [c["commanded_ticks"] for c in read_recording(record)[1]]
-
-    poses = write_poses(tmp_path / "poses.jsonl", motion_poses(5.0, hold_s=2.5))
-    first = session(lambda clock: FilePoseSource(poses, clock), tmp_path / "first.jsonl")
-    again = session(
-        lambda clock: RecordingPoseSource(tmp_path / "first.jsonl", clock), tmp_path / "again.jsonl"
-    )
-    assert len(first) > 300
-    assert again[: len(first)] == first[: len(again)]
-    assert abs(len(first) - len(again)) <= 2
-
-
-def test_a_recording_whose_sender_restarted_its_clock_replays_to_the_same_commands(setup, tmp_path):
-    # A review: a sender that restarted its clock mid-session (a second `armik send-test`)
-    # replayed its second run as one burst, ending "end of input" early: the replay scheduled
-    # the recording's poses by the sender's t, not by the session times they came at.
+def test_recording_replays_to_the_same_commands_across_a_sender_that_restarted(setup, tmp_path):
+    # The sender restarts its clock 4 s in (a second `armik send-test`, say). A review: the
+    # replay scheduled the recording's poses by the sender's t, not by the session times they
+    # came at, so it played the second run as one burst and ended "end of input" early.
     def session(source_factory, record):
         clock = ManualClock()
         chain = chain_from_rig(setup.rig, clock=clock)
