@@ -28,6 +28,14 @@ def ax_angle(ticks: int, spec: ServoSpec) -> float:
     return (ticks - spec.zero_ticks) / (AX_TICKS_PER_RAD * spec.direction * spec.gear_ratio)
 
 
+def run(bus: DynamixelBus, clock: ManualClock, cycles: int, goals: dict | None = None) -> None:
+    """``cycles`` 10 ms cycles of the loop's own: goals written, the clock on, present read."""
+    for _ in range(cycles):
+        bus.write_goals(goals or {}, dt_s=0.01)
+        clock.advance(0.01)
+        bus.read_present()
+
+
 @pytest.fixture
 def ax_rig() -> Rig:
     return load_rig(AX_RIG)
@@ -103,10 +111,7 @@ def test_an_ax_rig_restarted_after_hold_keeps_holding_without_a_torque_change(ax
     port = sim_port_handler(chain)
     with DynamixelBus(rig, port_handler=port, sleep=clock.advance) as bus:
         bus.torque_on()
-        for _ in range(100):
-            bus.write_goals({"elbow_flexion": 1.0}, dt_s=0.01)
-            clock.advance(0.01)
-            bus.read_present()
+        run(bus, clock, 100, {"elbow_flexion": 1.0})
     elbow = chain.servo(rig.servo("elbow_flexion").id)
     raised = elbow.read("Present_Position")
     assert ax_angle(raised, rig.servo("elbow_flexion")) == pytest.approx(1.0, abs=0.01)
@@ -114,10 +119,7 @@ def test_an_ax_rig_restarted_after_hold_keeps_holding_without_a_torque_change(ax
     t_restart = clock()
     with DynamixelBus(rig, port_handler=port, sleep=clock.advance) as bus:
         bus.torque_on()
-        for _ in range(20):
-            bus.write_goals({}, dt_s=0.01)
-            clock.advance(0.01)
-            bus.read_present()
+        run(bus, clock, 20)
     assert chain.torque_events(since_s=t_restart) == ()  # never dropped, never re-enabled
     assert all(s.torque_enabled for s in chain.servos)
     assert abs(elbow.read("Present_Position") - raised) <= 1
@@ -133,10 +135,7 @@ def test_an_ax_servo_silent_at_a_hold_exit_is_named_not_said_holding(ax_rig):
     bus = DynamixelBus(rig, port_handler=sim_port_handler(chain), sleep=clock.advance)
     with pytest.raises(BusError, match=r"elbow_flexion did not answer at exit"), bus:
         bus.torque_on()
-        for _ in range(50):
-            bus.write_goals({}, dt_s=0.01)
-            clock.advance(0.01)
-            bus.read_present()
+        run(bus, clock, 50)
         chain.inject(rig.servo("elbow_flexion").id, "silent")
     assert all(s.torque_enabled for s in chain.servos)  # and nothing was let go
 
