@@ -31,9 +31,10 @@ logger = logging.getLogger(__name__)
 DEFAULT_ZMQ_PORT = 5556
 #: Messages ZeroMQ queues for a loop that fell behind; newer ones beyond it are discarded unseen.
 RECEIVE_HIGH_WATER_MARK = 1000
-#: A gap between polls up to this long stamps what came in it with the poll's time; after a
-#: longer one (the loop starting, a stall) nothing says when within the gap a message came, so
-#: it is stamped with the gap's start, and the loop drops it as having arrived too long ago.
+#: A gap between polls up to this long (or twice the loop's usual gap, for a slow loop) stamps
+#: what came in it with the poll's time; after a longer one (the loop starting, a stall) nothing
+#: says when within the gap a message came, so it is stamped with the gap's start, and the loop
+#: drops it as having arrived too long ago.
 MAX_UNSTAMPED_GAP_S = 0.1
 
 
@@ -79,6 +80,8 @@ class ZmqPoseSource(_CountingSource):
         self._socket.setsockopt(zmq.SUBSCRIBE, b"")
         self._closed = False
         self._last_poll_s = clock()  # messages come from the connect on
+        self._gaps: deque[float] = deque(maxlen=5)  # the last gaps between polls (a loop's pace)
+        self._polled = False  # the connect to the first poll is no gap of the loop's
         try:
             self._socket.connect(endpoint)
         except zmq.ZMQError as err:
@@ -106,6 +109,11 @@ class ZmqPoseSource(_CountingSource):
             return held
         now = self._clock()
         since, self._last_poll_s = self._last_poll_s, now
+        usual = sorted(self._gaps)[len(self._gaps) // 2] if self._gaps else 0.0
+        stalled = now - since > max(MAX_UNSTAMPED_GAP_S, 2.0 * usual)  # a review: a 3 Hz loop
+        if self._polled and now - since >= 1e-3:  # polls in one cycle say nothing of its pace
+            self._gaps.append(now - since)
+        self._polled = True
         messages: deque[list[bytes]] = deque(maxlen=MAX_DATAGRAMS_PER_POLL)
         count = 0
         while count < RECEIVE_HIGH_WATER_MARK + MAX_DATAGRAMS_PER_POLL:  # a flood ends the poll
@@ -118,7 +126,7 @@ class ZmqPoseSource(_CountingSource):
             return None
         self._received += count
         self._superseded += count - len(messages)
-        stamp = now if now - since <= MAX_UNSTAMPED_GAP_S else since
+        stamp = since if stalled else now
         received = [(frames, stamp) for frames in messages]
         return self._newest_valid(received, _json_frame, self.max_message_bytes, "message")
 

@@ -199,3 +199,19 @@ def test_the_rig_follows_a_zmq_publisher(publisher: tuple[zmq.Socket, int]) -> N
         source.close()
     assert summary.source_received > 10
     assert summary.state_cycles.get("ENGAGED", 0) > 10
+
+
+def test_a_slow_loops_steady_pace_is_no_stall(
+    subscribed: tuple[zmq.Socket, ZmqPoseSource], clock: FakeClock
+) -> None:
+    # A review of the stall stamp: a loop at 3 Hz (rates that low are accepted) had every pose
+    # stamped with the poll before and dropped as late, for good.
+    pub, source = subscribed
+    source.poll()
+    for k in range(4):  # one poll a period, as the loop makes them
+        clock.advance(1 / 3)
+        pub.send(msg(float(k)))
+        time.sleep(0.1)
+        pose = source.poll()
+        if k >= 1:  # once the loop's pace is known, a gap of one period is no stall
+            assert pose is not None and pose.received_s == clock.t
