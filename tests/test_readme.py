@@ -95,5 +95,7 @@ def test_every_public_name_has_its_row_in_the_api_page():
     import armik
 
     page = (ROOT / "docs" / "api.md").read_text(encoding="utf-8")
-    rows = {line.split("`")[1].split("(")[0] for line in page.splitlines() if line.startswith("| `")}
+    rows = {
+        line.split("`")[1].split("(")[0] for line in page.splitlines() if line.startswith("| `")
+    }
     assert rows == set(armik.__all__)
