@@ -376,8 +376,9 @@ class TeleopLoop:
         self.solved = False
         if self.state is LoopState.IDLE or self._align_again:
             if target is None:
+                if self._align_again:  # held: a release after stale input is a release too
+                    self._hold_without_input(now, aligning=True)
                 return None
-            self._align_again = False
             refused = self._refused
             if refused is not None and refused.covers(now, target.position_m, target.R_body_hand):
                 return refused.answer  # the same pose, refused lately: not solved again
@@ -395,7 +396,8 @@ class TeleopLoop:
                 self._refused = RefusedFirstPose(
                     now, target.position_m.copy(), target.R_body_hand.copy(), result
                 )
-                return result
+                return result  # a move stopped before stays to plan (a review: it followed)
+            self._align_again = False
             self._alignment = AlignmentMove.plan(
                 dict(self._goals), goal, self.config.align_speed_rad_s, self.config.align_min_s
             )

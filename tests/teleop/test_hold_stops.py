@@ -60,12 +60,13 @@ def test_releasing_the_dead_man_stops_the_arm_at_once(tmp_path):
 
 
 def poses_in_phases(path, phases):
-    """A pose file of (seconds, position, enabled) phases, one pose each 10 ms."""
+    """A pose file of (seconds, position, enabled) phases, one pose each 10 ms (none: silence)."""
     lines, k = [], 0
     for seconds, position, enabled in phases:
         for _ in range(round(seconds * 100)):
-            lines.append({"t": k / 100.0, "position": list(position), "orientation": HAND,
-                          "enabled": enabled})  # fmt: skip
+            if position is not None:
+                lines.append({"t": k / 100.0, "position": list(position), "orientation": HAND,
+                              "enabled": enabled})  # fmt: skip
             k += 1
     path.write_text("".join(json.dumps(line) + "\n" for line in lines))
     return path
@@ -123,3 +124,34 @@ def test_engaging_again_with_the_hand_still_leaves_the_arm_where_it_stopped(tmp_
     engaged = [c for c in cycles[released:] if c["state"] == "ENGAGED"]
     assert len(engaged) > 150
     assert max(np.linalg.norm(commanded_wrist(c) - stopped) for c in engaged) < 0.005
+
+
+FAR, UNREACHABLE, OTHER = (0.05, 0.45, -0.05), (0.05, 0.16, -0.05), (0.30, 0.20, -0.20)
+
+
+def test_a_stopped_start_up_move_resumed_at_a_refused_pose_waits_and_aligns(tmp_path):
+    # A review of the fix above: re-engaging at a pose the rig cannot take was refused for one
+    # cycle, then the loop streamed towards it and the next one (1.5 m/s at the wrist) instead
+    # of waiting and aligning.
+    poses = poses_in_phases(tmp_path / "p.jsonl", [(0.1, FAR, True), (1.0, FAR, False),
+                                                    (1.0, UNREACHABLE, True), (5.0, OTHER, True)])  # fmt: skip
+    cycles = run(tmp_path, poses, 7.0)
+    states = [c["state"] for c in cycles]
+    held = states.index("HOLD")
+    after = [s for s in states[held:] if s != "HOLD"]
+    assert after[0] == "ALIGNING" and after[-1] == "ENGAGED", sorted(set(after))
+    aligned = states.index("ALIGNING", held)
+    assert "ENGAGED" not in states[held:aligned]
+    assert np.linalg.norm(commanded_wrist(cycles[-1]) - np.array(OTHER)) < 0.01
+
+
+def test_a_release_after_stale_input_in_the_start_up_move_is_a_release(tmp_path):
+    # A review: stale input stopped the move first; the release that followed was never seen
+    # as one (the reason stayed "stale input"), so the next engagement went on to the old pose,
+    # 0.35 m from the hand, instead of planning the move to where the hand is.
+    poses = poses_in_phases(tmp_path / "p.jsonl", [(0.3, FAR, True), (0.5, None, True),
+                                                    (1.0, OTHER, False), (3.0, OTHER, True)])  # fmt: skip
+    cycles = run(tmp_path, poses, 5.0)
+    reasons = {c["reason"] for c in cycles if c["state"] == "HOLD"}
+    assert "dead-man released" in reasons and any(r.startswith("stale input") for r in reasons)
+    assert np.linalg.norm(commanded_wrist(cycles[-1]) - np.array(OTHER)) < 0.01
