@@ -26,6 +26,7 @@ from urllib.parse import urlsplit
 from armik.errors import InputError
 from armik.kinematics.body import ArmBody
 from armik.teleop.motions import DEFAULT_BODY, MOTIONS, Motion
+from armik.teleop.ordering import TIME_WINDOW_S
 from armik.teleop.pose import HandPose
 from armik.teleop.source_base import (
     DEFAULT_MAX_DATAGRAM_BYTES as DEFAULT_MAX_DATAGRAM_BYTES,
@@ -169,8 +170,9 @@ class FilePoseSource(_CountingSource):
 
     A line is due when ``(t − t_first) / speed`` seconds have passed on ``clock`` since the first
     ``poll`` (``t_first`` is the first valid line's ``t``). Blank lines are skipped; malformed
-    lines are dropped, counted and logged once. A ``t`` that goes back (a sender that restarted
-    its clock) plays on right after the line before, and a gap longer than `MAX_GAP_S` (a clock
+    lines are dropped, counted and logged once. A ``t`` that goes back plays with the line
+    before; by a second or more (`TIME_WINDOW_S`: a sender that restarted its clock) the lines
+    after it play on from there, and a gap longer than `MAX_GAP_S` (a clock
     that jumped) plays as that long; each is said once (a review: a second run of a sender
     recorded in one file came as one burst, and a ``t`` of 1e9 stalled the replay for good).
 
@@ -221,10 +223,11 @@ class FilePoseSource(_CountingSource):
         at = self._line_t(pose) + self._t_offset
         if self._last_at is not None:
             gap = at - self._last_at
-            if gap < 0.0:
-                self._say_jump("back", f"t goes back {-gap:.3g} s (a sender that restarted its "
-                               "clock?): played on right after the line before")  # fmt: skip
-                self._t_offset -= gap
+            if gap < 0.0:  # due with the line before; a restarted clock moves the timeline
+                if -gap >= TIME_WINDOW_S:  # a reordered line (two hands' interleaved) does not
+                    restarted = "(a sender that restarted its clock?): played on from there"
+                    self._say_jump("back", f"t goes back {-gap:.3g} s {restarted}")
+                    self._t_offset -= gap
                 at = self._last_at
             elif self.MAX_GAP_S is not None and gap > self.MAX_GAP_S:
                 self._say_jump("ahead", f"t jumps {gap:.3g} s ahead: played {self.MAX_GAP_S:g} "

@@ -185,6 +185,20 @@ def test_file_plays_a_clock_that_went_back_or_jumped_on_without_a_burst_or_a_sta
     assert any("line 5: t jumps 1e+09 s ahead: played 10 s after" in m for m in said)
 
 
+def test_file_lines_a_little_out_of_order_play_with_the_line_before_not_later(
+    tmp_path: Path, clock: FakeClock
+) -> None:
+    # A review of the jump handling: two hands' lines interleaved with the left 4 ms behind each
+    # added up their steps back, and a 10 s file played in 14 s.
+    times = [t for k in range(500) for t in (k / 50.0, k / 50.0 - 0.004)]
+    source = FilePoseSource(write_lines(tmp_path / "p.jsonl", [msg(t) for t in times]), clock)
+    start = clock.t
+    while not source.exhausted:
+        source.poll()
+        clock.advance(0.01)
+    assert clock.t - start == pytest.approx(10.0, abs=0.05)
+
+
 def test_file_speed_factor(tmp_path: Path, clock: FakeClock) -> None:
     path = write_lines(tmp_path / "p.jsonl", [msg(0.0), msg(1.0)])
     source = FilePoseSource(path, clock, speed=2.0)
