@@ -19,7 +19,8 @@ reason to drop a pose: senders add fields (``"position_m"`` beside ``"position"`
 goes or whether it may move — ``enabled`` (``"enable"``, ``"ENABLED"``, or another common name of
 a dead-man switch: ``"deadman"``, ``"isEnabled"``, ``"engaged"``), ``arm`` (``"arms"``), or a
 required key — is a typo, not an extra, and drops the message, as does a second switch beside
-``enabled`` (``"enable": false``): a misspelt ``enabled`` must never keep the arm moving after the
+``enabled`` (``"enable": 0``, ``"deadman": "released"``, any true/false or 0/1 under a key like
+``enabled``): a misspelt ``enabled`` must never keep the arm moving after the
 operator lets go, nor a misspelt ``arm`` move the other arm.
 
 Orientation: exactly one of the three keys. Quaternions of any non-zero norm are normalised (a
@@ -343,7 +344,10 @@ def pose_from_message(obj: object) -> HandPose:
         raise MessageFieldError("message", f"expected a JSON object, got {type(obj).__name__}")
     for key in unknown_fields(obj):
         meant = misspelt_field(key)
-        switch = meant == "enabled" and isinstance(obj[key], bool)  # a second switch: which?
+        value = obj[key]
+        switch = meant == "enabled" and (  # a second switch beside enabled: which one is it?
+            _spelling(key) in DEAD_MAN_NAMES or isinstance(value, bool) or value in (0, 1)
+        )
         if meant in DECISIVE_KEYS and (meant not in obj or switch):  # never move on a typo
             raise MessageFieldError(key, f"unknown field; did you mean {meant!r}?")
     for key in ("t", "position", "orientation"):

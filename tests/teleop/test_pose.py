@@ -327,6 +327,7 @@ def test_an_extra_field_like_one_armik_reads_is_ignored_not_a_dropped_pose(extra
 @pytest.mark.parametrize(
     ("fields", "meant"),
     [({"arms": "left"}, "arm"), ({"enabled": True, "enable": False}, "enabled"),
+     ({"enabled": True, "enable": 0}, "enabled"), ({"enabled": True, "deadman": "off"}, "enabled"),
      ({"gripper": 0.5, "Enabled": False}, "enabled"), ({"positon": [0, 0.3, 0]}, "position")],
 )  # fmt: skip
 def test_a_misspelt_switch_arm_or_required_field_still_drops_the_pose(fields, meant):
