@@ -77,6 +77,7 @@ def _with_view(run: Callable[[argparse.Namespace], int]) -> Callable[[argparse.N
             recording_to_write=getattr(args, "record", None),
             recording_replayed=getattr(args, "recording", None),
             plot=getattr(args, "plot", None),
+            rig_file=getattr(args, "rig", None) or None,  # a review: it wrote over the rig
         )
         from armik.teleop.command import demo_rig_path
 
@@ -133,7 +134,7 @@ def _run_view(args: argparse.Namespace) -> int:
     rig_path = args.rig
     if rig_path is None and header.rig_path is not None:
         rig_path = _recorded_rig(header.rig_path, args.recording, cycles)
-    _check_rrd(args.save, recording=args.recording)
+    _check_rrd(args.save, recording=args.recording, rig_file=args.rig)
     scene = _scene(rig_path)
     records = iter(cycles)
     first = next(records, None)

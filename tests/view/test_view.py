@@ -201,6 +201,12 @@ def test_a_view_file_named_as_the_recording_or_a_folder_is_refused_and_nothing_w
     assert main([*demo, "--record", str(tmp_path / "x"), "--save", str(tmp_path / "x")]) == 2
     assert "is the recording to write too" in capsys.readouterr().err
     assert not (tmp_path / "x").exists()
+    from armik.config import shipped_config_path
+
+    rig = tmp_path / "my_rig.toml"
+    rig.write_text(shipped_config_path("rig.toml").read_text())
+    assert main([*demo, "--rig", str(rig), "--save", str(rig)]) == 2
+    assert "is the rig file too" in capsys.readouterr().err and rig.read_text().startswith("#")
 
 
 def test_a_record_with_a_malformed_time_is_skipped_not_an_internal_error(
