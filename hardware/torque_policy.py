@@ -112,8 +112,9 @@ def move_to_rest(bus: DynamixelBus) -> RestOutcome:
         return RestOutcome(True, (), {}, unlisted)
     speeds = {s.joint: min(rig.torque.rest_speed_rad_s, s.max_speed_rad_s) for s in active}
     move = JointMove.plan({j: state.positions_rad[j] for j in rest}, rest, speeds)
-    holders = [f"{j} (faulted, may still hold)" for j in _faulted_but_maybe_holding(bus)]
-    holders += [f"{j} (no rest angle)" for j in unlisted]
+    faulted = [j for j in _faulted_but_maybe_holding(bus) if arm_of(j)[1] != GRIPPER]
+    holders = [f"{j} (faulted, may still hold)" for j in faulted]  # a gripper holds no arm up
+    holders += [f"{j} (no rest angle)" for j in unlisted if arm_of(j)[1] != GRIPPER]
     under = f", except in the arm of {', '.join(holders)}" if holders else ""
     bus.notify(
         f"lowering {_arms_of(bus)} to rest ({move.duration_s:.1f} s), then torque off{under}"

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import logging
 import time
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -34,6 +35,8 @@ from armik.teleop.sources import Clock
 from armik.teleop.two_arm_loop import ArmBusView, TwoArmLoop
 
 __all__ = ["TwoArmSetup", "run_two_arm_session"]
+
+logger = logging.getLogger(__name__)
 
 
 @dataclasses.dataclass(frozen=True, slots=True, eq=False)
@@ -189,6 +192,8 @@ def _close_each(buses: Sequence[DynamixelBus]) -> None:
         try:
             bus.close()  # the stack's exit then has nothing left to do but restore the guard
         except BusError as err:
+            # Said now: a stop signal during the next bus's lowering would carry it away unsaid.
+            logger.error("the %s arm's bus: %s", " and ".join(bus.rig.arms), err)
             failed.append((bus, err))
     if len(failed) == 1:
         raise failed[0][1]
