@@ -248,8 +248,12 @@ def test_over_a_pseudo_terminal_in_real_time(setup, tmp_path):
 
     # The shipped 0.1 s fault budget and bus watchdog are for a rig; a shared test machine may
     # pause a process that long (the integration is under test here, not the machine's
-    # real-time behaviour: a CI run on a loaded host tripped the watchdog).
-    bus = replace(setup.rig.bus, comm_fault_timeout_s=1.0, watchdog_timeout_s=0.5)
+    # real-time behaviour: a CI run on a loaded host tripped the watchdog, and a fresh-venv run
+    # on one lost every try of a 20 ms read at connect).
+    bus = replace(
+        setup.rig.bus, comm_fault_timeout_s=1.0, watchdog_timeout_s=0.5, rx_timeout_s=0.05,
+        retries=3,
+    )  # fmt: skip
     rig = replace(setup.rig, bus=bus)
     with SimulatorProcess(setup.rig_path, baud=setup.rig.bus.baud) as simulator:
         on_pty = replace(setup, rig=rig.on_port(simulator.device_path))
