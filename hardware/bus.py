@@ -571,6 +571,9 @@ class DynamixelBus:
     def disable_watchdog(self, servos: Iterable[ServoSpec] | None = None) -> list[ServoSpec]:
         """Write Bus_Watchdog = 0 (off, and a trip cleared) on some servos (default: all).
 
+        Servos without a watchdog (AX, MX on Protocol 1.0, XL-320) are asked their Torque_Enable
+        instead (`TorqueSwitch.disable_watchdog`), so that the answer says who still answers.
+
         Returns:
             The servos that could not be reached.
 
