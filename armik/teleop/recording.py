@@ -109,6 +109,18 @@ def config_hash(config: Mapping[str, object]) -> str:
     return hashlib.sha256(canonical.encode("utf-8")).hexdigest()
 
 
+def record_time(record: Mapping[str, object]) -> float | None:
+    """A cycle record's session time ``t``, or None where it is missing or no finite number.
+
+    What a replay schedules a pose by and a view puts a record on its timeline at; a record
+    edited by hand may lack it.
+    """
+    t = record.get("t")
+    if isinstance(t, bool) or not isinstance(t, (int, float)) or not math.isfinite(t):
+        return None
+    return float(t)
+
+
 def session_config(
     raw: Mapping[str, object], rate_hz: float, rig_rate_hz: float
 ) -> dict[str, object]:

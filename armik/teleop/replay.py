@@ -8,7 +8,6 @@ whole chain — mapping, filter, IK, clamps — at their original pace.
 from __future__ import annotations
 
 import json
-import math
 import os
 import tempfile
 from collections.abc import Mapping
@@ -16,7 +15,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from armik.errors import InputError
-from armik.teleop.recording import jsonable, read_recording
+from armik.teleop.recording import jsonable, read_recording, record_time
 from armik.teleop.sources import Clock, FilePoseSource
 
 if TYPE_CHECKING:
@@ -87,12 +86,15 @@ class RecordingPoseSource(FilePoseSource):
 
 
 def _cycle_time(cycle: Mapping[str, object], recording: str | Path) -> float:
-    """A recorded cycle's session time ``t``.
+    """A recorded cycle's session time ``t`` (`record_time`).
 
     Raises:
         InputError: It is missing or not a finite number.
     """
-    t = cycle.get("t")
-    if isinstance(t, bool) or not isinstance(t, (int, float)) or not math.isfinite(t):
-        raise InputError(f"recording '{recording}': a cycle with a pose has no time ('t': {t!r})")
-    return float(t)
+    t = record_time(cycle)
+    if t is None:
+        given = cycle.get("t")
+        raise InputError(
+            f"recording '{recording}': a cycle with a pose has no time ('t': {given!r})"
+        )
+    return t

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import itertools
-import math
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
@@ -127,7 +126,7 @@ def _check_rrd(path: str | None, **others: str | None) -> None:
 
 
 def _run_view(args: argparse.Namespace) -> int:
-    from armik.teleop.recording import read_recording
+    from armik.teleop.recording import read_recording, record_time
     from armik.view.rerun_view import RerunView, ended_text
 
     header, cycles = read_recording(args.recording)
@@ -152,9 +151,8 @@ def _run_view(args: argparse.Namespace) -> int:
     try:
         for cycle in itertools.chain([] if first is None else [first], records):
             view.log_cycle(cycle)
-            t = cycle.get("t")
-            if isinstance(t, (int, float)) and not isinstance(t, bool) and math.isfinite(t):
-                last_t = float(t)  # a malformed one the view leaves out, counted
+            t = record_time(cycle)  # None: a malformed one the view leaves out, counted
+            last_t = last_t if t is None else t
         if cycles.end is not None:
             view.log_end(cycles.end, last_t)
     finally:

@@ -31,7 +31,6 @@ worker thread: the loop's ``on_cycle`` only appends the record to a queue.
 from __future__ import annotations
 
 import logging
-import math
 import os
 import sys
 import threading
@@ -42,6 +41,7 @@ from typing import Any
 
 from armik.errors import UsageError
 from armik.kinematics.posture import JOINT_NAMES
+from armik.teleop.recording import record_time
 from armik.view.arm_log import TIMELINE, ArmLog
 from armik.view.scene import RigScene, SceneBuilder
 
@@ -207,7 +207,6 @@ class RerunView:
         #: Why the view stopped (it never stops a run), or None.
         self.failure: str | None = None
         self._scene_period_s = 1.0 / scene_rate_hz
-        self._failed = False
         self.stream = rr.RecordingStream(APPLICATION_ID)
         self.stream.send_recording_name(name)
         sinks = []
@@ -255,7 +254,7 @@ class RerunView:
 
     def log_cycle(self, cycle: Mapping[str, Any]) -> None:
         """Take one cycle record; a view error is logged once and the view stops, never the run."""
-        if self._failed:
+        if self.failure is not None:
             return
         if self._worker is not None:
             self._queue.append(cycle)
@@ -269,7 +268,6 @@ class RerunView:
         try:
             work(*args)
         except Exception as err:  # noqa: BLE001 - a view must never stop the arm's loop
-            self._failed = True
             self.failure = f"{type(err).__name__}: {err}"
             logger.warning("the view stopped after %d cycles: %s", self.cycles, err)
 
@@ -280,14 +278,14 @@ class RerunView:
             self._drain()
 
     def _drain(self) -> None:
-        while self._queue and not self._failed:
+        while self._queue and self.failure is None:
             self._guarded(self._ingest, self._queue.popleft())
-        if not self._failed:
+        if self.failure is None:
             self._guarded(self._flush)
 
     def log_end(self, end: Mapping[str, Any], t_s: float) -> None:
         """Log how the session ended (a recording's end line) at ``t_s`` on the timeline."""
-        if self._failed:
+        if self.failure is not None:
             return
         self._guarded(self._log_end, end, t_s)
 
@@ -309,12 +307,12 @@ class RerunView:
         if builder is None:  # a record of an arm this rig lacks: not drawn, counted
             self.skipped += 1
             return
-        t = cycle.get("t")
-        if isinstance(t, bool) or not isinstance(t, (int, float)) or not math.isfinite(t):
+        t = record_time(cycle)
+        if t is None:
             self.malformed += 1  # nowhere on the timeline to put it
             return
         self.cycles += 1
-        self.arms[builder.arm].ingest(cycle, float(t))
+        self.arms[builder.arm].ingest(cycle, t)
 
     def _flush(self) -> None:
         for arm in self.arms.values():
