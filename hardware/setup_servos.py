@@ -127,11 +127,10 @@ def _io(handler: PortHandler, rig: Rig, baud: int) -> ServoIO:
     return ServoIO(handler, {}, 2, rig.bus.rx_timeout_s, protocol=rig.bus.protocol)
 
 
-def _mark(handler: PortHandler, rig: Rig, found: ScanResult) -> None:
+def _mark(handler: PortHandler, rig: Rig, servo_id: int, table: ModelTable, baud: int) -> None:
     """Light the LED of a servo set up at `FACTORY_ID` (module docstring)."""
-    table = model_table(found.model_number)
-    if found.id == FACTORY_ID and table.has("LED"):
-        _io(handler, rig, found.baud).write(found.id, table["LED"], 1)
+    if servo_id == FACTORY_ID and table.has("LED"):
+        _io(handler, rig, baud).write(servo_id, table["LED"], 1)
 
 
 def _marked(handler: PortHandler, rig: Rig, found: ScanResult) -> bool:
@@ -190,7 +189,7 @@ def setup_servos(
         tell(f"already set up, left as they are: {names} at {rig.bus.baud} baud")
     done = {(r.id, r.baud) for r in ready.values()}
     for r in ready.values():
-        _mark(handler, rig, r)
+        _mark(handler, rig, r.id, model_table(r.model_number), r.baud)
     results: list[SetupResult] = []
     for spec in rig.servos:
         if spec.joint in ready:
@@ -202,8 +201,7 @@ def setup_servos(
         guard = EepromGuard(_one_table(table), context={"port": handler.getPortName()})
         if backup_dir is not None:
             guard.directory = backup_dir
-        handler.setBaudRate(found.baud)
-        io = ServoIO(handler, {}, 2, rig.bus.rx_timeout_s, protocol=rig.bus.protocol)
+        io = _io(handler, rig, found.baud)
         io.eeprom_guard = guard
         if table.has("Torque_Enable") and io.read(found.id, table["Torque_Enable"])[0]:
             raise SetupError(
@@ -225,7 +223,7 @@ def setup_servos(
         if model != table.model_number:
             raise SetupError(f"{spec.joint}: after setup, ID {spec.id} reads model {model}")
         done.add((spec.id, rig.bus.baud))
-        _mark(handler, rig, ScanResult(spec.id, table.model_number, "", None, 0.0, rig.bus.baud))
+        _mark(handler, rig, spec.id, table, rig.bus.baud)
         result = SetupResult(
             spec.joint,
             found.model_name,

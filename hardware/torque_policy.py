@@ -112,9 +112,8 @@ def move_to_rest(bus: DynamixelBus) -> RestOutcome:
         return RestOutcome(True, (), {}, unlisted)
     speeds = {s.joint: min(rig.torque.rest_speed_rad_s, s.max_speed_rad_s) for s in active}
     move = JointMove.plan({j: state.positions_rad[j] for j in rest}, rest, speeds)
-    faulted = [j for j in _faulted_but_maybe_holding(bus) if arm_of(j)[1] != GRIPPER]
-    holders = [f"{j} (faulted, may still hold)" for j in faulted]  # a gripper holds no arm up
-    holders += [f"{j} (no rest angle)" for j in unlisted if arm_of(j)[1] != GRIPPER]
+    holders = [f"{j} (faulted, may still hold)" for j in _faulted_but_maybe_holding(bus)]
+    holders += [f"{j} (no rest angle)" for j in unlisted if _holds_arm(j)]
     under = f", except in the arm of {', '.join(holders)}" if holders else ""
     bus.notify(
         f"lowering {_arms_of(bus)} to rest ({move.duration_s:.1f} s), then torque off{under}"
@@ -193,17 +192,19 @@ def release_at_rest(bus: DynamixelBus, outcome: RestOutcome) -> Release:
 
 
 def _faulted_but_maybe_holding(bus: DynamixelBus) -> list[str]:
-    """The faulted joints not known limp: each may still hold torque where it stopped."""
-    return [j for j in bus.faulted if j not in bus.limp]
+    """The faulted arm joints not known limp: each may still hold the arm where it stopped."""
+    return [j for j in bus.faulted if j not in bus.limp and _holds_arm(j)]
+
+
+def _holds_arm(joint: str) -> bool:
+    """True for an arm joint; a gripper's jaws hold nothing of the arm's posture."""
+    return arm_of(joint)[1] != GRIPPER
 
 
 def _loads(holder: str, joint: str) -> bool:
-    """True when ``holder``, held away from rest, loads ``joint``: another joint of its arm.
-
-    The gripper loads nothing (its jaws do not move the arm's weight).
-    """
+    """True when ``holder``, held away from rest, loads ``joint``: another joint of its arm."""
     (arm_h, servo_h), (arm, servo) = arm_of(holder), arm_of(joint)
-    return arm == arm_h and servo != servo_h and servo_h != GRIPPER
+    return arm == arm_h and servo != servo_h and _holds_arm(holder)
 
 
 def _away_from_rest(

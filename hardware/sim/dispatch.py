@@ -22,7 +22,8 @@ def _word(data: bytes, at: int) -> int:
     return data[at] | (data[at + 1] << 8)
 
 
-def _targets(chain: SimChain, frame: Frame) -> list[SimServo]:
+def addressed(chain: SimChain, frame: Frame) -> list[SimServo]:
+    """The servos an instruction reaches: every live one for broadcast, else those with its ID."""
     if frame.packet_id == BROADCAST_ID:  # each servo on its own: an unplugged twin hears nothing
         return [
             s for s in chain.servos if chain.hears(s) and not chain.faults.active(s.id, "silent")
@@ -49,7 +50,7 @@ def _answer(
 
 def _ping(chain: SimChain, frame: Frame, now: float) -> list[Reply]:
     by_id: dict[int, list[Reply]] = {}
-    for servo in _targets(chain, frame):
+    for servo in addressed(chain, frame):
         servo.note_traffic(now)
         model = servo.model_number
         data = bytes([model & 0xFF, model >> 8, servo.firmware])
@@ -67,7 +68,7 @@ def _read(chain: SimChain, frame: Frame, now: float) -> list[Reply]:
     if frame.packet_id == BROADCAST_ID:
         return []
     replies: list[Reply] = []
-    for servo in _targets(chain, frame):
+    for servo in addressed(chain, frame):
         servo.note_traffic(now)
         if len(frame.params) != 4:
             replies += _answer(chain, servo, ErrorCode.DATA_LENGTH, _SRL_READ)
@@ -83,7 +84,7 @@ def _simple(
     # Write-type instruction: execute on every target; reply only when unicast and SRL = 2.
     def handler(chain: SimChain, frame: Frame, now: float) -> list[Reply]:
         replies: list[Reply] = []
-        for servo in _targets(chain, frame):
+        for servo in addressed(chain, frame):
             servo.note_traffic(now)
             old_id = servo.id  # assumption: a write to ID is answered from the old ID
             code = action(servo, frame.params)
@@ -120,7 +121,7 @@ def _after_reply(
         if frame.packet_id == BROADCAST_ID and not broadcast_ok(frame.params):
             return []
         replies: list[Reply] = []
-        for servo in _targets(chain, frame):
+        for servo in addressed(chain, frame):
             servo.note_traffic(now)
             if frame.packet_id != BROADCAST_ID:
                 replies += _answer(chain, servo, ErrorCode.NONE, _SRL_ALL)
@@ -210,7 +211,7 @@ def _bulk_write(chain: SimChain, frame: Frame, now: float) -> list[Reply]:
 
 def _unknown(chain: SimChain, frame: Frame, now: float) -> list[Reply]:
     replies: list[Reply] = []
-    for servo in _targets(chain, frame):
+    for servo in addressed(chain, frame):
         servo.note_traffic(now)
         if frame.packet_id != BROADCAST_ID:
             replies += _answer(chain, servo, ErrorCode.INSTRUCTION, _SRL_ALL)

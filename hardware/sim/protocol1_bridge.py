@@ -63,12 +63,14 @@ def _to_p2(frame: Frame) -> Frame:
 
 
 def _ping(chain: SimChain, frame: Frame, now: float) -> list[Reply]:
-    if frame.packet_id == BROADCAST_ID or chain.live(frame.packet_id) is None:
+    from armik_hardware.sim.dispatch import addressed
+
+    if frame.packet_id == BROADCAST_ID:
         return []
     # Every servo with that ID that hears it answers (a box of new AX servos, all ID 1): the
     # replies collide, as in Protocol 2.0; before, one answered cleanly (a review).
     replies: list[Reply] = []
-    for servo in [s for s in chain.servos if s.id == frame.packet_id and chain.hears(s)]:
+    for servo in addressed(chain, frame):
         servo.note_traffic(now)
         replies += chain.reply(servo, ErrorCode.NONE)
     return chain.collide(replies) if len(replies) > 1 else replies
