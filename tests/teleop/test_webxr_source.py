@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import logging
 import math
+import os
 import shutil
 import ssl
 import subprocess
@@ -84,6 +85,7 @@ def test_the_page_in_headless_chromium_streams_poses_into_the_body_frame(source,
          f"--user-data-dir={tmp_path / 'profile'}", url],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
+        env={**os.environ, "TMPDIR": str(tmp_path)},  # its scratch folders go with tmp_path
     )  # fmt: skip
     try:
         poses = poll_until(source, len(frames))
