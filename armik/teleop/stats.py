@@ -23,18 +23,18 @@ class CycleStats:
             to nothing and would flatter the solve's cost.
         latencies: Pose arrival → goals written, seconds, per cycle that acted on a fresh pose.
         intervals: Time between consecutive pose arrivals, seconds (the input's jitter).
-        ages: Each fresh pose's arrival − stamp above the quickest seen, seconds (the two
-            clocks' offset is unknown).
+        lags: Each fresh pose's arrival − its sender's stamp, seconds, the two clocks' unknown
+            offset included (``ages`` takes it out).
     """
 
     durations: dict[str, list[float]] = field(default_factory=lambda: {s: [] for s in STAGES})
     solving: list[float] = field(default_factory=list)
     latencies: list[float] = field(default_factory=list)
     intervals: list[float] = field(default_factory=list)
-    ages: list[float] = field(default_factory=list)
+    lags: list[float] = field(default_factory=list)
     _starts: deque[float] = field(default_factory=lambda: deque(maxlen=101))
     _last_arrival_s: float | None = None
-    _quickest_lag_s: float = float("inf")
+    _merged_ages: list[float] = field(default_factory=list)
 
     def add(self, start_s: float, **durations_s: float) -> None:
         """One cycle: when it started and how long each stage took."""
@@ -49,17 +49,29 @@ class CycleStats:
     def add_arrival(self, arrived_s: float, sent_s: float) -> None:
         """A fresh pose: when it arrived (loop clock) and its sender's time stamp.
 
-        The two clocks differ by an unknown offset, so a pose's age is measured above the
-        quickest one seen (offset = the smallest arrival − stamp): what the network, the sender's
-        queue or the operator's device added to that pose. The interval between arrivals shows
-        the input's jitter.
+        The two clocks differ by an unknown offset, so a pose's age (``ages``) is measured
+        above the quickest pose of the run. The interval between arrivals shows the input's
+        jitter.
         """
-        lag = arrived_s - sent_s
-        self._quickest_lag_s = min(self._quickest_lag_s, lag)
-        self.ages.append(lag - self._quickest_lag_s)
+        self.lags.append(arrived_s - sent_s)
         if self._last_arrival_s is not None:
             self.intervals.append(arrived_s - self._last_arrival_s)
         self._last_arrival_s = arrived_s
+
+    @property
+    def ages(self) -> list[float]:
+        """Each fresh pose's lag above the quickest of the whole run, seconds, then merged ones.
+
+        The quickest is taken over the run, not so far: a first pose that came late reads its
+        delay, not 0. That is what the network, the sender's queue or the operator's device
+        added to the pose.
+        """
+        quickest = min(self.lags, default=0.0)
+        return [lag - quickest for lag in self.lags] + self._merged_ages
+
+    def merge_ages(self, other: CycleStats) -> None:
+        """Pool another input's ages with these (each measured against its own clock)."""
+        self._merged_ages.extend(other.ages)
 
     def recent_rate_hz(self) -> float:
         """Cycle rate over the last ~100 cycles."""

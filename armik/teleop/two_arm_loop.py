@@ -240,7 +240,7 @@ class TwoArmLoop:
                 arm.source_received = self.router.routed[loop.arm or ""]
                 summary.arms[loop.arm or ""] = arm
                 summary.stats.intervals.extend(arm.stats.intervals)  # both arms' inputs, pooled
-                summary.stats.ages.extend(arm.stats.ages)
+                summary.stats.merge_ages(arm.stats)  # each against its own clock
         return summary
 
     def _after_write(

@@ -324,6 +324,21 @@ def test_input_ages_are_measured_above_the_quickest_and_intervals_kept():
     assert stats.intervals == pytest.approx([0.013, 0.007])
 
 
+def test_a_first_pose_that_came_late_reads_its_delay_as_its_age():
+    from armik.teleop.stats import CycleStats
+
+    stats = CycleStats()
+    # the first pose waited 50 ms (a sender's queue at connect), the next two 2 ms
+    for sent, delay in ((0.0, 0.050), (0.010, 0.002), (0.020, 0.002)):
+        stats.add_arrival(7.0 + sent + delay, sent)
+    assert stats.ages == pytest.approx([0.048, 0.0, 0.0])
+    other = CycleStats()  # a second arm's input, on another clock
+    for sent, delay in ((500.0, 0.001), (500.01, 0.004)):
+        other.add_arrival(sent + delay - 30.0, sent)
+    stats.merge_ages(other)
+    assert stats.ages == pytest.approx([0.048, 0.0, 0.0, 0.0, 0.003])
+
+
 def test_a_folder_given_as_a_pose_file_is_named_a_folder(tmp_path):
     with pytest.raises(InputError, match="a folder, not a pose file"):
         source_from_spec(str(tmp_path), FakeClock())
