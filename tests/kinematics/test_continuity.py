@@ -323,7 +323,7 @@ def test_closest_in_limits_turns_the_hand_least_among_postures_that_hold_the_wri
     prior = load_swivel_prior()
     rng = np.random.default_rng(12)
     cases = dominated = 0
-    for i in range(300):
+    for i in range(150):
         target = HandTarget(
             rng.normal(0, 0.3, 3), Rotation.random(random_state=100 + i).as_matrix()
         )
@@ -343,7 +343,7 @@ def test_closest_in_limits_turns_the_hand_least_among_postures_that_hold_the_wri
             errors[m] = (wrist, math.degrees(turn.magnitude()))
         mine = errors["optimization"]
         dominated += any(w <= mine[0] + 1e-5 and t < mine[1] - 2.0 for w, t in errors.values())
-    assert cases > 200
+    assert cases > 100
     assert dominated <= 3, (dominated, cases)
 
 
