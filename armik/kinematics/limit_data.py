@@ -16,6 +16,7 @@ from collections.abc import Iterable, Mapping, Sequence
 import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import minimize
+from scipy.spatial import ConvexHull
 
 from armik.kinematics.limits import LIMIT_NAMES, JointLimits, WristEllipse
 from armik.kinematics.posture import AnatomicalAngles, ArmPosture, anatomical_from_posture
@@ -95,6 +96,9 @@ def smallest_wrist_ellipse(points_rad: NDArray[np.float64]) -> WristEllipse:
     points = np.asarray(points_rad, dtype=float)
     if points.ndim != 2 or points.shape[1] != 2 or len(points) < 5:
         raise ValueError("smallest_wrist_ellipse needs an (N, 2) array with N >= 5")
+    hull = ConvexHull(points).vertices
+    if len(hull) >= 5:  # an ellipse (convex) holds the points if it holds their hull's corners
+        points = points[hull]
     centre = points.mean(axis=0)
     spread = float(np.max(np.abs(points - centre)))
     constraint = {"type": "ineq", "fun": lambda x: 1.0 - _ellipse_values(x, points)}
