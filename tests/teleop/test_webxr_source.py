@@ -9,6 +9,7 @@ import os
 import shutil
 import ssl
 import subprocess
+import tempfile
 import time
 import urllib.error
 import urllib.request
@@ -79,19 +80,23 @@ def test_the_page_in_headless_chromium_streams_poses_into_the_body_frame(source,
          "gripper": 0.5}
     )  # fmt: skip
     url = source.url + "?script=" + quote(json.dumps(frames))
+    # Chromium's scratch folders go in a short folder of the test's own (its sockets there
+    # need a short path: under tmp_path they fail), removed after.
+    scratch = tempfile.mkdtemp(prefix="armik-chromium-")
     browser = subprocess.Popen(
         [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
          "--disable-component-update", "--disable-sync", "--no-first-run",
          f"--user-data-dir={tmp_path / 'profile'}", url],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
-        env={**os.environ, "TMPDIR": str(tmp_path)},  # its scratch folders go with tmp_path
+        env={**os.environ, "TMPDIR": scratch},
     )  # fmt: skip
     try:
         poses = poll_until(source, len(frames))
     finally:
         browser.terminate()
         browser.wait(timeout=10)
+        shutil.rmtree(scratch, ignore_errors=True)
     stats = source.stats()
     assert source.connections == 1
     assert stats.received == 8 and stats.dropped == 1  # the glitch counted, not fatal
