@@ -3,7 +3,8 @@
 For each person P in turn, the training rows are the rows of everyone but P (one tuple, built
 once per person), and every row of P is predicted by every predictor from that tuple. Nothing of
 P — not a final pose, not an elbow — can reach a fitted predictor while P is scored; a predictor
-that fits nothing simply ignores the training rows.
+that fits nothing simply ignores the training rows. Limits fitted on the same people are refitted
+without P the same way (``limits_by_person``).
 
 Scores per row (``ScoredRow``): the elbow error ``|E_pred − E_meas|`` and the swivel error
 ``swivel_out(E_pred) − swivel_out(E_meas)``, both about the *measured* shoulder→wrist axis
@@ -13,13 +14,14 @@ out/up than the person's**.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from armik.errors import InputError
 from armik.kinematics.frames import wrap_angle
+from armik.kinematics.limits import JointLimits
 from armik.validate.measured import MeasuredCase
 from armik.validate.predictors import Prediction, Predictor
 
@@ -55,9 +57,17 @@ def people_of(cases: Sequence[MeasuredCase]) -> tuple[str, ...]:
 
 
 def leave_one_person_out(
-    cases: Sequence[MeasuredCase], predictors: Sequence[Predictor]
+    cases: Sequence[MeasuredCase],
+    predictors: Sequence[Predictor],
+    limits_by_person: Mapping[str, JointLimits] | None = None,
 ) -> tuple[ScoredRow, ...]:
     """Score every predictor on every row, each fitted only on the other people.
+
+    Args:
+        cases: The prepared rows.
+        predictors: Who answers them.
+        limits_by_person: Joint limits to answer each person's rows with, when the case's own
+            were fitted on these people (``wrist_fit.held_out_limits``); None: the case's.
 
     Returns:
         One ``ScoredRow`` per row and predictor, rows in case order, predictors in the given
@@ -74,6 +84,8 @@ def leave_one_person_out(
     for person in people_of(cases):
         training = tuple(c for c in cases if c.participant != person)
         for case in (c for c in cases if c.participant == person):
+            if limits_by_person is not None:
+                case = replace(case, limits=limits_by_person[person])
             scored[case.index] = [score(case, p, p.predict(case, training)) for p in predictors]
     return tuple(row for case in cases for row in scored[case.index])
 

@@ -21,8 +21,10 @@ from armik.validate.measured import (
     prepare_cases,
     start_wrist_deviations,
 )
+from armik.validate.protocol import people_of
 from armik.validate.reference_data import MeasuredReach
 from armik.validate.scores import ALL_TASKS, MeasuredComparison, summarise
+from armik.validate.wrist_fit import held_out_limits
 
 RESULTS_BLOCK = "measured-results"
 CORRECTION_BLOCK = "measured-correction"
@@ -243,7 +245,14 @@ def measured_section(
         f"**Protocol: leave one person out.** For each of the {people} people in turn, every "
         "predictor answers that person's rows; a predictor that fits anything sees only the "
         f"other {people - 1} people's rows (`protocol.leave_one_person_out`). "
-        f"**Intervals:** 95 % bootstrap over people ({comparison.resamples} resamples, seed "
+        + (
+            "The wrist ellipse of the joint limits, fitted on the shared data's postures, is "
+            "refitted the same way without the person scored, so no person is answered with a "
+            "limit made from their own wrists (`wrist_fit.held_out_limits`). "
+            if comparison.wrist_held_out
+            else ""
+        )
+        + f"**Intervals:** 95 % bootstrap over people ({comparison.resamples} resamples, seed "
         f"{comparison.seed}): people are drawn with replacement, each bringing all their rows, "
         "and the statistic is taken over the rows drawn (`bootstrap`). Every cell uses the same "
         "draws, so columns are paired. With 8 people the intervals are wide; they say how much "
@@ -308,15 +317,23 @@ def correction_section(
     offsets = [float(np.median(v)) for v in deviations.values()]
     spreads = [max(v) - min(v) for v in deviations.values()]
     inside_rows: dict[str, list[str]] = {}
-    for correct in (True, False):
-        cases = prepare_cases(rows, limits, correct_landmarks=correct)
-        reports = [limits.check(measured_final_posture(c)) for c in cases]
-        for check in reports[0].checks:
-            count = sum(r[check.name].inside for r in reports)
-            inside_rows.setdefault(check.name, [f"`{check.name}`"]).append(f"{count}/{len(cases)}")
-        inside_rows.setdefault("every limit", ["every limit"]).append(
-            f"{sum(r.ok for r in reports)}/{len(cases)}"
-        )
+    held_out = corrected.wrist_held_out
+    for fold_limits in (False, True) if held_out else (False,):
+        for correct in (True, False):
+            cases = prepare_cases(rows, limits, correct_landmarks=correct)
+            folds = held_out_limits(people_of(cases), limits, correct_landmarks=correct)
+            reports = [
+                (folds[c.participant] if fold_limits else limits).check(measured_final_posture(c))
+                for c in cases
+            ]
+            for check in reports[0].checks:
+                count = sum(r[check.name].inside for r in reports)
+                inside_rows.setdefault(check.name, [f"`{check.name}`"]).append(
+                    f"{count}/{len(cases)}"
+                )
+            inside_rows.setdefault("every limit", ["every limit"]).append(
+                f"{sum(r.ok for r in reports)}/{len(cases)}"
+            )
     table_rows = []
     for task in (*corrected.tasks, ALL_TASKS):
         for label, comparison in (("with", corrected), ("without", uncorrected)):
@@ -344,9 +361,23 @@ def correction_section(
         "It changes only what reads the hand frame (the solvers and `dls`); the baselines on "
         "the circle do not read it.",
         "",
-        "Measured final postures (measured elbow, wrist and hand frame) inside the model's limits:",
+        "Measured final postures (measured elbow, wrist and hand frame) inside the model's limits"
+        + (
+            " — the shipped ones, and each person's held out (the wrist ellipse fitted without "
+            "them, as the scores use):"
+            if held_out
+            else ":"
+        ),
         "",
-        *_table(["limit", "with the correction", "without"], list(inside_rows.values())),
+        *_table(
+            [
+                "limit",
+                "with the correction",
+                "without",
+                *(["with, held out", "without, held out"] if held_out else []),
+            ],
+            list(inside_rows.values()),
+        ),  # fmt: skip
         "Mean elbow error (mm, 95 % interval), leave-one-person-out, with and without the "
         "correction:",
         "",

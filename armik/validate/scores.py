@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from armik.config import default_limits
 from armik.kinematics._fast.wang1999 import WangParameters
 from armik.kinematics.limits import JointLimits
 from armik.validate.bootstrap import RESAMPLES, SEED, Interval, Statistic, bootstrap_interval
@@ -24,6 +25,7 @@ from armik.validate.predictors import Predictor
 from armik.validate.protocol import ScoredRow, leave_one_person_out, people_of
 from armik.validate.reference_data import MeasuredReach
 from armik.validate.registry import PREDICTORS
+from armik.validate.wrist_fit import held_out_limits
 
 ALL_TASKS = "all"
 
@@ -130,6 +132,8 @@ class MeasuredComparison:
         correct_landmarks: Whether the hand-landmark deviation correction was applied.
         resamples: Bootstrap resamples of every interval.
         seed: Bootstrap seed.
+        wrist_held_out: Whether each person was answered with the wrist ellipse fitted without
+            them (``wrist_fit.held_out_limits``) rather than the one given.
     """
 
     scored: tuple[ScoredRow, ...]
@@ -142,6 +146,7 @@ class MeasuredComparison:
     correct_landmarks: bool
     resamples: int
     seed: int
+    wrist_held_out: bool = False
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -208,6 +213,7 @@ def compare_measured(
     correct_landmarks: bool = True,
     resamples: int = RESAMPLES,
     seed: int = SEED,
+    wrist_held_out: bool | None = None,
 ) -> MeasuredComparison:
     """Score every predictor on every row, leave-one-person-out, and summarise (module docstring).
 
@@ -219,6 +225,9 @@ def compare_measured(
         correct_landmarks: Apply the hand-landmark deviation correction (``measured``).
         resamples: Bootstrap resamples.
         seed: Bootstrap seed.
+        wrist_held_out: Answer each person with the wrist ellipse fitted, as shipped, on the
+            shared data without them (``wrist_fit.held_out_limits``). None: when ``limits`` has
+            the shipped wrist ellipse, which was fitted on the shared data.
 
     Raises:
         InputError: A degenerate row, duplicate predictor names, or a fitted predictor without
@@ -226,7 +235,14 @@ def compare_measured(
     """
     cases = prepare_cases(rows, limits, params, correct_landmarks=correct_landmarks)
     predictors = tuple(predictors)
-    scored = leave_one_person_out(cases, predictors)
+    if wrist_held_out is None:
+        wrist_held_out = limits.wrist == default_limits().wrist
+    by_person = (
+        held_out_limits(people_of(cases), limits, correct_landmarks=correct_landmarks)
+        if wrist_held_out
+        else None
+    )
+    scored = leave_one_person_out(cases, predictors, by_person)
     tasks = tuple(dict.fromkeys(c.task for c in cases))
     summaries = [
         summarise(scored, task, p.name, resamples=resamples, seed=seed)
@@ -244,4 +260,5 @@ def compare_measured(
         correct_landmarks=correct_landmarks,
         resamples=resamples,
         seed=seed,
+        wrist_held_out=wrist_held_out,
     )

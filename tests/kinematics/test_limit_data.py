@@ -120,3 +120,18 @@ def test_smallest_wrist_ellipse_recovers_an_ellipse_from_its_boundary():
     assert (fit.adduction_centre_rad, fit.extension_centre_rad) == pytest.approx(centre, abs=1e-4)
     with pytest.raises(ValueError):
         smallest_wrist_ellipse(points[:3])
+
+
+def test_the_fit_recipe_on_everyone_gives_the_shipped_ellipse_exactly(limits, measured):
+    """``wrist_fit.fitted_wrist_ellipse``, the recipe the validation reruns per held-out person."""
+    from armik.validate.wrist_fit import fitted_wrist_ellipse
+
+    fit = fitted_wrist_ellipse(measured.measured_postures())
+    shipped = limits.wrist
+    for got, want in zip(
+        (fit.a_rad, fit.b_rad, fit.alpha_rad, fit.adduction_centre_rad, fit.extension_centre_rad),
+        (81.5, 32.5, 100.3, -2.3, -3.2),  # config/body.toml [limits.wrist_ellipse], degrees
+        strict=True,
+    ):
+        assert math.degrees(got) == pytest.approx(want, abs=1e-9)
+    assert fit == shipped
