@@ -39,6 +39,7 @@ from armik.kinematics._fast.prior import prior_weight
 from armik.kinematics._fast.wang1999 import WangParameters
 from armik.kinematics.body import ArmBody
 from armik.kinematics.fallback import (
+    DISCONTINUITY_RAD,
     arm_swivel,
     chain_hand,
     closest_in_limits,
@@ -80,12 +81,6 @@ Method = Literal["optimization", "rules", "middle", "human"]
 Side = Literal["right", "left"]
 METHODS: tuple[str, ...] = ("optimization", "rules", "middle", "human")
 _PAPER_PARAMETERS = WangParameters()
-HUMAN_ORIENTATION_SLACK_RAD = math.radians(0.5)
-"""How much more hand-orientation error ``"human"`` accepts, when no in-limit posture holds the
-hand pose, to put the elbow where the prior says: the orientation tolerance. Such an answer
-minimises the position error first and the orientation second; the prior only chooses between
-answers as good as that. (It was 20°, which let the elbow's place cost up to 15° of hand turn.)"""
-
 #: A measured elbow nearer the shoulder–wrist line than this names no swivel (``toward_hint``).
 MIN_HINT_OFF_AXIS_M = 0.01
 
@@ -182,6 +177,7 @@ def toward_prior(
     params: WangParameters,
     prior: SwivelPrior,
     step_rad: float | None = None,
+    previous: ArmPosture | None = None,
 ) -> IKResult:
     """Self-motion from the behavioural answer towards the prior's swivel, on the same arc.
 
@@ -196,12 +192,18 @@ def toward_prior(
         step_rad: Move at most this far along the swivel circle (a stream, pose by pose:
             the elbow is drawn towards the prior's swivel without a jump, and a closed hand path
             gives the same answers lap after lap); None: all the way the arc allows.
+        previous: A stream's last answer (right arm), which a step goes on from where no
+            in-limit posture holds the hand; None: the behavioural answer is the reference.
 
     The pull is scaled by ``prior_weight`` of the wrist: none where the shoulder–wrist axis is
     near the vertical (the prior's swivel is undefined there), in full beyond 25° of tilt.
     When no in-limit posture holds the hand pose (``closest_in_limits``), the prior's swivel is
-    clamped into the limits instead; it is taken if it holds the wrist position at least as well
-    and turns the hand no more than `HUMAN_ORIENTATION_SLACK_RAD` further from the target.
+    clamped into the limits instead, and taken if it holds the wrist position at least as well:
+    position first, then the elbow where people put it, then the hand as near the target as the
+    limits allow from there (docs/interpretations.md, "human where the hand cannot be held"). A
+    stream's step there goes on from its last answer, not from the fallback's (which may lie
+    across the circle), so the elbow moves on continuously. A fallback answer that met the
+    tolerances is only replaced by one that meets them too.
     """
     x, y, z = (float(c) for c in target.position_m)
     weight = prior_weight((x, y, z))
@@ -217,6 +219,12 @@ def toward_prior(
     if result.fallback == "closest_in_limits":
         if not reachable:
             return result._replace(method="human")
+        jumped = result.discontinuity
+        if step_rad is not None and previous is not None:  # go on from the stream's elbow
+            psi_from = arm_swivel(circle, previous, body)
+            pull = weight * wrap_angle(-wanted_out - psi_from)
+            psi_wanted = psi_from + max(-step_rad, min(step_rad, pull))
+            jumped = abs(wrap_angle(psi_wanted - psi_from)) > DISCONTINUITY_RAD
         clamped = clamp_into_limits(
             posture_on_circle(circle, target.R_shoulder_hand, psi_wanted), limits
         )
@@ -224,9 +232,8 @@ def toward_prior(
         holds = candidate.position_error_m <= max(
             params.position_tolerance_m, result.position_error_m
         )
-        slack = result.orientation_error_rad + HUMAN_ORIENTATION_SLACK_RAD
-        if holds and candidate.orientation_error_rad <= slack:
-            return candidate
+        if holds and (candidate.converged or not result.converged):
+            return candidate._replace(discontinuity=jumped)
         return result._replace(method="human")
     posture = posture_at_swivel(target, body, limits, psi_wanted, psi_from=psi_now)
     return _moved_to(result, target, posture, body, limits, params, "human")

@@ -387,7 +387,7 @@ class Solver:
             assert self.prior is not None  # narrowing: checked at construction
             result = toward_prior(
                 result, target(), self._start_swivel_out(), self.body, self.limits, self.params,
-                self.prior, self.prior_step_rad,
+                self.prior, self.prior_step_rad, self.posture,
             )  # fmt: skip
             final = None  # the posture moved: the next pose starts from it, not the loop's state
         self._state = final

@@ -304,12 +304,16 @@ def test_the_prior_adds_no_leap_to_a_stream_past_the_chest():
     # swivel, 527 mm away, while the optimisation stream it refines stayed put until pose 55.
     from armik.config import load_swivel_prior
 
+    # Since `human` goes on from its own last elbow there (not from the optimisation answer's,
+    # which leaps 400-500 mm twice on this path), it leaps less often than the stream it refines.
     targets = slerped_path(*PAST_THE_CHEST)
     human = solve_path(targets, body=BODY, limits=LIMITS, method="human", prior=load_swivel_prior())
     paper = solve_path(targets, body=BODY, limits=LIMITS, method="optimization")
-    flagged_human = [k for k, r in enumerate(human) if r.discontinuity]
-    flagged_paper = [k for k, r in enumerate(paper) if r.discontinuity]
-    assert flagged_human == flagged_paper
+    assert unflagged_leaps(targets, human) == []
+    assert 0 < sum(r.discontinuity for r in human) < sum(r.discontinuity for r in paper)
+    elbows = np.array([r.points.elbow for r in human])
+    steps = np.linalg.norm(np.diff(elbows, axis=0), axis=1)
+    assert max(s for k, s in enumerate(steps) if not human[k + 1].discontinuity) < 0.03
 
 
 def test_closest_in_limits_turns_the_hand_least_among_postures_that_hold_the_wrist_as_near():

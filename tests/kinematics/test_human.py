@@ -281,14 +281,21 @@ def test_a_human_stream_held_under_the_shoulder_does_not_wander_with_the_jitter(
     assert max(abs(r - start) for r in rotations) < 1.5, (start, min(rotations), max(rotations))
 
 
-def test_on_a_pose_no_in_limit_posture_holds_human_keeps_the_hand_as_close():
-    # A review: on unreachable hand poses `human` took the prior's elbow at up to 15° more hand
-    # error than the closest in-limit answer (6.8° against 0.07° here): "closest_in_limits"
-    # minimises position first and orientation second, and the prior may only choose among
-    # answers as good as that.
+def test_on_a_pose_no_in_limit_posture_holds_human_keeps_the_wrist_and_the_human_elbow():
+    # Where no in-limit posture holds the hand, `human` keeps the wrist as near as the paper's
+    # closest answer, then puts the elbow where people do (the prior's swivel, clamped into the
+    # limits), then turns the hand as near as the limits allow from there. Before, the prior
+    # could only choose among answers within 0.5° of the closest hand turn, and on people
+    # scored with a wrist limit fitted without them the elbow went 41-110 mm astray.
     from scipy.spatial.transform import Rotation
 
+    from armik.kinematics.posture import rest_posture
+    from armik.kinematics.swivel_prior import prior_weight
+
     prior = load_swivel_prior()
+    rest = forward_kinematics(rest_posture(), BODY)
+    start_out = prior.start_of(rest.elbow, rest.wrist)
+    arm_m = BODY.upper_arm_m + BODY.forearm_m
     rng = np.random.default_rng(3)
     targets = [
         HandTarget(
@@ -300,7 +307,7 @@ def test_on_a_pose_no_in_limit_posture_holds_human_keeps_the_hand_as_close():
         direction = rng.normal(size=3)
         wrist = direction / np.linalg.norm(direction) * rng.uniform(0.2, 0.55)
         targets.append(HandTarget(wrist, Rotation.random(random_state=rng).as_matrix()))
-    compared = 0
+    compared = nearer = 0
     for target in targets:
         paper = solve(target, body=BODY, limits=LIMITS)
         human = solve(target, body=BODY, limits=LIMITS, method="human", prior=prior)
@@ -309,5 +316,14 @@ def test_on_a_pose_no_in_limit_posture_holds_human_keeps_the_hand_as_close():
         compared += 1
         assert LIMITS.check(human.posture).ok
         assert human.position_error_m <= paper.position_error_m + 1e-3
-        assert human.orientation_error_rad <= paper.orientation_error_rad + math.radians(0.5)
-    assert compared >= 10
+        wanted = prior.predict_out_rad(target.position_m, arm_m, start_out)
+        if prior_weight(tuple(target.position_m)) < 1.0:
+            continue  # near the vertical the prior only pulls part of the way
+        off = {
+            name: abs(math.remainder(swivel_out_of(r.points.elbow, r.points.wrist) - wanted,
+                                     2 * math.pi))
+            for name, r in (("human", human), ("paper", paper))
+        }  # fmt: skip
+        assert off["human"] <= off["paper"] + 1e-6
+        nearer += off["human"] < off["paper"] - math.radians(5.0)
+    assert compared >= 10 and nearer >= 5, (compared, nearer)
