@@ -185,3 +185,20 @@ def test_a_hint_step_that_is_no_positive_number_is_refused(step):
     target = armik.HandTarget(np.array(TARGET), np.eye(3)[:, [2, 0, 1]])
     with pytest.raises(InputError, match="hint_step_rad must be a positive number"):
         stream.solve(target, elbow_hint=np.array([0.1, 0.1, -0.25]), hint_step_rad=step)
+
+
+@pytest.mark.parametrize("hint", [[0.1, float("nan"), -0.25], [0.1, 0.1], "elbow"])
+def test_a_bad_hint_leaves_the_solver_as_it_was(hint):
+    # A review: the start was taken and the loop run before the hint was checked, so the next
+    # solve went on from the refused call's start.
+    stream = armik.Solver(SHIPPED.body, SHIPPED.limits)
+    target = armik.HandTarget(np.array(TARGET), np.eye(3)[:, [2, 0, 1]])
+    before = stream.solve(target)
+    elsewhere = armik.solve(
+        [0.2, 0.2, -0.3], np.eye(3)[:, [2, 0, 1]], body=SHIPPED.body, limits=SHIPPED.limits
+    ).posture
+    with pytest.raises(InputError):
+        stream.solve(target, elsewhere, elbow_hint=hint)
+    assert stream.posture is before.posture
+    again = stream.solve(target)
+    assert np.allclose(again.points.elbow, before.points.elbow, atol=1e-9)

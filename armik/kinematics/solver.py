@@ -165,6 +165,7 @@ class Solver:
             or not 0.0 < hint_step_rad < math.inf
         ):
             raise InputError(f"hint_step_rad must be a positive number, got {hint_step_rad!r}")
+        hint = None if elbow_hint is None else checked_elbow_hint(elbow_hint)  # before any change
         if start is not None and start is not self.posture:
             _check_start(start, given=True)
             self.posture = start
@@ -179,8 +180,7 @@ class Solver:
             self._state = None
         else:
             result = self._follow(*right.loop_terms(), lambda: right, record_path)
-        if elbow_hint is not None:
-            hint = checked_elbow_hint(elbow_hint)
+        if hint is not None:
             hint = mirror_point(hint) if self.side == "left" else hint
             result = toward_hint(
                 result, right, hint, self.body, self.limits, self.params, hint_step_rad
