@@ -39,8 +39,19 @@ __all__ = [
 ]
 
 
+#: Subpackages a user reaches as attributes (``armik.kinematics.Solver``, ``armik.errors``).
+SUBPACKAGES = ("kinematics", "errors", "config")
+
+
 def __getattr__(name: str) -> object:
-    """A public name of `__all__`, imported (all of them at once) the first time one is read."""
+    """A public name of `__all__`, imported (all of them at once) the first time one is read.
+
+    A subpackage of `SUBPACKAGES` is imported when it is first read as an attribute.
+    """
+    if name in SUBPACKAGES:
+        import importlib
+
+        return importlib.import_module(f"armik.{name}")
     if name not in __all__:
         raise AttributeError(f"module 'armik' has no attribute {name!r}")
     from armik.api import solve, solve_path
@@ -65,4 +76,4 @@ def __getattr__(name: str) -> object:
 
 
 def __dir__() -> list[str]:
-    return sorted({*globals(), *__all__})
+    return sorted({*globals(), *__all__, *SUBPACKAGES})

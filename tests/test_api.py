@@ -202,3 +202,16 @@ def test_a_bad_hint_leaves_the_solver_as_it_was(hint):
     assert stream.posture is before.posture
     again = stream.solve(target)
     assert np.allclose(again.points.elbow, before.points.elbow, atol=1e-9)
+
+
+def test_the_subpackages_are_attributes_of_a_plain_import_armik():
+    # A review: `import armik; armik.kinematics` raised AttributeError in a fresh process.
+    import subprocess
+    import sys
+
+    code = (
+        "import armik; print(armik.kinematics.Solver.__name__, armik.errors.InputError.__name__,"
+        " armik.config.load_body.__name__, 'kinematics' in dir(armik))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["Solver", "InputError", "load_body", "True"]
