@@ -23,7 +23,12 @@ from armik.kinematics.posture import (
     posture_from_joints,
 )
 
-#: Joint boxes (rad): the axis-aligned hull of the human limits in the rig's joint angles.
+#: Joint boxes (rad) in the rig's joint angles: the axis-aligned hull of Wang's (1998) limits,
+#: the shoulder-rotation range before the overhead rows and the wrist ellipse before its fit to
+#: the measured data (docs/joint_limits.md), so narrower than the shipped limits' hull at the
+#: wrist (flexion -52.9..70.5° against -77..84°) and in rotation. The validation keeps them:
+#: with the shipped hull its DLS baseline reaches 18 more cup grasps inside the boxes, and its
+#: mean elbow error there moves from 50.6 to 51.7 mm (docs/validation.md).
 DLS_JOINT_BOXES: dict[str, tuple[float, float]] = {
     "shoulder_flexion": (math.radians(-60.0), math.radians(180.0)),
     "shoulder_abduction": (math.radians(-30.0), math.radians(180.0)),
