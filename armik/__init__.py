@@ -48,10 +48,18 @@ def __getattr__(name: str) -> object:
 
     A subpackage of `SUBPACKAGES` is imported when it is first read as an attribute.
     """
-    if name in SUBPACKAGES:
-        import importlib
+    if name == "kinematics":
+        import armik.kinematics as kinematics
 
-        return importlib.import_module(f"armik.{name}")
+        return kinematics
+    if name == "errors":
+        import armik.errors as errors
+
+        return errors
+    if name == "config":
+        import armik.config as config
+
+        return config
     if name not in __all__:
         raise AttributeError(f"module 'armik' has no attribute {name!r}")
     from armik.api import solve, solve_path

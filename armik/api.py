@@ -16,7 +16,6 @@ import numpy as np
 
 from armik.config import load_body, load_swivel_prior
 from armik.errors import InputError
-from armik.kinematics._fast.wang1999 import WangParameters
 from armik.kinematics.arrays import FloatArray
 from armik.kinematics.body import ArmBody
 from armik.kinematics.frames import (
@@ -32,6 +31,7 @@ from armik.kinematics.solver import solve as solve_target
 from armik.kinematics.solver import solve_path as solve_path_targets
 from armik.kinematics.swivel_prior import SwivelPrior
 from armik.kinematics.target import HandTarget
+from armik.kinematics.wang_parameters import WangParameters
 
 __all__ = ["solve", "solve_path"]
 

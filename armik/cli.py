@@ -109,9 +109,8 @@ def _run_solve(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
     from armik.config import load_body, load_swivel_prior
-    from armik.kinematics._fast.jit import defer_loading
     from armik.kinematics.posture import rest_posture
-    from armik.kinematics.solver import STREAM_PRIOR_STEP_RAD, Solver, solve
+    from armik.kinematics.solver import STREAM_PRIOR_STEP_RAD, Solver, defer_loading, solve
     from armik.kinematics.wang_parameters import WangParameters
     from armik.solve_io import ergonomics_fields, message_from_result, request_from_message
     from armik.teleop.pose import load_json

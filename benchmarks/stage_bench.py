@@ -47,7 +47,7 @@ from armik.kinematics import (
 from armik.kinematics._fast.chain import ChainState, chain_hand_from_values
 from armik.kinematics._fast.frames import Mat, Vec
 from armik.kinematics._fast.limits import packed_tables
-from armik.kinematics._fast.loop import LOOP, _settings, loop_result, run_loop
+from armik.kinematics._fast.loop import LOOP, loop_result, run_loop, settings_for
 from armik.kinematics._fast.wang1999 import PATH_ROW
 from armik.teleop.motions import MOTIONS
 from armik.teleop.safety import TargetLimiter
@@ -137,7 +137,7 @@ def call_layers(
     dispatcher, ``loop_result`` (the stream's call) and ``run_loop``: what each layer of Python
     costs warm, and what the same costs after a 4 ms sleep.
     """
-    settings = _settings(params, "optimization")[1]
+    settings = settings_for(params, "optimization")[1]
     arguments = (
         packed_tables(limits), settings, state.R_h, state.elbow, state.pronation,
         state.wrist_flexion, state.wrist_abduction, wrist, hand, body.upper_arm_m,

@@ -1,9 +1,12 @@
 """The package's layers, read from the source: who may import whom, and no import cycles.
 
 ``kinematics`` (pure maths) ← ``config`` ← ``teleop`` / ``validate`` / ``bringup`` ← ``solve_io``
-← ``cli``; the servo layer ``armik_hardware`` (folder ``hardware/``) never imports ``armik``. Every import counts, also one
-inside a function (a lazy import hides a cycle, it does not remove it); only imports under
-``if TYPE_CHECKING:`` are left out, since they never run.
+← ``cli``; the servo layer ``armik_hardware`` (folder ``hardware/``) never imports ``armik``; it
+may read the shipped data package ``armik_config`` (folder ``config/``: its default rig file).
+Every import counts, also one inside a function (a lazy import hides a cycle, it does not remove
+it) and one by name (``importlib.import_module("…")``, ``resources.files("…")``); only imports
+under ``if TYPE_CHECKING:`` are left out, since they never run. Outside ``armik.kinematics`` no
+module reaches into its private fast path, ``armik.kinematics._fast``.
 """
 
 from __future__ import annotations
@@ -14,15 +17,16 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 #: Import name -> folder (the servo layer lives in ``hardware/`` and imports as ``armik_hardware``).
-PACKAGES = {"armik": "armik", "armik_hardware": "hardware"}
+PACKAGES = {"armik": "armik", "armik_hardware": "hardware", "armik_config": "config"}
 
 #: Layer -> the layers it may import (besides itself and the standard and third-party libraries).
 ALLOWED = {
+    "armik_config": set(),
     "armik.errors": set(),
     "armik.kinematics": {"armik.errors"},
-    "armik.config": {"armik.errors", "armik.kinematics"},
+    "armik.config": {"armik.errors", "armik.kinematics", "armik_config"},
     "armik.api": {"armik.errors", "armik.kinematics", "armik.config"},
-    "armik": {"armik.api", "armik.kinematics"},
+    "armik": {"armik.api", "armik.kinematics", "armik.errors", "armik.config"},
     "armik.teleop": {"armik", "armik.errors", "armik.kinematics", "armik.config", "armik_hardware"},
     "armik.validate": {"armik", "armik.errors", "armik.kinematics", "armik.config"},
     "armik.bringup": {"armik.errors", "armik.kinematics", "armik.config", "armik_hardware"},
@@ -49,8 +53,11 @@ ALLOWED = {
         "armik.solve_io",
         "armik_hardware",
     },  # fmt: skip
-    "armik_hardware": set(),
+    "armik_hardware": {"armik_config"},
 }
+
+#: Functions that import a module named by a string.
+IMPORTING_CALLS = frozenset({"import_module", "__import__", "files"})
 
 
 def modules() -> dict[str, Path]:
@@ -64,11 +71,26 @@ def modules() -> dict[str, Path]:
 
 
 def _type_checking_nodes(tree: ast.Module) -> set[int]:
+    """The nodes under ``if TYPE_CHECKING:`` (or ``typing.TYPE_CHECKING``), never run."""
     skipped = set()
     for node in ast.walk(tree):
-        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+        test = node.test if isinstance(node, ast.If) else None
+        name = test.id if isinstance(test, ast.Name) else getattr(test, "attr", None)
+        if name == "TYPE_CHECKING":
             skipped.update(id(n) for stmt in node.body for n in ast.walk(stmt))
     return skipped
+
+
+def _imported_by_name(node: ast.AST) -> str | None:
+    """The module a call such as ``importlib.import_module("armik.x")`` imports, if any."""
+    if not isinstance(node, ast.Call) or not node.args:
+        return None
+    func = node.func
+    name = func.id if isinstance(func, ast.Name) else getattr(func, "attr", None)
+    first = node.args[0]
+    if name in IMPORTING_CALLS and isinstance(first, ast.Constant) and isinstance(first.value, str):
+        return first.value
+    return None
 
 
 def imports(name: str, path: Path, known: dict[str, Path]) -> set[str]:
@@ -89,6 +111,9 @@ def imports(name: str, path: Path, known: dict[str, Path]) -> set[str]:
                 package = package[: len(package) - node.level + 1]
                 base = ".".join([*package, base] if base else package)
             targets = [f"{base}.{a.name}" for a in node.names] + [base]
+        elif (by_name := _imported_by_name(node)) is not None:
+            # a module's own package is imported before it: reading its data is no import
+            targets = [] if name.startswith(f"{by_name}.") else [by_name]
         for target in targets:
             while target and target not in known:
                 target = target.rpartition(".")[0]
@@ -99,8 +124,8 @@ def imports(name: str, path: Path, known: dict[str, Path]) -> set[str]:
 
 def layer_of(module: str) -> str:
     parts = module.split(".")
-    if parts[0] == "armik_hardware":
-        return "armik_hardware"
+    if parts[0] in ("armik_hardware", "armik_config"):
+        return parts[0]
     if len(parts) >= 2 and parts[1] in (
         "kinematics",
         "teleop",
@@ -192,6 +217,33 @@ def test_the_checker_sees_a_lazy_import_and_a_cycle(tmp_path):
         "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    import armik_hardware.rig\n"
     )
     assert imports("armik.kinematics.g", guarded, {**known, "armik.kinematics.g": guarded}) == set()
+
+
+def test_the_checker_sees_imports_by_name_and_code_that_runs_when_not_type_checking(tmp_path):
+    # A review: `importlib.import_module("…")`, `resources.files("…")` and the body of
+    # `if not TYPE_CHECKING:` (which runs) were all unseen.
+    known = {"armik_hardware.rig": Path("x"), "armik_config": Path("y"), "armik.errors": Path("z")}
+    source = tmp_path / "m.py"
+    source.write_text(
+        "import importlib\nfrom importlib import resources\nfrom typing import TYPE_CHECKING\n"
+        "def f():\n    return importlib.import_module('armik_hardware.rig')\n"
+        "TEXT = resources.files('armik_config') / 'rig.toml'\n"
+        "if not TYPE_CHECKING:\n    import armik.errors\n"
+    )
+    known["armik.kinematics.m"] = source
+    assert imports("armik.kinematics.m", source, known) == {
+        "armik_hardware.rig", "armik_config", "armik.errors",
+    }  # fmt: skip
+
+
+def test_nothing_outside_kinematics_reaches_into_its_fast_path():
+    # A review: seven modules outside armik.kinematics imported armik.kinematics._fast.
+    reaching = {
+        module: sorted(d for d in deps if d.startswith("armik.kinematics._fast"))
+        for module, deps in graph().items()
+        if not module.startswith("armik.kinematics")
+    }
+    assert {m: d for m, d in reaching.items() if d} == {}
 
 
 def test_the_front_door_solves_with_the_shipped_defaults():

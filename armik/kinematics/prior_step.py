@@ -27,7 +27,7 @@ from armik.kinematics._fast.chain import ChainState, chain_hand_from_design
 from armik.kinematics._fast.frames import Mat, Vec
 from armik.kinematics._fast.jit import DirectCall
 from armik.kinematics._fast.limits import limit_tables, packed_tables
-from armik.kinematics._fast.loop import _NO_PATH, _settings, sorted_active
+from armik.kinematics._fast.loop import NO_PATH, settings_for, sorted_active
 from armik.kinematics._fast.prior import PRIOR_CYCLE, PriorCycle
 from armik.kinematics.body import ArmBody
 from armik.kinematics.fallback import posture_on_circle
@@ -67,7 +67,7 @@ class PriorCycleCall:
     ) -> None:
         self.limits, self.params, self.body, self.prior = limits, params, body, prior
         self.step_rad = step_rad
-        settings, packed = _settings(params, "optimization")
+        settings, packed = settings_for(params, "optimization")
         l1, l2 = float(body.upper_arm_m), float(body.forearm_m)
         near, far = reach_range(l1, l2, limits)
         numbers = prior.numbers
@@ -98,7 +98,7 @@ class PriorCycleCall:
         start_out = self.prior.start_input(start_out_rad)
         state = (
             start.R_h, float(start.elbow), float(start.pronation), float(start.wrist_flexion),
-            float(start.wrist_abduction), W, H, l1, l2, _NO_PATH, near, far,
+            float(start.wrist_abduction), W, H, l1, l2, NO_PATH, near, far,
         )  # fmt: skip
         tail = (float(start_out), float(self.step_rad), ARC_GRID_RAD, ARC_TOLERANCE_RAD)
         python_tables, python_settings, _, _, python_prior, _, _ = self._python

@@ -36,7 +36,6 @@ from armik.kinematics._fast.frames import Mat, Vec, matmul_nt, norm, rotvec, sub
 from armik.kinematics._fast.limits import Violations, compile_violations
 from armik.kinematics._fast.loop import run_loop
 from armik.kinematics._fast.prior import prior_weight
-from armik.kinematics._fast.wang1999 import WangParameters
 from armik.kinematics.body import ArmBody
 from armik.kinematics.fallback import (
     DISCONTINUITY_RAD,
@@ -76,6 +75,7 @@ from armik.kinematics.swivel_prior import SwivelPrior
 from armik.kinematics.target import MAX_TARGET_DISTANCE_M as MAX_TARGET_DISTANCE_M
 from armik.kinematics.target import HandTarget as HandTarget
 from armik.kinematics.target import checked_position as checked_position
+from armik.kinematics.wang_parameters import WangParameters
 
 Method = Literal["optimization", "rules", "middle", "human"]
 Side = Literal["right", "left"]

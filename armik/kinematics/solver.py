@@ -31,6 +31,7 @@ import numpy as np
 from armik.errors import InputError
 from armik.kinematics._fast.chain import ChainState, chain_hand_from_values
 from armik.kinematics._fast.frames import Mat, Vec
+from armik.kinematics._fast.jit import defer_loading as defer_loading
 from armik.kinematics._fast.loop import BoundLoop, sorted_active
 from armik.kinematics._fast.wang1999 import LoopResult
 from armik.kinematics.body import ArmBody

@@ -31,7 +31,6 @@ from armik_hardware.servo_bus import PresentState, ServoBus
 
 from armik.config import load_swivel_prior
 from armik.errors import InputError
-from armik.kinematics._fast.wang1999 import WangParameters
 from armik.kinematics.body import ArmBody
 from armik.kinematics.limits import JointLimits
 from armik.kinematics.posture import (
@@ -42,6 +41,7 @@ from armik.kinematics.posture import (
 from armik.kinematics.solve_steps import points_for_side
 from armik.kinematics.solver import HandTarget, IKResult, Solver
 from armik.kinematics.target import checked_elbow_hint
+from armik.kinematics.wang_parameters import WangParameters
 from armik.teleop.bus_watch import BusWatch, DeadlineWatch
 from armik.teleop.filters import PoseFilter
 from armik.teleop.gripper import GripperCommand

@@ -32,9 +32,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from armik.kinematics._fast.chain import chain_hand_from_design
-from armik.kinematics._fast.frames import array_from_mat
 from armik.kinematics.body import ArmBody
+from armik.kinematics.fallback import chain_hand
 from armik.kinematics.limits import JointLimits
 from armik.kinematics.posture import (
     JOINT_NAMES,
@@ -166,7 +165,11 @@ def run_cylinder_experiment(
             m: solve(target, None, body=body, limits=limits, method=m) for m in CYLINDER_METHODS
         }
         circle = swivel_circle(target.position_m, body.upper_arm_m, body.forearm_m)
-        arcs = [] if circle is None else feasible_arcs(circle, _chain_hand(target), limits)
+        arcs = (
+            []
+            if circle is None
+            else feasible_arcs(circle, chain_hand(target.R_shoulder_hand), limits)
+        )
         elbow = {m: r.points.elbow for m, r in results.items()}
         wrist = target.position_m
         cases.append(
@@ -185,11 +188,6 @@ def run_cylinder_experiment(
             )
         )
     return CylinderExperiment(distance_fraction, tuple(cases), _cylinder_findings(cases))
-
-
-def _chain_hand(target: HandTarget) -> Vector:
-    """The target hand frame in the swivel module's column order (dorsal, radial, proximal)."""
-    return array_from_mat(chain_hand_from_design(target.R_shoulder_hand))
 
 
 def _cylinder_findings(cases: Sequence[CylinderCase]) -> tuple[Finding, Finding]:

@@ -15,8 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from armik.errors import InputError
-from armik.kinematics._fast.wang1999 import WangParameters
 from armik.kinematics.limits import JointLimits
+from armik.kinematics.wang_parameters import WangParameters
 from armik.validate.reference_data import MeasuredReach
 from armik.validate.registry import predictor_named
 from armik.validate.scores import GroupSummary, compare_measured

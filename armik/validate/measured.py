@@ -36,12 +36,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from armik.errors import InputError
-from armik.kinematics._fast.wang1999 import WangParameters
 from armik.kinematics.body import ArmBody
 from armik.kinematics.limits import JointLimits
 from armik.kinematics.posture import ArmPosture, posture_from_points, rest_posture
 from armik.kinematics.solver import HandTarget
 from armik.kinematics.swivel import SwivelCircle, swivel_circle
+from armik.kinematics.wang_parameters import WangParameters
 from armik.validate.reference_data import (
     MeasuredReach,
     hand_frame_from_landmarks,

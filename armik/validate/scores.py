@@ -17,8 +17,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from armik.config import default_limits
-from armik.kinematics._fast.wang1999 import WangParameters
 from armik.kinematics.limits import JointLimits
+from armik.kinematics.wang_parameters import WangParameters
 from armik.validate.bootstrap import RESAMPLES, SEED, Interval, Statistic, bootstrap_interval
 from armik.validate.measured import prepare_cases
 from armik.validate.predictors import Predictor

@@ -168,14 +168,14 @@ def test_a_left_arm_stream_is_the_mirrored_right_arm_cycle(body, limits, method)
 def test_the_compiled_cycle_gives_the_python_cycle_s_answers(body, limits):
     # The same kernel source runs as machine code and as Python (no numba): the same numbers.
     from armik.kinematics._fast.chain import ChainState
-    from armik.kinematics._fast.loop import _NO_PATH, _settings
+    from armik.kinematics._fast.loop import NO_PATH, settings_for
     from armik.kinematics._fast.prior import PRIOR_CYCLE, PriorCycle
     from armik.kinematics.swivel import ARC_GRID_RAD, ARC_TOLERANCE_RAD, reach_range
 
     if PRIOR_CYCLE.get() is None:
         pytest.skip("numba compilation is switched off (ARMIK_JIT=0)")
 
-    settings, packed = _settings(Solver(body, limits).params, "optimization")
+    settings, packed = settings_for(Solver(body, limits).params, "optimization")
     near, far = reach_range(body.upper_arm_m, body.forearm_m, limits)
     solver = Solver(body, limits, method="human", prior=PRIOR)
     poses = [MOTIONS["cylinder_reach"].pose_at(13.0 + k / 20.0) for k in range(60)]
@@ -188,7 +188,7 @@ def test_the_compiled_cycle_gives_the_python_cycle_s_answers(body, limits):
         H = chain_hand_from_design(pose.R_body_hand)
         common = (
             start.R_h, start.elbow, start.pronation, start.wrist_flexion, start.wrist_abduction,
-            W, H, body.upper_arm_m, body.forearm_m, _NO_PATH, near, far,
+            W, H, body.upper_arm_m, body.forearm_m, NO_PATH, near, far,
         )  # fmt: skip
         tail = (0.3, math.radians(1.0), ARC_GRID_RAD, ARC_TOLERANCE_RAD)
         compiled_args = (packed_tables(limits), packed, *common, np.array(PRIOR.numbers), *tail)

@@ -46,7 +46,7 @@ class LoopOutcome:
     violations: Violations = (0.0, 0.0, 0.0, 0.0, 0.0)
 
 
-_NO_PATH = np.zeros((0, PATH_ROW))
+NO_PATH = np.zeros((0, PATH_ROW))
 #: ``behaviour_loop`` and its compiled twin.
 LOOP = CompiledKernel(packed_loop, python=behaviour_loop)
 
@@ -54,7 +54,7 @@ LOOP = CompiledKernel(packed_loop, python=behaviour_loop)
 _SETTINGS: dict[tuple[int, str], tuple[WangParameters, LoopSettings, NDArray[np.float64]]] = {}
 
 
-def _settings(params: WangParameters, strategy: str) -> tuple[LoopSettings, NDArray[np.float64]]:
+def settings_for(params: WangParameters, strategy: str) -> tuple[LoopSettings, NDArray[np.float64]]:
     """``loop_settings`` and its packed array, cached by identity.
 
     Hashing 17 fields on every solve would cost more than a streaming loop's iteration.
@@ -90,7 +90,7 @@ def loop_result(
     limits: JointLimits,
     params: WangParameters,
     strategy: str,
-    path_buffer: NDArray[np.float64] = _NO_PATH,
+    path_buffer: NDArray[np.float64] = NO_PATH,
     *,
     use_compiled: bool = True,
 ) -> LoopResult:
@@ -101,7 +101,7 @@ def loop_result(
     iterations' postures while it has rows (``PATH_ROW`` columns). Runs the numba-compiled loop
     when it is available and ``use_compiled``, the same loop in Python otherwise.
     """
-    settings, packed = _settings(params, strategy)
+    settings, packed = settings_for(params, strategy)
     # The solver's own state is floats already; numba would compile a new variant for ints.
     arguments = (
         start.R_h, float(start.elbow), float(start.pronation), float(start.wrist_flexion),
@@ -137,7 +137,7 @@ class BoundLoop:
     _direct: DirectCall = field(init=False)
 
     def __post_init__(self) -> None:
-        settings, packed = _settings(self.params, self.strategy)
+        settings, packed = settings_for(self.params, self.strategy)
         self._arguments = (packed_tables(self.limits), packed)
         self._python = (limit_tables(self.limits), settings)
         self._direct = DirectCall(LOOP)
@@ -164,7 +164,7 @@ class BoundLoop:
         state = (
             start.R_h, float(start.elbow), float(start.pronation), float(start.wrist_flexion),
             float(start.wrist_abduction), target, H_target, float(self.upper_arm_m),
-            float(self.forearm_m), _NO_PATH,
+            float(self.forearm_m), NO_PATH,
         )  # fmt: skip
         raw = self._direct((*self._arguments, *state), (*self._python, *state))
         return raw if isinstance(raw, LoopResult) else LoopResult._make(raw)
@@ -184,8 +184,8 @@ def run_loop(
     use_compiled: bool = True,
 ) -> LoopOutcome:
     """``loop_result`` as a ``LoopOutcome``: states, limit names and the path as postures."""
-    rows = _settings(params, strategy)[0].max_iterations + 1 if record_path else 0
-    path_buffer = np.zeros((rows, PATH_ROW)) if record_path else _NO_PATH
+    rows = settings_for(params, strategy)[0].max_iterations + 1 if record_path else 0
+    path_buffer = np.zeros((rows, PATH_ROW)) if record_path else NO_PATH
     out = loop_result(
         start, target, H_target, upper_arm_m, forearm_m, limits, params, strategy, path_buffer,
         use_compiled=use_compiled,
