@@ -70,7 +70,7 @@ from armik.kinematics.swivel import (
     choose_arc,
     feasible_arcs,
 )
-from armik.kinematics.swivel_choice import posture_at_swivel
+from armik.kinematics.swivel_choice import posture_at_swivel, turn_along_arc
 from armik.kinematics.swivel_prior import SwivelPrior
 from armik.kinematics.target import MAX_TARGET_DISTANCE_M as MAX_TARGET_DISTANCE_M
 from armik.kinematics.target import HandTarget as HandTarget
@@ -261,10 +261,13 @@ def toward_hint(
     psi_hint = circle.psi_of(hint)
     if step_rad is None:
         posture = posture_at_swivel(target, body, limits, psi_hint)
-    else:
+    else:  # a step the way the elbow's own arc goes towards its swivel nearest the hint
         psi_now = arm_swivel(circle, result.posture, body)
-        turn = max(-step_rad, min(step_rad, wrap_angle(psi_hint - psi_now)))
-        posture = posture_at_swivel(target, body, limits, psi_now + turn, psi_from=psi_now)
+        along = turn_along_arc(target, body, limits, psi_hint, psi_now)
+        posture = None
+        if along is not None:
+            turn = max(-step_rad, min(step_rad, along))
+            posture = posture_at_swivel(target, body, limits, psi_now + turn, psi_from=psi_now)
     return _moved_to(result, target, posture, body, limits, params, result.method)
 
 

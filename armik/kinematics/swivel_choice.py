@@ -11,15 +11,17 @@ swivel circle without moving the hand. Two things use it to pick where the elbow
 
 from __future__ import annotations
 
+import math
+
 from armik.kinematics.body import ArmBody
 from armik.kinematics.fallback import chain_hand, posture_on_circle, reachable_circle
 from armik.kinematics.frames import wrap_angle
 from armik.kinematics.limits import JointLimits
 from armik.kinematics.posture import ArmPosture
-from armik.kinematics.swivel import ARC_GRID_RAD, feasible_arcs
+from armik.kinematics.swivel import ARC_GRID_RAD, SwivelArc, feasible_arcs
 from armik.kinematics.target import HandTarget
 
-__all__ = ["posture_at_swivel"]
+__all__ = ["posture_at_swivel", "turn_along_arc"]
 
 #: Arc ends are bisected to 1e-5 rad; a posture exactly there may read a limit as crossed by
 #: rounding, so the answer steps inward this much at a time until every limit holds.
@@ -73,3 +75,29 @@ def posture_at_swivel(
         psi += inward
         posture = posture_on_circle(circle, target.R_shoulder_hand, psi)
     return posture
+
+
+def turn_along_arc(
+    target: HandTarget, body: ArmBody, limits: JointLimits, psi_goal: float, psi_from: float
+) -> float | None:
+    """The signed turn, along the feasible arc holding ``psi_from``, to its swivel nearest the goal.
+
+    A step towards a swivel must go the way the arc goes: the shortest way round the circle
+    may run into the arc's near end while the goal lies the other way along it (a hint 10° past
+    one end of a 300° arc, the elbow near the other). None when no arc holds ``psi_from``
+    (within `ARC_GRID_RAD`), as for `posture_at_swivel`.
+    """
+    circle, reachable = reachable_circle(target, body, limits)
+    arcs = feasible_arcs(circle, chain_hand(target.R_shoulder_hand), limits) if reachable else []
+    arc = min(arcs, key=lambda a: a.distance(psi_from), default=None)
+    if arc is None or arc.distance(psi_from) > ARC_GRID_RAD:
+        return None
+    return _along(arc, arc.clamp(psi_goal)) - _along(arc, psi_from)
+
+
+def _along(arc: SwivelArc, psi: float) -> float:
+    """How far along ``arc`` from its start ``psi`` lies, in [0, width] (the nearer end if off)."""
+    u = (psi - arc.start_rad) % (2.0 * math.pi)
+    if u <= arc.width_rad:
+        return u
+    return 0.0 if 2.0 * math.pi - u < u - arc.width_rad else arc.width_rad

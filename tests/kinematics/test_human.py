@@ -327,3 +327,53 @@ def test_on_a_pose_no_in_limit_posture_holds_human_keeps_the_wrist_and_the_human
         assert off["human"] <= off["paper"] + 1e-6
         nearer += off["human"] < off["paper"] - math.radians(5.0)
     assert compared >= 10 and nearer >= 5, (compared, nearer)
+
+
+def test_a_hint_step_goes_the_way_the_elbows_arc_goes():
+    # A review: the step towards a hint went the shortest way round the circle, ran into the near
+    # end of the elbow's own arc and stayed there, 412 mm from the hint where a point of the same
+    # arc 67 mm away could be reached the other way along it.
+    from armik.kinematics import Solver, WangParameters, posture_from_joints
+
+    rng = np.random.default_rng(11)
+    cases = 0
+    while cases < 2:
+        joints = {
+            "shoulder_flexion": rng.uniform(-0.5, 2.5), "shoulder_abduction": rng.uniform(-0.3, 1.8),
+            "shoulder_rotation": rng.uniform(-1.0, 1.0), "elbow_flexion": rng.uniform(0.1, 2.3),
+            "forearm_pronation": rng.uniform(-1.4, 1.2), "wrist_flexion": rng.uniform(-0.8, 0.8),
+            "wrist_abduction": rng.uniform(-0.3, 0.3),
+        }  # fmt: skip
+        posture = posture_from_joints(joints)
+        if not LIMITS.check(posture).ok:
+            continue
+        points = forward_kinematics(posture, BODY)
+        target = HandTarget(points.wrist, points.R_shoulder_hand)
+        circle, feasible = feasible_scan(target, step_deg=0.5)
+        psis = np.array([p for p, _ in feasible])
+        if circle.radius_m < 0.1 or len(psis) < 80 or len(psis) > 560:
+            continue  # an arc of 40-280°
+        steps = np.diff(np.concatenate([psis, psis[:1] + 2 * math.pi]))
+        if np.count_nonzero(steps > math.radians(1.0)) != 1:
+            continue  # exactly one arc (one gap)
+        gap_at = int(np.argmax(steps))
+        end, start = psis[gap_at], psis[(gap_at + 1) % len(psis)]  # the arc runs start → end
+        gap = steps[gap_at]
+        into_gap = max(math.radians(10), gap - math.radians(170))
+        if into_gap > gap / 2 - math.radians(10):
+            continue
+        hint_psi = start - into_gap  # in the gap, nearer the arc's start than its end...
+        now = end - math.radians(5)  # ...the elbow near its end: the short way runs into it
+        if (hint_psi - now) % (2 * math.pi) >= math.pi:
+            continue
+        cases += 1
+        hint = circle.elbow(hint_psi)
+        stream = Solver(
+            BODY, LIMITS, posture=posture_on_circle(circle, target.R_shoulder_hand, now),
+            params=WangParameters(impose_comfort=False),
+        )  # fmt: skip
+        for _ in range(300):
+            result = stream.solve(target, elbow_hint=hint, hint_step_rad=math.radians(1.5))
+        best = min(np.linalg.norm(forward_kinematics(p, BODY).elbow - hint) for _, p in feasible)
+        assert result.limits.ok
+        assert np.linalg.norm(result.points.elbow - hint) <= best + 2e-3
