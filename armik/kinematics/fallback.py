@@ -29,6 +29,7 @@ from armik.kinematics.posture import (
     posture_from_anatomical,
 )
 from armik.kinematics.swivel import (
+    ARC_GRID_RAD,
     ARC_TOLERANCE_RAD,
     SwivelArc,
     SwivelCircle,
@@ -96,10 +97,11 @@ def swivel_fallback(
 ) -> Fallback:
     """The feasible posture for the target on the arc connected to ``start``, or the closest one.
 
-    Continuity first: if the start's swivel lies on a feasible arc of the target pose, the answer
-    is the point of that arc nearest to where the loop got (``reached``), never a point on the
-    far side of the circle, however near. Only when no arc holds the start's swivel does the
-    answer take the nearest feasible swivel anywhere, and says so (``discontinuity``).
+    Continuity first: if the start's swivel lies on a feasible arc of the target pose (or within
+    `ARC_GRID_RAD` of its end), the answer is the point of that arc nearest to where the loop got
+    (``reached``), never a point on the far side of the circle, however near. Only when no arc
+    holds the start's swivel does the answer take the nearest feasible swivel anywhere, and says
+    so (``discontinuity``).
     """
     circle, reachable = reachable_circle(target, body, limits)
     H_chain = chain_hand(target.R_shoulder_hand)
@@ -107,7 +109,10 @@ def swivel_fallback(
     psi_start = psi_reached if start is None else arm_swivel(circle, start, body)
     arcs = feasible_arcs(circle, H_chain, limits)
     if arcs and reachable:
-        connected = next((arc for arc in arcs if arc.contains(psi_start)), None)
+        # the start's arc, or one that ends within the scan's grid of it: a stream riding an
+        # arc's end that shrank by a tenth of a degree has not jumped
+        nearest_start = min(arcs, key=lambda arc: arc.distance(psi_start))
+        connected = nearest_start if nearest_start.distance(psi_start) <= ARC_GRID_RAD else None
         if connected is not None:
             posture = _on_arc(circle, target, limits, connected, connected.clamp(psi_reached))
             return Fallback(posture, "swivel", False)

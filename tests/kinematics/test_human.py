@@ -377,3 +377,23 @@ def test_a_hint_step_goes_the_way_the_elbows_arc_goes():
         best = min(np.linalg.norm(forward_kinematics(p, BODY).elbow - hint) for _, p in feasible)
         assert result.limits.ok
         assert np.linalg.norm(result.points.elbow - hint) <= best + 2e-3
+
+
+@pytest.mark.parametrize("outside_deg", [0.1, 0.4])
+def test_a_start_a_hair_past_its_arcs_end_is_no_jump_for_the_swivel_fallback(outside_deg):
+    # A review: a stream riding the end of a shrinking arc sat 0.09° outside it at the next pose;
+    # the exact test flagged a discontinuity for an elbow step of 0.5 mm (and teleop would HOLD).
+    from armik.kinematics.fallback import swivel_fallback
+
+    circle, feasible = feasible_scan(FRONT, step_deg=0.05)
+    psis = np.array([p for p, _ in feasible])
+    steps = np.diff(np.concatenate([psis, psis[:1] + 2 * math.pi]))
+    assert steps.max() > math.radians(5)
+    end = float(psis[int(np.argmax(steps))])  # an arc's end: the next feasible swivel is far
+    start = posture_on_circle(circle, FRONT.R_shoulder_hand, end + math.radians(outside_deg))
+    assert not LIMITS.check(start).ok
+    answer = swivel_fallback(FRONT, start, BODY, LIMITS, start=start)
+    assert answer.kind == "swivel" and not answer.discontinuity
+    moved = forward_kinematics(answer.posture, BODY).elbow - forward_kinematics(start, BODY).elbow
+    assert np.linalg.norm(moved) < 0.003
+    assert LIMITS.check(answer.posture).ok
