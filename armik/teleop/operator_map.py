@@ -31,7 +31,10 @@ since engagement, both expressed in the body frame::
     R_target = (R_now R_engageᵀ) R_held
 
 so on every re-engage the target starts exactly where it was held (no jump), and moving the hand
-right moves the target right however the hand was re-gripped.
+right moves the target right however the hand was re-gripped. A measured elbow (a hint of the
+swivel) is carried to the target's shoulder–wrist axis at the same swivel from the lowest elbow
+as about the operator's own (``carried_elbow``): shifted with the hand, it would name another
+swivel, by 9° (median) to 141° for offsets of 5–20 cm.
 """
 
 from __future__ import annotations
@@ -205,13 +208,53 @@ class Clutch:
                 self._held = pose
         engage = self._engage
         held = self._held if self._held is not None else pose
+        position = held.position_m + (pose.position_m - engage.position_m)
+        elbow = pose.elbow_m  # a hint of the swivel: the same swivel about the target's axis
         self._target = HandPose(
             t_s=pose.t_s,
-            position_m=held.position_m + (pose.position_m - engage.position_m),
+            position_m=position,
             R_body_hand=pose.R_body_hand @ engage.R_body_hand.T @ held.R_body_hand,
             enabled=True,
-            elbow_m=pose.elbow_m,  # a hint of the swivel; passed on as measured (mapped)
+            elbow_m=None if elbow is None else carried_elbow(elbow, pose.position_m, position),
             gripper=pose.gripper,
             seq=pose.seq,
         )
         return self._target
+
+
+def carried_elbow(
+    elbow_m: FloatArray, wrist_m: FloatArray, target_wrist_m: FloatArray
+) -> FloatArray:
+    """The operator's elbow moved to the target's shoulder–wrist axis at the same swivel.
+
+    The swivel is the elbow's angle about the shoulder–wrist axis (shoulder at the origin),
+    counted from the lowest point of its circle, as the solver reads a hint; its distance along
+    and from the axis is kept. Where either axis is near the vertical (no lowest point) or the
+    elbow is on the axis, the elbow is shifted with the wrist instead.
+    """
+    elbow, wrist, target = (np.asarray(v, dtype=float) for v in (elbow_m, wrist_m, target_wrist_m))
+    frames = [_swivel_frame(wrist), _swivel_frame(target)]
+    if frames[0] is None or frames[1] is None:
+        return elbow + (target - wrist)
+    (n, u, v), (n_t, u_t, v_t) = frames
+    along = float(elbow @ n)
+    off = elbow - along * n
+    radius = float(np.linalg.norm(off))
+    if radius < 1e-6:
+        return elbow + (target - wrist)
+    angle = math.atan2(float(off @ v), float(off @ u))
+    return along * n_t + radius * (math.cos(angle) * u_t + math.sin(angle) * v_t)
+
+
+def _swivel_frame(wrist: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray] | None:
+    """The axis to ``wrist``, the lowest direction about it, and their cross product."""
+    distance = float(np.linalg.norm(wrist))
+    if distance < 1e-6:
+        return None
+    n = wrist / distance
+    down = np.array([0.0, 0.0, -1.0]) - (-n[2]) * n
+    size = float(np.linalg.norm(down))
+    if size < 0.05:  # within 3° of the vertical
+        return None
+    u = down / size
+    return n, u, np.cross(n, u)

@@ -186,3 +186,28 @@ def test_clutch_never_jumps_on_engage_or_release(
         if not enabled:
             np.testing.assert_allclose(out.position_m, previous.position_m, atol=1e-9)
         previous, was_enabled = out, enabled
+
+
+@pytest.mark.parametrize("offset", [[0.05, 0.0, 0.0], [0.0, 0.1, -0.1], [-0.15, 0.1, 0.1]])
+def test_a_clutch_offset_carries_the_elbow_hint_at_the_operators_swivel(offset):
+    # A review: the hint passed through unchanged while the clutch moved the hand target, so on
+    # the target's circle it named another swivel (8.6° median, 141° at worst, for 5-20 cm).
+    from armik.kinematics.swivel_prior import swivel_out_of
+
+    wrist, elbow = np.array([0.1, 0.35, -0.2]), np.array([0.22, 0.1, -0.22])
+    clutch = Clutch(held=HandPose(0.0, wrist + np.array(offset), np.eye(3)))
+    clutch.update(HandPose(0.0, wrist, np.eye(3), elbow_m=elbow))  # engage: target = held
+    moved = np.array([0.02, -0.03, 0.01])
+    out = clutch.update(HandPose(0.1, wrist + moved, np.eye(3), elbow_m=elbow + moved))
+    assert out is not None and out.elbow_m is not None
+    assert np.allclose(out.position_m, wrist + np.array(offset) + moved)
+    want = swivel_out_of(elbow + moved, wrist + moved)
+    assert want is not None
+    assert swivel_out_of(out.elbow_m, out.position_m) == pytest.approx(want, abs=1e-9)
+
+
+def test_without_an_offset_the_elbow_hint_is_the_operators():
+    wrist, elbow = np.array([0.1, 0.35, -0.2]), np.array([0.22, 0.1, -0.22])
+    clutch = Clutch()
+    out = clutch.update(HandPose(0.0, wrist, np.eye(3), elbow_m=elbow))
+    assert out is not None and np.allclose(out.elbow_m, elbow, atol=1e-12)
