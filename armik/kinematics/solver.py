@@ -240,23 +240,28 @@ class Solver:
         return None
 
     def _take(self, result: IKResult, previous: ArmPosture | None, wrist_target: Vec) -> IKResult:
-        """Make ``result`` the current posture, flagging a closest-in-limits answer that jumped.
+        """Make ``result`` the current posture, flagging a stream's answer that jumped.
 
         A stream through targets no in-limit posture holds takes, pose by pose, the posture
         closest to each: where the closest one moves to another part of the circle, or clamping
         swings the wrist round, the elbow or the wrist can leap tens of millimetres while the hand
         target moves one or two; the swivel alone (``fallback.DISCONTINUITY_RAD``) missed those.
+        A converged answer can leap too: where the feasible arc splits under the elbow the loop
+        may end across the gap (50 mm for an 8 mm hand step, a review's random paths), and an
+        elbow hint may name the other arc. Its wrist is on the target, so its elbow is measured.
         """
         if (
             previous is not None
-            and result.fallback == "closest_in_limits"
             and not result.discontinuity
             and self._last_wrist_target is not None
         ):
             target_step = math.dist(wrist_target, self._last_wrist_target)
-            if _answer_moved_m(previous, result.posture, self.body) > (
-                FALLBACK_JUMP_M + 2.0 * target_step
-            ):
+            if result.fallback == "closest_in_limits":
+                moved = _answer_moved_m(previous, result.posture, self.body)
+            else:  # the elbow is the humerus axis's far end: compare the axes, no kinematics
+                axis = result.posture.R_shoulder_humerus[:, 2] - previous.R_shoulder_humerus[:, 2]
+                moved = self.body.upper_arm_m * math.hypot(*axis.tolist())
+            if moved > FALLBACK_JUMP_M + 2.0 * target_step:
                 result = result._replace(discontinuity=True)
         self._last_wrist_target = wrist_target  # floats already: (W[0], W[1], W[2]) or tolist()
         self.posture = self._state_of = result.posture
@@ -432,9 +437,9 @@ def check_plausible_start(posture: ArmPosture) -> None:
 MIDDLE_JUMP_RAD = math.radians(10.0)
 
 
-#: A stream's closest-in-limits answer whose elbow or wrist moves farther than this plus twice the
-#: hand target's own move from the last answer has jumped (a continuous answer moves with the
-#: target, a few millimetres a pose in a stream).
+#: A stream's answer whose elbow (or, for a closest-in-limits answer, wrist) moves farther than
+#: this plus twice the hand target's own move from the last answer has jumped (a continuous
+#: answer moves with the target, a few millimetres a pose in a stream).
 FALLBACK_JUMP_M = 0.02
 
 

@@ -397,3 +397,50 @@ def test_a_start_a_hair_past_its_arcs_end_is_no_jump_for_the_swivel_fallback(out
     moved = forward_kinematics(answer.posture, BODY).elbow - forward_kinematics(start, BODY).elbow
     assert np.linalg.norm(moved) < 0.003
     assert LIMITS.check(answer.posture).ok
+
+
+def leaves_limits(circle, target: HandTarget, psi: float, turn: float) -> bool:
+    """Whether the elbow, swivelled by ``turn`` from ``psi``, passes out of the limits."""
+    return any(
+        not LIMITS.check(posture_on_circle(circle, target.R_shoulder_hand, p)).ok
+        for p in np.linspace(psi, psi + turn, 90)
+    )
+
+
+def test_a_stream_hint_naming_the_other_arc_is_a_flagged_jump():
+    # A review: `armik solve --path` with a hint over the other feasible arc moved the elbow
+    # 109 mm across an out-of-limit stretch in one line, discontinuity false.
+    from armik.kinematics import Solver, WangParameters, posture_from_joints
+    from armik.kinematics.fallback import chain_hand
+    from armik.kinematics.frames import wrap_angle
+    from armik.kinematics.swivel import feasible_arcs
+
+    rng = np.random.default_rng(5)
+    while True:
+        joints = {
+            "shoulder_flexion": rng.uniform(-0.5, 2.5), "shoulder_abduction": rng.uniform(-0.3, 1.8),
+            "shoulder_rotation": rng.uniform(-1.0, 1.0), "elbow_flexion": rng.uniform(0.1, 2.3),
+            "forearm_pronation": rng.uniform(-1.4, 1.2), "wrist_flexion": rng.uniform(-0.8, 0.8),
+            "wrist_abduction": rng.uniform(-0.3, 0.3),
+        }  # fmt: skip
+        posture = posture_from_joints(joints)
+        if not LIMITS.check(posture).ok:
+            continue
+        points = forward_kinematics(posture, BODY)
+        target = HandTarget(points.wrist, points.R_shoulder_hand)
+        circle = swivel_circle(target.position_m, BODY.upper_arm_m, BODY.forearm_m)
+        arcs = feasible_arcs(circle, chain_hand(target.R_shoulder_hand), LIMITS)
+        if len(arcs) == 2 and min(a.width_rad for a in arcs) > math.radians(15):
+            on_first, on_other = arcs[0].middle_rad, arcs[1].middle_rad
+            turn = wrap_angle(on_other - on_first)
+            ways = (turn, turn - math.copysign(2 * math.pi, turn))
+            if all(leaves_limits(circle, target, on_first, way) for way in ways):
+                break  # two arcs: either way round from one middle to the other leaves the limits
+    stream = Solver(
+        BODY, LIMITS, posture=posture_on_circle(circle, target.R_shoulder_hand, on_first),
+        params=WangParameters(impose_comfort=False),
+    )  # fmt: skip
+    assert not stream.solve(target).discontinuity
+    jumped = stream.solve(target, elbow_hint=circle.elbow(on_other))
+    assert jumped.converged and jumped.limits.ok and jumped.discontinuity
+    assert not stream.solve(target).discontinuity  # and from there it goes on
