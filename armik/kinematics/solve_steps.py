@@ -247,8 +247,13 @@ def toward_hint(
     limits: JointLimits,
     params: WangParameters,
     step_rad: float | None,
+    step_from: ArmPosture | None = None,
 ) -> IKResult:
     """The in-limit swivel nearest a measured elbow: on any arc, or a step along the current one.
+
+    ``step_from``: the posture a step goes on from (default: ``result``'s). A ``middle`` stream
+    gives its last answer: its method's answer is the arc's middle afresh every pose, so steps
+    from it would never get further than one step from the middle.
 
     A hint within ``MIN_HINT_OFF_AXIS_M`` of the shoulder–wrist line names no swivel (every elbow
     of the circle is as near it, and a millimetre's noise would swing the answer across the
@@ -262,7 +267,7 @@ def toward_hint(
     if step_rad is None:
         posture = posture_at_swivel(target, body, limits, psi_hint)
     else:  # a step the way the elbow's own arc goes towards its swivel nearest the hint
-        psi_now = arm_swivel(circle, result.posture, body)
+        psi_now = arm_swivel(circle, result.posture if step_from is None else step_from, body)
         along = turn_along_arc(target, body, limits, psi_hint, psi_now)
         posture = None
         if along is not None:

@@ -35,8 +35,8 @@ from armik.kinematics._fast.jit import defer_loading as defer_loading
 from armik.kinematics._fast.loop import BoundLoop, sorted_active
 from armik.kinematics._fast.wang1999 import LoopResult
 from armik.kinematics.body import ArmBody
-from armik.kinematics.fallback import arm_swivel, chain_hand, reachable_circle
-from armik.kinematics.frames import FloatArray, checked_rotation, mirror_point, wrap_angle
+from armik.kinematics.fallback import chain_hand, reachable_circle
+from armik.kinematics.frames import FloatArray, checked_rotation, mirror_point
 from armik.kinematics.limits import JointLimits
 from armik.kinematics.posture import ArmPosture, forward_kinematics, rest_posture
 from armik.kinematics.prior_step import PriorCycleCall
@@ -52,7 +52,6 @@ from armik.kinematics.solve_steps import (
     toward_hint,
     toward_prior,
 )
-from armik.kinematics.swivel import swivel_circle
 from armik.kinematics.swivel import warm_up as swivel_warm_up
 from armik.kinematics.swivel_prior import SwivelPrior
 from armik.kinematics.target import HandTarget as HandTarget
@@ -176,15 +175,14 @@ class Solver:
             result = solve_middle(
                 right, self.posture, self.body, self.limits, self.params, self.side
             )
-            if self._state_of is not None and _middle_jumped(self.posture, result, self.body):
-                result = result._replace(discontinuity=True)
-            self._state = None
+            self._state = None  # a jump of its middle is flagged by `_take`, as any answer's
         else:
             result = self._follow(*right.loop_terms(), lambda: right, record_path)
         if hint is not None:
             hint = mirror_point(hint) if self.side == "left" else hint
+            step_from = previous if self.method == "middle" else None
             result = toward_hint(
-                result, right, hint, self.body, self.limits, self.params, hint_step_rad
+                result, right, hint, self.body, self.limits, self.params, hint_step_rad, step_from
             )
             self._state = None  # the posture moved: start the next solve from it
         x, y, z = right.position_m.tolist()
@@ -432,11 +430,6 @@ def check_plausible_start(posture: ArmPosture) -> None:
         )
 
 
-#: A stream's middle elbow that swings farther than this from one pose to the next has jumped (a
-#: hand moving at the teleop limit, 1 m/s at 100 Hz, moves the middle a degree or two a pose).
-MIDDLE_JUMP_RAD = math.radians(10.0)
-
-
 #: A stream's answer whose elbow (or, for a closest-in-limits answer, wrist) moves farther than
 #: this plus twice the hand target's own move from the last answer has jumped (a continuous
 #: answer moves with the target, a few millimetres a pose in a stream).
@@ -450,22 +443,6 @@ def _answer_moved_m(previous: ArmPosture, posture: ArmPosture, body: ArmBody) ->
         float(np.linalg.norm(now.elbow - before.elbow)),
         float(np.linalg.norm(now.wrist - before.wrist)),
     )
-
-
-def _middle_jumped(previous: ArmPosture, result: IKResult, body: ArmBody) -> bool:
-    """True when a stream's middle elbow swung more than ``MIDDLE_JUMP_RAD`` from the last one.
-
-    The middle of the feasible arc moves with its ends, but jumps when the arc merges with
-    another or splits: the answer is then not continuous with the last one, whatever the arc.
-    """
-    now = forward_kinematics(result.posture, body)
-    circle = swivel_circle(now.wrist, body.upper_arm_m, body.forearm_m)  # right-arm sense, both
-    if circle is None:
-        return False
-    moved = wrap_angle(
-        arm_swivel(circle, result.posture, body, now) - arm_swivel(circle, previous, body)
-    )  # a straight arm's swivel off its humerus: its elbow's is noise (`arm_swivel`)
-    return abs(moved) > MIDDLE_JUMP_RAD
 
 
 def _mirrored_values(W: Sequence[float], R_values: list[float]) -> tuple[Vec, list[float]]:

@@ -444,3 +444,39 @@ def test_a_stream_hint_naming_the_other_arc_is_a_flagged_jump():
     jumped = stream.solve(target, elbow_hint=circle.elbow(on_other))
     assert jumped.converged and jumped.limits.ok and jumped.discontinuity
     assert not stream.solve(target).discontinuity  # and from there it goes on
+
+
+def test_a_middle_stream_follows_a_hint_and_flags_no_jump_it_did_not_make():
+    # A review: each pose's middle answer is the arc's middle afresh, and the hint's step was
+    # taken from it, so a held hint never drew the elbow more than 1.5° from the middle (162 mm
+    # from the hint); with a hint on every line, `solve --path --method middle` flagged lines
+    # whose elbow did not move.
+    from armik.kinematics import Solver, WangParameters, posture_from_joints
+
+    posture = posture_from_joints(
+        {"shoulder_flexion": 0.9, "shoulder_abduction": 0.3, "elbow_flexion": 1.4}
+    )
+    points = forward_kinematics(posture, BODY)
+    target = HandTarget(points.wrist, points.R_shoulder_hand)
+    circle, feasible = feasible_scan(target, step_deg=0.5)
+    psis = np.array([p for p, _ in feasible])
+    middle_answer = solve(target, body=BODY, limits=LIMITS, method="middle")
+    middle_psi = circle.psi_of(middle_answer.points.elbow)
+    # an in-limit swivel 40° or more from the middle, reached from it along in-limit swivels
+    far = [p for p in psis if abs(wrap(p - middle_psi)) > math.radians(40)]
+    far = [p for p in far if not leaves_limits(circle, target, middle_psi, wrap(p - middle_psi))]
+    assert far
+    hint = circle.elbow(far[0])
+    params = WangParameters(impose_comfort=False)
+    stream = Solver(BODY, LIMITS, method="middle", params=params)
+    for _ in range(100):
+        result = stream.solve(target, elbow_hint=hint, hint_step_rad=math.radians(1.5))
+        assert result.limits.ok
+    assert np.linalg.norm(result.points.elbow - hint) < 0.003
+    path = Solver(BODY, LIMITS, method="middle", params=params)
+    answers = [path.solve(target, elbow_hint=hint) for _ in range(4)]
+    assert [a.discontinuity for a in answers[1:]] == [False, False, False]
+
+
+def wrap(angle: float) -> float:
+    return math.remainder(angle, 2 * math.pi)
