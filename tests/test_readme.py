@@ -91,11 +91,17 @@ def test_the_solve_example_prints_what_the_readme_shows(monkeypatch, capsys):
         assert found[key] == json.loads(text), key
 
 
+def api_rows(section: str) -> set[str]:
+    """The names of the docs/api.md table under the heading that starts with ``section``."""
+    page = (ROOT / "docs" / "api.md").read_text(encoding="utf-8")
+    parts = page.split("\n## ")
+    text = next(p for p in parts if p.startswith(section))
+    return {line.split("`")[1].split("(")[0] for line in text.splitlines() if line.startswith("| `")}
+
+
 def test_every_public_name_has_its_row_in_the_api_page():
     import armik
+    import armik.kinematics
 
-    page = (ROOT / "docs" / "api.md").read_text(encoding="utf-8")
-    rows = {
-        line.split("`")[1].split("(")[0] for line in page.splitlines() if line.startswith("| `")
-    }
-    assert rows == set(armik.__all__)
+    assert api_rows("# The Python API") == set(armik.__all__)
+    assert api_rows("`armik.kinematics`") == set(armik.kinematics.__all__)
