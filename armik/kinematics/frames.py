@@ -25,6 +25,7 @@ from armik.kinematics._fast.frames import norm as _norm
 from armik.kinematics._fast.frames import rotation_about as _rotation_about
 from armik.kinematics._fast.frames import scale as _scale
 from armik.kinematics._fast.frames import sub as _sub
+from armik.kinematics._fast.frames import wrap_angle as wrap_angle  # one formula, both faces
 from armik.kinematics.arrays import FloatArray as FloatArray
 
 #: Tolerance on ``R.T @ R - I`` and ``det(R) - 1`` for accepting a user-supplied rotation matrix.
@@ -246,8 +247,3 @@ def mirror_hand_frame(R: FloatArray) -> FloatArray:
     ``u`` and ``v`` are mirrored as directions; ``w`` follows from them. An involution.
     """
     return MIRROR_X @ R @ _FLIP_W
-
-
-def wrap_angle(angle: float) -> float:
-    """``angle`` wrapped to [−π, π)."""
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi

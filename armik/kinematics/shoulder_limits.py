@@ -21,8 +21,8 @@ from armik.kinematics._fast.limits import (
     axial_violation,
     cone_max_elevation,
     cone_violation,
+    wrap,
 )
-from armik.kinematics._fast.limits import wrap as wrap_angle
 
 _TWO_PI = 2.0 * math.pi
 
@@ -181,7 +181,7 @@ class AxialRotationRange:
         """τ moved along the circle to ``margin_rad`` inside the range, if closer, radians."""
         low, high = self.bounds(plane_of_elevation_rad, elevation_rad)
         centre, half = 0.5 * (low + high), 0.5 * (high - low)
-        offset = wrap_angle(axial_rotation_rad - centre)
+        offset = wrap(axial_rotation_rad - centre)
         if abs(offset) <= half - margin_rad:
             return axial_rotation_rad
         return centre + math.copysign(half - margin_rad, offset)

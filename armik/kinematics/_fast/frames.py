@@ -262,3 +262,9 @@ def solve3(m: Mat, b: Vec) -> tuple[bool, Vec]:
         (b0 * c1 + b1 * (m0 * m8 - m2 * m6) + b2 * (m2 * m3 - m0 * m5)) * inv,
         (b0 * c2 + b1 * (m1 * m6 - m0 * m7) + b2 * (m0 * m4 - m1 * m3)) * inv,
     )
+
+
+@jitable
+def wrap_angle(angle: float) -> float:
+    """``angle`` wrapped to [−π, π), radians (the joint limits' own ``limits.wrap`` is (−π, π])."""
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi

@@ -144,7 +144,10 @@ def _segment(xs: Table, x: float) -> int:
 
 @jitable
 def wrap(angle: float) -> float:
-    """The angle in (−π, π], radians."""
+    """The angle in (−π, π], radians: +180° is the last row of the shoulder cone's plane table.
+
+    ``frames.wrap_angle`` is [−π, π); the two differ only at exactly ±π.
+    """
     wrapped = (angle + math.pi) % _TWO_PI - math.pi
     return math.pi if wrapped == -math.pi else wrapped
 

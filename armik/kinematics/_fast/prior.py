@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from armik.kinematics._fast.chain import distal_for_hand, hand_frame_of, wrist_of
-from armik.kinematics._fast.frames import Mat, Vec, matmul_nt, norm, rotvec, sub
+from armik.kinematics._fast.frames import Mat, Vec, matmul_nt, norm, rotvec, sub, wrap_angle
 from armik.kinematics._fast.jit import CompiledKernel, jitable
 from armik.kinematics._fast.limits import LimitTables, Violations, unpack_tables
 from armik.kinematics._fast.settings import LoopSettings, unpack_settings
@@ -109,12 +109,6 @@ def prior_swivel_out(prior: Any, W: Vec, arm_length_m: float, start_out_rad: flo
 
 
 @jitable
-def _wrapped(angle: float) -> float:
-    """``angle`` wrapped to [−π, π) (``frames.wrap_angle``)."""
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
-
-
-@jitable
 def step_to_prior(
     t: LimitTables,
     R_h: Mat,
@@ -155,7 +149,7 @@ def step_to_prior(
         return nothing
     psi_now = swivel_of(circle, R_h)  # the answer's; a straight arm's off its humerus
     wanted = -prior_swivel_out(prior, W, l1 + l2, start_out_rad)
-    turn = prior_weight(W) * _wrapped(wanted - psi_now)
+    turn = prior_weight(W) * wrap_angle(wanted - psi_now)
     psi_to = psi_now + (-step_rad if turn < -step_rad else (step_rad if turn > step_rad else turn))
     psi, values = step_towards(t, circle, H, psi_now, psi_to, grid_rad, tolerance_rad)
     worst = values[0]
