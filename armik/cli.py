@@ -307,7 +307,7 @@ def _sim_setup(args: argparse.Namespace) -> tuple[SimChain, int]:
     if args.rig == "":
         print(shipped_rig_notice("sim"), file=sys.stderr)
     baud = args.baud or 1_000_000
-    if args.arm is not None and args.rig is None:  # it was ignored without a word (a review)
+    if args.arm is not None and args.rig is None:  # it was ignored without a word
         raise UsageError("--arm picks a bus of a two-arm rig: give the rig with --rig FILE")
     try:
         if args.rig is not None:

@@ -170,7 +170,7 @@ def _body_of(root: _Section) -> ArmBody:
     given = [k for k in ("upper_arm_m", "forearm_m", "hand_m") if k in body_table.data]
     try:
         if "stature_m" in body_table.data:
-            if given:  # as the shipped file's comment says; but no longer silently (a review)
+            if given:  # as the shipped file's comment says; but no longer silently
                 logger.warning(
                     "%s: stature_m is given, so the lengths are scaled from it and %s ignored",
                     body_table.where,

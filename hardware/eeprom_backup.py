@@ -174,7 +174,7 @@ def _check_backup(data: dict[str, Any], path: str) -> None:
     """Refuse a backup whose fields or values no servo could take, before anything is written.
 
     A value wider than its register was written modulo its size: an ID of 300 renumbered the
-    servo to 44 without a word (a review).
+    servo to 44 without a word.
 
     Raises:
         RestoreError: A field is missing or of the wrong type, the model is unknown, a register

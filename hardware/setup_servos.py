@@ -12,7 +12,7 @@ goes on where it stopped; the servos set up as the run goes are recognised the s
 one of them is ID 1 (an AX rig's first joint at 1 Mbps is a factory AX exactly), the owner is
 asked to disconnect them first, since every new servo answers as ID 1 too; that servo's LED is
 lit (a RAM register, off again at power-up), so a servo at ID 1 whose LED reads on is the set-up
-one still connected, never taken for the new one and renumbered (a review: Enter pressed without
+one still connected, never taken for the new one and renumbered (Enter pressed without
 disconnecting it renamed the first joint's servo to the second joint's ID).
 
 A servo that holds torque is refused rather than torqued off: EEPROM is writable only with

@@ -198,7 +198,7 @@ class TorqueSwitch:
         known (logged at debug level: the exit path asks again, and says which it gave up on).
         Servos without a watchdog (AX, MX on Protocol 1.0, XL-320) have their Torque_Enable
         read instead: the exit path asks this of every servo to learn which still answer, and on
-        those a silent one was reported holding (a review).
+        those a silent one was reported holding.
 
         Returns:
             The servos that could not be reached.

@@ -315,7 +315,7 @@ def apply_torque_policy(bus: DynamixelBus) -> None:
         if unreachable:  # silent: maybe unpowered, so maybe limp; nothing may be said "held"
             first = f"{'; '.join(lost.values())}; " if lost else ""
             raise _silent_at_exit(unreachable, "left as they are", first)
-        if lost:  # the arm is not all held, and the summary read "bus OK" (a review)
+        if lost:  # the arm is not all held, and the summary read "bus OK"
             raise BusError(
                 f"{', '.join(lost)} faulted as the session ended ({'; '.join(lost.values())}); "
                 "the other servos keep holding their last goal"

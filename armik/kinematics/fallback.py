@@ -213,8 +213,8 @@ def closest_in_limits(
 
 #: How many of the best-ranked swivels ``closest_in_limits`` clamps and measures, and how many
 #: more it samples evenly among those that hold the wrist as near: the ranking by violation alone
-#: picked a hand turned 118° from the target where one 95° off held the wrist as well (a review:
-#: 33 of 272 random unreachable targets). Each clamped posture costs about 0.13 ms.
+#: picked a hand turned 118° from the target where one 95° off held the wrist as well
+#: (33 of 272 random unreachable targets). Each clamped posture costs about 0.13 ms.
 CLOSEST_CANDIDATES = 24
 CLOSEST_SPREAD = 24
 

@@ -203,7 +203,7 @@ def check_rotation_matrix(R: object, what: str = "rotation matrix") -> FloatArra
 
     A matrix that is a rotation up to rounding (within `NEAR_ROTATION_TOLERANCE`: a tracker's
     3 decimals) is made its nearest rotation, as ``armik.solve``, ``armik solve`` and the pose
-    stream make it; before, ``HandTarget`` and the ``Solver`` refused it (a review).
+    stream make it; before, ``HandTarget`` and the ``Solver`` refused it.
 
     Raises:
         InputError: ``R`` is not 3×3, not finite, or farther than `NEAR_ROTATION_TOLERANCE`

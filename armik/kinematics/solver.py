@@ -152,7 +152,7 @@ class Solver:
 
         Raises:
             InputError: A bad hint, or a ``hint_step_rad`` that is not a positive number (a
-                negative one moved the elbow away from the hint, a review).
+                negative one moved the elbow away from the hint).
         """
         if not isinstance(target, HandTarget):
             raise InputError(
@@ -245,7 +245,7 @@ class Solver:
         swings the wrist round, the elbow or the wrist can leap tens of millimetres while the hand
         target moves one or two; the swivel alone (``fallback.DISCONTINUITY_RAD``) missed those.
         A converged answer can leap too: where the feasible arc splits under the elbow the loop
-        may end across the gap (50 mm for an 8 mm hand step, a review's random paths), and an
+        may end across the gap (50 mm for an 8 mm hand step, random paths), and an
         elbow hint may name the other arc. Its wrist is on the target, so its elbow is measured.
         """
         if (

@@ -148,7 +148,7 @@ def _demo_sources(
     """The demo's motion for the rig's arms: (the one arm's source, or the two arms' bindings).
 
     The motions are a right hand's: a two-arm rig's left arm, or a one-arm left rig, takes
-    their mirror image (a review: a left rig was fed the right hand's motion, a reach across
+    their mirror image (a left rig was fed the right hand's motion, a reach across
     its body that held in a quarter of the cycles).
 
     Raises:

@@ -332,7 +332,7 @@ class TeleopLoop:
 
         Released, the clutch kept its own last target, which the arm had not reached when it
         stopped (the speed limits trail it): engaging again with the hand still then drove the
-        arm the rest of the way, 17 cm in a review. It now holds the hand pose the arm stopped
+        arm the rest of the way, 17 cm. It now holds the hand pose the arm stopped
         at, so the next engagement moves the arm from there. Only a stopped move to an
         ``absolute`` first pose (``aligning``) leaves the next engagement absolute: it is
         planned again. Stale input keeps the anchor: the operator never let go, and a sender
@@ -396,7 +396,7 @@ class TeleopLoop:
                 self._refused = RefusedFirstPose(
                     now, target.position_m.copy(), target.R_body_hand.copy(), result
                 )
-                return result  # a move stopped before stays to plan (a review: it followed)
+                return result  # a move stopped before stays to plan (it followed)
             self._align_again = False
             self._alignment = AlignmentMove.plan(
                 dict(self._goals), goal, self.config.align_speed_rad_s, self.config.align_min_s
@@ -410,7 +410,7 @@ class TeleopLoop:
             return result
         if self.state is LoopState.ALIGNING:
             assert self._alignment is not None
-            if target is None:  # released or stale: the start-up move stops too (a review)
+            if target is None:  # released or stale: the start-up move stops too
                 self._hold_without_input(now, aligning=True)
                 self._align_again = True  # from where it stopped, at the alignment's speed
                 return None

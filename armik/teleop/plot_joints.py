@@ -25,7 +25,7 @@ def underlay_width(index: int, count: int) -> float:
     """How much wider the ``index``-th of ``count`` arms' lines are drawn than the last one's.
 
     A mirrored two-handed motion gives both arms the same joint angles, so the arm drawn last
-    hid the other's curves entirely (a review: "the left arm is missing"). Each arm drawn
+    hid the other's curves entirely ("the left arm is missing"). Each arm drawn
     earlier is wider, and shows as a border round the later ones where they coincide.
     """
     return 1.0 + 1.4 * (count - 1 - index)

@@ -315,7 +315,7 @@ DEAD_MAN_NAMES = frozenset({"deadman", "isenabled", "enable", "engaged", "isenga
 
 
 #: How far past 0 or 1 a gripper value may be (a trigger's rounding, float arithmetic: 1.0000001
-#: dropped the whole pose, a review); it is clamped to 0..1.
+#: dropped the whole pose); it is clamped to 0..1.
 GRIPPER_SLACK = 0.01
 #: The keys whose misspelling, where the message lacks them, drops it (module docstring).
 DECISIVE_KEYS = frozenset({"t", "position", "orientation", "enabled", "arm"})

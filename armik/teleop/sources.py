@@ -173,7 +173,7 @@ class FilePoseSource(_CountingSource):
     lines are dropped, counted and logged once. A ``t`` that goes back plays with the line
     before; by a second or more (`TIME_WINDOW_S`: a sender that restarted its clock) the lines
     after it play on from there, and a gap longer than `MAX_GAP_S` (a clock
-    that jumped) plays as that long; each is said once (a review: a second run of a sender
+    that jumped) plays as that long; each is said once (a second run of a sender
     recorded in one file came as one burst, and a ``t`` of 1e9 stalled the replay for good).
 
     Args:

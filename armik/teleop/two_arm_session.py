@@ -206,7 +206,7 @@ def _close_each(buses: Sequence[DynamixelBus]) -> None:
 def _telemetry_rows(buses: Sequence[DynamixelBus]) -> tuple[tuple[str, str], ...]:
     """Every bus's telemetry rows; with two buses, each row names its bus's arm.
 
-    A review: a two-adapter summary printed "input voltage (V)" and "telemetry warnings" twice,
+    A two-adapter summary had printed "input voltage (V)" and "telemetry warnings" twice,
     nothing saying which bus each was.
     """
     rows: list[tuple[str, str]] = []

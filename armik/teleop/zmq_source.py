@@ -97,7 +97,7 @@ class ZmqPoseSource(_CountingSource):
         """Drain the queued messages; return the newest valid pose.
 
         As for UDP, only the newest messages are parsed: older ones behind a valid pose are
-        counted as superseded unread. The whole queue is drained (a review: reading the oldest
+        counted as superseded unread. The whole queue is drained (reading the oldest
         256 of a queue of 1000 a poll kept a loop that started late seconds behind its
         publisher), and after a long gap its messages are stamped with the gap's start, so the
         loop never follows a pose that may have been queued since then.
@@ -110,7 +110,7 @@ class ZmqPoseSource(_CountingSource):
         now = self._clock()
         since, self._last_poll_s = self._last_poll_s, now
         usual = sorted(self._gaps)[len(self._gaps) // 2] if self._gaps else 0.0
-        stalled = now - since > max(MAX_UNSTAMPED_GAP_S, 2.0 * usual)  # a review: a 3 Hz loop
+        stalled = now - since > max(MAX_UNSTAMPED_GAP_S, 2.0 * usual)  # a 3 Hz loop
         if self._polled and now - since >= 1e-3:  # polls in one cycle say nothing of its pace
             self._gaps.append(now - since)
         self._polled = True

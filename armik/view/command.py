@@ -76,7 +76,7 @@ def _with_view(run: Callable[[argparse.Namespace], int]) -> Callable[[argparse.N
             recording_to_write=getattr(args, "record", None),
             recording_replayed=getattr(args, "recording", None),
             plot=getattr(args, "plot", None),
-            rig_file=getattr(args, "rig", None) or None,  # a review: it wrote over the rig
+            rig_file=getattr(args, "rig", None) or None,  # it wrote over the rig
         )
         from armik.teleop.command import demo_rig_path
 
@@ -103,7 +103,7 @@ def _check_rrd(path: str | None, **others: str | None) -> None:
     """Refuse a view file that cannot be written, or names another file of the run, up front.
 
     ``others``: what else the command reads or writes, by what it is (``recording=...``):
-    ``armik view run.jsonl --save run.jsonl`` overwrote the recording with the view (a review).
+    ``armik view run.jsonl --save run.jsonl`` overwrote the recording with the view.
 
     Raises:
         UsageError: The folder is missing or not writable, the path is a folder, or it is one

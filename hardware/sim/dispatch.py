@@ -58,7 +58,7 @@ def _ping(chain: SimChain, frame: Frame, now: float) -> list[Reply]:
     if frame.packet_id != BROADCAST_ID:
         return [r for group in by_id.values() for r in group]  # `dispatch` collides a clash
     # A broadcast ping's replies come in slots by ID: two servos sharing one answer in the same
-    # slot and collide, as a unicast ping's do (a review: a scan saw one clean ID 1).
+    # slot and collide, as a unicast ping's do (a scan saw one clean ID 1).
     return [
         r for group in by_id.values() for r in (chain.collide(group) if len(group) > 1 else group)
     ]

@@ -68,7 +68,7 @@ def _ping(chain: SimChain, frame: Frame, now: float) -> list[Reply]:
     if frame.packet_id == BROADCAST_ID:
         return []
     # Every servo with that ID that hears it answers (a box of new AX servos, all ID 1): the
-    # replies collide, as in Protocol 2.0; before, one answered cleanly (a review).
+    # replies collide, as in Protocol 2.0; before, one answered cleanly.
     replies: list[Reply] = []
     for servo in addressed(chain, frame):
         servo.note_traffic(now)
