@@ -52,8 +52,8 @@ def solve(
     """The posture a person takes to put the hand at a pose (see `armik.kinematics.solve`).
 
     Args:
-        position: Wrist centre ``[x, y, z]``, metres, body frame of ``side`` (X lateral, Y
-            forward, Z up, origin at the shoulder).
+        position: Wrist centre ``[x, y, z]``, metres, body frame of ``side`` (X to the
+            person's right, lateral for a right arm; Y forward, Z up; origin at that shoulder).
         orientation: The hand frame, a 3×3 rotation matrix whose columns are u (towards the
             fingertips), v (the thumb) and w = u × v, or a scipy ``Rotation`` (body ← hand); one
             within 1e-2 of a rotation (printed to 3 decimals or more) is taken as its nearest.

@@ -55,8 +55,9 @@ def _add_solve(commands: argparse._SubParsersAction[_Parser]) -> None:
         "solve",
         help="predict human-like arm postures for hand targets (JSON Lines in, JSON Lines out)",
         description="Read one hand target per line (JSON), write one posture per line (JSON). "
-        "Targets are in the body frame (docs/algorithm.md): origin at the shoulder, X lateral, "
-        "Y anterior, Z up, metres; the hand frame's columns are u (fingers), v (thumb), w = u×v.",
+        "Targets are in the body frame (docs/algorithm.md): origin at the shoulder, X to the "
+        "person's right (lateral for a right arm), Y anterior, Z up, metres; the hand frame's "
+        "columns are u (fingers), v (thumb), w = u×v.",
         epilog=SOLVE_EXAMPLE,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )

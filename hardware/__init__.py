@@ -1,4 +1,4 @@
-"""Servo layer: Dynamixel bus, joint-to-tick mapping with clamping, and a Protocol 2.0 simulator.
+"""Servo layer: Dynamixel bus, joint-to-tick mapping with clamping, a Protocol 1.0/2.0 simulator.
 
 This package knows nothing of hands or inverse kinematics and never imports `armik`.
 """
