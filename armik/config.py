@@ -335,7 +335,7 @@ def swivel_prior_toml(prior: SwivelPrior) -> str:
         f"means = [{', '.join(f'{m:.6f}' for m in prior.means)}]",
         f"scales = [{', '.join(f'{s:.6f}' for s in prior.scales)}]",
         f"start_swivel_default_deg = {math.degrees(prior.start_swivel_default_rad):.6f}",
-        f"ridge_lambda = {prior.ridge_lambda:g}",
+        f"ridge_lambda = {exact_number(prior.ridge_lambda)}",
         "",
     ]
     return "\n".join(lines)
@@ -359,6 +359,12 @@ def load_swivel_prior(path: str | Path | None = None) -> SwivelPrior:
 @cache
 def _shipped_prior() -> SwivelPrior:
     return _read_config(None, "swivel_prior.toml", swivel_prior_from_dict)
+
+
+def exact_number(value: float) -> str:
+    """The shortest text that reads back as ``value`` exactly (``10`` for 10.0, not ``10.0``)."""
+    text = repr(float(value))
+    return text[:-2] if text.endswith(".0") else text
 
 
 def check_writable(path: str | None, option: str) -> None:

@@ -95,3 +95,20 @@ def test_fit_prior_writes_the_shipped_prior_again(tmp_path, capsys):
 def test_fit_prior_refuses_a_negative_penalty(capsys):
     assert main(["fit-prior", "--lambda", "-1"]) == 2
     assert "--lambda" in capsys.readouterr().err
+
+
+def test_fit_prior_records_the_command_as_given_and_checks_out_first(tmp_path, capsys):
+    # A review: the recorded command always read `--out config/swivel_prior.toml` and `--lambda`
+    # rounded to 6 digits (12.3456789 -> 12.3457, the TOML's ridge_lambda too); an unwritable
+    # --out was refused only after the whole fit.
+    import tomllib
+
+    out = tmp_path / "mine.toml"
+    assert main(["fit-prior", "--out", str(out), "--lambda", "12.3456789"]) == 0
+    written = tomllib.loads(out.read_text())
+    assert written["model"]["ridge_lambda"] == 12.3456789
+    assert f"armik fit-prior --out {out} --lambda 12.3456789" in out.read_text()
+    capsys.readouterr()
+    assert main(["fit-prior", "--out", str(tmp_path / "no" / "such" / "x.toml")]) == 2
+    printed = capsys.readouterr()
+    assert "--out" in printed.err and printed.out == ""  # refused before the fit printed a line

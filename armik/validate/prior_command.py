@@ -46,11 +46,10 @@ def run_fit_prior_command(args: argparse.Namespace) -> int:
     """Handler of ``armik fit-prior``."""
     import numpy as np
 
-    from armik.config import default_limits, swivel_prior_toml
+    from armik.config import check_writable, default_limits, exact_number, swivel_prior_toml
     from armik.errors import UsageError
     from armik.validate.measured import prepare_cases
     from armik.validate.prior_fit import (
-        FIT_COMMAND,
         data_sha256,
         fit_prior,
         human_predictor,
@@ -60,10 +59,12 @@ def run_fit_prior_command(args: argparse.Namespace) -> int:
     from armik.validate.protocol import leave_one_person_out
     from armik.validate.reference_data import DATA_FILE, load_adl_endpoints
     from armik.validate.registry import predictor_named
+    from armik.validate.wrist_fit import held_out_limits
 
     lam = float(args.ridge_lambda)
     if not math.isfinite(lam) or lam < 0:
         raise UsageError("--lambda must be a finite number >= 0")
+    check_writable(args.out, "--out")  # before the fit, not after it
     measured = load_adl_endpoints()
     rows = prior_rows(measured)
     cases = prepare_cases(measured, default_limits())
@@ -76,7 +77,8 @@ def run_fit_prior_command(args: argparse.Namespace) -> int:
         "constant": "best constant swivel",
     }
     predictors = (prior_only_predictor(lam), human_predictor(lam), predictor_named("constant"))
-    scored = leave_one_person_out(cases, predictors)
+    # each person answered with the wrist limit fitted without them, as `armik validate` does
+    scored = leave_one_person_out(cases, predictors, held_out_limits(people, default_limits()))
     tasks = tuple(dict.fromkeys(r.row.task for r in rows))
     out.write(f"  {'':22s}" + "".join(f"{t:>15s}" for t in tasks) + "\n")
     for predictor in predictors:
@@ -86,7 +88,8 @@ def run_fit_prior_command(args: argparse.Namespace) -> int:
             for name in (predictor.name,)
         ]
         out.write(f"  {labels[predictor.name]:22s}" + "".join(f"{c:15.1f}" for c in cells) + "\n")
-    command = FIT_COMMAND if lam == 10.0 else f"{FIT_COMMAND} --lambda {lam:g}"
+    command = "armik fit-prior" + (f" --out {args.out}" if args.out else "")
+    command += "" if lam == 10.0 else f" --lambda {exact_number(lam)}"  # as given, not rounded
     provenance = (
         ("data", f"armik/validate/data/{DATA_FILE}"),
         ("data_sha256", data_sha256()),

@@ -32,7 +32,6 @@ from armik.validate.predictors import Prediction, Predictor, solver_predictor
 from armik.validate.reference_data import DATA_FILE, MeasuredReach, swivel_out_rad
 
 __all__ = [
-    "FIT_COMMAND",
     "PriorRow",
     "prior_rows",
     "fit_prior",
@@ -41,9 +40,6 @@ __all__ = [
     "human_predictor",
     "prior_only_predictor",
 ]
-
-FIT_COMMAND = "armik fit-prior --out config/swivel_prior.toml"
-"""The command that makes the shipped prior."""
 
 
 @dataclass(frozen=True, slots=True)
