@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from armik import __version__
-from armik.config import load_body
+from armik.config import load_body, load_swivel_prior
 from armik.validate import figure_methods, figures
 from armik.validate.experiments import (
     Finding,
@@ -24,6 +24,7 @@ from armik.validate.experiments import (
     run_start_dependence,
     run_steering_wheel,
 )
+from armik.validate.measured import prepare_cases
 from armik.validate.reference_data import MeasuredReach, load_adl_endpoints
 from armik.validate.report_measured import measured_findings, measured_headline, measured_section
 from armik.validate.report_sections import (
@@ -34,6 +35,7 @@ from armik.validate.report_sections import (
     steering_section,
     verdict,
 )
+from armik.validate.report_sf import sf_round_trips, sf_section
 from armik.validate.scores import MeasuredComparison, compare_measured
 
 logger = logging.getLogger(__name__)
@@ -94,6 +96,7 @@ def run_validate(
     wheel = run_steering_wheel(body, limits)
     measured_rows = list(rows) if rows is not None else load_adl_endpoints()
     comparison = compare_measured(measured_rows, limits)
+    measured_cases = prepare_cases(measured_rows, limits)
     uncorrected = compare_measured(measured_rows, limits, correct_landmarks=False)
     logger.info("experiments done in %.1f s", time.perf_counter() - started)
 
@@ -134,6 +137,7 @@ def run_validate(
         measured_section(
             comparison, uncorrected, measured_rows, limits, paths[4].name, paths[5].name
         ),
+        sf_section(sf_round_trips(body, limits, load_swivel_prior(), measured_cases)),
         limitations_section(),
     ]
     report_path = out_dir / REPORT_NAME

@@ -57,7 +57,9 @@ def test_main_rewrites_the_page(tmp_path: Path, capsys: pytest.CaptureFixture[st
 def test_the_validation_page_holds_generated_tables_for_every_predictor() -> None:
     text = PAGE.read_text(encoding="utf-8")
     found = blocks(text)
-    assert set(found) == {"measured-results", "measured-correction"}
+    assert set(found) == {"measured-results", "measured-correction", "sf-round-trip"}
+    for method in ("human", "rules", "optimization", "constant", "sf1989"):
+        assert f"| `{method}` |" in found["sf-round-trip"]
     header = next(
         line for line in found["measured-results"].splitlines() if line.startswith("| task")
     )

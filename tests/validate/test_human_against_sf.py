@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 import armik
 from armik.kinematics.swivel_prior import swivel_out_of
@@ -58,3 +59,37 @@ def test_human_gets_sf_swivels_back_and_rises_with_elevation():
     assert float(np.mean(errors)) <= 15.0, np.round(errors, 1)
     slope = float(np.polyfit(elevations, swivels, 1)[0])
     assert 0.1 <= slope <= 1.0, slope
+
+
+def test_the_reports_round_trip_is_this_one():
+    # armik validate's section 5.3 (`sf_round_trip`) scores the same postures the same way.
+    from armik.config import load_body, load_swivel_prior
+    from armik.validate.sf_round_trip import (
+        constant_round_trip,
+        reference_round_trip,
+        round_trip,
+    )
+    from armik.validate.sf_round_trip import sf_pointing_poses as reports_poses
+
+    config = load_body()
+    poses = reports_poses(config.body)
+    mine = sf_pointing_poses()
+    assert len(poses) == len(mine) == 60
+    for pose, (wrist, hand, sf_out) in zip(poses, mine, strict=True):
+        assert np.allclose(pose.target.position_m, wrist) and np.allclose(
+            pose.target.R_shoulder_hand, hand
+        )
+        assert pose.swivel_out_rad == sf_out
+    human = round_trip("human", poses, config.body, config.limits, load_swivel_prior())
+    errors, elevations, swivels = [], [], []
+    for wrist, hand, sf_out in mine:
+        result = armik.solve(wrist, hand, method="human")
+        got = swivel_out_of(result.points.elbow, result.points.wrist)
+        errors.append(abs(got - sf_out))
+        elevations.append(math.degrees(math.asin(wrist[2] / np.linalg.norm(wrist))))
+        swivels.append(math.degrees(got))
+    assert human.mean_abs_error_rad == pytest.approx(float(np.mean(errors)), abs=1e-9)
+    assert human.slope == pytest.approx(float(np.polyfit(elevations, swivels, 1)[0]), abs=1e-9)
+    assert human.reached == 60
+    assert constant_round_trip(poses, 0.3).slope == pytest.approx(0.0, abs=1e-9)
+    assert reference_round_trip(poses).mean_abs_error_rad == 0.0

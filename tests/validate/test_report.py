@@ -24,6 +24,7 @@ SECTIONS = (
     "**Protocol: leave one person out.**",
     "**Where each method stands.**",
     "### 5.2 The hand-landmark correction",
+    "### 5.3 Soechting & Flanders' pointing postures as hand poses",
     "## 6 What this does not show",
 )
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
