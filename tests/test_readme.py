@@ -96,7 +96,9 @@ def api_rows(section: str) -> set[str]:
     page = (ROOT / "docs" / "api.md").read_text(encoding="utf-8")
     parts = page.split("\n## ")
     text = next(p for p in parts if p.startswith(section))
-    return {line.split("`")[1].split("(")[0] for line in text.splitlines() if line.startswith("| `")}
+    return {
+        line.split("`")[1].split("(")[0] for line in text.splitlines() if line.startswith("| `")
+    }
 
 
 def test_every_public_name_has_its_row_in_the_api_page():
