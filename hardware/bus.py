@@ -600,7 +600,11 @@ class DynamixelBus:
         result, _ = self.io.ph.reboot(self.io.port, servo_id)
         self.io.port.is_using = False
         if result != 0:
-            raise CommError(f"reboot of servo ID {servo_id} failed: {self.io.result_text(result)}")
+            text = self.io.result_text(result)
+            raise CommError(
+                f"reboot of servo ID {servo_id} failed: {text}",
+                servo_id=servo_id, result_code=int(result), result_text=text,
+            )  # fmt: skip
         self.mark_faulted([self.rig.servo_by_id(servo_id)], "rebooted on request", limp=True)
         logger.warning(
             "servo ID %d rebooted (torque off, RAM reset): the bus leaves it alone from here; "

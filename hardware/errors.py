@@ -49,7 +49,27 @@ class PortOpenError(BusError):
 
 
 class CommError(BusError):
-    """A transaction failed at the protocol level (timeout, CRC, no status packet)."""
+    """A transaction failed at the protocol level (timeout, CRC, no status packet).
+
+    Attributes:
+        servo_id: The servo addressed, or None (a broadcast, a sync write, several servos).
+        result_code: dynamixel-sdk's result code of the last try (``COMM_RX_TIMEOUT`` = -3001,
+            ``COMM_RX_CORRUPT`` = -3002, ...), or None where no single transaction failed.
+        result_text: The SDK's words for it ("There is no status packet!"), or "".
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        servo_id: int | None = None,
+        result_code: int | None = None,
+        result_text: str = "",
+    ) -> None:
+        super().__init__(message)
+        self.servo_id = servo_id
+        self.result_code = result_code
+        self.result_text = result_text
 
 
 class ServoFault(BusError):  # noqa: N818 -- a fault the servo reports, not a program error

@@ -290,10 +290,11 @@ class ServoIO:
                 if attempt:
                     self._discard_late_replies(attempt, first_sent_s, self.status_bytes(reg.size))
                 return value, error
+        text = self.result_text(result)
         raise CommError(
-            f"servo ID {servo_id}: reading {reg.name} failed {1 + self.retries} times "
-            f"({self.result_text(result)})"
-        )
+            f"servo ID {servo_id}: reading {reg.name} failed {1 + self.retries} times ({text})",
+            servo_id=servo_id, result_code=int(result), result_text=text,
+        )  # fmt: skip
 
     @_port_failure_is_a_fault
     def write(self, servo_id: int, reg: Register, value: int) -> int:
@@ -328,10 +329,12 @@ class ServoIO:
                 if attempt:
                     self._discard_late_replies(attempt, first_sent_s, self.status_bytes(0))
                 return int(error)
+        text = self.result_text(result)
         raise CommError(
             f"servo ID {servo_id}: writing {reg.name} = {value} failed {1 + self.retries} times "
-            f"({self.result_text(result)})"
-        )
+            f"({text})",
+            servo_id=servo_id, result_code=int(result), result_text=text,
+        )  # fmt: skip
 
     @_port_failure_is_a_fault
     def write_no_reply(self, servo_id: int, reg: Register, value: int) -> None:
@@ -375,7 +378,11 @@ class ServoIO:
             group.addParam(servo_id, _le(value, reg.size))
         result = int(group.txPacket())
         if result != COMM_SUCCESS:
-            raise CommError(f"sync write of {reg.name} failed: {self.result_text(result)}")
+            text = self.result_text(result)
+            raise CommError(
+                f"sync write of {reg.name} failed: {text}",
+                result_code=int(result), result_text=text,
+            )  # fmt: skip
 
     @_port_failure_is_a_fault
     def sync_read(self, ids: Iterable[int], address: int, length: int) -> SyncReadResult:

@@ -187,7 +187,10 @@ def release_at_rest(bus: DynamixelBus, outcome: RestOutcome) -> Release:
     except CommError as err:  # the kept joints still hold: the failure must not hide them
         if not kept:
             raise
-        raise CommError(f"{err}; {done.kept_note()}") from err
+        raise CommError(
+            f"{err}; {done.kept_note()}",
+            servo_id=err.servo_id, result_code=err.result_code, result_text=err.result_text,
+        ) from err  # fmt: skip
     return done
 
 

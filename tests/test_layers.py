@@ -367,7 +367,8 @@ def test_every_public_dataclass_field_is_described():
 def test_the_servo_layer_names_the_joints_as_the_solver_does():
     # The servo layer may not import armik, so it keeps its own list of the seven names; a
     # rename on one side only would leave a joint without servo or without angle.
-    from armik.kinematics.posture import JOINT_NAMES as SOLVER_JOINTS
     from armik_hardware.rig import JOINT_NAMES as SERVO_JOINTS
+
+    from armik.kinematics.posture import JOINT_NAMES as SOLVER_JOINTS
 
     assert SERVO_JOINTS == SOLVER_JOINTS

@@ -481,3 +481,17 @@ def test_a_torque_off_that_fails_still_names_the_joints_kept_holding():
     assert "left.shoulder_abduction in the same arm may still hold" in said
     assert [chain.servo(i).read("Torque_Enable") for i in (11, *range(13, 18))] == [1] * 6
     assert [chain.servo(i).read("Torque_Enable") for i in range(2, 8)] == [0] * 6
+
+
+def test_a_failed_read_keeps_the_servo_and_the_sdks_result_on_the_error():
+    # STYLE §4: CommError carries the SDK's result code and text as attributes, not only words.
+    bus, chain, clock = make_bus(rx_timeout_s=0.02, retries=1)
+    with bus:
+        chain.inject(4, "silent")
+        spec = next(s for s in bus.rig.servos if s.id == 4)
+        with pytest.raises(CommError) as info:
+            bus.io.read(4, bus._reg(spec, "Present_Position"))
+        err = info.value
+        assert (err.servo_id, err.result_code) == (4, COMM_RX_TIMEOUT)
+        assert err.result_text == "There is no status packet!"
+        assert str(err).startswith("servo ID 4: reading Present_Position failed 2 times")
