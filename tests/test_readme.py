@@ -107,3 +107,6 @@ def test_every_public_name_has_its_row_in_the_api_page():
 
     assert api_rows("# The Python API") == set(armik.__all__)
     assert api_rows("`armik.kinematics`") == set(armik.kinematics.__all__)
+    import armik.teleop
+
+    assert api_rows("`armik.teleop`") == set(armik.teleop.__all__)

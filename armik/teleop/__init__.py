@@ -39,3 +39,38 @@ from .sources import PoseSource as PoseSource
 from .sources import SourceStats as SourceStats
 from .sources import UdpPoseSource as UdpPoseSource
 from .sources import source_from_spec as source_from_spec
+
+__all__ = [
+    "Clock",
+    "Clutch",
+    "FilePoseSource",
+    "HandPose",
+    "MOTIONS",
+    "MessageFieldError",
+    "Motion",
+    "MotionSource",
+    "OneEuroParams",
+    "OneEuroRotation",
+    "OneEuroVector",
+    "OperatorMap",
+    "PoseFilter",
+    "PoseFilterParams",
+    "PoseSource",
+    "RecordingError",
+    "RecordingHeader",
+    "RecordingWriter",
+    "SourceStats",
+    "UdpPoseSource",
+    "config_hash",
+    "cylinder_reach",
+    "figure_eight",
+    "message_from_pose",
+    "orientation_from_message",
+    "pose_from_json",
+    "pose_from_message",
+    "position_from_message",
+    "read_recording",
+    "rest_pose",
+    "source_from_spec",
+    "steering_wheel",
+]
