@@ -110,3 +110,16 @@ def test_every_public_name_has_its_row_in_the_api_page():
     import armik.teleop
 
     assert api_rows("`armik.teleop`") == set(armik.teleop.__all__)
+
+
+def test_every_name_of_the_servo_layers_front_door_is_documented():
+    import armik_hardware
+
+    text = (ROOT / "docs" / "hardware.md").read_text(encoding="utf-8")
+    section = text.split("### From Python", 1)[1].split("\n## ", 1)[0]
+    rows = {
+        line.split("`")[1].split("(")[0] for line in section.splitlines() if line.startswith("| `")
+    }
+    assert rows == set(armik_hardware.__all__)
+    for name in armik_hardware.__all__:
+        assert getattr(armik_hardware, name) is not None
