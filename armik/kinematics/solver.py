@@ -223,13 +223,14 @@ class Solver:
         """``update`` on a right arm's pose as numbers; ``target`` builds it for a fallback."""
         target_W, H = (W[0], W[1], W[2]), chain_hand_from_values(R_values)
         previous = self._previous_answer()
+        before = self._state if previous is not None else None  # its numbers, when kept
         if self.method != "human":
             result = self._converged_step(target_W, H)
         else:
             result = self._prior_step(target_W, H) if self.prior_step_rad is not None else None
         if result is None:
             result = self._follow(target_W, H, target)
-        return self._take(result, previous, target_W)
+        return self._take(result, previous, target_W, before)
 
     def _previous_answer(self) -> ArmPosture | None:
         """The last answer, when this solve goes on from it (a stream's step); else None."""
@@ -237,7 +238,13 @@ class Solver:
             return self._state_of
         return None
 
-    def _take(self, result: IKResult, previous: ArmPosture | None, wrist_target: Vec) -> IKResult:
+    def _take(
+        self,
+        result: IKResult,
+        previous: ArmPosture | None,
+        wrist_target: Vec,
+        before: ChainState | None = None,
+    ) -> IKResult:
         """Make ``result`` the current posture, flagging a stream's answer that jumped.
 
         A stream through targets no in-limit posture holds takes, pose by pose, the posture
@@ -246,7 +253,9 @@ class Solver:
         target moves one or two; the swivel alone (``fallback.DISCONTINUITY_RAD``) missed those.
         A converged answer can leap too: where the feasible arc splits under the elbow the loop
         may end across the gap (50 mm for an 8 mm hand step, random paths), and an
-        elbow hint may name the other arc. Its wrist is on the target, so its elbow is measured.
+        elbow hint may name the other arc. Its wrist is on the target, so its elbow is measured:
+        from the loop's numbers when both answers have them (``before``, the last answer's chain
+        state, and the new one), a stream's usual cycle, else from the postures.
         """
         if (
             previous is not None
@@ -256,6 +265,9 @@ class Solver:
             target_step = math.dist(wrist_target, self._last_wrist_target)
             if result.fallback == "closest_in_limits":
                 moved = _answer_moved_m(previous, result.posture, self.body)
+            elif before is not None and self._state is not None and self._state is not before:
+                a, b = before.R_h, self._state.R_h  # row-major: the humerus axis, R[2], R[5], R[8]
+                moved = self.body.upper_arm_m * math.hypot(a[2] - b[2], a[5] - b[5], a[8] - b[8])
             else:  # the elbow is the humerus axis's far end: compare the axes, no kinematics
                 axis = result.posture.R_shoulder_humerus[:, 2] - previous.R_shoulder_humerus[:, 2]
                 moved = self.body.upper_arm_m * math.hypot(*axis.tolist())
