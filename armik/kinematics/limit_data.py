@@ -74,11 +74,12 @@ def fraction_table(groups: Mapping[str, Sequence[Posture]], limits: JointLimits)
 
 
 def _ellipse_values(x: NDArray[np.float64], points: NDArray[np.float64]) -> NDArray[np.float64]:
-    centre_a, centre_f, a, b, alpha = x
-    dx, dy = points[:, 0] - centre_a, points[:, 1] - centre_f
-    c, s = math.cos(alpha), math.sin(alpha)
-    values = ((dx * c + dy * s) / a) ** 2 + ((dy * c - dx * s) / b) ** 2
-    return np.asarray(values, dtype=float)
+    """The limit's own ellipse function E (``WristEllipse.value``) of each point for ``x``."""
+    centre_a, centre_f, a, b, alpha = (float(v) for v in x)
+    if not (a > 0.0 and b > 0.0 and math.isfinite(alpha)):  # outside SLSQP's bounds: no ellipse
+        return np.full(len(points), math.inf)
+    ellipse = WristEllipse(a, b, alpha, centre_a, centre_f)
+    return np.array([ellipse.value(t_a, t_f) for t_a, t_f in points.tolist()], dtype=float)
 
 
 def smallest_wrist_ellipse(points_rad: NDArray[np.float64]) -> WristEllipse:
