@@ -329,15 +329,11 @@ def test_on_a_pose_no_in_limit_posture_holds_human_keeps_the_wrist_and_the_human
     assert compared >= 10 and nearer >= 5, (compared, nearer)
 
 
-def test_a_hint_step_goes_the_way_the_elbows_arc_goes():
-    # A review: the step towards a hint went the shortest way round the circle, ran into the near
-    # end of the elbow's own arc and stayed there, 412 mm from the hint where a point of the same
-    # arc 67 mm away could be reached the other way along it.
-    from armik.kinematics import Solver, WangParameters, posture_from_joints
+def in_limit_target(rng: np.random.Generator) -> HandTarget:
+    """The hand pose of a random in-limit posture (the joint angles drawn in wide boxes)."""
+    from armik.kinematics import posture_from_joints
 
-    rng = np.random.default_rng(11)
-    cases = 0
-    while cases < 2:
+    while True:
         joints = {
             "shoulder_flexion": rng.uniform(-0.5, 2.5), "shoulder_abduction": rng.uniform(-0.3, 1.8),
             "shoulder_rotation": rng.uniform(-1.0, 1.0), "elbow_flexion": rng.uniform(0.1, 2.3),
@@ -345,10 +341,21 @@ def test_a_hint_step_goes_the_way_the_elbows_arc_goes():
             "wrist_abduction": rng.uniform(-0.3, 0.3),
         }  # fmt: skip
         posture = posture_from_joints(joints)
-        if not LIMITS.check(posture).ok:
-            continue
-        points = forward_kinematics(posture, BODY)
-        target = HandTarget(points.wrist, points.R_shoulder_hand)
+        if LIMITS.check(posture).ok:
+            points = forward_kinematics(posture, BODY)
+            return HandTarget(points.wrist, points.R_shoulder_hand)
+
+
+def test_a_hint_step_goes_the_way_the_elbows_arc_goes():
+    # A review: the step towards a hint went the shortest way round the circle, ran into the near
+    # end of the elbow's own arc and stayed there, 412 mm from the hint where a point of the same
+    # arc 67 mm away could be reached the other way along it.
+    from armik.kinematics import Solver, WangParameters
+
+    rng = np.random.default_rng(11)
+    cases = 0
+    while cases < 2:
+        target = in_limit_target(rng)
         circle, feasible = feasible_scan(target, step_deg=0.5)
         psis = np.array([p for p, _ in feasible])
         if circle.radius_m < 0.1 or len(psis) < 80 or len(psis) > 560:
@@ -410,24 +417,14 @@ def leaves_limits(circle, target: HandTarget, psi: float, turn: float) -> bool:
 def test_a_stream_hint_naming_the_other_arc_is_a_flagged_jump():
     # A review: `armik solve --path` with a hint over the other feasible arc moved the elbow
     # 109 mm across an out-of-limit stretch in one line, discontinuity false.
-    from armik.kinematics import Solver, WangParameters, posture_from_joints
+    from armik.kinematics import Solver, WangParameters
     from armik.kinematics.fallback import chain_hand
     from armik.kinematics.frames import wrap_angle
     from armik.kinematics.swivel import feasible_arcs
 
     rng = np.random.default_rng(5)
     while True:
-        joints = {
-            "shoulder_flexion": rng.uniform(-0.5, 2.5), "shoulder_abduction": rng.uniform(-0.3, 1.8),
-            "shoulder_rotation": rng.uniform(-1.0, 1.0), "elbow_flexion": rng.uniform(0.1, 2.3),
-            "forearm_pronation": rng.uniform(-1.4, 1.2), "wrist_flexion": rng.uniform(-0.8, 0.8),
-            "wrist_abduction": rng.uniform(-0.3, 0.3),
-        }  # fmt: skip
-        posture = posture_from_joints(joints)
-        if not LIMITS.check(posture).ok:
-            continue
-        points = forward_kinematics(posture, BODY)
-        target = HandTarget(points.wrist, points.R_shoulder_hand)
+        target = in_limit_target(rng)
         circle = swivel_circle(target.position_m, BODY.upper_arm_m, BODY.forearm_m)
         arcs = feasible_arcs(circle, chain_hand(target.R_shoulder_hand), LIMITS)
         if len(arcs) == 2 and min(a.width_rad for a in arcs) > math.radians(15):
