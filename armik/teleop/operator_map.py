@@ -233,17 +233,19 @@ def carried_elbow(
     elbow is on the axis, the elbow is shifted with the wrist instead.
     """
     elbow, wrist, target = (np.asarray(v, dtype=float) for v in (elbow_m, wrist_m, target_wrist_m))
-    frames = [_swivel_frame(wrist), _swivel_frame(target)]
-    if frames[0] is None or frames[1] is None:
-        return elbow + (target - wrist)
-    (n, u, v), (n_t, u_t, v_t) = frames
+    shifted: FloatArray = elbow + (target - wrist)
+    here, there = _swivel_frame(wrist), _swivel_frame(target)
+    if here is None or there is None:
+        return shifted
+    (n, u, v), (n_t, u_t, v_t) = here, there
     along = float(elbow @ n)
     off = elbow - along * n
     radius = float(np.linalg.norm(off))
     if radius < 1e-6:
-        return elbow + (target - wrist)
+        return shifted
     angle = math.atan2(float(off @ v), float(off @ u))
-    return along * n_t + radius * (math.cos(angle) * u_t + math.sin(angle) * v_t)
+    carried: FloatArray = along * n_t + radius * (math.cos(angle) * u_t + math.sin(angle) * v_t)
+    return carried
 
 
 def _swivel_frame(wrist: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray] | None:

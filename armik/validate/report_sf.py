@@ -7,6 +7,7 @@ from collections.abc import Sequence
 
 from armik.kinematics.body import ArmBody
 from armik.kinematics.limits import JointLimits
+from armik.kinematics.solver import Method
 from armik.kinematics.swivel_prior import SwivelPrior
 from armik.validate.baselines import best_constant_swivel
 from armik.validate.measured import MeasuredCase
@@ -22,7 +23,7 @@ from armik.validate.sf_round_trip import (
 SF_BLOCK = "sf-round-trip"
 
 #: The methods scored, in the table's order.
-SF_METHODS = ("human", "rules", "optimization")
+SF_METHODS: tuple[Method, ...] = ("human", "rules", "optimization")
 
 
 def sf_round_trips(
