@@ -12,7 +12,8 @@ from pathlib import Path
 
 import pytest
 
-from armik.cli import main, parse_ids
+from armik.bringup.bus_commands import parse_ids
+from armik.cli import main
 from armik.errors import UsageError
 
 

@@ -14,7 +14,8 @@ from armik_hardware.rig_toml import load_rig
 from armik_hardware.sim import PtyServer
 from armik_hardware.sim.rig_chain import chain_from_rig
 
-from armik.cli import build_parser, main, sim_chain
+from armik.bringup.bus_commands import sim_chain
+from armik.cli import build_parser, main
 from armik.config import shipped_config_path
 from armik.kinematics.posture import forward_kinematics, posture_from_joints
 from armik.teleop.motions import MOTIONS, with_lead_in

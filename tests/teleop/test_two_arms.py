@@ -358,7 +358,8 @@ def test_a_fault_on_the_left_arms_bus_takes_both_arms_to_rest_in_virtual_time(tm
 
 
 def test_armik_sim_serves_both_arms_and_the_demo_mirrors_the_left_hand():
-    from armik.cli import build_parser, sim_chain
+    from armik.bringup.bus_commands import sim_chain
+    from armik.cli import build_parser
     from armik.teleop.command import _demo_sources
     from armik.teleop.sources import MotionSource
 
@@ -376,7 +377,8 @@ def test_armik_sim_serves_both_arms_and_the_demo_mirrors_the_left_hand():
 
 
 def test_armik_sim_serves_one_bus_of_a_two_bus_rig_per_arm(tmp_path, capsys):
-    from armik.cli import build_parser, main, sim_chain
+    from armik.bringup.bus_commands import sim_chain
+    from armik.cli import build_parser, main
 
     path = tmp_path / "two_buses.toml"
     path.write_text(
