@@ -123,3 +123,9 @@ def test_every_name_of_the_servo_layers_front_door_is_documented():
     assert rows == set(armik_hardware.__all__)
     for name in armik_hardware.__all__:
         assert getattr(armik_hardware, name) is not None
+
+
+def test_the_readme_stays_within_250_lines():
+    # What it is, the two commands, each command in a few lines, links to docs/ (the rest).
+    lines = (ROOT / "README.md").read_text(encoding="utf-8").splitlines()
+    assert len(lines) <= 250, len(lines)
