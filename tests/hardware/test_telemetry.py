@@ -323,7 +323,8 @@ def test_end_to_end_over_a_pty_the_real_sdk_sees_a_low_supply():
 
 
 def test_armik_sim_sets_the_supply_and_the_air_temperature():
-    from armik.cli import build_parser, sim_chain
+    from armik.bringup.bus_commands import sim_chain
+    from armik.cli import build_parser
     from armik.errors import UsageError
 
     args = build_parser().parse_args(
