@@ -29,10 +29,10 @@ from armik.kinematics.posture import (
     posture_from_anatomical,
 )
 from armik.kinematics.swivel import (
-    ARC_GRID_RAD,
     ARC_TOLERANCE_RAD,
     SwivelArc,
     SwivelCircle,
+    arc_holding,
     circle_numbers,
     feasible_arcs,
     nearest_arc,
@@ -109,10 +109,7 @@ def swivel_fallback(
     psi_start = psi_reached if start is None else arm_swivel(circle, start, body)
     arcs = feasible_arcs(circle, H_chain, limits)
     if arcs and reachable:
-        # the start's arc, or one that ends within the scan's grid of it: a stream riding an
-        # arc's end that shrank by a tenth of a degree has not jumped
-        nearest_start = min(arcs, key=lambda arc: arc.distance(psi_start))
-        connected = nearest_start if nearest_start.distance(psi_start) <= ARC_GRID_RAD else None
+        connected = arc_holding(arcs, psi_start)
         if connected is not None:
             posture = _on_arc(circle, target, limits, connected, connected.clamp(psi_reached))
             return Fallback(posture, "swivel", False)

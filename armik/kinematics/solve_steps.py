@@ -70,7 +70,7 @@ from armik.kinematics.swivel import (
     choose_arc,
     feasible_arcs,
 )
-from armik.kinematics.swivel_choice import posture_at_swivel, turn_along_arc
+from armik.kinematics.swivel_choice import posture_at_swivel, step_along_arc
 from armik.kinematics.swivel_prior import SwivelPrior
 from armik.kinematics.target import MAX_TARGET_DISTANCE_M as MAX_TARGET_DISTANCE_M
 from armik.kinematics.target import HandTarget as HandTarget
@@ -213,18 +213,22 @@ def toward_prior(
     wanted_out = prior.predict_out_rad(target.position_m, arm_m, start_out)
     circle, reachable = reachable_circle(target, body, limits)
     psi_now = arm_swivel(circle, result.posture, body)
-    psi_wanted = psi_now + weight * wrap_angle(-wanted_out - psi_now)
+    closest = result.fallback == "closest_in_limits"
+    goes_on = closest and step_rad is not None and previous is not None
+    # where no in-limit posture holds the hand, a stream goes on from its own last elbow, not
+    # from the closest posture's (which may lie across the circle)
+    psi_from = arm_swivel(circle, previous, body) if goes_on and previous is not None else psi_now
+    psi_wanted = psi_from + weight * wrap_angle(-wanted_out - psi_from)
     if step_rad is not None:  # a stream: a step, never across the circle in one pose
-        psi_wanted = psi_now + max(-step_rad, min(step_rad, wrap_angle(psi_wanted - psi_now)))
-    if result.fallback == "closest_in_limits":
+        psi_wanted = psi_from + max(-step_rad, min(step_rad, wrap_angle(psi_wanted - psi_from)))
+    if closest:
         if not reachable:
             return result._replace(method="human")
-        jumped = result.discontinuity
-        if step_rad is not None and previous is not None:  # go on from the stream's elbow
-            psi_from = arm_swivel(circle, previous, body)
-            pull = weight * wrap_angle(-wanted_out - psi_from)
-            psi_wanted = psi_from + max(-step_rad, min(step_rad, pull))
-            jumped = abs(wrap_angle(psi_wanted - psi_from)) > DISCONTINUITY_RAD
+        jumped = (
+            abs(wrap_angle(psi_wanted - psi_from)) > DISCONTINUITY_RAD
+            if goes_on
+            else result.discontinuity
+        )
         clamped = clamp_into_limits(
             posture_on_circle(circle, target.R_shoulder_hand, psi_wanted), limits
         )
@@ -268,11 +272,7 @@ def toward_hint(
         posture = posture_at_swivel(target, body, limits, psi_hint)
     else:  # a step the way the elbow's own arc goes towards its swivel nearest the hint
         psi_now = arm_swivel(circle, result.posture if step_from is None else step_from, body)
-        along = turn_along_arc(target, body, limits, psi_hint, psi_now)
-        posture = None
-        if along is not None:
-            turn = max(-step_rad, min(step_rad, along))
-            posture = posture_at_swivel(target, body, limits, psi_now + turn, psi_from=psi_now)
+        posture = step_along_arc(target, body, limits, psi_hint, psi_now, step_rad)
     return _moved_to(result, target, posture, body, limits, params, result.method)
 
 

@@ -333,3 +333,13 @@ def nearest_arc(arcs: list[SwivelArc], psi_wanted: float) -> SwivelArc | None:
     if not arcs:
         return None
     return min(arcs, key=lambda arc: arc.distance(psi_wanted))
+
+
+def arc_holding(arcs: list[SwivelArc], psi: float) -> SwivelArc | None:
+    """The arc that holds ψ, or ends within `ARC_GRID_RAD` of it; None if none does.
+
+    An elbow a hair past an arc's end (rounding, or an end that shrank by a tenth of a degree
+    since the last pose) is still on that arc: moving on along it is no jump.
+    """
+    arc = nearest_arc(arcs, psi)
+    return arc if arc is not None and arc.distance(psi) <= ARC_GRID_RAD else None

@@ -18,10 +18,16 @@ from armik.kinematics.fallback import chain_hand, posture_on_circle, reachable_c
 from armik.kinematics.frames import wrap_angle
 from armik.kinematics.limits import JointLimits
 from armik.kinematics.posture import ArmPosture
-from armik.kinematics.swivel import ARC_GRID_RAD, SwivelArc, feasible_arcs
+from armik.kinematics.swivel import (
+    SwivelArc,
+    SwivelCircle,
+    arc_holding,
+    feasible_arcs,
+    nearest_arc,
+)
 from armik.kinematics.target import HandTarget
 
-__all__ = ["posture_at_swivel", "turn_along_arc"]
+__all__ = ["posture_at_swivel", "step_along_arc"]
 
 #: Arc ends are bisected to 1e-5 rad; a posture exactly there may read a limit as crossed by
 #: rounding, so the answer steps inward this much at a time until every limit holds.
@@ -53,19 +59,52 @@ def posture_at_swivel(
         The posture, or None when the wrist is out of reach, no in-limit swivel holds the pose,
         or no arc holds ``psi_from``.
     """
+    circle, arcs = _circle_and_arcs(target, body, limits)
+    arc = nearest_arc(arcs, psi_wanted) if psi_from is None else arc_holding(arcs, psi_from)
+    if circle is None or arc is None:
+        return None
+    return _posture_on_arc(circle, target, limits, arc, psi_wanted)
+
+
+def step_along_arc(
+    target: HandTarget,
+    body: ArmBody,
+    limits: JointLimits,
+    psi_goal: float,
+    psi_from: float,
+    step_rad: float,
+) -> ArmPosture | None:
+    """The posture a step of at most ``step_rad`` along the arc holding ``psi_from`` reaches.
+
+    The step goes the way the arc goes, towards its swivel nearest ``psi_goal``: the shortest
+    way round the circle may run into the arc's near end while that swivel lies the other way
+    along it (a hint 10° past one end of a 300° arc, the elbow near the other). None when no arc
+    holds ``psi_from``, as for `posture_at_swivel`.
+    """
+    circle, arcs = _circle_and_arcs(target, body, limits)
+    arc = arc_holding(arcs, psi_from)
+    if circle is None or arc is None:
+        return None
+    along = _along(arc, arc.clamp(psi_goal)) - _along(arc, psi_from)
+    turn = max(-step_rad, min(step_rad, along))
+    return _posture_on_arc(circle, target, limits, arc, psi_from + turn)
+
+
+def _circle_and_arcs(
+    target: HandTarget, body: ArmBody, limits: JointLimits
+) -> tuple[SwivelCircle | None, list[SwivelArc]]:
+    """The target's swivel circle and its feasible arcs; (None, []) out of reach."""
     circle, reachable = reachable_circle(target, body, limits)
     if not reachable:
-        return None
-    arcs = feasible_arcs(circle, chain_hand(target.R_shoulder_hand), limits)
-    if not arcs:
-        return None
-    if psi_from is None:
-        arc = min(arcs, key=lambda a: a.distance(psi_wanted))
-    else:
-        arc = min(arcs, key=lambda a: a.distance(psi_from))
-        if arc.distance(psi_from) > ARC_GRID_RAD:
-            return None
-    psi = arc.clamp(psi_wanted)
+        return None, []
+    return circle, feasible_arcs(circle, chain_hand(target.R_shoulder_hand), limits)
+
+
+def _posture_on_arc(
+    circle: SwivelCircle, target: HandTarget, limits: JointLimits, arc: SwivelArc, psi: float
+) -> ArmPosture:
+    """The posture at ``arc``'s swivel nearest ``psi``, stepped inward until every limit holds."""
+    psi = arc.clamp(psi)
     posture = posture_on_circle(circle, target.R_shoulder_hand, psi)
     near_start = abs(wrap_angle(psi - arc.start_rad)) < abs(wrap_angle(psi - arc.end_rad))
     inward = _INWARD_STEP_RAD if near_start else -_INWARD_STEP_RAD
@@ -75,24 +114,6 @@ def posture_at_swivel(
         psi += inward
         posture = posture_on_circle(circle, target.R_shoulder_hand, psi)
     return posture
-
-
-def turn_along_arc(
-    target: HandTarget, body: ArmBody, limits: JointLimits, psi_goal: float, psi_from: float
-) -> float | None:
-    """The signed turn, along the feasible arc holding ``psi_from``, to its swivel nearest the goal.
-
-    A step towards a swivel must go the way the arc goes: the shortest way round the circle
-    may run into the arc's near end while the goal lies the other way along it (a hint 10° past
-    one end of a 300° arc, the elbow near the other). None when no arc holds ``psi_from``
-    (within `ARC_GRID_RAD`), as for `posture_at_swivel`.
-    """
-    circle, reachable = reachable_circle(target, body, limits)
-    arcs = feasible_arcs(circle, chain_hand(target.R_shoulder_hand), limits) if reachable else []
-    arc = min(arcs, key=lambda a: a.distance(psi_from), default=None)
-    if arc is None or arc.distance(psi_from) > ARC_GRID_RAD:
-        return None
-    return _along(arc, arc.clamp(psi_goal)) - _along(arc, psi_from)
 
 
 def _along(arc: SwivelArc, psi: float) -> float:
