@@ -38,6 +38,7 @@ __all__ = [
     "MIN_START_RADIUS_M",
     "SwivelPrior",
     "swivel_out_of",
+    "swivel_frame",
     "prior_features",
     "fit_ridge",
 ]
@@ -55,20 +56,38 @@ def swivel_out_of(elbow_m: FloatArray, wrist_m: FloatArray) -> float | None:
     Zero at the lowest elbow, positive out/up; None when undefined: the arm nearly straight
     (circle radius below `MIN_START_RADIUS_M`) or the shoulder–wrist axis vertical.
     """
-    wrist = np.asarray(wrist_m, dtype=float)
+    frame = swivel_frame(wrist_m)
+    if frame is None:
+        return None
+    n, u, v = frame
     elbow = np.asarray(elbow_m, dtype=float)
+    radial = elbow - float(elbow @ n) * n
+    if float(np.linalg.norm(radial)) < MIN_START_RADIUS_M:
+        return None
+    return math.atan2(float(radial @ v), float(radial @ u))
+
+
+def swivel_frame(
+    wrist_m: FloatArray, min_tilt_sin: float = 1e-6, min_distance_m: float = 1e-9
+) -> tuple[FloatArray, FloatArray, FloatArray] | None:
+    """The axes ``swivel_out`` is counted in: (n, u, v) for a wrist (shoulder at the origin).
+
+    ``n`` along the shoulder–wrist axis, ``u`` towards the lowest elbow (straight down, made
+    normal to ``n``), ``v = u × n``. None when the wrist is within ``min_distance_m`` of the
+    shoulder or the axis within ``asin(min_tilt_sin)`` of the vertical (no lowest elbow).
+    """
+    wrist = np.asarray(wrist_m, dtype=float)
     distance = float(np.linalg.norm(wrist))
-    if distance < 1e-9:
+    if distance < min_distance_m:
         return None
     n = wrist / distance
-    radial = elbow - float(elbow @ n) * n
     down = np.array([0.0, 0.0, -1.0])
     u = down - float(down @ n) * n
-    if float(np.linalg.norm(radial)) < MIN_START_RADIUS_M or float(np.linalg.norm(u)) < 1e-6:
+    size = float(np.linalg.norm(u))
+    if size < min_tilt_sin:
         return None
-    u = u / float(np.linalg.norm(u))
-    v = np.cross(u, n)
-    return math.atan2(float(radial @ v), float(radial @ u))
+    u = u / size
+    return n, u, np.cross(u, n)
 
 
 def prior_features(

@@ -53,6 +53,7 @@ from armik.kinematics.frames import (
     mirror_point,
     orthonormality_error,
 )
+from armik.kinematics.swivel_prior import swivel_frame
 from armik.teleop.pose import HandPose, matrix_from_rows, position_from_message
 
 FloatArray = NDArray[np.float64]
@@ -234,7 +235,8 @@ def carried_elbow(
     """
     elbow, wrist, target = (np.asarray(v, dtype=float) for v in (elbow_m, wrist_m, target_wrist_m))
     shifted: FloatArray = elbow + (target - wrist)
-    here, there = _swivel_frame(wrist), _swivel_frame(target)
+    # within 3° of the vertical the lowest elbow spins with a millimetre: shift instead
+    here, there = (swivel_frame(w, min_tilt_sin=0.05, min_distance_m=1e-6) for w in (wrist, target))
     if here is None or there is None:
         return shifted
     (n, u, v), (n_t, u_t, v_t) = here, there
@@ -246,17 +248,3 @@ def carried_elbow(
     angle = math.atan2(float(off @ v), float(off @ u))
     carried: FloatArray = along * n_t + radius * (math.cos(angle) * u_t + math.sin(angle) * v_t)
     return carried
-
-
-def _swivel_frame(wrist: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray] | None:
-    """The axis to ``wrist``, the lowest direction about it, and their cross product."""
-    distance = float(np.linalg.norm(wrist))
-    if distance < 1e-6:
-        return None
-    n = wrist / distance
-    down = np.array([0.0, 0.0, -1.0]) - (-n[2]) * n
-    size = float(np.linalg.norm(down))
-    if size < 0.05:  # within 3° of the vertical
-        return None
-    u = down / size
-    return n, u, np.cross(n, u)
