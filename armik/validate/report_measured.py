@@ -318,14 +318,16 @@ def correction_section(
     spreads = [max(v) - min(v) for v in deviations.values()]
     inside_rows: dict[str, list[str]] = {}
     held_out = corrected.wrist_held_out
+    cases_by = {correct: prepare_cases(rows, limits, correct_landmarks=correct)
+                for correct in (True, False)}  # fmt: skip
     for fold_limits in (False, True) if held_out else (False,):
-        for correct in (True, False):
-            cases = prepare_cases(rows, limits, correct_landmarks=correct)
-            folds = held_out_limits(people_of(cases), limits, correct_landmarks=correct)
-            reports = [
-                (folds[c.participant] if fold_limits else limits).check(measured_final_posture(c))
-                for c in cases
-            ]
+        for correct, cases in cases_by.items():
+            folds = (
+                held_out_limits(people_of(cases), limits, correct_landmarks=correct)
+                if fold_limits
+                else {c.participant: limits for c in cases}
+            )
+            reports = [folds[c.participant].check(measured_final_posture(c)) for c in cases]
             for check in reports[0].checks:
                 count = sum(r[check.name].inside for r in reports)
                 inside_rows.setdefault(check.name, [f"`{check.name}`"]).append(
