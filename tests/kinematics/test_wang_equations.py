@@ -18,7 +18,7 @@ import pytest
 from scipy.optimize import minimize_scalar
 from scipy.spatial.transform import Rotation
 
-from armik.kinematics._fast.chain import ChainState, hand_frame, wrist_point
+from armik.kinematics._fast.chain import Chain, ChainState, hand_frame, wrist_point
 from armik.kinematics._fast.loop import apply_orientation_step
 from armik.kinematics._fast.wang1999 import WangParameters, position_step
 
@@ -294,11 +294,12 @@ def _reachable_step(rng, body, limits, length, margin=ELBOW_MARGIN):
 
 
 def _code_position_step(R_h, elbow, target, step_m, body, limits):
-    R, flexion = position_step(
-        _mat(R_h), elbow, tuple(target), step_m, body.upper_arm_m, body.forearm_m,
-        limits.elbow_flexion.low_rad, limits.elbow_flexion.high_rad,
+    moved = position_step(
+        Chain(_mat(R_h), elbow, 0.1, 0.2, 0.3), tuple(target), step_m, body.upper_arm_m,
+        body.forearm_m, limits.elbow_flexion.low_rad, limits.elbow_flexion.high_rad,
     )  # fmt: skip
-    return np.reshape(R, (3, 3)), flexion
+    assert moved[2:] == (0.1, 0.2, 0.3)  # the hand is carried: the distal angles stay
+    return np.reshape(moved.R_h, (3, 3)), moved.elbow
 
 
 def test_position_step_moves_the_wrist_straight_by_dp(body, limits):

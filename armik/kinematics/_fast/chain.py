@@ -7,12 +7,14 @@ at its edges.
 
 The ``*_of`` functions take the chain's numbers and are ``@jitable`` (the numba loop of
 ``wang1999`` calls them); the functions on a ``ChainState`` are the same for Python callers.
+Inside the compiled code a posture travels as a ``Chain``, the immutable twin of ``ChainState``.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 from armik.kinematics._fast.frames import (
     Mat,
@@ -35,6 +37,20 @@ from armik.kinematics.frames import FloatArray
 from armik.kinematics.posture import HAND_FROM_CHAIN, ArmPosture
 
 _HAND_FROM_CHAIN: Mat = mat_from_array(HAND_FROM_CHAIN)
+
+
+class Chain(NamedTuple):
+    """A posture on plain numbers, as the compiled steps take and return it.
+
+    The fields of ``ChainState`` (radians; ``R_h`` row-major) in a named tuple, which numba
+    builds, passes and returns as a plain record: a step's answer is read by name, not by index.
+    """
+
+    R_h: Mat
+    elbow: float
+    pronation: float
+    wrist_flexion: float
+    wrist_abduction: float
 
 
 @dataclass(slots=True)
@@ -74,6 +90,10 @@ class ChainState:
             self.wrist_flexion,
             self.wrist_abduction,
         )
+
+    def numbers(self) -> Chain:
+        """This state as the compiled steps take it."""
+        return Chain(self.R_h, self.elbow, self.pronation, self.wrist_flexion, self.wrist_abduction)
 
     def copy(self) -> ChainState:
         """An independent copy."""
@@ -176,6 +196,20 @@ def violations_of_angles(
     plane, elevation, axial = shoulder_anatomy(R_h)
     return violations_from_tables(
         tables, plane, elevation, axial, elbow, pronation, -wrist_flexion, -wrist_abduction
+    )
+
+
+@jitable
+def chain_hand(c: Chain) -> Mat:
+    """``hand_frame_of`` a ``Chain``."""
+    return hand_frame_of(c.R_h, c.elbow, c.pronation, c.wrist_flexion, c.wrist_abduction)
+
+
+@jitable
+def chain_violations(tables: LimitTables, c: Chain) -> Violations:
+    """``violations_of_angles`` of a ``Chain``."""
+    return violations_of_angles(
+        tables, c.R_h, c.elbow, c.pronation, c.wrist_flexion, c.wrist_abduction
     )
 
 

@@ -230,10 +230,11 @@ def apply_orientation_step(
     params: WangParameters,
 ) -> None:
     """``orientation_step`` of a strategy, applied to ``state`` in place."""
-    state.R_h, state.pronation, state.wrist_flexion, state.wrist_abduction = orientation_step(
-        loop_settings(params, strategy), state.R_h, state.elbow, state.pronation,
-        state.wrist_flexion, state.wrist_abduction, axis, angle, position_error_m, wrist, H,
-    )  # fmt: skip
+    turned = orientation_step(
+        loop_settings(params, strategy), state.numbers(), axis, angle, position_error_m, wrist, H
+    )
+    state.R_h, state.pronation = turned.R_h, turned.pronation
+    state.wrist_flexion, state.wrist_abduction = turned.wrist_flexion, turned.wrist_abduction
 
 
 def avoid_limits_in_place(
@@ -243,10 +244,11 @@ def avoid_limits_in_place(
 
     The limits that made it act are added to ``active``.
     """
-    R, p, f, a, ok, mask = avoid_limits(
-        limit_tables(limits), loop_settings(params, "optimization"), state.R_h, state.elbow,
-        state.pronation, state.wrist_flexion, state.wrist_abduction, wrist,
-    )  # fmt: skip
-    state.R_h, state.pronation, state.wrist_flexion, state.wrist_abduction = R, p, f, a
-    active.update(active_names(mask))
-    return ok
+    step_five = avoid_limits(
+        limit_tables(limits), loop_settings(params, "optimization"), state.numbers(), wrist
+    )
+    c = step_five.chain
+    state.R_h, state.pronation = c.R_h, c.pronation
+    state.wrist_flexion, state.wrist_abduction = c.wrist_flexion, c.wrist_abduction
+    active.update(active_names(step_five.active))
+    return step_five.ok

@@ -20,7 +20,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from armik.kinematics._fast.chain import distal_for_hand, hand_frame_of, wrist_of
+from armik.kinematics._fast.chain import Chain, chain_hand, distal_for_hand, wrist_of
 from armik.kinematics._fast.frames import Mat, Vec, matmul_nt, norm, rotvec, sub, wrap_angle
 from armik.kinematics._fast.jit import CompiledKernel, jitable
 from armik.kinematics._fast.limits import LimitTables, Violations, unpack_tables
@@ -31,6 +31,15 @@ from armik.kinematics._fast.wang1999 import behaviour_loop
 #: Floats a swivel prior travels as: intercept, 4 coefficients, 4 means, 4 scales.
 PRIOR_NUMBERS = 13
 _FEATURES = 4
+
+
+class PriorStep(NamedTuple):
+    """Where ``step_to_prior`` moved the answer."""
+
+    #: False when the step is left to the search of the whole circle (``step_to_prior``).
+    moved: bool
+    chain: Chain
+    violations: Violations
 
 
 class PriorCycle(NamedTuple):
@@ -123,17 +132,16 @@ def step_to_prior(
     step_rad: float,
     grid_rad: float,
     tolerance_rad: float,
-) -> tuple[bool, Mat, float, float, float, float, Violations]:
+) -> PriorStep:
     """The answer ``R_h`` moved at most ``step_rad`` along its feasible arc towards the prior.
 
-    Returns (moved, R_h, elbow flexion, pronation, wrist flexion, wrist abduction, violations);
-    moved is False when the step must be left to the search of the whole circle (a wrist at the
+    Not ``moved`` when the step must be left to the search of the whole circle (a wrist at the
     shoulder, or an answer that reads a limit as crossed where it starts: ``prior_step.py``).
     """
     l1, l2 = upper_arm_m, forearm_m
     distance = norm(W)
     on_shell = W
-    nothing = (False, R_h, 0.0, 0.0, 0.0, 0.0, (0.0, 0.0, 0.0, 0.0, 0.0))
+    nothing = PriorStep(False, Chain(R_h, 0.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 0.0, 0.0))
     if not near_m <= distance <= far_m:  # within the loop's tolerance of the shell: onto it
         if distance <= 1e-9:
             return nothing
@@ -160,7 +168,7 @@ def step_to_prior(
     moved = humerus_at(circle, psi)
     flexion = circle[5]
     p, f, a = distal_for_hand(moved, flexion, H)
-    return True, moved, flexion, p, f, a, values
+    return PriorStep(True, Chain(moved, flexion, p, f, a), values)
 
 
 @jitable
@@ -203,19 +211,21 @@ def prior_cycle(
     if not (r.converged and finite):
         return declined
     if prior_weight(W) == 0.0:  # the prior has no say here: the loop's answer, as it is
-        moved, R, flexion = True, r.R_h, r.elbow
-        p, f, a, values = r.pronation, r.wrist_flexion, r.wrist_abduction, r.violations
+        answer = Chain(r.R_h, r.elbow, r.pronation, r.wrist_flexion, r.wrist_abduction)
+        step = PriorStep(True, answer, r.violations)
     else:
-        moved, R, flexion, p, f, a, values = step_to_prior(
+        step = step_to_prior(
             t, r.R_h, W, H, upper_arm_m, forearm_m, near_m, far_m, prior, start_out_rad,
             step_rad, grid_rad, tolerance_rad,
         )  # fmt: skip
-    if not moved:
+    if not step.moved:
         return declined
-    position_error = norm(sub(W, wrist_of(R, flexion, upper_arm_m, forearm_m)))
-    _, orientation_error = rotvec(matmul_nt(H, hand_frame_of(R, flexion, p, f, a)))
-    return PriorCycle(True, R, flexion, p, f, a, r.iterations, r.active, position_error,
-                      orientation_error, values)  # fmt: skip
+    c = step.chain
+    position_error = norm(sub(W, wrist_of(c.R_h, c.elbow, upper_arm_m, forearm_m)))
+    _, orientation_error = rotvec(matmul_nt(H, chain_hand(c)))
+    return PriorCycle(True, c.R_h, c.elbow, c.pronation, c.wrist_flexion, c.wrist_abduction,
+                      r.iterations, r.active, position_error, orientation_error,
+                      step.violations)  # fmt: skip
 
 
 def packed_prior_cycle(

@@ -26,8 +26,9 @@ axis; positive ``wrist_flexion`` = −t_f of derivations.md §1); ``a_wa`` wrist
 dorsal axis); ``E_p``/``E_o`` position/orientation errors; ``Δp``/``Δo`` step sizes;
 ``k_sw, k_ep, k_wf, k_wa`` the weights of Eq. (3).
 
-The loop is written once, on plain numbers (a posture is ``R_h, elbow, pronation, wrist_flexion,
-wrist_abduction``), so that numba can compile it (``jit``): ``_fast.loop.run_loop`` runs the
+The loop is written once, on plain numbers (a posture is a ``chain.Chain``: ``R_h, elbow,
+pronation, wrist_flexion, wrist_abduction``; each step returns a named tuple), so that numba can
+compile it (``jit``): ``_fast.loop.run_loop`` runs the
 compiled loop when numba is installed and the same Python otherwise (``ARMIK_JIT=0`` forces the
 Python). Tests hold the two to the same answers. The parameters are in ``wang_parameters``.
 """
@@ -41,10 +42,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from armik.kinematics._fast.chain import (
+    Chain,
+    chain_hand,
+    chain_violations,
     distal_for_hand,
     forearm_frame_of,
-    hand_frame_of,
-    violations_of_angles,
     wrist_of,
 )
 from armik.kinematics._fast.frames import (
@@ -103,6 +105,38 @@ class LoopResult(NamedTuple):
     violations: Violations
 
 
+class PoseErrors(NamedTuple):
+    """How far a posture's hand is from the target (``errors``)."""
+
+    wrist: Vec
+    #: E_p, metres.
+    position_error_m: float
+    #: The global axis of the turn that takes the hand onto the target's frame.
+    axis: Vec
+    #: E_o, radians.
+    orientation_error_rad: float
+    #: The posture's hand frame.
+    H: Mat
+
+
+class Pivoted(NamedTuple):
+    """A posture pivoted about the shoulder–wrist axis with the hand held (``_self_motion``)."""
+
+    chain: Chain
+    #: Its summed violation of the limits step 5 avoids (``pivot_violation``).
+    violation: float
+
+
+class LimitAvoidance(NamedTuple):
+    """What step 5 left (``avoid_limits``)."""
+
+    chain: Chain
+    #: No limit step 5 avoids is violated any more.
+    ok: bool
+    #: Bit mask (``1 << LIMIT_NAMES`` index) of the limits that made it act.
+    active: int
+
+
 # --- steps 3–5 on plain numbers (jitable) --------------------------------------------------------
 
 
@@ -138,21 +172,17 @@ def share_of_pivot(F: Mat, H: Mat, axis: Vec, axis_sw: Vec, s: LoopSettings) -> 
 @jitable
 def orientation_step(
     s: LoopSettings,
-    R_h: Mat,
-    elbow: float,
-    pronation: float,
-    wrist_flexion: float,
-    wrist_abduction: float,
+    c: Chain,
     axis: Vec,
     angle: float,
     position_error_m: float,
     wrist: Vec,
     H: Mat,
-) -> tuple[Mat, float, float, float]:
+) -> Chain:
     """Step 4: turn the hand by ``angle`` about ``axis`` (global) the strategy's way.
 
-    ``H`` is the current hand frame. Returns the new ``(R_h, pronation, wrist_flexion,
-    wrist_abduction)``; the elbow and the wrist centre do not move.
+    ``H`` is the current hand frame. Returns the new posture; the elbow and the wrist centre do
+    not move.
 
     * rules (§2.3.1): far from the target, pronation and shoulder pivoting only; near it,
       pronation and the wrist turn the hand exactly, no pivot;
@@ -160,44 +190,47 @@ def orientation_step(
       rest of the step exactly.
     """
     ok, axis_sw = _shoulder_wrist_axis(wrist)
+    R_h, elbow = c.R_h, c.elbow
     if s.strategy == RULES:
         if position_error_m > s.far_threshold_m:
             omega = scale(axis, angle)
-            a_ep = column(forearm_frame_of(R_h, elbow, pronation), 2)
-            pronation = pronation + dot(omega, a_ep)
+            a_ep = column(forearm_frame_of(R_h, elbow, c.pronation), 2)
             if ok:
                 R_h = matmul(rotation_about(axis_sw, dot(omega, axis_sw)), R_h)
-            return R_h, pronation, wrist_flexion, wrist_abduction
+            return Chain(
+                R_h, elbow, c.pronation + dot(omega, a_ep), c.wrist_flexion, c.wrist_abduction
+            )
         p, f, a = distal_for_hand(R_h, elbow, matmul(rotation_about(axis, angle), H))
-        return R_h, p, f, a
+        return Chain(R_h, elbow, p, f, a)
     H_goal = matmul(rotation_about(axis, angle), H)
     if ok:
-        share = share_of_pivot(forearm_frame_of(R_h, elbow, pronation), H, axis, axis_sw, s)
+        share = share_of_pivot(forearm_frame_of(R_h, elbow, c.pronation), H, axis, axis_sw, s)
         R_h = matmul(rotation_about(axis_sw, angle * share), R_h)
     p, f, a = distal_for_hand(R_h, elbow, H_goal)
-    return R_h, p, f, a
+    return Chain(R_h, elbow, p, f, a)
 
 
 @jitable
 def position_step(
-    R_h: Mat,
-    elbow: float,
+    c: Chain,
     target: Vec,
     step_m: float,
     upper_arm_m: float,
     forearm_m: float,
     elbow_low: float,
     elbow_high: float,
-) -> tuple[Mat, float]:
+) -> Chain:
     """Step 3, exact finite variant (derivations.md §2): the wrist ``step_m`` towards ``target``.
 
-    Returns the new ``(R_h, elbow)``; the hand is carried.
+    Returns the new posture: only the humerus and the elbow move; the hand is carried (the
+    distal angles stay).
     """
-    wrist = wrist_of(R_h, elbow, upper_arm_m, forearm_m)
+    R_h = c.R_h
+    wrist = wrist_of(R_h, c.elbow, upper_arm_m, forearm_m)
     error = sub(target, wrist)
     distance = norm(error)
     if distance <= 0.0:
-        return R_h, elbow
+        return c
     goal = add(wrist, scale(error, min(step_m, distance) / distance))
     l1, l2 = upper_arm_m, forearm_m
     cos_flexion = (dot(goal, goal) - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
@@ -206,7 +239,7 @@ def position_step(
     moved = wrist_of(R_h, elbow, l1, l2)
     if norm(goal) > 1e-12 and norm(moved) > 1e-12:
         R_h = matmul(minimal_rotation(moved, goal), R_h)
-    return R_h, elbow
+    return Chain(R_h, elbow, c.pronation, c.wrist_flexion, c.wrist_abduction)
 
 
 @jitable
@@ -231,27 +264,16 @@ def _violated_mask(values: Violations) -> int:
 @jitable
 def _self_motion(
     t: LimitTables, R_h: Mat, elbow: float, H: Mat, axis: Vec, angle: float
-) -> tuple[Mat, float, float, float, float]:
-    """The posture pivoted by ``angle`` about ``axis`` with the hand ``H`` held.
-
-    Returns ``(R_h, pronation, wrist_flexion, wrist_abduction, pivot_violation)``.
-    """
+) -> Pivoted:
+    """The posture pivoted by ``angle`` about ``axis`` with the hand ``H`` held."""
     R = matmul(rotation_about(axis, angle), R_h)
     p, f, a = distal_for_hand(R, elbow, H)
-    return R, p, f, a, pivot_violation(violations_of_angles(t, R, elbow, p, f, a))
+    moved = Chain(R, elbow, p, f, a)
+    return Pivoted(moved, pivot_violation(chain_violations(t, moved)))
 
 
 @jitable
-def avoid_limits(
-    t: LimitTables,
-    s: LoopSettings,
-    R_h: Mat,
-    elbow: float,
-    pronation: float,
-    wrist_flexion: float,
-    wrist_abduction: float,
-    wrist: Vec,
-) -> tuple[Mat, float, float, float, bool, int]:
+def avoid_limits(t: LimitTables, s: LoopSettings, c: Chain, wrist: Vec) -> LimitAvoidance:
     """Step 5: pivot by ±1° steps (hand held) while a shoulder, forearm or wrist limit is violated.
 
     The direction is the one of the two 1° trials that lowers the summed violation more; the arm
@@ -259,37 +281,35 @@ def avoid_limits(
     zero. The number of steps is found by doubling and bisection rather than one by one — the same
     count whenever the violation falls steadily, at a fraction of the evaluations.
 
-    Returns ``(R_h, pronation, wrist_flexion, wrist_abduction, ok, active)``: ``ok`` when no such
-    limit is violated any more, ``active`` the bit mask (``1 << LIMIT_NAMES`` index) of the limits
-    that made it act.
+    The elbow is never moved (the position step's clamp holds it).
     """
-    values = violations_of_angles(t, R_h, elbow, pronation, wrist_flexion, wrist_abduction)
+    values = chain_violations(t, c)
     current = pivot_violation(values)
     if current <= 0.0:
-        return R_h, pronation, wrist_flexion, wrist_abduction, True, 0
+        return LimitAvoidance(c, True, 0)
     active = _violated_mask(values)
     ok, axis_sw = _shoulder_wrist_axis(wrist)
     if not ok:
-        return R_h, pronation, wrist_flexion, wrist_abduction, False, active
-    H = hand_frame_of(R_h, elbow, pronation, wrist_flexion, wrist_abduction)
+        return LimitAvoidance(c, False, active)
+    R_h, elbow, H = c.R_h, c.elbow, chain_hand(c)
     unit_step = s.pivot_step_rad
     plus = _self_motion(t, R_h, elbow, H, axis_sw, unit_step)
     minus = _self_motion(t, R_h, elbow, H, axis_sw, -unit_step)
-    sign, good = (1.0, plus) if plus[4] <= minus[4] else (-1.0, minus)
-    if good[4] >= current:  # a local minimum: the loop's stall handling takes over
-        return R_h, pronation, wrist_flexion, wrist_abduction, False, active
+    sign, good = (1.0, plus) if plus.violation <= minus.violation else (-1.0, minus)
+    if good.violation >= current:  # a local minimum: the loop's stall handling takes over
+        return LimitAvoidance(c, False, active)
     # Gallop: k = 1, 2, 4, … steps while the violation keeps falling and stays positive.
     good_k = 1
     k = 1
     bad_k = 0
-    while good[4] > 0.0 and k < s.max_pivot_steps:
+    while good.violation > 0.0 and k < s.max_pivot_steps:
         k = min(2 * k, s.max_pivot_steps)
         trial = _self_motion(t, R_h, elbow, H, axis_sw, sign * k * unit_step)
-        if trial[4] <= 0.0:
+        if trial.violation <= 0.0:
             bad_k = k  # first count known to clear every limit
             good_k, good = k, trial
             break
-        if trial[4] >= good[4]:
+        if trial.violation >= good.violation:
             bad_k = -k  # the fall stopped somewhere before k
             break
         good_k, good = k, trial
@@ -299,38 +319,30 @@ def avoid_limits(
         while high - low > 1:
             middle = (low + high) // 2
             trial = _self_motion(t, R_h, elbow, H, axis_sw, sign * middle * unit_step)
-            if trial[4] <= 0.0:
+            if trial.violation <= 0.0:
                 high, good = middle, trial
             else:
                 low = middle
     elif bad_k < 0:  # walk on one step at a time from the last count that still helped
         for count in range(good_k + 1, -bad_k):
             trial = _self_motion(t, R_h, elbow, H, axis_sw, sign * count * unit_step)
-            if trial[4] >= good[4]:
+            if trial.violation >= good.violation:
                 break
             good = trial
-            if good[4] <= 0.0:
+            if good.violation <= 0.0:
                 break
-    return good[0], good[1], good[2], good[3], good[4] <= 0.0, active
+    return LimitAvoidance(good.chain, good.violation <= 0.0, active)
 
 
 @jitable
 def errors(
-    R_h: Mat,
-    elbow: float,
-    pronation: float,
-    wrist_flexion: float,
-    wrist_abduction: float,
-    target: Vec,
-    H_target: Mat,
-    upper_arm_m: float,
-    forearm_m: float,
-) -> tuple[Vec, float, Vec, float, Mat]:
-    """(wrist, E_p, orientation error axis, E_o, hand frame) of a posture."""
-    wrist = wrist_of(R_h, elbow, upper_arm_m, forearm_m)
-    H = hand_frame_of(R_h, elbow, pronation, wrist_flexion, wrist_abduction)
+    c: Chain, target: Vec, H_target: Mat, upper_arm_m: float, forearm_m: float
+) -> PoseErrors:
+    """How far the posture ``c``'s hand is from (``target``, ``H_target``)."""
+    wrist = wrist_of(c.R_h, c.elbow, upper_arm_m, forearm_m)
+    H = chain_hand(c)
     axis, angle = rotvec(matmul_nt(H_target, H))
-    return wrist, norm(sub(target, wrist)), axis, angle, H
+    return PoseErrors(wrist, norm(sub(target, wrist)), axis, angle, H)
 
 
 @jitable
@@ -345,15 +357,15 @@ def grown_steps(e_p: float, e_o: float, step_p: float, step_o: float) -> tuple[f
 
 
 @jitable
-def _record(path: Any, row: int, R: Mat, elbow: float, p: float, f: float, a: float) -> int:
+def _record(path: Any, row: int, c: Chain) -> int:
     if row >= len(path):
         return row
     for j in range(9):
-        path[row, j] = R[j]
-    path[row, 9] = elbow
-    path[row, 10] = p
-    path[row, 11] = f
-    path[row, 12] = a
+        path[row, j] = c.R_h[j]
+    path[row, 9] = c.elbow
+    path[row, 10] = c.pronation
+    path[row, 11] = c.wrist_flexion
+    path[row, 12] = c.wrist_abduction
     return row + 1
 
 
@@ -379,23 +391,20 @@ def behaviour_loop(
     compiled entry point.
     """
     if s.impose_comfort:  # step 2
-        pronation = s.comfort_pronation_rad
-        wrist_flexion = 0.0
-        wrist_abduction = 0.0
-    rows = _record(path, 0, R_h, elbow, pronation, wrist_flexion, wrist_abduction)
+        c = Chain(R_h, elbow, s.comfort_pronation_rad, 0.0, 0.0)
+    else:
+        c = Chain(R_h, elbow, pronation, wrist_flexion, wrist_abduction)
+    rows = _record(path, 0, c)
     active = 0
     best_progress = math.inf
     since_progress = 0
     iterations = 0
     converged = False
     stalled = False
-    values = violations_of_angles(t, R_h, elbow, pronation, wrist_flexion, wrist_abduction)
-    limits_ok = pivot_violation(values) <= 0.0
+    limits_ok = pivot_violation(chain_violations(t, c)) <= 0.0
     while True:
-        wrist, e_p, axis, e_o, H = errors(
-            R_h, elbow, pronation, wrist_flexion, wrist_abduction, target, H_target,
-            upper_arm_m, forearm_m,
-        )  # fmt: skip
+        e = errors(c, target, H_target, upper_arm_m, forearm_m)
+        e_p, e_o = e.position_error_m, e.orientation_error_rad
         reached = e_p <= s.position_tolerance_m and e_o <= s.orientation_tolerance_rad
         if reached and limits_ok:
             converged = True
@@ -418,27 +427,18 @@ def behaviour_loop(
         if s.adaptive_steps:
             step_p, step_o = grown_steps(e_p, e_o, step_p, step_o)
         if e_p > s.position_tolerance_m:  # step 3
-            R_h, elbow = position_step(
-                R_h, elbow, target, step_p, upper_arm_m, forearm_m, t.elbow_low, t.elbow_high
-            )
-            wrist, e_p, axis, e_o, H = errors(
-                R_h, elbow, pronation, wrist_flexion, wrist_abduction, target, H_target,
-                upper_arm_m, forearm_m,
-            )  # fmt: skip
+            c = position_step(c, target, step_p, upper_arm_m, forearm_m, t.elbow_low, t.elbow_high)
+            e = errors(c, target, H_target, upper_arm_m, forearm_m)
+            e_p, e_o = e.position_error_m, e.orientation_error_rad
         if e_o > s.orientation_tolerance_rad:  # step 4
-            R_h, pronation, wrist_flexion, wrist_abduction = orientation_step(
-                s, R_h, elbow, pronation, wrist_flexion, wrist_abduction,
-                axis, min(step_o, e_o), e_p, wrist, H,
-            )  # fmt: skip
-        R_h, pronation, wrist_flexion, wrist_abduction, limits_ok, acted = avoid_limits(
-            t, s, R_h, elbow, pronation, wrist_flexion, wrist_abduction, wrist
-        )  # step 5
-        active |= acted
-        rows = _record(path, rows, R_h, elbow, pronation, wrist_flexion, wrist_abduction)
-    values = violations_of_angles(t, R_h, elbow, pronation, wrist_flexion, wrist_abduction)
+            c = orientation_step(s, c, e.axis, min(step_o, e_o), e_p, e.wrist, e.H)
+        step_five = avoid_limits(t, s, c, e.wrist)
+        c, limits_ok = step_five.chain, step_five.ok
+        active |= step_five.active
+        rows = _record(path, rows, c)
     return LoopResult(
-        R_h, elbow, pronation, wrist_flexion, wrist_abduction, converged, iterations, e_p, e_o,
-        limits_ok, active, stalled, rows, values,
+        c.R_h, c.elbow, c.pronation, c.wrist_flexion, c.wrist_abduction, converged, iterations,
+        e_p, e_o, limits_ok, active, stalled, rows, chain_violations(t, c),
     )  # fmt: skip
 
 
