@@ -115,9 +115,12 @@ def solve_path(
             position, orientation = pose
             targets.append(_target(position, orientation))
         except (TypeError, ValueError) as err:
-            raise InputError(f"pose {index}: expected (position, orientation)") from err
+            raise InputError(
+                f"pose {index}: expected (position, orientation)", field=f"poses[{index}]"
+            ) from err
         except InputError as err:
-            raise InputError(f"pose {index}: {err}") from err
+            field = f"poses[{index}]" + (f".{err.field}" if err.field else "")
+            raise InputError(f"pose {index}: {err}", field=field) from err
     body, limits, prior = _shipped_defaults(body, limits, method, prior)
     return solve_path_targets(
         targets, start, body=body, limits=limits, method=method, side=side, params=params,

@@ -152,7 +152,12 @@ def _run_solve(args: argparse.Namespace) -> int:
                     if first:  # later lines go on from here, as Solver.solve_path's do
                         path.params, path.prior_step_rad = following, STREAM_PRIOR_STEP_RAD
             except InputError as err:
-                raise InputError(f"{args.file}: line {number}: {err}") from err
+                raise InputError(
+                    f"{args.file}: line {number}: {err}",
+                    field=err.field,
+                    source=args.file,
+                    line=number,
+                ) from err
             python_s += time.perf_counter() - started
             if python_s > SOLVE_PYTHON_BUDGET_S:
                 defer_loading(False)  # the same answers from here on, compiled

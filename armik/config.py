@@ -73,51 +73,63 @@ def read_toml(path: Path) -> dict[str, Any]:
         with path.open("rb") as handle:
             return tomllib.load(handle)
     except FileNotFoundError as err:
-        raise ConfigError(f"config file {path} not found") from err
+        raise ConfigError(f"config file {path} not found", path=str(path)) from err
     except OSError as err:  # a directory, no permission
-        raise ConfigError(f"config file {path}: cannot read it ({err.strerror})") from err
+        raise ConfigError(
+            f"config file {path}: cannot read it ({err.strerror})", path=str(path)
+        ) from err
     except UnicodeDecodeError as err:
-        raise ConfigError(f"{path}: not a text file (TOML is UTF-8; byte {err.start})") from err
+        raise ConfigError(
+            f"{path}: not a text file (TOML is UTF-8; byte {err.start})", path=str(path)
+        ) from err
     except tomllib.TOMLDecodeError as err:
-        raise ConfigError(f"{path}: invalid TOML: {err}") from err
+        raise ConfigError(f"{path}: invalid TOML: {err}", path=str(path)) from err
 
 
 class _Section:
     """A TOML table with key lookups that produce one-line errors naming file and key."""
 
-    def __init__(self, data: dict[str, Any], where: str) -> None:
-        self.data, self.where = data, where
+    def __init__(self, data: dict[str, Any], where: str, dotted: str = "") -> None:
+        self.data, self.where, self.dotted = data, where, dotted
+
+    def key_path(self, key: str) -> str:
+        """``key`` of this table, dotted from the file's top (``ConfigError.key``)."""
+        return f"{self.dotted}.{key}" if self.dotted else key
+
+    def error(self, message: str, key: str) -> ConfigError:
+        """The one-line error about ``key`` of this table: where, then ``message``."""
+        return ConfigError(f"{self.where}: {message}", key=self.key_path(key))
 
     def only(self, *keys: str) -> _Section:
         """This table, checked to hold no key but ``keys``: a typo is an error, not a default."""
         unknown = sorted(set(self.data) - set(keys))
         if unknown:
-            raise ConfigError(
-                f"{self.where}: unknown key {unknown[0]!r} (valid keys: {', '.join(keys)})"
+            raise self.error(
+                f"unknown key {unknown[0]!r} (valid keys: {', '.join(keys)})", unknown[0]
             )
         return self
 
     def table(self, key: str) -> _Section:
         value = self.data.get(key)
         if not isinstance(value, dict):
-            raise ConfigError(f"{self.where}: missing table [{key}]")
-        return _Section(value, f"{self.where} [{key}]")
+            raise self.error(f"missing table [{key}]", key)
+        return _Section(value, f"{self.where} [{key}]", self.key_path(key))
 
     def number(self, key: str) -> float:
         if key not in self.data:
-            raise ConfigError(f"{self.where}: '{key}' is missing (a number)")
+            raise self.error(f"'{key}' is missing (a number)", key)
         value = self.data[key]
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"{self.where}: '{key}' must be a number, got {value!r}")
+            raise self.error(f"'{key}' must be a number, got {value!r}", key)
         if not math.isfinite(value):
-            raise ConfigError(f"{self.where}: '{key}' must be finite")
+            raise self.error(f"'{key}' must be finite", key)
         return float(value)
 
     def degrees(self, key: str, low: float, high: float) -> float:
         """A number of degrees within [low, high] (what a joint can mean), in radians."""
         value = self.number(key)
         if not low <= value <= high:
-            raise ConfigError(f"{self.where}: '{key}' = {value:g}° outside {low:g}..{high:g}°")
+            raise self.error(f"'{key}' = {value:g}° outside {low:g}..{high:g}°", key)
         return math.radians(value)
 
     def degrees_list(self, key: str, low: float, high: float) -> tuple[float, ...]:
@@ -125,17 +137,15 @@ class _Section:
         values = self.numbers(key)
         for value in values:
             if not low <= value <= high:
-                raise ConfigError(
-                    f"{self.where}: '{key}' holds {value:g}°, outside {low:g}..{high:g}°"
-                )
+                raise self.error(f"'{key}' holds {value:g}°, outside {low:g}..{high:g}°", key)
         return tuple(math.radians(v) for v in values)
 
     def degree_range(self, low: float, high: float) -> RangeLimit:
         """The table's ``min_deg``..``max_deg``, each within [low, high], min ≤ max."""
         lo, hi = self.degrees("min_deg", low, high), self.degrees("max_deg", low, high)
         if lo > hi:
-            raise ConfigError(
-                f"{self.where}: min_deg {math.degrees(lo):g}° > max_deg {math.degrees(hi):g}°"
+            raise self.error(
+                f"min_deg {math.degrees(lo):g}° > max_deg {math.degrees(hi):g}°", "min_deg"
             )
         return RangeLimit(lo, hi)
 
@@ -147,7 +157,7 @@ class _Section:
         if not isinstance(value, list) or not all(
             isinstance(v, (int, float)) and not isinstance(v, bool) for v in value
         ):
-            raise ConfigError(f"{self.where}: '{key}' must be a list of numbers")
+            raise self.error(f"'{key}' must be a list of numbers", key)
         return tuple(float(v) for v in value)
 
     def radians(self, key: str) -> tuple[float, ...]:
@@ -184,7 +194,7 @@ def _body_of(root: _Section) -> ArmBody:
     except ConfigError as err:  # the file's name first, as every other body-file error says it
         if str(err).startswith(body_table.where):
             raise
-        raise ConfigError(f"{body_table.where}: {err}") from err
+        raise ConfigError(f"{body_table.where}: {err}", key=err.key or "body") from err
 
 
 def body_config_from_dict(data: dict[str, Any], where: str = "body config") -> BodyConfig:
@@ -231,7 +241,9 @@ def body_config_from_dict(data: dict[str, Any], where: str = "body config") -> B
         )
     except ConfigError as err:  # the limit classes' own checks do not know the file
         message = str(err)
-        raise ConfigError(message if message.startswith(where) else f"{where}: {message}") from err
+        raise ConfigError(
+            message if message.startswith(where) else f"{where}: {message}", key=err.key or "limits"
+        ) from err
     return BodyConfig(body, joint_limits)
 
 
@@ -239,7 +251,7 @@ def _axial_rotation(axial: _Section) -> AxialRotationRange:
     """The axial-rotation table; without ``overhead_blend_deg`` it keeps the hanging chart."""
     blend = axial.radians("overhead_blend_deg") if "overhead_blend_deg" in axial.data else None
     if blend is not None and len(blend) != 2:
-        raise ConfigError(f"{axial.where}: 'overhead_blend_deg' must be [from, to]")
+        raise axial.error("'overhead_blend_deg' must be [from, to]", "overhead_blend_deg")
     start, end = blend if blend is not None else (math.inf, math.inf)
     return AxialRotationRange(
         axial.degrees_list("elevation_deg", 0.0, 180.0),
@@ -272,7 +284,11 @@ def _read_config(
 ) -> _T:
     """A config file (``path``, or the shipped one of that name) read and built."""
     file = shipped_config_path(shipped) if path is None else Path(path)
-    return build(read_toml(file), str(file))
+    try:
+        return build(read_toml(file), str(file))
+    except ConfigError as err:  # every error of the file names it, for code too
+        err.path = err.path or str(file)
+        raise
 
 
 def default_limits() -> JointLimits:
@@ -288,12 +304,13 @@ def swivel_prior_from_dict(data: dict[str, Any], source: str) -> SwivelPrior:
     """
     model = data.get("model")
     if not isinstance(model, dict):
-        raise ConfigError(f"{source}: missing table [model]")
+        raise ConfigError(f"{source}: missing table [model]", key="model")
     try:
         features = tuple(model["features"])
         if features != PRIOR_FEATURES:
             raise ConfigError(
-                f"{source}: model.features {list(features)} != {list(PRIOR_FEATURES)}"
+                f"{source}: model.features {list(features)} != {list(PRIOR_FEATURES)}",
+                key="model.features",
             )
         provenance = data.get("provenance", {})
         return SwivelPrior(
@@ -306,13 +323,15 @@ def swivel_prior_from_dict(data: dict[str, Any], source: str) -> SwivelPrior:
             provenance=tuple((str(k), str(v)) for k, v in provenance.items()),
         )
     except KeyError as err:
-        raise ConfigError(f"{source}: model.{err.args[0]} is missing") from err
+        raise ConfigError(
+            f"{source}: model.{err.args[0]} is missing", key=f"model.{err.args[0]}"
+        ) from err
     except (TypeError, ValueError) as err:
-        raise ConfigError(f"{source}: [model]: {err}") from err
+        raise ConfigError(f"{source}: [model]: {err}", key="model") from err
     except ConfigError as err:  # SwivelPrior's own checks: the file's name first
         if str(err).startswith(source):
             raise
-        raise ConfigError(f"{source}: [model]: {err}") from err
+        raise ConfigError(f"{source}: [model]: {err}", key=err.key or "model") from err
 
 
 def swivel_prior_toml(prior: SwivelPrior) -> str:

@@ -23,11 +23,43 @@ class UsageError(ArmikError):
 
 
 class ConfigError(ArmikError):
-    """A config file or value is missing, malformed or out of range."""
+    """A config file or value is missing, malformed or out of range.
+
+    The message names the file and the key for a person; the attributes name them for code
+    (an editor that marks the line, a set-up tool that offers the fix).
+
+    Attributes:
+        path: The file the value came from, when it came from one (else None).
+        key: The table or key at fault, dotted as the file nests it
+            (``"limits.wrist_ellipse.a_deg"``, ``"teleop.rate_hz"``), when one is (else None).
+    """
+
+    def __init__(self, message: str, *, path: str | None = None, key: str | None = None) -> None:
+        super().__init__(message)
+        self.path, self.key = path, key
 
 
 class InputError(ArmikError):
-    """A user-supplied input (a JSON line, a pose message, a CLI value) is malformed."""
+    """A user-supplied input (a JSON line, a pose message, a CLI value) is malformed.
+
+    Attributes:
+        field: The field at fault, a dotted path such as ``"orientation.quat_wxyz[2]"`` or
+            ``"start.elbow"``, when one is (else None).
+        source: Where the input was read from (a file name, ``"-"`` for standard input), when
+            known (else None).
+        line: The line of ``source`` it was on, counting from 1, when it was read by lines.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        field: str | None = None,
+        source: str | None = None,
+        line: int | None = None,
+    ) -> None:
+        super().__init__(message)
+        self.field, self.source, self.line = field, source, line
 
 
 class CalibrationError(ArmikError):

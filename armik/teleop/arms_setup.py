@@ -48,7 +48,9 @@ def _merged(raw: dict[str, Any], arm: str, name: str) -> dict[str, Any]:
     """The top-level table ``name`` with the arm's own keys laid over it."""
     shared, own = raw.get(name, {}), raw["arm"][arm].get(name, {})
     if not isinstance(own, dict) or not isinstance(shared, dict):
-        raise ConfigError(f"[arm.{arm}.{name}] and [{name}] must be tables")
+        raise ConfigError(
+            f"[arm.{arm}.{name}] and [{name}] must be tables", key=f"arm.{arm}.{name}"
+        )
     return {**shared, **own}
 
 
@@ -67,7 +69,9 @@ def arm_setups(raw: dict[str, Any], buses: tuple[Rig, ...], path: Path) -> tuple
                     why = "one cycle drives both arms" if key == "rate_hz" else "the table's name"
                     raise ConfigError(
                         f"{path}: [arm.{arm}.teleop] {key}: set by the session ({why}); "
-                        + ("set it in [teleop]" if key == "rate_hz" else "leave it out")
+                        + ("set it in [teleop]" if key == "rate_hz" else "leave it out"),
+                        path=str(path),
+                        key=f"arm.{arm}.teleop.{key}",
                     )
             teleop_table.pop("side", None)
             try:
@@ -82,5 +86,8 @@ def arm_setups(raw: dict[str, Any], buses: tuple[Rig, ...], path: Path) -> tuple
                     )
                 )
             except (TypeError, ValueError, ConfigError) as err:
-                raise ConfigError(f"{path}: [arm.{arm}] {err}") from err
+                inner = getattr(err, "key", None)  # teleop.rate_hz: the arm's own, or shared
+                raise ConfigError(
+                    f"{path}: [arm.{arm}] {err}", path=str(path), key=inner and f"arm.{arm}.{inner}"
+                ) from err
     return tuple(sorted(setups, key=lambda s: ("left", "right").index(s.arm)))

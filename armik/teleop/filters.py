@@ -110,16 +110,21 @@ class PoseFilterParams:
         defaults = cls()
         enabled = table.get("enabled", True)
         if not isinstance(enabled, bool):
-            raise ConfigError(f"[filter] enabled = {enabled!r}: must be true or false")
+            raise ConfigError(
+                f"[filter] enabled = {enabled!r}: must be true or false", key="filter.enabled"
+            )
         parts = {}
         for name in ("position", "orientation"):
             sub = table.get(name, {})
             if not isinstance(sub, Mapping):
-                raise ConfigError(f"[filter] {name}: must be a table")
+                raise ConfigError(f"[filter] {name}: must be a table", key=f"filter.{name}")
             _check_keys(f"[filter.{name}]", sub, ("min_cutoff_hz", "beta", "d_cutoff_hz"))
             for key, value in sub.items():
                 if isinstance(value, bool) or not isinstance(value, (int, float)):
-                    raise ConfigError(f"[filter.{name}] {key} = {value!r}: must be a number")
+                    raise ConfigError(
+                        f"[filter.{name}] {key} = {value!r}: must be a number",
+                        key=f"filter.{name}.{key}",
+                    )
             parts[name] = replace(getattr(defaults, name), **{k: float(v) for k, v in sub.items()})
         return cls(position=parts["position"], orientation=parts["orientation"], enabled=enabled)
 
@@ -127,7 +132,10 @@ class PoseFilterParams:
 def _check_keys(where: str, table: Mapping[str, object], valid: tuple[str, ...]) -> None:
     unknown = sorted(set(table) - set(valid))
     if unknown:
-        raise ConfigError(f"{where}: unknown key {unknown[0]!r} (valid keys: {', '.join(valid)})")
+        raise ConfigError(
+            f"{where}: unknown key {unknown[0]!r} (valid keys: {', '.join(valid)})",
+            key=f"{where.strip('[]')}.{unknown[0]}",
+        )
 
 
 CLOCK_RESET_S = 1.0

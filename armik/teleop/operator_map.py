@@ -91,15 +91,28 @@ class OperatorMap:
         rotation = np.array(self.R_body_operator, dtype=np.float64)
         offset = np.array(self.offset_m, dtype=np.float64)
         if rotation.shape != (3, 3) or not np.all(np.isfinite(rotation)):
-            raise ConfigError("[operator] rotation_matrix: must be a finite 3×3 matrix")
+            raise ConfigError(
+                "[operator] rotation_matrix: must be a finite 3×3 matrix",
+                key="operator.rotation_matrix",
+            )
         if orthonormality_error(rotation) > ORTHONORMAL_TOLERANCE:
-            raise ConfigError("[operator] rotation_matrix: not a rotation (orthonormal, det +1)")
+            raise ConfigError(
+                "[operator] rotation_matrix: not a rotation (orthonormal, det +1)",
+                key="operator.rotation_matrix",
+            )
         if offset.shape != (3,) or not np.all(np.isfinite(offset)):
-            raise ConfigError("[operator] offset_m: must be 3 finite numbers (metres)")
+            raise ConfigError(
+                "[operator] offset_m: must be 3 finite numbers (metres)", key="operator.offset_m"
+            )
         if isinstance(self.scale, bool) or not (math.isfinite(self.scale) and self.scale > 0.0):
-            raise ConfigError(f"[operator] scale = {self.scale!r}: must be a positive number")
+            raise ConfigError(
+                f"[operator] scale = {self.scale!r}: must be a positive number",
+                key="operator.scale",
+            )
         if self.engage not in ENGAGE_MODES:
-            raise ConfigError(f"[operator] engage = {self.engage!r}: absolute or relative")
+            raise ConfigError(
+                f"[operator] engage = {self.engage!r}: absolute or relative", key="operator.engage"
+            )
         rotation.flags.writeable = False
         offset.flags.writeable = False
         object.__setattr__(self, "R_body_operator", rotation)
@@ -116,27 +129,36 @@ class OperatorMap:
         unknown = sorted(set(table) - set(OPERATOR_KEYS))
         if unknown:
             raise ConfigError(
-                f"[operator]: unknown key {unknown[0]!r} (valid keys: {', '.join(OPERATOR_KEYS)})"
+                f"[operator]: unknown key {unknown[0]!r} (valid keys: {', '.join(OPERATOR_KEYS)})",
+                key=f"operator.{unknown[0]}",
             )
         rotation: FloatArray = np.eye(3)
         offset: FloatArray = np.zeros(3)
+        key = "operator.rotation_matrix"
         try:
             if "rotation_matrix" in table:
                 rows = table["rotation_matrix"]
                 rotation = matrix_from_rows(rows, "[operator] rotation_matrix")
+            key = "operator.offset_m"
             if "offset_m" in table:
                 offset = position_from_message(table["offset_m"], "[operator] offset_m")
         except InputError as err:
-            raise ConfigError(str(err)) from err
+            raise ConfigError(str(err), key=key) from err
         scale = table.get("scale", 1.0)
         if isinstance(scale, bool) or not isinstance(scale, (int, float)):
-            raise ConfigError(f"[operator] scale = {scale!r}: must be a positive number")
+            raise ConfigError(
+                f"[operator] scale = {scale!r}: must be a positive number", key="operator.scale"
+            )
         mirror = table.get("mirror", False)
         if not isinstance(mirror, bool):
-            raise ConfigError(f"[operator] mirror = {mirror!r}: must be true or false")
+            raise ConfigError(
+                f"[operator] mirror = {mirror!r}: must be true or false", key="operator.mirror"
+            )
         engage = table.get("engage", "absolute")
         if not isinstance(engage, str):
-            raise ConfigError(f"[operator] engage = {engage!r}: absolute or relative")
+            raise ConfigError(
+                f"[operator] engage = {engage!r}: absolute or relative", key="operator.engage"
+            )
         return cls(
             R_body_operator=rotation,
             offset_m=offset,

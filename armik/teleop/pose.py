@@ -76,9 +76,8 @@ class MessageFieldError(InputError):
     """
 
     def __init__(self, field: str, problem: str) -> None:
-        self.field = field
+        super().__init__(f"{field}: {problem}", field=field)
         self.problem = problem
-        super().__init__(f"{field}: {problem}")
 
     def __reduce__(self) -> tuple[type, tuple[object, ...]]:
         return (type(self), (self.field, self.problem))  # pickles (multiprocessing)

@@ -95,7 +95,9 @@ def load_setup(rig_path: str | Path | None = None, port: str | None = None) -> S
         try:  # the session's [teleop]: its rate (each arm has its own settings)
             shared = TeleopConfig.from_table(raw.get("teleop", {}))
         except (TypeError, ValueError, ConfigError) as err:
-            raise ConfigError(f"{path}: {err}") from err
+            raise ConfigError(
+                f"{path}: {err}", path=str(path), key=getattr(err, "key", None)
+            ) from err
         right = arms[-1]
         return SessionSetup(rig, path, shared, right.operator_map, right.filter_params,
                             load_body(), raw, arms, buses)  # fmt: skip
@@ -104,9 +106,9 @@ def load_setup(rig_path: str | Path | None = None, port: str | None = None) -> S
         operator_map = OperatorMap.from_table(raw.get("operator", {}))
         filter_params = PoseFilterParams.from_table(raw.get("filter", {}))
     except (TypeError, ValueError) as err:
-        raise ConfigError(f"{path}: {err}") from err
+        raise ConfigError(f"{path}: {err}", path=str(path)) from err
     except ConfigError as err:
-        raise ConfigError(f"{path}: {err}") from err
+        raise ConfigError(f"{path}: {err}", path=str(path), key=err.key) from err
     return SessionSetup(rig, path, teleop, operator_map, filter_params, load_body(), raw)
 
 
@@ -124,7 +126,7 @@ def _check_tables(raw: dict[str, Any], path: Path) -> None:
         if name not in RIG_TABLES:
             near = difflib.get_close_matches(name, RIG_TABLES, n=1)
             hint = f"; did you mean [{near[0]}]?" if near else f" (valid: {', '.join(RIG_TABLES)})"
-            raise ConfigError(f"{path}: unknown table [{name}]{hint}")
+            raise ConfigError(f"{path}: unknown table [{name}]{hint}", path=str(path), key=name)
 
 
 def prepare_solver(body: ArmBody, limits: JointLimits, notice_after_s: float = 3.0) -> None:

@@ -79,23 +79,32 @@ class TeleopConfig:
         ):
             value = getattr(self, name)
             if not (_is_number(value) and math.isfinite(value) and value > 0):
-                raise ConfigError(f"[teleop] {name} = {value!r}: must be a positive number")
+                raise ConfigError(
+                    f"[teleop] {name} = {value!r}: must be a positive number", key=f"teleop.{name}"
+                )
         if self.rate_hz > MAX_RATE_HZ:
-            raise ConfigError(f"[teleop] rate_hz = {self.rate_hz!r}: at most {MAX_RATE_HZ:g} Hz")
+            raise ConfigError(
+                f"[teleop] rate_hz = {self.rate_hz!r}: at most {MAX_RATE_HZ:g} Hz",
+                key="teleop.rate_hz",
+            )
         if self.max_joint_jump_rad > math.pi:  # goals are taken in the nearest turn: ≤ π apart
             raise ConfigError(
                 f"[teleop] max_joint_jump_rad = {self.max_joint_jump_rad!r}: at most π "
-                "(a larger one would never refuse a jump)"
+                "(a larger one would never refuse a jump)",
+                key="teleop.max_joint_jump_rad",
             )
         value = self.align_min_s
         if not (_is_number(value) and math.isfinite(value) and value >= 0):
-            raise ConfigError(f"[teleop] align_min_s = {value!r}: must be a number ≥ 0")
+            raise ConfigError(
+                f"[teleop] align_min_s = {value!r}: must be a number ≥ 0", key="teleop.align_min_s"
+            )
         if self.method not in ("optimization", "rules", "middle", "human"):
             raise ConfigError(
-                f"[teleop] method {self.method!r}: optimization, rules, middle or human"
+                f"[teleop] method {self.method!r}: optimization, rules, middle or human",
+                key="teleop.method",
             )
         if self.side not in ("right", "left"):
-            raise ConfigError(f"[teleop] side {self.side!r}: right or left")
+            raise ConfigError(f"[teleop] side {self.side!r}: right or left", key="teleop.side")
 
     @classmethod
     def from_table(cls, table: Mapping[str, object]) -> TeleopConfig:
@@ -108,7 +117,8 @@ class TeleopConfig:
         unknown = sorted(set(table) - known)
         if unknown:
             raise ConfigError(
-                f"[teleop]: unknown key {unknown[0]!r} (valid keys: {', '.join(sorted(known))})"
+                f"[teleop]: unknown key {unknown[0]!r} (valid keys: {', '.join(sorted(known))})",
+                key=f"teleop.{unknown[0]}",
             )
         return cls(**table)  # type: ignore[arg-type]
 
