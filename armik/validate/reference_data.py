@@ -16,6 +16,7 @@ points.
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import math
 import os
@@ -30,6 +31,9 @@ from numpy.typing import NDArray
 from armik.errors import InputError
 
 DATA_FILE = "ue_adl_endpoints.csv"
+#: SHA-256 of the shipped ``DATA_FILE``: every published figure comes from exactly these bytes
+#: (``config/swivel_prior.toml`` records the same hash), so a changed or cut file is refused.
+DATA_SHA256 = "1d8138723282707d2863eac7263ecf97c0c0d0b6f1a0448f0da486602653cdf6"
 
 _KEY_POINTS = {
     "greater_tubercle_m": "GTH",
@@ -61,8 +65,13 @@ class ReferenceDataError(InputError):
     """
 
     def __init__(self, path: str, line: int, column: str, problem: str) -> None:
-        super().__init__(f"{path}: line {line}, column '{column}': {problem}")
-        self.path, self.line, self.column, self.problem = path, line, column, problem
+        super().__init__(
+            f"{path}: line {line}, column '{column}': {problem}",
+            field=column,
+            source=path,
+            line=line,
+        )
+        self.path, self.column, self.problem = path, column, problem
 
     def __reduce__(self) -> tuple[type, tuple[object, ...]]:
         return (type(self), (self.path, self.line, self.column, self.problem))  # pickles
@@ -244,14 +253,41 @@ def load_adl_endpoints(path: str | os.PathLike[str] | None = None) -> list[Measu
         InputError: The file cannot be read.
     """
     if path is None:
-        resource = files("armik.validate") / "data" / DATA_FILE
-        text = io.StringIO(resource.read_text(encoding="utf-8"), newline="")
-        return list(_parse(text, f"armik.validate/data/{DATA_FILE}"))
+        return list(_parse(io.StringIO(shipped_data_text(), newline=""), SHIPPED_NAME))
     try:
         with open(path, encoding="utf-8", newline="") as stream:
             return list(_parse(stream, os.fspath(path)))
     except OSError as err:
         raise InputError(f"cannot read reference data '{os.fspath(path)}': {err.strerror}") from err
+
+
+SHIPPED_NAME = f"armik.validate/data/{DATA_FILE}"
+
+
+def shipped_data_text() -> str:
+    """The shipped measured-data file, checked to be the bytes the figures were made from.
+
+    Raises:
+        InputError: The file is missing, unreadable, or not those bytes (cut short, edited):
+            armik's install is damaged.
+    """
+    try:
+        data = (files("armik.validate") / "data" / DATA_FILE).read_bytes()
+    except OSError as err:
+        raise InputError(
+            f"the shipped reference data {SHIPPED_NAME} cannot be read ({err.strerror}): "
+            "reinstall armik (pip install --force-reinstall armik)",
+            source=SHIPPED_NAME,
+        ) from err
+    digest = hashlib.sha256(data).hexdigest()
+    if digest != DATA_SHA256:
+        raise InputError(
+            f"the shipped reference data {SHIPPED_NAME} is not the published file (SHA-256 "
+            f"{digest[:12]}…, {len(data)} bytes; expected {DATA_SHA256[:12]}…): reinstall armik "
+            "(pip install --force-reinstall armik)",
+            source=SHIPPED_NAME,
+        )
+    return data.decode("utf-8")
 
 
 def _unit(vector: NDArray[np.float64], what: str) -> NDArray[np.float64]:

@@ -244,3 +244,49 @@ def test_required_columns_are_all_in_the_file() -> None:
 def test_missing_file_is_an_input_error(tmp_path: Path) -> None:
     with pytest.raises(InputError, match="cannot read reference data"):
         load_adl_endpoints(tmp_path / "absent.csv")
+
+
+def _shipped_folder_holding(tmp_path: Path, data: bytes | None) -> Path:
+    """A stand-in for the installed ``armik.validate`` folder whose data file holds ``data``."""
+    (tmp_path / "data").mkdir()
+    if data is not None:
+        (tmp_path / "data" / "ue_adl_endpoints.csv").write_bytes(data)
+    return tmp_path
+
+
+@pytest.mark.parametrize(
+    ("damage", "says"),
+    [
+        (lambda b: b[: len(b) // 2], "not the published file"),  # cut short: half the rows
+        (lambda b: b.replace(b"drink_grasp", b"reach_across", 1), "not the published file"),
+        (lambda b: None, "cannot be read"),  # gone
+    ],
+    ids=["cut", "edited", "missing"],
+)
+def test_a_damaged_shipped_file_is_refused_in_one_line_not_read(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys, damage, says
+) -> None:
+    import armik.validate.reference_data as reference_data
+    from armik.cli import main
+
+    folder = _shipped_folder_holding(tmp_path, damage(DATA.read_bytes()))
+    monkeypatch.setattr(reference_data, "files", lambda package: folder)
+    with pytest.raises(InputError, match=says) as caught:
+        load_adl_endpoints()
+    assert caught.value.source == "armik.validate/data/ue_adl_endpoints.csv"
+    assert "reinstall armik" in str(caught.value)
+    assert main(["fit-prior", "--out", str(tmp_path / "prior.toml")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and says in err[0], err
+    assert not (tmp_path / "prior.toml").exists()
+
+
+def test_the_shipped_file_is_the_published_one_whose_hash_the_prior_records() -> None:
+    import hashlib
+
+    from armik.config import load_swivel_prior
+    from armik.validate.reference_data import DATA_SHA256
+
+    assert hashlib.sha256(DATA.read_bytes()).hexdigest() == DATA_SHA256
+    assert dict(load_swivel_prior().provenance)["data_sha256"] == DATA_SHA256
+    assert len(load_adl_endpoints()) == 240
