@@ -15,7 +15,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from armik.config import load_body, load_swivel_prior
-from armik.errors import InputError
+from armik.errors import InputError, field_named
 from armik.kinematics.arrays import FloatArray
 from armik.kinematics.body import ArmBody
 from armik.kinematics.frames import (
@@ -142,6 +142,14 @@ def _shipped_defaults(
 
 def _target(position: object, orientation: object) -> HandTarget:
     """A hand target from `solve`'s arguments, imprecise but usable as `armik solve` takes it."""
+    with field_named("orientation"):
+        matrix = _rotation_matrix(orientation)
+    with field_named("position"):
+        return HandTarget(numeric_array(position, "position"), matrix)
+
+
+def _rotation_matrix(orientation: object) -> FloatArray:
+    """An orientation as `solve` takes it, imprecise but usable, as an exact rotation matrix."""
     if hasattr(orientation, "as_matrix"):  # a scipy Rotation
         orientation = orientation.as_matrix()
     matrix = numeric_array(orientation, "orientation")
@@ -155,4 +163,4 @@ def _target(position: object, orientation: object) -> HandTarget:
                 f"rounding stays within {NEAR_ROTATION_TOLERANCE:g}): give orthonormal columns "
                 "u, v, w = u × v"
             )
-    return HandTarget(numeric_array(position, "position"), exact_if_near_rotation(matrix))
+    return exact_if_near_rotation(matrix)

@@ -96,7 +96,7 @@ def _open_input(name: str) -> TextIO:
     try:
         return open(name, encoding="utf-8", errors="replace")  # noqa: SIM115 - closed by caller
     except OSError as err:
-        raise InputError(f"cannot read {name}: {err.strerror}") from err
+        raise InputError(f"cannot read {name}: {err.strerror}", source=name) from err
 
 
 #: Solve time ``armik solve`` spends in Python before it loads the compiled loop: about what

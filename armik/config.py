@@ -194,7 +194,8 @@ def _body_of(root: _Section) -> ArmBody:
     except ConfigError as err:  # the file's name first, as every other body-file error says it
         if str(err).startswith(body_table.where):
             raise
-        raise ConfigError(f"{body_table.where}: {err}", key=err.key or "body") from err
+        key = f"body.{err.key}" if err.key else "body"  # ArmBody's own checks name the length
+        raise ConfigError(f"{body_table.where}: {err}", key=key) from err
 
 
 def body_config_from_dict(data: dict[str, Any], where: str = "body config") -> BodyConfig:

@@ -10,6 +10,9 @@ raise is bad input and bad configuration; the servo layer's faults are in
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
+
 EXIT_OK, EXIT_RUNTIME, EXIT_USAGE = 0, 1, 2
 """The exit codes of every ``armik`` command: success, a runtime failure, bad usage or input."""
 
@@ -60,6 +63,21 @@ class InputError(ArmikError):
     ) -> None:
         super().__init__(message)
         self.field, self.source, self.line = field, source, line
+
+
+@contextmanager
+def field_named(field: str) -> Iterator[None]:
+    """Within it, an ``InputError`` that names no field is given ``field``, the part being read.
+
+    For the checks deep below a field (a position too far, a start no arm can take) that do not
+    know which field of the input they were given.
+    """
+    try:
+        yield
+    except InputError as err:
+        if err.field is None:
+            err.field = field
+        raise
 
 
 class CalibrationError(ArmikError):

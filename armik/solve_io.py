@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from armik.errors import ConfigError, InputError
+from armik.errors import ConfigError, InputError, field_named
 from armik.kinematics.body import ArmBody
 from armik.kinematics.frames import FloatArray, mirror_hand_frame, mirror_point
 from armik.kinematics.limits import JointLimits
@@ -28,6 +28,7 @@ from armik.kinematics.posture import (
     posture_from_points,
 )
 from armik.kinematics.solver import HandTarget, IKResult, check_plausible_start
+from armik.kinematics.target import checked_elbow_hint
 from armik.teleop.pose import (
     MessageFieldError,
     elbow_from_message,
@@ -132,12 +133,14 @@ def request_from_message(obj: object, default_body: ArmBody, side: str) -> Solve
     for key in ("position", "orientation"):
         if key not in obj:
             raise MessageFieldError(key, "missing")
-    target = HandTarget(
-        position_from_message(obj["position"]), orientation_from_message(obj["orientation"])
-    )
-    start = _parse_start(obj["start"], side) if "start" in obj else None
+    orientation = orientation_from_message(obj["orientation"])
+    with field_named("position"):
+        target = HandTarget(position_from_message(obj["position"]), orientation)
+    with field_named("start"):
+        start = _parse_start(obj["start"], side) if "start" in obj else None
     body = _parse_body(obj["body"], default_body) if "body" in obj else default_body
-    hint = elbow_from_message(obj["elbow"]) if "elbow" in obj else None
+    with field_named("elbow"):  # a line's elbow is in the body frame: checked as a hint here
+        hint = checked_elbow_hint(elbow_from_message(obj["elbow"])) if "elbow" in obj else None
     return SolveRequest(target, start, body, hint)
 
 

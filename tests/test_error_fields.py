@@ -120,10 +120,57 @@ def test_a_bad_pose_of_a_pose_list_names_its_place_in_the_list():
     good = ([0.1, 0.3, -0.2], np.eye(3))
     with pytest.raises(InputError) as caught:
         armik.solve_path([good, ([0.1, 0.3], np.eye(3))])
-    assert caught.value.field == "poses[1]"
+    assert caught.value.field == "poses[1].position"
     with pytest.raises(InputError) as caught:
         armik.solve_path([good, good, "no pose"])
     assert caught.value.field == "poses[2]"
+
+
+@pytest.mark.parametrize(
+    ("position", "orientation", "field"),
+    [
+        ([0.1, 0.3], np.eye(3), "position"),
+        ([30.0, 0.0, 0.0], np.eye(3), "position"),  # 30 m: millimetres given as metres
+        ([0.1, 0.3, -0.2], np.diag([1.0, 1.0, -1.0]), "orientation"),  # a reflection
+        ([0.1, 0.3, -0.2], [[1, 0], [0, 1]], "orientation"),
+    ],
+)
+def test_armik_solve_names_the_argument_at_fault(position, orientation, field):
+    with pytest.raises(InputError) as caught:
+        armik.solve(position, orientation)
+    assert caught.value.field == field
+
+
+@pytest.mark.parametrize(
+    ("extra", "field"),
+    [
+        (', "elbow": [0.1, 0.2]', "elbow"),
+        (', "elbow": [3.0, 0.0, 0.0]', "elbow"),  # 3 m from the shoulder: no arm's elbow
+        (', "start": {"joints_deg": {"elbow_flexion": -90}}', "start"),  # hyperextended 90°
+        (', "start": {"joints_deg": {"elbow_flexion": "x"}}', "start.joints_deg.elbow_flexion"),
+    ],
+)
+def test_a_bad_hint_or_start_of_a_solve_line_names_it(tmp_path: Path, extra, field):
+    lines = tmp_path / "targets.jsonl"
+    lines.write_text(
+        '{"position": [0.1, 0.3, -0.2], "orientation": {"quat_wxyz": [1, 0, 0, 0]}' + extra + "}\n"
+    )
+    with pytest.raises(InputError) as caught:
+        _solve_lines(lines)
+    assert (caught.value.field, caught.value.line) == (field, 1)
+
+
+def test_a_bad_length_or_filter_value_names_its_own_key(tmp_path: Path):
+    body = tmp_path / "body.toml"
+    body.write_text("[body]\nupper_arm_m = -0.3\nforearm_m = 0.25\n")
+    with pytest.raises(ConfigError) as caught:
+        load_body(body)
+    assert caught.value.key == "body.upper_arm_m"
+    rig = tmp_path / "rig.toml"
+    rig.write_text(_shipped("rig.toml").replace("beta = 5.0", "beta = -1.0", 1))
+    with pytest.raises(ConfigError) as caught:
+        load_setup(rig)
+    assert (caught.value.path, caught.value.key) == (str(rig), "filter.position.beta")
 
 
 def test_the_fields_survive_pickling_as_a_worker_process_sends_them():
@@ -131,12 +178,15 @@ def test_the_fields_survive_pickling_as_a_worker_process_sends_them():
     assert (str(config), config.path, config.key) == ("m", "rig.toml", "teleop.rate_hz")
     line = pickle.loads(pickle.dumps(InputError("m", field="position", source="-", line=4)))
     assert (line.field, line.source, line.line) == ("position", "-", 4)
-    message = pickle.loads(pickle.dumps(MessageFieldError("elbow[2]", "not a number")))
+    sent = MessageFieldError("elbow[2]", "not a number")
+    sent.source, sent.line = "poses.jsonl", 7
+    message = pickle.loads(pickle.dumps(sent))
     assert (message.field, message.problem, str(message)) == (
         "elbow[2]",
         "not a number",
         "elbow[2]: not a number",
     )
+    assert (message.source, message.line) == ("poses.jsonl", 7)
 
 
 @pytest.mark.parametrize(
@@ -152,3 +202,24 @@ def test_a_bad_value_of_one_arm_of_a_two_arm_rig_names_that_arm(tmp_path: Path, 
     with pytest.raises(ConfigError) as caught:
         load_setup(rig)
     assert (caught.value.path, caught.value.key) == (str(rig), key)
+
+
+@pytest.mark.parametrize(
+    ("change", "key"),
+    [
+        # a shared table's value is the shared key, though it fails building the first arm
+        (('method = "human"', 'method = "bogus"'), "teleop.method"),
+        (("[arm.right]\n", "[arm.right]\nfilter = 5\n"), "arm.right.filter"),
+        (("[arm.right]\n", "[arm.right]\nteleop = 5\n"), "arm.right.teleop"),
+    ],
+    ids=["shared-value", "arm-table-not-a-table", "arm-teleop-not-a-table"],
+)
+def test_a_two_arm_rig_names_the_shared_or_the_arms_own_key(tmp_path: Path, change, key):
+    rig = tmp_path / "two_arms.toml"
+    shipped = _shipped("two_arms.toml")
+    assert change[0] in shipped
+    rig.write_text(shipped.replace(*change, 1))
+    with pytest.raises(ConfigError) as caught:
+        load_setup(rig)
+    assert (caught.value.path, caught.value.key) == (str(rig), key)
+    assert str(rig) in str(caught.value)

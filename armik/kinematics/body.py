@@ -41,7 +41,8 @@ class ArmBody:
             if not (plausible and (value >= 0.01 if link else value > 0.0) and value <= 5.0):
                 raise ConfigError(
                     f"body {name} = {value!r}: must be a length in metres, "
-                    f"{'at least 1 cm' if link else 'above 0'} and at most 5 m"
+                    f"{'at least 1 cm' if link else 'above 0'} and at most 5 m",
+                    key=name,
                 )
 
     @classmethod
@@ -52,7 +53,9 @@ class ArmBody:
             ConfigError: The stature is not a plausible adult height (0.5–2.5 m).
         """
         if not (math.isfinite(stature_m) and 0.5 <= stature_m <= 2.5):
-            raise ConfigError(f"stature {stature_m!r} m outside the plausible range [0.5, 2.5] m")
+            raise ConfigError(
+                f"stature {stature_m!r} m outside the plausible range [0.5, 2.5] m", key="stature_m"
+            )
         return cls(
             upper_arm_m=UPPER_ARM_PER_STATURE * stature_m,
             forearm_m=FOREARM_PER_STATURE * stature_m,

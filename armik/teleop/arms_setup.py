@@ -48,10 +48,25 @@ def _merged(raw: dict[str, Any], arm: str, name: str) -> dict[str, Any]:
     """The top-level table ``name`` with the arm's own keys laid over it."""
     shared, own = raw.get(name, {}), raw["arm"][arm].get(name, {})
     if not isinstance(own, dict) or not isinstance(shared, dict):
-        raise ConfigError(
-            f"[arm.{arm}.{name}] and [{name}] must be tables", key=f"arm.{arm}.{name}"
-        )
+        key = f"arm.{arm}.{name}" if not isinstance(own, dict) else name
+        raise ConfigError(f"[arm.{arm}.{name}] and [{name}] must be tables", key=key)
     return {**shared, **own}
+
+
+def _as_written(own: dict[str, Any], arm: str, key: str | None) -> str | None:
+    """A key of an arm's merged tables as the file has it: the arm's own, else the shared one.
+
+    ``teleop.method`` is ``arm.left.teleop.method`` when ``[arm.left.teleop]`` sets it, and
+    stays ``teleop.method`` when the shared ``[teleop]`` does.
+    """
+    if key is None:
+        return None
+    table: object = own
+    for part in key.split("."):
+        if not isinstance(table, dict) or part not in table:
+            return key
+        table = table[part]
+    return f"arm.{arm}.{key}"
 
 
 def arm_setups(raw: dict[str, Any], buses: tuple[Rig, ...], path: Path) -> tuple[ArmSetup, ...]:
@@ -63,7 +78,12 @@ def arm_setups(raw: dict[str, Any], buses: tuple[Rig, ...], path: Path) -> tuple
     setups = []
     for index, bus in enumerate(buses):
         for arm in bus.arms:
-            teleop_table = _merged(raw, arm, "teleop")
+            try:
+                teleop_table, operator_table, filter_table = (
+                    _merged(raw, arm, name) for name in ("teleop", "operator", "filter")
+                )
+            except ConfigError as err:
+                raise ConfigError(f"{path}: {err}", path=str(path), key=err.key) from err
             for key in ("rate_hz", "side"):
                 if key in raw["arm"][arm].get("teleop", {}):
                     why = "one cycle drives both arms" if key == "rate_hz" else "the table's name"
@@ -81,13 +101,12 @@ def arm_setups(raw: dict[str, Any], buses: tuple[Rig, ...], path: Path) -> tuple
                         bus.arm(arm),
                         index,
                         TeleopConfig.from_table({**teleop_table, "side": arm}),
-                        OperatorMap.from_table(_merged(raw, arm, "operator")),
-                        PoseFilterParams.from_table(_merged(raw, arm, "filter")),
+                        OperatorMap.from_table(operator_table),
+                        PoseFilterParams.from_table(filter_table),
                     )
                 )
             except (TypeError, ValueError, ConfigError) as err:
-                inner = getattr(err, "key", None)  # teleop.rate_hz: the arm's own, or shared
-                raise ConfigError(
-                    f"{path}: [arm.{arm}] {err}", path=str(path), key=inner and f"arm.{arm}.{inner}"
-                ) from err
+                written = _as_written(raw["arm"][arm], arm, getattr(err, "key", None))
+                where = f"[arm.{arm}] " if written is None or written.startswith("arm.") else ""
+                raise ConfigError(f"{path}: {where}{err}", path=str(path), key=written) from err
     return tuple(sorted(setups, key=lambda s: ("left", "right").index(s.arm)))

@@ -73,9 +73,11 @@ class OneEuroParams:
         for name in ("min_cutoff_hz", "d_cutoff_hz"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
-                raise ConfigError(f"filter {name} = {value!r}: must be a positive frequency (Hz)")
+                raise ConfigError(
+                    f"filter {name} = {value!r}: must be a positive frequency (Hz)", key=name
+                )
         if not (math.isfinite(self.beta) and self.beta >= 0.0):
-            raise ConfigError(f"filter beta = {self.beta!r}: must be ≥ 0")
+            raise ConfigError(f"filter beta = {self.beta!r}: must be ≥ 0", key="beta")
 
 
 @dataclass(frozen=True, slots=True)
@@ -125,7 +127,12 @@ class PoseFilterParams:
                         f"[filter.{name}] {key} = {value!r}: must be a number",
                         key=f"filter.{name}.{key}",
                     )
-            parts[name] = replace(getattr(defaults, name), **{k: float(v) for k, v in sub.items()})
+            try:
+                parts[name] = replace(
+                    getattr(defaults, name), **{k: float(v) for k, v in sub.items()}
+                )
+            except ConfigError as err:  # OneEuroParams' own range check: its table is this one
+                raise ConfigError(f"[filter.{name}] {err}", key=f"filter.{name}.{err.key}") from err
         return cls(position=parts["position"], orientation=parts["orientation"], enabled=enabled)
 
 

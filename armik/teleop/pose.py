@@ -79,8 +79,8 @@ class MessageFieldError(InputError):
         super().__init__(f"{field}: {problem}", field=field)
         self.problem = problem
 
-    def __reduce__(self) -> tuple[type, tuple[object, ...]]:
-        return (type(self), (self.field, self.problem))  # pickles (multiprocessing)
+    def __reduce__(self) -> tuple[type, tuple[object, ...], dict[str, object]]:
+        return (type(self), (self.field, self.problem), self.__dict__)  # pickles, source too
 
 
 @dataclass(frozen=True, slots=True, eq=False)

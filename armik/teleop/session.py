@@ -84,7 +84,8 @@ def load_setup(rig_path: str | Path | None = None, port: str | None = None) -> S
     if port is not None:
         if len(buses) > 1:
             raise ConfigError(
-                f"--port {port}: the arms of {path} are on two buses; set each [arm.X] port there"
+                f"--port {port}: the arms of {path} are on two buses; set each [arm.X] port there",
+                path=str(path),
             )
         buses = (buses[0].on_port(port),)
     rig = buses[0]

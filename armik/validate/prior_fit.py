@@ -10,12 +10,10 @@ on the people it was fitted on.
 
 from __future__ import annotations
 
-import hashlib
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
-from importlib.resources import files
 
 import numpy as np
 from numpy.typing import NDArray
@@ -29,7 +27,7 @@ from armik.validate.measured import (
     wrist_deviation_offsets,
 )
 from armik.validate.predictors import Prediction, Predictor, solver_predictor
-from armik.validate.reference_data import DATA_FILE, MeasuredReach, swivel_out_rad
+from armik.validate.reference_data import DATA_SHA256, MeasuredReach, swivel_out_rad
 
 __all__ = [
     "PriorRow",
@@ -93,9 +91,11 @@ def fit_prior(
 
 
 def data_sha256() -> str:
-    """SHA-256 of the shipped measured-data file (recorded with the prior)."""
-    data = (files("armik.validate") / "data" / DATA_FILE).read_bytes()
-    return hashlib.sha256(data).hexdigest()
+    """SHA-256 of the shipped measured-data file (recorded with the prior).
+
+    The file's every read is checked to be these bytes (``reference_data.shipped_data_text``).
+    """
+    return DATA_SHA256
 
 
 def prior_on(training: Sequence[MeasuredCase], ridge_lambda: float = 10.0) -> SwivelPrior:

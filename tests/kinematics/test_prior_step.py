@@ -168,12 +168,15 @@ def test_a_left_arm_stream_is_the_mirrored_right_arm_cycle(body, limits, method)
 def test_the_compiled_cycle_gives_the_python_cycle_s_answers(body, limits):
     # The same kernel source runs as machine code and as Python (no numba): the same numbers.
     from armik.kinematics._fast.chain import ChainState
+    from armik.kinematics._fast.jit import jit_requested
     from armik.kinematics._fast.loop import NO_PATH, settings_for
     from armik.kinematics._fast.prior import PRIOR_CYCLE, PriorCycle
     from armik.kinematics.swivel import ARC_GRID_RAD, ARC_TOLERANCE_RAD, reach_range
 
-    if PRIOR_CYCLE.get() is None:
+    if not jit_requested():
         pytest.skip("numba compilation is switched off (ARMIK_JIT=0)")
+    assert PRIOR_CYCLE.get() is not None  # asked for and not there: a kernel numba refused
+    fallbacks = PRIOR_CYCLE.fallbacks
 
     settings, packed = settings_for(Solver(body, limits).params, "optimization")
     near, far = reach_range(body.upper_arm_m, body.forearm_m, limits)
@@ -207,3 +210,4 @@ def test_the_compiled_cycle_gives_the_python_cycle_s_answers(body, limits):
             )
             assert fast.position_error_m == pytest.approx(slow.position_error_m, abs=1e-12)
     assert answered > 40
+    assert PRIOR_CYCLE.fallbacks == fallbacks  # every "fast" answer came from machine code
