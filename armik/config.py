@@ -10,7 +10,7 @@ from __future__ import annotations
 import logging
 import math
 import tomllib
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from functools import cache
 from importlib import resources
@@ -292,6 +292,14 @@ def _read_config(
         raise
 
 
+def _same_file(a: Path, b: Path) -> bool:
+    """True when two paths name one file (that exists), or one path not yet written."""
+    try:
+        return a.samefile(b)
+    except OSError:  # one of them does not exist (yet)
+        return a.resolve() == b.resolve()
+
+
 def default_limits() -> JointLimits:
     """The joint limits of the shipped body file."""
     return _default_body().limits
@@ -387,15 +395,24 @@ def exact_number(value: float) -> str:
     return text[:-2] if text.endswith(".0") else text
 
 
-def check_writable(path: str | None, option: str) -> None:
+def check_writable(
+    path: str | None, option: str, inputs: Iterable[tuple[str, str | None]] = ()
+) -> None:
     """Fail before a command runs, not after, when an output file it names cannot be written.
 
+    ``inputs`` are the files the command reads, as (option, path): an output onto one would
+    replace what the command is about to read (``--record poses.jsonl --source poses.jsonl``).
+
     Raises:
-        UsageError: The folder is missing or not writable, or the path is a folder.
+        UsageError: The folder is missing or not writable, the path is a folder, or it is one
+            of ``inputs``.
     """
     if not path:
         return
     target = Path(path)
+    for name, given in inputs:
+        if given and _same_file(target, Path(given)):
+            raise UsageError(f"{option} {path} is the {name} file: writing it would replace it")
     existed = target.exists()
     try:
         with target.open("a"):

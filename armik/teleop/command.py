@@ -76,7 +76,7 @@ def _run_demo(args: argparse.Namespace) -> int:
     if args.seconds is not None and not args.seconds > 0:
         raise UsageError("--seconds must be positive")
     check_writable(args.plot, "--plot")
-    check_writable(args.record, "--record")
+    check_writable(args.record, "--record", [("--plot", args.plot)])
     # The hand waits at the motion's first pose while the arm aligns to it, then moves.
     motion = with_lead_in(MOTIONS[args.motion], DEMO_LEAD_IN_S)
     seconds = args.seconds if args.seconds is not None else motion.duration_s
@@ -187,7 +187,9 @@ def _check_run_options(args: argparse.Namespace) -> None:
         raise UsageError("--seconds must be positive")
     if args.rate is not None and not 0 < args.rate <= MAX_RATE_HZ:
         raise UsageError(f"--rate must be within (0, {MAX_RATE_HZ:g}] Hz")
-    check_writable(args.record, "--record")
+    read = [("recording", getattr(args, "recording", None))]  # replay's; teleop's sources
+    read += [("--source", _bound_spec(spec)[1]) for spec in getattr(args, "source", None) or []]
+    check_writable(args.record, "--record", read)
 
 
 def _summary_of_a_stopped_exit(printer: StatusPrinter, stop: StoppedWhileLowering) -> int:

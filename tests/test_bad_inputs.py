@@ -1,0 +1,56 @@
+"""Inputs a user gets wrong, refused in one line before anything is run or written.
+
+Each case is one a review met as a new user would: an output onto the file a command reads,
+degrees typed where radians go, a safety setting turned off by a huge number. The command is
+run through ``armik.cli.main`` (in-process, its exit code and stderr read); what the command
+would have destroyed or run is checked to be untouched.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from armik.cli import main
+
+
+def _poses(path: Path, count: int = 50) -> Path:
+    with path.open("w") as out:
+        for k in range(count):
+            pose = {"t": k * 0.01, "position": [0.05, 0.35, -0.15],
+                    "orientation": {"quat_wxyz": [1, 0, 0, 0]}, "enabled": True}  # fmt: skip
+            out.write(json.dumps(pose) + "\n")
+    return path
+
+
+def _one_line(capsys: pytest.CaptureFixture[str], says: str) -> None:
+    err = [line for line in capsys.readouterr().err.strip().splitlines() if line]
+    assert len(err) == 1 and says in err[0], err
+
+
+@pytest.mark.parametrize("bound", ["", "right="])
+def test_teleop_refuses_to_record_onto_its_own_pose_file(tmp_path, capsys, bound, monkeypatch):
+    poses = _poses(tmp_path / "poses.jsonl")
+    before = poses.read_bytes()
+    monkeypatch.chdir(tmp_path)  # the same file named two ways: relative and absolute
+    args = ["teleop", "--port", "/dev/null", "--source", f"{bound}poses.jsonl"]
+    assert main([*args, "--record", str(poses), "--seconds", "1"]) == 2
+    _one_line(capsys, "is the --source file")
+    assert poses.read_bytes() == before
+
+
+def test_replay_refuses_to_record_onto_the_recording_it_plays(tmp_path, capsys):
+    recording = tmp_path / "run.jsonl"
+    recording.write_text('{"not": "read"}\n')
+    assert main(["replay", str(recording), "--port", "/dev/null", "--record", str(recording)]) == 2
+    _one_line(capsys, "is the recording file")
+    assert recording.read_text() == '{"not": "read"}\n'
+
+
+def test_demo_refuses_a_plot_and_a_recording_in_one_file(tmp_path, capsys):
+    same = tmp_path / "run.out"
+    assert main(["demo", "--record", str(same), "--plot", str(same)]) == 2
+    _one_line(capsys, "is the --plot file")
+    assert not same.exists()
