@@ -93,6 +93,9 @@ WATCHDOG_STEP_S = 0.020
 """Bus_Watchdog unit: 20 ms per count, 1..127 counts."""
 _RIG = "<rig>"
 _EXTENDED_TICKS = 1_044_479  # extended position: reachable with a Homing_Offset (±255 turns)
+#: Largest joint angle a range may name: one turn of the joint either way. An arm joint turns far
+#: less; a gear train may turn its servo many times (``gear_ratio``), never the joint itself.
+_JOINT_TURN_RAD = 2.0 * math.pi
 
 
 def _check_finite(key: str, value: float) -> None:
@@ -156,8 +159,16 @@ class ServoSpec:
         if self.direction not in (1, -1):
             raise RigError(_RIG, "direction", f"must be 1 or -1, got {self.direction!r}")
         _check_range("gear_ratio", self.gear_ratio, 0.01, 100.0)
-        _check_finite("min_rad", self.min_rad)
-        _check_finite("max_rad", self.max_rad)
+        for key in ("min_rad", "max_rad"):
+            value = getattr(self, key)
+            _check_finite(key, value)
+            if abs(value) > _JOINT_TURN_RAD:  # 142 for 142°: the host's clamp would be off
+                raise RigError(
+                    _RIG,
+                    key,
+                    f"{value:g} rad is {math.degrees(value):.0f}°, past a whole turn of the joint: "
+                    f"degrees given as radians? ({value:g}° is {math.radians(value):.4f} rad)",
+                )
         if self.min_rad > self.max_rad:
             raise RigError(
                 _RIG, "min_rad", f"min_rad {self.min_rad} > max_rad {self.max_rad} (swap them?)"

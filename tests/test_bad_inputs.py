@@ -54,3 +54,23 @@ def test_demo_refuses_a_plot_and_a_recording_in_one_file(tmp_path, capsys):
     assert main(["demo", "--record", str(same), "--plot", str(same)]) == 2
     _one_line(capsys, "is the --plot file")
     assert not same.exists()
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "key"),
+    [
+        ("max_rad = 2.4784", "max_rad = 142.0", "servo.elbow_flexion.max_rad"),  # 142° as rad
+        ("min_rad = -1.5708", "min_rad = -90", "servo.shoulder_flexion.min_rad"),
+    ],
+)
+def test_a_rig_range_in_degrees_is_refused_naming_the_key(tmp_path, capsys, old, new, key):
+    # Accepted, it switched the host's range clamp off (142 rad is 22 turns) and put the servo
+    # in multi-turn mode, where it ignores its own angle limits.
+    from armik.config import shipped_config_path
+
+    shipped = shipped_config_path("rig.toml").read_text(encoding="utf-8")
+    assert old in shipped
+    rig = tmp_path / "rig.toml"
+    rig.write_text(shipped.replace(old, new, 1))
+    assert main(["check", "--rig", str(rig), "--port", "/dev/null"]) == 2
+    _one_line(capsys, f"{key}: {float(new.split('= ')[1]):g} rad is")
