@@ -31,6 +31,17 @@ class LoopState(enum.Enum):
 #: The fastest control rate a rig may ask for (``[teleop] rate_hz``, ``--rate``).
 MAX_RATE_HZ = 1000.0
 
+#: Upper bounds of the safety settings, far beyond any rig's use: a larger value does not tune a
+#: guard, it turns it off (``stale_timeout_s = 1e9`` never holds on lost input,
+#: ``max_hand_speed_m_s = 1e9`` lets an input glitch through as a leap).
+SAFETY_MAXIMA = {
+    "stale_timeout_s": (10.0, "s"),
+    "max_hand_speed_m_s": (10.0, "m/s"),  # a thrown ball's hand: about 5 m/s
+    "max_hand_turn_rad_s": (60.0, "rad/s"),
+    "align_speed_rad_s": (10.0, "rad/s"),  # an XM430's no-load speed is about 5 rad/s
+    "align_min_s": (60.0, "s"),
+}
+
 
 def _is_number(value: object) -> bool:
     """An int or float, not a bool (TOML's ``true`` is no time or speed)."""
@@ -81,6 +92,14 @@ class TeleopConfig:
             if not (_is_number(value) and math.isfinite(value) and value > 0):
                 raise ConfigError(
                     f"[teleop] {name} = {value!r}: must be a positive number", key=f"teleop.{name}"
+                )
+        for name, (highest, unit) in SAFETY_MAXIMA.items():
+            value = getattr(self, name)
+            if _is_number(value) and value > highest:
+                raise ConfigError(
+                    f"[teleop] {name} = {value!r}: at most {highest:g} {unit} (a larger one "
+                    "turns the guard off)",
+                    key=f"teleop.{name}",
                 )
         if self.rate_hz > MAX_RATE_HZ:
             raise ConfigError(

@@ -532,6 +532,12 @@ def test_the_loop_can_follow_with_the_human_method(setup, virtual):
         ("align_min_s", math.nan, "≥ 0"),
         ("stale_timeout_s", True, "positive number"),  # TOML true read as 1 s (a review)
         ("align_min_s", False, "≥ 0"),
+        # each turned its guard off: never a hold on lost input, no speed limit, a 31-year move
+        ("stale_timeout_s", 1e9, "at most 10 s"),
+        ("max_hand_speed_m_s", 1e9, "at most 10 m/s"),
+        ("max_hand_turn_rad_s", 61.0, "at most 60 rad/s"),
+        ("align_speed_rad_s", 1e9, "at most 10 rad/s"),
+        ("align_min_s", 1e9, "at most 60 s"),
     ],
 )
 def test_a_teleop_table_outside_what_a_loop_can_do_is_refused(key, value, says):
