@@ -74,3 +74,40 @@ def test_a_rig_range_in_degrees_is_refused_naming_the_key(tmp_path, capsys, old,
     rig.write_text(shipped.replace(old, new, 1))
     assert main(["check", "--rig", str(rig), "--port", "/dev/null"]) == 2
     _one_line(capsys, f"{key}: {float(new.split('= ')[1]):g} rad is")
+
+
+def _rig_copy(tmp_path: Path) -> Path:
+    import shutil
+
+    from armik.config import shipped_config_path
+
+    rig = tmp_path / "rig.toml"
+    shutil.copy(shipped_config_path("rig.toml"), rig)
+    return rig
+
+
+@pytest.mark.parametrize(
+    ("postures", "out", "says"),
+    [
+        ("hanging", None, "two or three different postures"),
+        ("hanging,hanging", None, "two or three different postures"),
+        ("hanging,forward", "/no/such/folder/rig.toml", "--out /no/such/folder/rig.toml"),
+    ],
+)
+def test_operator_calibrate_refuses_before_the_operator_holds_a_posture(
+    tmp_path, capsys, postures, out, says
+):
+    # The source does not exist: reaching it (the operator holding the first posture) would say
+    # so; the error must come first. Before, it came after the postures were held.
+    rig = _rig_copy(tmp_path)
+    args = ["operator-calibrate", "--rig", str(rig), "--postures", postures,
+            "--source", str(tmp_path / "not-read.jsonl")]  # fmt: skip
+    assert main([*args, *(["--out", out] if out else [])]) == 2
+    _one_line(capsys, says)
+
+
+def test_calibrate_refuses_an_unwritable_out_before_the_arm_is_moved(tmp_path, capsys):
+    rig = _rig_copy(tmp_path)
+    out = "/no/such/folder/rig.calibrated.toml"
+    assert main(["calibrate", "--rig", str(rig), "--port", "/dev/null", "--out", out]) == 2
+    _one_line(capsys, f"--out {out}: cannot write it")

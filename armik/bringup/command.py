@@ -295,6 +295,8 @@ def _run_calibrate(args: argparse.Namespace) -> int:
     rig = _load(rig_path)
     text = Path(rig_path).read_text(encoding="utf-8")
     prompt = ScriptedPrompt(load_answers(args.answers)) if args.answers else terminal_prompt
+    out = args.out or _default_out(rig_path, shipped=args.rig is None)
+    check_writable(out, "--out")  # before the operator moves the arm through every step
     port_name = args.port or rig.bus.port
     findings: list[Finding] = []
     edits: dict[str, dict[str, int]] = {}
@@ -318,7 +320,6 @@ def _run_calibrate(args: argparse.Namespace) -> int:
     if any(f.status == "FAIL" for f in findings):
         _say("\ncalibration FAILED: the rig file was not written (fix the FAIL lines above)")
         return 1
-    out = args.out or _default_out(rig_path, shipped=args.rig is None)
     new_text = replace_servo_values(text, edits)
     try:
         rig_from_dict(tomllib.loads(new_text), out)

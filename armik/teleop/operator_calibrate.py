@@ -42,6 +42,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
+from armik.config import check_writable
 from armik.errors import CalibrationError, ConfigError, InputError
 from armik.kinematics.frames import mirror_hand_frame, mirror_point
 
@@ -413,6 +414,8 @@ def _run(args: argparse.Namespace) -> int:
     unknown = [name for name in names if name not in POSTURES]
     if unknown:
         raise InputError(f"--postures: unknown {unknown[0]!r} (choose from {', '.join(POSTURES)})")
+    if len(names) < 2 or len(set(names)) != len(names):  # before the operator holds the first
+        raise InputError(f"--postures: give two or three different postures, got {args.postures!r}")
     if not (args.hold > 0 and args.settle >= 0):
         raise InputError("--hold must be positive and --settle not negative")
     setup = load_setup(args.rig)  # refuses a bad rig file before the operator stands up
@@ -427,6 +430,9 @@ def _run(args: argparse.Namespace) -> int:
         raise InputError(f"--arm {args.arm}: {args.rig} has one arm; leave --arm out")
     rig_path = Path(args.rig)
     text = rig_path.read_text(encoding="utf-8")
+    out = Path(args.out) if args.out else rig_path
+    if not args.dry_run:  # before the postures are held, not after
+        check_writable(str(out), "--out")
     # A webcam reads the operator's arm of that side: --arm's, else the one-arm rig's own.
     source = open_source(args, arm=args.arm or setup.teleop.side)
     poses = source if args.arm is None else PosesOfArm(source, args.arm)
@@ -443,7 +449,6 @@ def _run(args: argparse.Namespace) -> int:
     except CalibrationError as err:
         raise InputError(str(err)) from err
     new = write_operator_table(text, calibration, args.arm)
-    out = Path(args.out) if args.out else rig_path
     sys.stdout.write(_report(calibration))
     sys.stdout.writelines(
         difflib.unified_diff(
@@ -454,7 +459,10 @@ def _run(args: argparse.Namespace) -> int:
         )
     )
     if not args.dry_run:
-        out.write_text(new, encoding="utf-8")
+        try:
+            out.write_text(new, encoding="utf-8")
+        except OSError as err:  # checked writable at the start; gone since (a full disk)
+            raise InputError(f"cannot write {out}: {err.strerror}") from err
         table = "operator" if args.arm is None else f"arm.{args.arm}.operator"
         sys.stdout.write(f"wrote [{table}] to {out}\n")
     return 0
