@@ -63,15 +63,18 @@ def shipped_rig_notice(command: str) -> str:
     )
 
 
+#: How armik reads the text files a user edits: UTF-8, with a byte-order mark skipped if there.
+TEXT_ENCODING = "utf-8-sig"
+
+
 def read_toml(path: Path) -> dict[str, Any]:
-    """A TOML file as a dict.
+    """A TOML file as a dict; a byte-order mark before it (Windows' Notepad writes one) is skipped.
 
     Raises:
         ConfigError: The file is missing or not valid TOML (message names the file).
     """
     try:
-        with path.open("rb") as handle:
-            return tomllib.load(handle)
+        return tomllib.loads(path.read_text(encoding=TEXT_ENCODING))
     except FileNotFoundError as err:
         raise ConfigError(f"config file {path} not found", path=str(path)) from err
     except OSError as err:  # a directory, no permission

@@ -152,7 +152,7 @@ def load_backup(path: str | Path) -> dict[str, Any]:
         RestoreError: Missing, not JSON, or not an armik EEPROM backup.
     """
     try:
-        data = json.loads(Path(path).read_text(encoding="utf-8"))
+        data = json.loads(Path(path).read_text(encoding="utf-8-sig"))
     except (OSError, ValueError) as err:
         raise RestoreError(f"cannot read backup {path}: {err}") from err
     if not isinstance(data, dict) or not isinstance(data.get("eeprom"), dict):

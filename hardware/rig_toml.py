@@ -88,7 +88,7 @@ def _read(path: str | os.PathLike[str] | None) -> tuple[dict[str, Any], str]:
     else:
         source = os.fspath(path)
         try:
-            with open(source, encoding="utf-8") as fh:
+            with open(source, encoding="utf-8-sig") as fh:  # a Notepad byte-order mark too
                 text = fh.read()
         except OSError as err:
             raise RigError(source, "", f"cannot read the rig file ({err.strerror})") from err

@@ -8,6 +8,7 @@ would have destroyed or run is checked to be untouched.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -111,3 +112,28 @@ def test_calibrate_refuses_an_unwritable_out_before_the_arm_is_moved(tmp_path, c
     out = "/no/such/folder/rig.calibrated.toml"
     assert main(["calibrate", "--rig", str(rig), "--port", "/dev/null", "--out", out]) == 2
     _one_line(capsys, f"--out {out}: cannot write it")
+
+
+@pytest.mark.parametrize("name", ["rig.toml", "body.toml", "swivel_prior.toml", "two_arms.toml"])
+def test_a_config_file_saved_with_a_byte_order_mark_reads_as_without(tmp_path, name):
+    # Windows' Notepad saves UTF-8 with a byte-order mark; TOML has none, and the files were
+    # refused as "not valid TOML ... line 1, column 1".
+    from armik_hardware.rig_toml import load_bus_rigs
+
+    from armik.config import load_body, load_swivel_prior, shipped_config_path
+    from armik.teleop.session import load_setup
+
+    shipped = shipped_config_path(name)
+    marked = tmp_path / name
+    marked.write_bytes(b"\xef\xbb\xbf" + shipped.read_bytes())
+    if name == "body.toml":
+        ours, theirs = load_body(marked), load_body(shipped)
+        assert ours.body == theirs.body
+        for field in dataclasses.fields(ours.limits):
+            assert getattr(ours.limits, field.name) == getattr(theirs.limits, field.name)
+    elif name == "swivel_prior.toml":
+        assert load_swivel_prior(marked).numbers == load_swivel_prior(shipped).numbers
+    else:
+        ours_rigs, their_rigs = load_bus_rigs(marked), load_bus_rigs(shipped)
+        assert [r.servos for r in ours_rigs] == [r.servos for r in their_rigs]
+        assert load_setup(marked).teleop == load_setup(shipped).teleop

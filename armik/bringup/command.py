@@ -31,7 +31,7 @@ from armik.bringup.check import CheckReport, run_check
 from armik.bringup.findings import Finding, format_findings
 from armik.bringup.posture_plot import plot_posture
 from armik.bringup.rigfile import replace_servo_values, unified_diff
-from armik.config import check_writable, shipped_config_path, shipped_rig_notice
+from armik.config import TEXT_ENCODING, check_writable, shipped_config_path, shipped_rig_notice
 from armik.errors import ArmikError, ConfigError, InputError
 
 __all__ = [
@@ -211,7 +211,7 @@ def load_answers(path: str) -> list[tuple[str | None, str]]:
         InputError: The file is missing or malformed (the message names the file and entry).
     """
     try:
-        text = Path(path).read_text(encoding="utf-8")
+        text = Path(path).read_text(encoding=TEXT_ENCODING)
         data: Any = json.loads(text) if path.endswith(".json") else tomllib.loads(text)
     except OSError as err:
         raise InputError(f"cannot read the answers file {path}: {err.strerror}") from err
@@ -293,7 +293,7 @@ def _default_out(rig_path: str, shipped: bool = False) -> str:
 def _run_calibrate(args: argparse.Namespace) -> int:
     rig_path = _rig_path(args)
     rig = _load(rig_path)
-    text = Path(rig_path).read_text(encoding="utf-8")
+    text = Path(rig_path).read_text(encoding=TEXT_ENCODING)
     prompt = ScriptedPrompt(load_answers(args.answers)) if args.answers else terminal_prompt
     out = args.out or _default_out(rig_path, shipped=args.rig is None)
     check_writable(out, "--out")  # before the operator moves the arm through every step

@@ -42,7 +42,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
-from armik.config import check_writable
+from armik.config import TEXT_ENCODING, check_writable
 from armik.errors import CalibrationError, ConfigError, InputError
 from armik.kinematics.frames import mirror_hand_frame, mirror_point
 
@@ -429,7 +429,7 @@ def _run(args: argparse.Namespace) -> int:
     elif args.arm is not None:
         raise InputError(f"--arm {args.arm}: {args.rig} has one arm; leave --arm out")
     rig_path = Path(args.rig)
-    text = rig_path.read_text(encoding="utf-8")
+    text = rig_path.read_text(encoding=TEXT_ENCODING)
     out = Path(args.out) if args.out else rig_path
     if not args.dry_run:  # before the postures are held, not after
         check_writable(str(out), "--out")
