@@ -8,8 +8,12 @@ would have destroyed or run is checked to be untouched.
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import json
+import re
+import socket
+import time
 from pathlib import Path
 
 import pytest
@@ -137,3 +141,34 @@ def test_a_config_file_saved_with_a_byte_order_mark_reads_as_without(tmp_path, n
         ours_rigs, their_rigs = load_bus_rigs(marked), load_bus_rigs(shipped)
         assert [r.servos for r in ours_rigs] == [r.servos for r in their_rigs]
         assert load_setup(marked).teleop == load_setup(shipped).teleop
+
+
+def test_a_udp_source_on_port_0_says_the_port_it_listens_on(capsys):
+    # It bound a port of the system's choosing and never said which: nothing could reach it,
+    # and the arm waited for its first pose for ever.
+
+    from armik.teleop.command import open_source
+
+    source = open_source(argparse.Namespace(source="udp://127.0.0.1:0", cert=None, key=None))
+    try:
+        said = re.search(
+            r"listening for poses on udp://127\.0\.0\.1:(\d+)", capsys.readouterr().err
+        )
+        assert said is not None
+        port = int(said.group(1))
+        assert port > 0
+        pose = {
+            "t": 0.0,
+            "position": [0.05, 0.35, -0.15],
+            "orientation": {"quat_wxyz": [1, 0, 0, 0]},
+        }
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sender:
+            sender.sendto(json.dumps(pose).encode(), ("127.0.0.1", port))
+        deadline = time.monotonic() + 2.0
+        received = None
+        while received is None and time.monotonic() < deadline:
+            received = source.poll()
+            time.sleep(0.01)
+        assert received is not None  # the port it named is the one it reads
+    finally:
+        source.close()

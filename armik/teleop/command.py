@@ -288,7 +288,13 @@ def open_source(
         from armik.teleop.webxr_source import TlsFiles
 
         tls = TlsFiles(args.cert, args.key)
-    source = source_from_spec(args.source if spec is None else spec, tls=tls, arm=arm)
+    given = args.source if spec is None else spec
+    source = source_from_spec(given, tls=tls, arm=arm)
+    if given.startswith("udp://") and given.rstrip("/").endswith(":0"):  # the system's pick
+        host, port = source.address  # type: ignore[attr-defined]
+        host = f"[{host}]" if ":" in host else host
+        print(f"armik: listening for poses on udp://{host}:{port} (port 0: this one)",
+              file=sys.stderr)  # fmt: skip
     url = getattr(source, "url", None)
     if url is not None:
         for wildcard in ("//0.0.0.0:", "//[::]:"):
