@@ -172,3 +172,43 @@ def test_a_udp_source_on_port_0_says_the_port_it_listens_on(capsys):
         assert received is not None  # the port it named is the one it reads
     finally:
         source.close()
+
+
+@pytest.mark.parametrize("step", [-0.0175, "0.0175", float("nan"), 0.0, True])
+def test_a_prior_step_that_is_no_positive_number_is_refused(step):
+    # A negative step pushed the elbow away from the prior, silently; a string was taken.
+    import armik
+    from armik.config import load_body, load_swivel_prior
+    from armik.errors import InputError
+
+    shipped = load_body()
+    with pytest.raises(InputError, match="prior_step_rad must be a positive number"):
+        armik.Solver(shipped.body, shipped.limits, method="human", prior=load_swivel_prior(),
+                     prior_step_rad=step)  # fmt: skip
+
+
+def test_a_posture_angle_that_is_no_number_is_an_input_error_not_a_value_error():
+    import numpy as np
+
+    import armik
+    from armik.errors import InputError
+
+    with pytest.raises(InputError, match="elbow_flexion_rad must be a number, got 'a'"):
+        armik.ArmPosture(np.eye(3), "a", 0.0, 0.0, 0.0)
+
+
+@pytest.mark.parametrize(
+    ("name", "value"),
+    [
+        ("comfort_pronation_rad", 100.0),  # 100° given as radians
+        ("orientation_tolerance_rad", 5.0),
+        ("orientation_step_rad", 5.0),  # Wang's 5° as radians
+        ("pivot_step_rad", 4.0),
+    ],
+)
+def test_a_solver_angle_past_half_a_turn_is_refused(name, value):
+    from armik.errors import ConfigError
+    from armik.kinematics import WangParameters
+
+    with pytest.raises(ConfigError, match=f"solver parameter {name} = "):
+        WangParameters(**{name: value})

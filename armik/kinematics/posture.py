@@ -113,7 +113,11 @@ class ArmPosture:
             "wrist_flexion_rad",
             "wrist_abduction_rad",
         ):
-            value = float(getattr(self, name))
+            given = getattr(self, name)
+            try:
+                value = float(given)
+            except (TypeError, ValueError) as err:
+                raise InputError(f"posture {name} must be a number, got {given!r}") from err
             if not math.isfinite(value) or abs(value) > MAX_JOINT_ANGLE_RAD:
                 raise InputError(
                     f"posture {name} is {value}: must be finite and within ±720° "

@@ -109,6 +109,7 @@ class Solver:
             ("prior", self.prior, (SwivelPrior, type(None)), "load_swivel_prior()"),
         )
         _check_start(self.posture)
+        _check_step("prior_step_rad", self.prior_step_rad)
         if self.method == "human" and self.prior is None:
             raise InputError(
                 "method 'human' needs its swivel prior: prior=armik.config.load_swivel_prior()"
@@ -159,12 +160,7 @@ class Solver:
                 f"target must be a HandTarget(position, R), not {type(target).__name__} "
                 "(or give the arrays to update)"
             )
-        if hint_step_rad is not None and (
-            isinstance(hint_step_rad, bool)
-            or not isinstance(hint_step_rad, (int, float))
-            or not 0.0 < hint_step_rad < math.inf
-        ):
-            raise InputError(f"hint_step_rad must be a positive number, got {hint_step_rad!r}")
+        _check_step("hint_step_rad", hint_step_rad)
         hint = None if elbow_hint is None else checked_elbow_hint(elbow_hint)  # before any change
         if start is not None and start is not self.posture:
             _check_start(start, given=True)
@@ -470,6 +466,20 @@ def _mirrored_values(W: Sequence[float], R_values: list[float]) -> tuple[Vec, li
 
 #: The name the streaming API had; the same class.
 StreamingSolver = Solver
+
+
+def _check_step(name: str, step_rad: object) -> None:
+    """A step along the swivel circle per solve: None (all the way) or a positive number.
+
+    Raises:
+        InputError: Anything else (a string, NaN, a negative step that would push away).
+    """
+    if step_rad is not None and (
+        isinstance(step_rad, bool)
+        or not isinstance(step_rad, (int, float))
+        or not 0.0 < step_rad < math.inf
+    ):
+        raise InputError(f"{name} must be a positive number, got {step_rad!r}")
 
 
 def solve(

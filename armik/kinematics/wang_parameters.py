@@ -84,6 +84,14 @@ class WangParameters:
                 raise ConfigError(f"solver parameter {name} = {value!r}: must be a finite number")
         if self.far_threshold_m < 0.0:
             raise ConfigError("solver parameter far_threshold_m must be ≥ 0")
+        for name in ("orientation_step_rad", "pivot_step_rad", "orientation_tolerance_rad"):
+            if getattr(self, name) > math.pi:  # no turn is larger: degrees given as radians?
+                raise ConfigError(f"solver parameter {name} = {getattr(self, name)!r}: at most π")
+        if abs(self.comfort_pronation_rad) > math.pi:
+            raise ConfigError(
+                f"solver parameter comfort_pronation_rad = {self.comfort_pronation_rad!r}: "
+                "within ±π (radians: degrees given as radians?)"
+            )
         for name in ("max_iterations", "max_pivot_steps", "stall_iterations"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, numbers.Integral):
