@@ -253,7 +253,11 @@ def body_config_from_dict(data: dict[str, Any], where: str = "body config") -> B
 
 def _axial_rotation(axial: _Section) -> AxialRotationRange:
     """The axial-rotation table; without ``overhead_blend_deg`` it keeps the hanging chart."""
-    blend = axial.radians("overhead_blend_deg") if "overhead_blend_deg" in axial.data else None
+    blend = (  # elevations, where the arm can be
+        axial.degrees_list("overhead_blend_deg", 0.0, 180.0)
+        if "overhead_blend_deg" in axial.data
+        else None
+    )
     if blend is not None and len(blend) != 2:
         raise axial.error("'overhead_blend_deg' must be [from, to]", "overhead_blend_deg")
     start, end = blend if blend is not None else (math.inf, math.inf)
@@ -261,7 +265,11 @@ def _axial_rotation(axial: _Section) -> AxialRotationRange:
         axial.degrees_list("elevation_deg", 0.0, 180.0),
         axial.degrees_list("internal_deg", 0.0, 180.0),
         axial.degrees_list("external_deg", 0.0, 180.0),
-        overhead_plane_rad=math.radians(axial.optional_number("overhead_plane_deg", 45.0)),
+        overhead_plane_rad=(
+            axial.degrees("overhead_plane_deg", -180.0, 360.0)
+            if "overhead_plane_deg" in axial.data
+            else math.radians(45.0)
+        ),
         overhead_from_rad=start,
         overhead_to_rad=end,
     )

@@ -212,3 +212,26 @@ def test_a_solver_angle_past_half_a_turn_is_refused(name, value):
 
     with pytest.raises(ConfigError, match=f"solver parameter {name} = "):
         WangParameters(**{name: value})
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "key"),
+    [
+        ("overhead_blend_deg = [90, 170]", "overhead_blend_deg = [-1000, 1000]",
+         "limits.axial_rotation.overhead_blend_deg"),
+        ("overhead_plane_deg = 45", "overhead_plane_deg = 1e300",
+         "limits.axial_rotation.overhead_plane_deg"),
+    ],
+)  # fmt: skip
+def test_an_axial_rotation_overhead_number_no_arm_can_mean_is_refused(tmp_path, old, new, key):
+    # Both were taken: the blend changed the answers (shoulder flexion 90°, not converged).
+    from armik.config import load_body, shipped_config_path
+    from armik.errors import ConfigError
+
+    shipped = shipped_config_path("body.toml").read_text(encoding="utf-8")
+    assert f"\n{old}" in shipped  # the key's own line, not its comment
+    body = tmp_path / "body.toml"
+    body.write_text(shipped.replace(f"\n{old}", f"\n{new}", 1))
+    with pytest.raises(ConfigError) as caught:
+        load_body(body)
+    assert caught.value.key == key and "outside" in str(caught.value)
