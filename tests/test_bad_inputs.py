@@ -235,3 +235,18 @@ def test_an_axial_rotation_overhead_number_no_arm_can_mean_is_refused(tmp_path, 
     with pytest.raises(ConfigError) as caught:
         load_body(body)
     assert caught.value.key == key and "outside" in str(caught.value)
+
+
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["setup-servos", "--rig", "-", "--port", "/dev/null", "--from-baud", "12345"],  # for ever
+        ["setup-servos", "--rig", "-", "--port", "/dev/null", "--from-baud", "0"],
+        ["sim", "--baud", "0"],  # served at 1 Mbps, silently
+        ["scan", "--port", "/dev/null", "--baud", "12345"],
+    ],
+)
+def test_a_baud_no_dynamixel_servo_runs_at_is_refused_first(capsys, command):
+    assert main(command) == 2
+    option = command[-2]
+    _one_line(capsys, f"{option} {command[-1]}: not a Dynamixel baud rate")

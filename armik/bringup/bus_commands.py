@@ -199,6 +199,7 @@ def _run_sim(args: argparse.Namespace) -> int:
     from armik_hardware.sim import PtyServer, serve_forever
     from armik_hardware.sim.box import plug_next, set_aside
 
+    check_baud(args.baud, "--baud")
     chain, baud = _sim_setup(args)
     if args.link is not None:
         import os
@@ -260,13 +261,25 @@ def add_scan_command(commands: argparse._SubParsersAction[Any]) -> None:
     parser.set_defaults(run=_run_scan)
 
 
+def check_baud(baud: int | None, option: str) -> None:
+    """A baud option: None (the default) or a Dynamixel baud rate; 0 or 12345 is refused.
+
+    Raises:
+        UsageError: Not a rate a Dynamixel servo can be set to (a servo would never answer:
+            a command waiting for one would wait for ever).
+    """
+    from armik_hardware.baud import STANDARD_BAUDS
+
+    if baud is not None and baud not in STANDARD_BAUDS:
+        choices = ", ".join(str(b) for b in sorted(STANDARD_BAUDS))
+        raise UsageError(f"{option} {baud}: not a Dynamixel baud rate ({choices})")
+
+
 def _run_scan(args: argparse.Namespace) -> int:
-    from armik_hardware.baud import SCAN_BAUDS, STANDARD_BAUDS
+    from armik_hardware.baud import SCAN_BAUDS
     from armik_hardware.scan import PROTOCOLS, format_scan, scan_all
 
-    if args.baud and args.baud not in STANDARD_BAUDS:
-        choices = ", ".join(str(b) for b in sorted(STANDARD_BAUDS))
-        raise UsageError(f"--baud {args.baud}: not a Dynamixel baud rate ({choices})")
+    check_baud(args.baud, "--baud")
     bauds = (args.baud,) if args.baud else SCAN_BAUDS
     protocols = (args.protocol,) if args.protocol else PROTOCOLS
     sys.stdout.write(format_scan(scan_all(args.port, bauds, protocols)) + "\n")

@@ -18,6 +18,7 @@ from armik_hardware.errors import RigError
 from armik_hardware.port import open_port
 from armik_hardware.rig_toml import load_rig
 
+from armik.bringup.bus_commands import check_baud
 from armik.errors import ConfigError, InputError
 
 __all__ = ["add_setup_servos_command", "add_restore_command"]
@@ -44,6 +45,7 @@ def _ask(prompt: str) -> str:
 def _run_setup(args: argparse.Namespace) -> int:
     from armik_hardware.setup_servos import setup_servos
 
+    check_baud(args.from_baud, "--from-baud")
     try:
         rig = load_rig(args.rig)
     except RigError as err:
@@ -114,6 +116,7 @@ def _run_restore(args: argparse.Namespace) -> int:
         backup = load_backup(args.file)
     except RestoreError as err:
         raise InputError(str(err)) from err
+    check_baud(args.baud, "--baud")
     baud = args.baud or int(backup.get("baud", 1_000_000))
     protocol = args.protocol or float(backup.get("protocol", 2.0))
     table = model_table(backup["model_number"])
