@@ -146,6 +146,14 @@ class CalibrationResult:
         }
 
 
+def may_be_skipped(key: str) -> bool:
+    """True for a step the operator may skip: a range end (``<joint>.min``, ``<joint>.max``).
+
+    The zero posture and each joint's positive direction are what the calibration is for.
+    """
+    return key.rpartition(".")[2] in ("min", "max")
+
+
 def calibration_steps(rig: Rig, *, ranges: bool = True) -> list[CalibrationStep]:
     """Every step of a calibration of `rig`, in the order they are asked."""
     steps = [CalibrationStep("zero", None, ZERO_INSTRUCTION)]
@@ -160,7 +168,7 @@ def calibration_steps(rig: Rig, *, ranges: bool = True) -> list[CalibrationStep]
                         spec.joint,
                         f"{spec.joint}: move to its {'lower' if end == 'min' else 'upper'} end "
                         f"of travel (rig limit {math.degrees(limit):.0f}°), or skip",
-                        optional=True,
+                        optional=may_be_skipped(f"{spec.joint}.{end}"),
                     )
                 )
     return steps

@@ -26,7 +26,13 @@ from armik_hardware.rig import JOINT_NAMES, Rig, arm_of
 from armik_hardware.rig_toml import load_rig, rig_from_dict
 from dynamixel_sdk import PortHandler
 
-from armik.bringup.calibrate import READY_WORDS, SKIP_WORDS, CalibrationStep, run_calibration
+from armik.bringup.calibrate import (
+    READY_WORDS,
+    SKIP_WORDS,
+    CalibrationStep,
+    may_be_skipped,
+    run_calibration,
+)
 from armik.bringup.check import CheckReport, run_check
 from armik.bringup.findings import Finding, format_findings
 from armik.bringup.posture_plot import plot_posture
@@ -226,15 +232,25 @@ def load_answers(path: str) -> list[tuple[str | None, str]]:
         if isinstance(item, str):
             out.append((None, item))
         elif isinstance(item, dict) and isinstance(item.get("answer", "ready"), str):
+            unknown = sorted(set(item) - {"step", "answer"})
+            if unknown:  # {answr = "skip"} was taken as "ready": a range end recorded, not skipped
+                raise InputError(
+                    f"{path}: answer {number}: unknown key {unknown[0]!r} (give step and answer)"
+                )
             step = item.get("step")
             out.append((str(step) if step is not None else None, str(item.get("answer", "ready"))))
         else:
             raise InputError(f"{path}: answer {number}: expected a string or {{step, answer}}")
-        said = out[-1][1].strip().lower()
+        step, said = out[-1][0], out[-1][1].strip().lower()
         if said not in READY_WORDS and said not in SKIP_WORDS:  # found before any step runs
             words = ", ".join(repr(w) for w in (*READY_WORDS, *SKIP_WORDS) if w)
             raise InputError(
                 f"{path}: answer {number} {out[-1][1]!r} is not an answer: give one of {words}"
+            )
+        if said in SKIP_WORDS and step is not None and not may_be_skipped(step):
+            raise InputError(
+                f"{path}: answer {number}: step {step!r} cannot be skipped (only a range end, "
+                "<joint>.min or <joint>.max, can)"
             )
     return out
 

@@ -236,14 +236,30 @@ def test_scripted_prompt_checks_step_names() -> None:
 @pytest.mark.parametrize(
     ("name", "text"),
     [
-        ("a.toml", 'answers = ["ready", {step = "zero", answer = "skip"}]'),
-        ("a.json", '["ready", {"step": "zero", "answer": "skip"}]'),
+        ("a.toml", 'answers = ["ready", {step = "elbow_flexion.min", answer = "skip"}]'),
+        ("a.json", '["ready", {"step": "elbow_flexion.min", "answer": "skip"}]'),
     ],
     ids=["toml", "json"],
 )
 def test_load_answers(tmp_path: Path, name: str, text: str) -> None:
     (tmp_path / name).write_text(text)
-    assert load_answers(str(tmp_path / name)) == [(None, "ready"), ("zero", "skip")]
+    assert load_answers(str(tmp_path / name)) == [(None, "ready"), ("elbow_flexion.min", "skip")]
+
+
+@pytest.mark.parametrize(
+    ("entry", "says"),
+    [
+        ('{step = "elbow_flexion.max", answr = "skip"}', "unknown key 'answr'"),  # was "ready"
+        ('{step = "zero", answer = "skip"}', "step 'zero' cannot be skipped"),  # was at its step
+        ('{step = "elbow_flexion.positive", answer = "s"}', "step 'elbow_flexion.positive' cannot"),
+    ],
+)
+def test_an_answer_calibrate_cannot_take_is_refused_when_the_file_is_read(
+    tmp_path: Path, entry: str, says: str
+) -> None:
+    (tmp_path / "a.toml").write_text(f'answers = ["ready", {entry}]')
+    with pytest.raises(InputError, match=f"answer 2: {says}"):
+        load_answers(str(tmp_path / "a.toml"))
 
 
 def test_load_answers_rejects_garbage(tmp_path: Path) -> None:
