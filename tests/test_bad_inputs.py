@@ -250,3 +250,20 @@ def test_a_baud_no_dynamixel_servo_runs_at_is_refused_first(capsys, command):
     assert main(command) == 2
     option = command[-2]
     _one_line(capsys, f"{option} {command[-1]}: not a Dynamixel baud rate")
+
+
+def test_send_test_at_a_slow_rate_stops_at_its_run_length():
+    # At 0.05 Hz it slept a whole period past the end: --seconds 1 ran 20.8 s.
+    from armik.teleop.motions import MOTIONS
+    from armik.teleop.send_test import send_motion
+
+    now = [0.0]
+
+    def sleep(s: float) -> None:
+        now[0] += s
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as listener:
+        listener.bind(("127.0.0.1", 0))
+        report = send_motion(MOTIONS["figure8"], listener.getsockname(), 1.0, 0.05,
+                             clock=lambda: now[0], sleep=sleep)  # fmt: skip
+    assert report.sent == 1 and now[0] == pytest.approx(1.0)

@@ -139,7 +139,7 @@ def send_motion(
                     on_refused()
             report.sent += 1
             next_s += period
-            sleep(max(0.0, next_s - clock()))
+            sleep(max(0.0, min(next_s, start + seconds) - clock()))  # never past the run's end
     return report
 
 
