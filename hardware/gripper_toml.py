@@ -74,6 +74,15 @@ def gripper_from_table(table: object, source: str) -> ServoSpec:
     stroke_deg = abs(closed_deg - open_deg)
     if stroke_deg < _MIN_STROKE_DEG:
         raise RigError(source, "gripper.closed_deg", "must differ from open_deg by at least 1°")
+    speed_deg_s = _number(table, "max_speed_deg_s", source)
+    fastest_deg_s = math.degrees(units.velocity_max * units.velocity_unit_rad_s)
+    if not 0.0 < speed_deg_s <= fastest_deg_s:  # in the table's units, not ServoSpec's rad/s
+        raise RigError(
+            source,
+            "gripper.max_speed_deg_s",
+            f"{speed_deg_s:g}°/s outside (0, {fastest_deg_s:.1f}]°/s (the servo's Velocity_Limit "
+            "range)",
+        )
     current = None
     if "current_limit_a" in table:
         current = _number(table, "current_limit_a", source)
@@ -87,7 +96,7 @@ def gripper_from_table(table: object, source: str) -> ServoSpec:
             model=model,
             min_rad=0.0,
             max_rad=math.radians(stroke_deg),
-            max_speed_rad_s=math.radians(_number(table, "max_speed_deg_s", source)),
+            max_speed_rad_s=math.radians(speed_deg_s),
             zero_ticks=round(open_deg / 360.0 * units.ticks_per_rev),
             direction=1 if closed_deg > open_deg else -1,
             current_limit_a=current,

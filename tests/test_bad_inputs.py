@@ -267,3 +267,36 @@ def test_send_test_at_a_slow_rate_stops_at_its_run_length():
         report = send_motion(MOTIONS["figure8"], listener.getsockname(), 1.0, 0.05,
                              clock=lambda: now[0], sleep=sleep)  # fmt: skip
     assert report.sent == 1 and now[0] == pytest.approx(1.0)
+
+
+def test_a_source_that_is_no_regular_file_says_so_not_no_such_file(capsys):
+    assert main(["teleop", "--port", "/dev/null", "--source", "/dev/null"]) == 2
+    _one_line(capsys, "source '/dev/null': not a regular file")
+
+
+def test_init_rig_force_replaces_a_file_never_a_device(tmp_path, capsys):
+    # As root it replaced /dev/full with a text file. A folder stands in for the device here.
+    folder = tmp_path / "not-a-file"
+    folder.mkdir()
+    assert main(["init-rig", str(folder), "--force"]) == 2
+    _one_line(capsys, "is not a regular file")
+    assert folder.is_dir()
+
+
+def test_a_start_point_metres_away_is_refused_as_a_unit_slip(tmp_path):
+    from armik.errors import InputError
+
+    lines = tmp_path / "targets.jsonl"
+    start = (
+        '{"elbow": [0, 0, -10.0], "wrist": [0, 0, -20.0], "hand_matrix": [[1,0,0],[0,1,0],[0,0,1]]}'
+    )
+    lines.write_text(
+        '{"position": [0.1, 0.3, -0.2], "orientation": {"quat_wxyz": [1, 0, 0, 0]}, '
+        f'"start": {start}}}\n'
+    )
+    from armik.cli import build_parser
+
+    args = build_parser().parse_args(["solve", str(lines)])
+    with pytest.raises(InputError) as caught:
+        args.run(args)
+    assert caught.value.field == "start.elbow" and "10 m from the shoulder" in str(caught.value)

@@ -76,6 +76,8 @@ def write_rig_copy(path: str | Path, *, force: bool = False, kind: str = "arm") 
     target = Path(path)
     if target.exists() and not force:
         raise UsageError(f"{target} exists; pass --force to overwrite it")
+    if target.exists() and not target.is_file():  # --force replaces a file, not /dev/full
+        raise UsageError(f"{target} is not a regular file: give the rig file's own path")
     if target.is_dir():
         raise UsageError(f"{target} is a folder; give a file name such as my_rig.toml")
     folder = target.parent if str(target.parent) else Path(".")

@@ -409,5 +409,6 @@ def source_from_spec(
     if path.is_dir():
         raise InputError(f"source '{spec}': a folder, not a pose file; {forms}")
     if not path.is_file():
-        raise InputError(f"source '{spec}': no such file; {forms}")
+        what = "not a regular file" if path.exists() else "no such file"  # /dev/null is there
+        raise InputError(f"source '{spec}': {what}; {forms}")
     return FilePoseSource(path, clock)

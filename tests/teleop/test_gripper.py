@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 
 import pytest
 from armik_hardware.errors import RigError
@@ -160,11 +161,16 @@ def test_a_replay_sends_the_recorded_gripper_values_again(gripper_run):
         (GRIPPER.replace("240.0", "180.5"), "gripper.closed_deg"),
         (GRIPPER.replace("id = 8", "id = 7"), "duplicate IDs"),
         (GRIPPER.replace("max_speed_deg_s = 360.0\n", ""), "max_speed_deg_s"),
+        # in the table's own units: 1023 units × 0.229 rpm × 6 °/s per rpm (it said rad/s)
+        (
+            GRIPPER.replace("= 360.0", "= 0.0"),
+            "gripper.max_speed_deg_s: 0°/s outside (0, 1405.6]°/s",
+        ),
     ],
-    ids=["unknown-key", "no-current-control", "no-stroke", "id-taken", "missing-key"],
+    ids=["unknown-key", "no-current-control", "no-stroke", "id-taken", "missing-key", "speed"],
 )
 def test_a_bad_gripper_table_names_the_key(tmp_path, extra, key):
-    with pytest.raises(RigError, match=key.replace(".", r"\.")):
+    with pytest.raises(RigError, match=re.escape(key)):
         load_rig(rig_with_gripper(tmp_path, extra))
 
 
