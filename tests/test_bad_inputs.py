@@ -300,3 +300,10 @@ def test_a_start_point_metres_away_is_refused_as_a_unit_slip(tmp_path):
     with pytest.raises(InputError) as caught:
         args.run(args)
     assert caught.value.field == "start.elbow" and "10 m from the shoulder" in str(caught.value)
+
+
+def test_a_zmq_source_on_a_host_that_does_not_exist_is_refused(capsys):
+    # ZeroMQ connects in the background: the arm waited in IDLE for ever, saying nothing.
+    pytest.importorskip("zmq")
+    assert main(["teleop", "--port", "/dev/null", "--source", "zmq://nosuchhost.invalid:5556"]) == 2
+    _one_line(capsys, "cannot find host 'nosuchhost.invalid'")

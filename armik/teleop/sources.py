@@ -396,6 +396,10 @@ def source_from_spec(
             from armik.teleop.zmq_source import ZmqPoseSource
 
             host = parts.hostname or "127.0.0.1"
+            try:  # ZeroMQ connects in the background: an unknown host would wait for ever
+                socket.getaddrinfo(host, port, type=socket.SOCK_STREAM)
+            except OSError as err:
+                raise InputError(f"source '{spec}': cannot find host {host!r} ({err})") from err
             host = f"[{host}]" if ":" in host else host
             return ZmqPoseSource(f"tcp://{host}:{port}", clock=clock)
         if not parts.hostname or port is None or parts.path not in ("", "/"):
