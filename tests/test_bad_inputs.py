@@ -307,3 +307,24 @@ def test_a_zmq_source_on_a_host_that_does_not_exist_is_refused(capsys):
     pytest.importorskip("zmq")
     assert main(["teleop", "--port", "/dev/null", "--source", "zmq://nosuchhost.invalid:5556"]) == 2
     _one_line(capsys, "cannot find host 'nosuchhost.invalid'")
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "says"),
+    [
+        ("intercept_deg = 17.430489", "intercept_deg = 1e300", "within ±360°"),
+        ("[0.879605,", "[1e300,", "within ±360°"),
+        ("ridge_lambda = 10", "ridge_lambda = -10", "ridge_lambda -10.0 must be ≥ 0"),
+    ],
+)
+def test_a_swivel_prior_number_no_fit_can_give_is_refused(tmp_path, old, new, says):
+    from armik.config import load_swivel_prior, shipped_config_path
+    from armik.errors import ConfigError
+
+    shipped = shipped_config_path("swivel_prior.toml").read_text(encoding="utf-8")
+    assert old in shipped
+    prior = tmp_path / "prior.toml"
+    prior.write_text(shipped.replace(old, new, 1))
+    with pytest.raises(ConfigError, match=says) as caught:
+        load_swivel_prior(prior)
+    assert caught.value.path == str(prior)

@@ -140,6 +140,12 @@ class SwivelPrior:
             raise ConfigError("a swivel prior's numbers must be finite")
         if min(self.scales) <= 0.0:
             raise ConfigError("a swivel prior's feature scales must be positive")
+        turns = (self.intercept_rad, *self.coefficients, self.start_swivel_default_rad)
+        if max(abs(x) for x in turns) > 2.0 * math.pi:  # a swivel, or its change per deviation
+            raise ConfigError("a swivel prior's intercept, coefficients and start swivel must "
+                              "each be within ±360°")  # fmt: skip
+        if not (math.isfinite(self.ridge_lambda) and self.ridge_lambda >= 0.0):
+            raise ConfigError(f"a swivel prior's ridge_lambda {self.ridge_lambda!r} must be ≥ 0")
 
     @property
     def numbers(self) -> tuple[float, ...]:
