@@ -47,12 +47,19 @@ def test_a_missing_and_an_unreadable_body_file_name_the_file_but_no_key(tmp_path
     assert (caught.value.path, caught.value.key) == (str(broken), None)
 
 
-def test_a_misspelt_key_of_a_body_file_is_the_key_at_fault(tmp_path: Path):
+@pytest.mark.parametrize(
+    ("lengths", "key"),
+    [
+        ("upper_arm_m = 0.3\nforarm_m = 0.25", "body.forarm_m"),  # misspelt
+        ("upper_arm_m = -0.3\nforearm_m = 0.25", "body.upper_arm_m"),  # ArmBody's own check
+    ],
+)
+def test_a_bad_key_of_a_body_file_is_the_key_at_fault(tmp_path: Path, lengths, key):
     body = tmp_path / "body.toml"
-    body.write_text("[body]\nupper_arm_m = 0.3\nforarm_m = 0.25\n")
+    body.write_text(f"[body]\n{lengths}\n")
     with pytest.raises(ConfigError) as caught:
         load_body(body)
-    assert caught.value.key == "body.forarm_m"
+    assert caught.value.key == key
 
 
 def test_a_swivel_prior_without_a_coefficient_names_it(tmp_path: Path):
@@ -160,12 +167,7 @@ def test_a_bad_hint_or_start_of_a_solve_line_names_it(tmp_path: Path, extra, fie
     assert (caught.value.field, caught.value.line) == (field, 1)
 
 
-def test_a_bad_length_or_filter_value_names_its_own_key(tmp_path: Path):
-    body = tmp_path / "body.toml"
-    body.write_text("[body]\nupper_arm_m = -0.3\nforearm_m = 0.25\n")
-    with pytest.raises(ConfigError) as caught:
-        load_body(body)
-    assert caught.value.key == "body.upper_arm_m"
+def test_a_filter_value_out_of_range_names_its_own_key(tmp_path: Path):
     rig = tmp_path / "rig.toml"
     rig.write_text(_shipped("rig.toml").replace("beta = 5.0", "beta = -1.0", 1))
     with pytest.raises(ConfigError) as caught:
