@@ -75,7 +75,7 @@ def gripper_from_table(table: object, source: str) -> ServoSpec:
     if stroke_deg < _MIN_STROKE_DEG:
         raise RigError(source, "gripper.closed_deg", "must differ from open_deg by at least 1°")
     speed_deg_s = _number(table, "max_speed_deg_s", source)
-    fastest_deg_s = math.degrees(units.velocity_max * units.velocity_unit_rad_s)
+    fastest_deg_s = math.degrees(units.fastest_rad_s)
     if not 0.0 < speed_deg_s <= fastest_deg_s:  # in the table's units, not ServoSpec's rad/s
         raise RigError(
             source,

@@ -136,6 +136,11 @@ class RegisterMap:
         """
         return self.layout == "p1" and words == ("input voltage",)
 
+    @property
+    def fastest_rad_s(self) -> float:
+        """The largest Velocity_Limit of the model, as a shaft speed, rad/s."""
+        return self.velocity_max * self.velocity_unit_rad_s
+
     def velocity_rad_s(self, raw: int) -> float:
         """Shaft speed, rad/s, from a raw present-speed value (counter-clockwise positive)."""
         if self.sign_magnitude:

@@ -173,7 +173,7 @@ class ServoSpec:
             raise RigError(
                 _RIG, "min_rad", f"min_rad {self.min_rad} > max_rad {self.max_rad} (swap them?)"
             )
-        servo_max_rad_s = units.velocity_max * units.velocity_unit_rad_s / self.gear_ratio
+        servo_max_rad_s = units.fastest_rad_s / self.gear_ratio
         _check_finite("max_speed_rad_s", self.max_speed_rad_s)
         if not 0.0 < self.max_speed_rad_s <= servo_max_rad_s:
             raise RigError(
