@@ -28,7 +28,7 @@ from armik.kinematics.posture import (
     posture_from_points,
 )
 from armik.kinematics.solver import HandTarget, IKResult, check_plausible_start
-from armik.kinematics.target import MAX_ELBOW_HINT_M, checked_elbow_hint
+from armik.kinematics.target import checked_elbow_hint, too_far_for_an_arm
 from armik.teleop.pose import (
     MessageFieldError,
     elbow_from_message,
@@ -95,13 +95,9 @@ def _parse_start(value: object, side: str) -> ArmPosture:
     elbow = position_from_message(value["elbow"], "start.elbow")
     wrist = position_from_message(value["wrist"], "start.wrist")
     for name, point in (("elbow", elbow), ("wrist", wrist)):  # the directions make the posture
-        distance = math.hypot(*point.tolist())
-        if distance > MAX_ELBOW_HINT_M:  # 10 m: centimetres or millimetres given as metres
-            raise MessageFieldError(
-                f"start.{name}",
-                f"{distance:.3g} m from the shoulder: an arm's points lie within "
-                f"{MAX_ELBOW_HINT_M:g} m of it (check the units: metres)",
-            )
+        problem = too_far_for_an_arm(point, "an arm's points lie")
+        if problem is not None:
+            raise MessageFieldError(f"start.{name}", problem)
     hand = matrix_from_rows(value["hand_matrix"], "start.hand_matrix")
     if side == "left":
         elbow, wrist, hand = mirror_point(elbow), mirror_point(wrist), mirror_hand_frame(hand)

@@ -30,6 +30,7 @@ __all__ = [
     "HandTarget",
     "checked_elbow_hint",
     "checked_position",
+    "too_far_for_an_arm",
 ]
 
 #: Farther than this from the shoulder a "hand target" is a unit or frame mistake, not a reach
@@ -98,10 +99,22 @@ def checked_elbow_hint(elbow_m: object) -> FloatArray:
     hint = numeric_array(elbow_m, "elbow hint")
     if hint.shape != (3,) or not np.isfinite(hint).all():
         raise InputError("elbow hint must be 3 finite numbers (metres)")
-    distance = math.hypot(*hint.tolist())  # no overflow for 1e300
-    if distance > MAX_ELBOW_HINT_M:
-        raise InputError(
-            f"elbow hint {distance:.3g} m from the shoulder: an elbow lies within "
-            f"{MAX_ELBOW_HINT_M:g} m of it (check the units: metres)"
-        )
+    problem = too_far_for_an_arm(hint, "an elbow lies")
+    if problem is not None:
+        raise InputError(f"elbow hint {problem}")
     return hint
+
+
+def too_far_for_an_arm(point: FloatArray, what_lies: str) -> str | None:
+    """What is wrong with a point of an arm farther than ``MAX_ELBOW_HINT_M`` from the shoulder.
+
+    None when it is nearer. A point metres away is centimetres or millimetres given as metres.
+    ``what_lies`` names what the point should be (``"an elbow lies"``).
+    """
+    distance = math.hypot(*point.tolist())  # no overflow for 1e300
+    if distance <= MAX_ELBOW_HINT_M:
+        return None
+    return (
+        f"{distance:.3g} m from the shoulder: {what_lies} within {MAX_ELBOW_HINT_M:g} m of it "
+        "(check the units: metres)"
+    )
