@@ -288,13 +288,10 @@ def open_source(
         from armik.teleop.webxr_source import TlsFiles
 
         tls = TlsFiles(args.cert, args.key)
-    given = args.source if spec is None else spec
-    source = source_from_spec(given, tls=tls, arm=arm)
-    if given.startswith("udp://") and given.rstrip("/").endswith(":0"):  # the system's pick
-        host, port = source.address  # type: ignore[attr-defined]
-        host = f"[{host}]" if ":" in host else host
-        print(f"armik: listening for poses on udp://{host}:{port} (port 0: this one)",
-              file=sys.stderr)  # fmt: skip
+    source = source_from_spec(args.source if spec is None else spec, tls=tls, arm=arm)
+    if getattr(source, "port_picked", False):  # udp://HOST:0: the system's pick
+        name = source.name  # type: ignore[attr-defined]
+        print(f"armik: listening for poses on {name} (port 0: this one)", file=sys.stderr)
     url = getattr(source, "url", None)
     if url is not None:
         for wildcard in ("//0.0.0.0:", "//[::]:"):

@@ -110,6 +110,8 @@ class UdpPoseSource(_CountingSource):
         if not host.startswith("127.") and host not in ("localhost", "::1"):
             logger.warning("listening for poses on non-loopback address %s", host)
         self.name = udp_spec(*self.address)
+        #: Port 0 asked the system for one: only ``address`` says which (a sender must be told).
+        self.port_picked = port == 0
 
     @property
     def address(self) -> tuple[str, int]:
