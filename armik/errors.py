@@ -41,6 +41,16 @@ class ConfigError(ArmikError):
         super().__init__(message)
         self.path, self.key = path, key
 
+    @classmethod
+    def of_key(cls, key: str, problem: str) -> ConfigError:
+        """The error about one key, said ``[table] name<problem>`` and naming ``key`` for code.
+
+        ``key`` is dotted (``"teleop.rate_hz"``); ``problem`` follows the name as written
+        (``" = -5: must be a positive number"``).
+        """
+        table, _, name = key.rpartition(".")
+        return cls(f"[{table}] {name}{problem}", key=key)
+
 
 class InputError(ArmikError):
     """A user-supplied input (a JSON line, a pose message, a CLI value) is malformed.

@@ -112,20 +112,17 @@ class PoseFilterParams:
         defaults = cls()
         enabled = table.get("enabled", True)
         if not isinstance(enabled, bool):
-            raise ConfigError(
-                f"[filter] enabled = {enabled!r}: must be true or false", key="filter.enabled"
-            )
+            raise ConfigError.of_key("filter.enabled", f" = {enabled!r}: must be true or false")
         parts = {}
         for name in ("position", "orientation"):
             sub = table.get(name, {})
             if not isinstance(sub, Mapping):
-                raise ConfigError(f"[filter] {name}: must be a table", key=f"filter.{name}")
+                raise ConfigError.of_key(f"filter.{name}", ": must be a table")
             _check_keys(f"[filter.{name}]", sub, ("min_cutoff_hz", "beta", "d_cutoff_hz"))
             for key, value in sub.items():
                 if isinstance(value, bool) or not isinstance(value, (int, float)):
-                    raise ConfigError(
-                        f"[filter.{name}] {key} = {value!r}: must be a number",
-                        key=f"filter.{name}.{key}",
+                    raise ConfigError.of_key(
+                        f"filter.{name}.{key}", f" = {value!r}: must be a number"
                     )
             try:
                 parts[name] = replace(

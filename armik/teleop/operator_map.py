@@ -91,28 +91,19 @@ class OperatorMap:
         rotation = np.array(self.R_body_operator, dtype=np.float64)
         offset = np.array(self.offset_m, dtype=np.float64)
         if rotation.shape != (3, 3) or not np.all(np.isfinite(rotation)):
-            raise ConfigError(
-                "[operator] rotation_matrix: must be a finite 3×3 matrix",
-                key="operator.rotation_matrix",
-            )
+            raise ConfigError.of_key("operator.rotation_matrix", ": must be a finite 3×3 matrix")
         if orthonormality_error(rotation) > ORTHONORMAL_TOLERANCE:
-            raise ConfigError(
-                "[operator] rotation_matrix: not a rotation (orthonormal, det +1)",
-                key="operator.rotation_matrix",
+            raise ConfigError.of_key(
+                "operator.rotation_matrix", ": not a rotation (orthonormal, det +1)"
             )
         if offset.shape != (3,) or not np.all(np.isfinite(offset)):
-            raise ConfigError(
-                "[operator] offset_m: must be 3 finite numbers (metres)", key="operator.offset_m"
-            )
+            raise ConfigError.of_key("operator.offset_m", ": must be 3 finite numbers (metres)")
         if isinstance(self.scale, bool) or not (math.isfinite(self.scale) and self.scale > 0.0):
-            raise ConfigError(
-                f"[operator] scale = {self.scale!r}: must be a positive number",
-                key="operator.scale",
+            raise ConfigError.of_key(
+                "operator.scale", f" = {self.scale!r}: must be a positive number"
             )
         if self.engage not in ENGAGE_MODES:
-            raise ConfigError(
-                f"[operator] engage = {self.engage!r}: absolute or relative", key="operator.engage"
-            )
+            raise ConfigError.of_key("operator.engage", f" = {self.engage!r}: absolute or relative")
         rotation.flags.writeable = False
         offset.flags.writeable = False
         object.__setattr__(self, "R_body_operator", rotation)
@@ -146,19 +137,13 @@ class OperatorMap:
             raise ConfigError(str(err), key=key) from err
         scale = table.get("scale", 1.0)
         if isinstance(scale, bool) or not isinstance(scale, (int, float)):
-            raise ConfigError(
-                f"[operator] scale = {scale!r}: must be a positive number", key="operator.scale"
-            )
+            raise ConfigError.of_key("operator.scale", f" = {scale!r}: must be a positive number")
         mirror = table.get("mirror", False)
         if not isinstance(mirror, bool):
-            raise ConfigError(
-                f"[operator] mirror = {mirror!r}: must be true or false", key="operator.mirror"
-            )
+            raise ConfigError.of_key("operator.mirror", f" = {mirror!r}: must be true or false")
         engage = table.get("engage", "absolute")
         if not isinstance(engage, str):
-            raise ConfigError(
-                f"[operator] engage = {engage!r}: absolute or relative", key="operator.engage"
-            )
+            raise ConfigError.of_key("operator.engage", f" = {engage!r}: absolute or relative")
         return cls(
             R_body_operator=rotation,
             offset_m=offset,

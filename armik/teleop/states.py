@@ -90,40 +90,35 @@ class TeleopConfig:
         ):
             value = getattr(self, name)
             if not (_is_number(value) and math.isfinite(value) and value > 0):
-                raise ConfigError(
-                    f"[teleop] {name} = {value!r}: must be a positive number", key=f"teleop.{name}"
+                raise ConfigError.of_key(
+                    f"teleop.{name}", f" = {value!r}: must be a positive number"
                 )
         for name, (highest, unit) in SAFETY_MAXIMA.items():
             value = getattr(self, name)
             if _is_number(value) and value > highest:
-                raise ConfigError(
-                    f"[teleop] {name} = {value!r}: at most {highest:g} {unit} (a larger one "
-                    "turns the guard off)",
-                    key=f"teleop.{name}",
+                raise ConfigError.of_key(
+                    f"teleop.{name}",
+                    f" = {value!r}: at most {highest:g} {unit} (a larger one turns the guard off)",
                 )
         if self.rate_hz > MAX_RATE_HZ:
-            raise ConfigError(
-                f"[teleop] rate_hz = {self.rate_hz!r}: at most {MAX_RATE_HZ:g} Hz",
-                key="teleop.rate_hz",
+            raise ConfigError.of_key(
+                "teleop.rate_hz", f" = {self.rate_hz!r}: at most {MAX_RATE_HZ:g} Hz"
             )
         if self.max_joint_jump_rad > math.pi:  # goals are taken in the nearest turn: ≤ π apart
-            raise ConfigError(
-                f"[teleop] max_joint_jump_rad = {self.max_joint_jump_rad!r}: at most π "
+            raise ConfigError.of_key(
+                "teleop.max_joint_jump_rad",
+                f" = {self.max_joint_jump_rad!r}: at most π "
                 "(a larger one would never refuse a jump)",
-                key="teleop.max_joint_jump_rad",
             )
         value = self.align_min_s
         if not (_is_number(value) and math.isfinite(value) and value >= 0):
-            raise ConfigError(
-                f"[teleop] align_min_s = {value!r}: must be a number ≥ 0", key="teleop.align_min_s"
-            )
+            raise ConfigError.of_key("teleop.align_min_s", f" = {value!r}: must be a number ≥ 0")
         if self.method not in ("optimization", "rules", "middle", "human"):
-            raise ConfigError(
-                f"[teleop] method {self.method!r}: optimization, rules, middle or human",
-                key="teleop.method",
+            raise ConfigError.of_key(
+                "teleop.method", f" {self.method!r}: optimization, rules, middle or human"
             )
         if self.side not in ("right", "left"):
-            raise ConfigError(f"[teleop] side {self.side!r}: right or left", key="teleop.side")
+            raise ConfigError.of_key("teleop.side", f" {self.side!r}: right or left")
 
     @classmethod
     def from_table(cls, table: Mapping[str, object]) -> TeleopConfig:
