@@ -10,7 +10,7 @@ raise is bad input and bad configuration; the servo layer's faults are in
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator, Sequence
 from contextlib import contextmanager
 
 EXIT_OK, EXIT_RUNTIME, EXIT_USAGE = 0, 1, 2
@@ -73,6 +73,22 @@ class InputError(ArmikError):
     ) -> None:
         super().__init__(message)
         self.field, self.source, self.line = field, source, line
+
+
+def check_known_keys(table: str, given: Iterable[str], valid: Sequence[str]) -> None:
+    """Refuse a key of ``[table]`` (dotted: ``"filter.position"``) that is not in ``valid``.
+
+    A typo must be an error, not a silent default.
+
+    Raises:
+        ConfigError: The first unknown key, in sorted order, naming ``table.key``.
+    """
+    unknown = sorted(set(given) - set(valid))
+    if unknown:
+        raise ConfigError(
+            f"[{table}]: unknown key {unknown[0]!r} (valid keys: {', '.join(valid)})",
+            key=f"{table}.{unknown[0]}",
+        )
 
 
 @contextmanager

@@ -42,7 +42,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
-from armik.errors import ConfigError
+from armik.errors import ConfigError, check_known_keys
 from armik.kinematics.frames import rotation_about, rotvec_from_matrix
 from armik.teleop.pose import HandPose
 
@@ -108,7 +108,7 @@ class PoseFilterParams:
         Raises:
             ConfigError: An unknown key or a value of the wrong type or range.
         """
-        _check_keys("[filter]", table, ("enabled", "position", "orientation"))
+        check_known_keys("filter", table, ("enabled", "position", "orientation"))
         defaults = cls()
         enabled = table.get("enabled", True)
         if not isinstance(enabled, bool):
@@ -118,7 +118,7 @@ class PoseFilterParams:
             sub = table.get(name, {})
             if not isinstance(sub, Mapping):
                 raise ConfigError.of_key(f"filter.{name}", ": must be a table")
-            _check_keys(f"[filter.{name}]", sub, ("min_cutoff_hz", "beta", "d_cutoff_hz"))
+            check_known_keys(f"filter.{name}", sub, ("min_cutoff_hz", "beta", "d_cutoff_hz"))
             for key, value in sub.items():
                 if isinstance(value, bool) or not isinstance(value, (int, float)):
                     raise ConfigError.of_key(
@@ -131,15 +131,6 @@ class PoseFilterParams:
             except ConfigError as err:  # OneEuroParams' own range check: its table is this one
                 raise ConfigError(f"[filter.{name}] {err}", key=f"filter.{name}.{err.key}") from err
         return cls(position=parts["position"], orientation=parts["orientation"], enabled=enabled)
-
-
-def _check_keys(where: str, table: Mapping[str, object], valid: tuple[str, ...]) -> None:
-    unknown = sorted(set(table) - set(valid))
-    if unknown:
-        raise ConfigError(
-            f"{where}: unknown key {unknown[0]!r} (valid keys: {', '.join(valid)})",
-            key=f"{where.strip('[]')}.{unknown[0]}",
-        )
 
 
 CLOCK_RESET_S = 1.0

@@ -46,7 +46,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from armik.errors import ConfigError, InputError
+from armik.errors import ConfigError, InputError, check_known_keys
 from armik.kinematics.frames import (
     ORTHONORMAL_TOLERANCE,
     mirror_hand_frame,
@@ -117,12 +117,7 @@ class OperatorMap:
         Raises:
             ConfigError: An unknown key, or a value of the wrong type or out of range.
         """
-        unknown = sorted(set(table) - set(OPERATOR_KEYS))
-        if unknown:
-            raise ConfigError(
-                f"[operator]: unknown key {unknown[0]!r} (valid keys: {', '.join(OPERATOR_KEYS)})",
-                key=f"operator.{unknown[0]}",
-            )
+        check_known_keys("operator", table, OPERATOR_KEYS)
         rotation: FloatArray = np.eye(3)
         offset: FloatArray = np.zeros(3)
         key = "operator.rotation_matrix"

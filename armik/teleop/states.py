@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 
 from armik_hardware.errors import PortLost
 
-from armik.errors import ConfigError
+from armik.errors import ConfigError, check_known_keys
 from armik.teleop.stats import CycleStats
 
 if TYPE_CHECKING:
@@ -127,13 +127,7 @@ class TeleopConfig:
         Raises:
             ConfigError: An unknown key or a bad value.
         """
-        known = set(cls.__dataclass_fields__)
-        unknown = sorted(set(table) - known)
-        if unknown:
-            raise ConfigError(
-                f"[teleop]: unknown key {unknown[0]!r} (valid keys: {', '.join(sorted(known))})",
-                key=f"teleop.{unknown[0]}",
-            )
+        check_known_keys("teleop", table, sorted(cls.__dataclass_fields__))
         return cls(**table)  # type: ignore[arg-type]
 
     @property
