@@ -91,12 +91,16 @@ def solve_path(
     side: Side = "right",
     prior: SwivelPrior | None = None,
     params: WangParameters | None = None,
+    trajectory_dependent: bool = False,
 ) -> list[IKResult]:
     """The postures along a hand path, each from the previous answer (``Solver.solve_path``).
 
     ``poses`` are ``(position, orientation)`` pairs as `solve` takes them, or hand targets;
     the other arguments are `solve`'s. ``"human"`` moves the first elbow all the way to the
-    prior's swivel and every later one at most 1° towards it, so the path stays continuous.
+    prior's swivel and every later one at most 1° towards it, so the path stays continuous;
+    ``"rules"`` and ``"optimization"`` move every later one at most 1° towards the loop's
+    answer from the path's start, so a closed path repeats (``trajectory_dependent=True``: the
+    paper's loop alone, which drifts lap after lap, Wang 1999 §4).
 
     Raises:
         InputError: As `solve`, naming the pose.
@@ -124,7 +128,7 @@ def solve_path(
     body, limits, prior = _shipped_defaults(body, limits, method, prior)
     return solve_path_targets(
         targets, start, body=body, limits=limits, method=method, side=side, params=params,
-        prior=prior,
+        prior=prior, trajectory_dependent=trajectory_dependent,
     )  # fmt: skip
 
 

@@ -79,6 +79,13 @@ def _add_solve(commands: argparse._SubParsersAction[_Parser]) -> None:
         help="a trajectory: each line starts from the previous answer unless it gives a start",
     )
     parser.add_argument(
+        "--trajectory-dependent",
+        action="store_true",
+        help="with --path and rules/optimization: the paper's loop alone, whose elbow drifts "
+        "lap after lap on a closed path (default: each answer drawn towards the loop's answer "
+        "from the path's start, so a closed path repeats)",
+    )
+    parser.add_argument(
         "--ergonomics", action="store_true", help="add RULA/REBA/ISO scores to each result"
     )
     parser.set_defaults(run=_run_solve)
@@ -115,6 +122,8 @@ def _run_solve(args: argparse.Namespace) -> int:
     from armik.solve_io import ergonomics_fields, message_from_result, request_from_message
     from armik.teleop.pose import load_json
 
+    if args.trajectory_dependent and not args.path:
+        raise UsageError("--trajectory-dependent is about a path's answers; add --path")
     if args.prior is not None and args.method != "human":
         raise UsageError("--prior is the swivel prior of --method human; add --method human")
     config = load_body(args.body)
@@ -139,15 +148,14 @@ def _run_solve(args: argparse.Namespace) -> int:
                     )  # fmt: skip
                 else:
                     first = path is None or request.start is not None
-                    if first or (path is not None and request.body != path.body):  # goes on
-                        start = request.start or (rest_posture() if path is None else path.posture)
+                    if first:  # a stream from the line's start (or rest), anchored there
                         path = Solver(
                             request.body, config.limits, method=args.method, side=args.side,
-                            posture=start, prior=prior, prior_step_rad=None,
+                            posture=request.start or rest_posture(), prior=prior,
+                            prior_step_rad=None, trajectory_dependent=args.trajectory_dependent,
                         )  # fmt: skip
-                        if not first:  # the path goes on, on the new lengths (DESIGN)
-                            path.params, path.prior_step_rad = following, STREAM_PRIOR_STEP_RAD
                     assert path is not None  # narrowing
+                    path.body = request.body  # other lengths: the path goes on (DESIGN)
                     result = path.solve(request.target, elbow_hint=request.elbow_hint)
                     if first:  # later lines go on from here, as Solver.solve_path's do
                         path.params, path.prior_step_rad = following, STREAM_PRIOR_STEP_RAD

@@ -38,7 +38,7 @@ from armik.kinematics.swivel import ARC_GRID_RAD, ARC_TOLERANCE_RAD, reach_range
 from armik.kinematics.swivel_prior import SwivelPrior
 from armik.kinematics.wang_parameters import WangParameters
 
-__all__ = ["CycleKey", "PriorCycleCall"]
+__all__ = ["CycleKey", "PriorCycleCall", "cycle_result"]
 
 #: What a cycle is built from, in ``PriorCycleCall``'s order (``binds`` compares one).
 CycleKey = tuple[JointLimits, WangParameters, ArmBody, SwivelPrior, float]
@@ -108,20 +108,24 @@ class PriorCycleCall:
                 (python_tables, python_settings, *state, python_prior, *tail),
             )
         )
-        if not out.answered:
-            return None
-        answer = ChainState(
-            out.R_h, out.elbow, out.pronation, out.wrist_flexion, out.wrist_abduction
-        )
-        converged = within_tolerance(
-            self.params, out.position_error_m, out.orientation_error_rad, out.violations
-        )
-        result = IKResult(
-            answer.to_posture(), converged, "human", out.iterations, out.position_error_m,
-            out.orientation_error_rad, out.violations, sorted_active(out.active), None, side,
-            self.body,
-        )  # fmt: skip
-        return result, answer
+        return cycle_result(out, self.params, "human", side, self.body)
+
+
+def cycle_result(
+    out: PriorCycle, params: WangParameters, method: str, side: str, body: ArmBody
+) -> tuple[IKResult, ChainState] | None:
+    """A stream cycle's answer as a result and the chain state it ends in; None: declined."""
+    if not out.answered:
+        return None
+    answer = ChainState(out.R_h, out.elbow, out.pronation, out.wrist_flexion, out.wrist_abduction)
+    converged = within_tolerance(
+        params, out.position_error_m, out.orientation_error_rad, out.violations
+    )
+    result = IKResult(
+        answer.to_posture(), converged, method, out.iterations, out.position_error_m,
+        out.orientation_error_rad, out.violations, sorted_active(out.active), None, side, body,
+    )  # fmt: skip
+    return result, answer
 
 
 #: A prior of the right shape for ``warm_up``: loading the kernel needs its types, not its fit.

@@ -243,6 +243,40 @@ def toward_prior(
     return _moved_to(result, target, posture, body, limits, params, "human")
 
 
+def toward_anchor(
+    result: IKResult,
+    target: HandTarget,
+    W: Vec,
+    H: Mat,
+    anchor: ChainState,
+    body: ArmBody,
+    limits: JointLimits,
+    params: WangParameters,
+    step_rad: float,
+) -> IKResult:
+    """A paper strategy's stream answer moved a step along its arc towards the anchor's swivel.
+
+    The anchor is the loop's answer to the same target (``W``, ``H``) from the stream's start
+    (``anchor``, its chain state), a function of the target alone (``kinematics.anchor_step``).
+    An answer that no in-limit posture gave (``closest_in_limits``), or a target the loop does
+    not reach from the start, is left as it is.
+    """
+    if result.fallback == "closest_in_limits":
+        return result
+    from_start = run_loop(
+        anchor, W, H, body.upper_arm_m, body.forearm_m, limits, params, result.method
+    )
+    if not (from_start.converged and from_start.state.is_finite()):
+        return result
+    circle, reachable = reachable_circle(target, body, limits)
+    if not reachable:
+        return result
+    psi_now = arm_swivel(circle, result.posture, body)
+    psi_goal = arm_swivel(circle, from_start.state.to_posture(), body)
+    posture = step_along_arc(target, body, limits, psi_goal, psi_now, step_rad)
+    return _moved_to(result, target, posture, body, limits, params, result.method)
+
+
 def toward_hint(
     result: IKResult,
     target: HandTarget,

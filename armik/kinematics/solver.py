@@ -34,6 +34,8 @@ from armik.kinematics._fast.frames import Mat, Vec
 from armik.kinematics._fast.jit import defer_loading as defer_loading
 from armik.kinematics._fast.loop import BoundLoop, sorted_active
 from armik.kinematics._fast.wang1999 import LoopResult
+from armik.kinematics.anchor_step import AnchorCycleCall
+from armik.kinematics.anchor_step import warm_up as anchor_warm_up
 from armik.kinematics.body import ArmBody
 from armik.kinematics.fallback import chain_hand, reachable_circle
 from armik.kinematics.frames import FloatArray, checked_rotation, mirror_point
@@ -49,6 +51,7 @@ from armik.kinematics.solve_steps import (
     check_method_and_side,
     check_types,
     solve_middle,
+    toward_anchor,
     toward_hint,
     toward_prior,
 )
@@ -58,8 +61,12 @@ from armik.kinematics.target import HandTarget as HandTarget
 from armik.kinematics.target import checked_elbow_hint, checked_position
 from armik.kinematics.wang_parameters import WangParameters
 
-#: How far a stream's ``"human"`` answer swivels towards the prior per pose.
+#: How far a stream's answer swivels per pose towards its goal: the prior's swivel
+#: (``"human"``) or the anchor's (``"rules"``, ``"optimization"``).
 STREAM_PRIOR_STEP_RAD = math.radians(1.0)
+
+#: The methods whose streams are anchored (``kinematics.anchor_step``) unless asked not to be.
+ANCHORED_METHODS = ("rules", "optimization")
 
 
 @dataclass(eq=False)
@@ -79,9 +86,15 @@ class Solver:
         posture: The posture the next solve starts from (the last answer; rest at first).
         prior: The swivel prior of ``"human"`` (``armik.config.load_swivel_prior()``); its input
             includes the swivel of the posture the solver starts from.
-        prior_step_rad: How far ``"human"`` moves the elbow towards the prior per solve; None:
-            all the way its arc allows (one-off solves). A step keeps a stream continuous and a
+        prior_step_rad: How far a stream's answer moves the elbow per solve towards its goal —
+            the prior's swivel (``"human"``) or the anchor's (``"rules"``, ``"optimization"``:
+            the loop's answer from the stream's start, ``kinematics.anchor_step``); None: all
+            the way its arc allows (one-off solves). A step keeps a stream continuous and a
             closed hand path periodic.
+        trajectory_dependent: For ``"rules"`` and ``"optimization"``: True streams the paper's
+            loop alone, each answer from the previous one, whose elbow comes back swivelled
+            round a closed hand path (Wang 1999 §4; docs/interpretations.md §15); False (the
+            default) anchors the stream, so a closed path repeats lap after lap.
     """
 
     body: ArmBody
@@ -92,12 +105,15 @@ class Solver:
     posture: ArmPosture = field(default_factory=rest_posture)
     prior: SwivelPrior | None = None
     prior_step_rad: float | None = STREAM_PRIOR_STEP_RAD
+    trajectory_dependent: bool = False
     _state: ChainState | None = field(default=None, init=False, repr=False)
     _state_of: ArmPosture | None = field(default=None, init=False, repr=False)
     _first_posture: ArmPosture | None = field(default=None, init=False, repr=False)
     _start_out: tuple[float] | None = field(default=None, init=False, repr=False)
     _prior_cycle: PriorCycleCall | None = field(default=None, init=False, repr=False)
     _loop: BoundLoop | None = field(default=None, init=False, repr=False)
+    _anchor: ChainState | None = field(default=None, init=False, repr=False)
+    _anchor_cycle: AnchorCycleCall | None = field(default=None, init=False, repr=False)
     _last_wrist_target: Vec | None = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -110,6 +126,7 @@ class Solver:
         )
         _check_start(self.posture)
         _check_step("prior_step_rad", self.prior_step_rad)
+        check_types(("trajectory_dependent", self.trajectory_dependent, bool, "True or False"))
         if self.method == "human" and self.prior is None:
             raise InputError(
                 "method 'human' needs its swivel prior: prior=armik.config.load_swivel_prior()"
@@ -173,7 +190,10 @@ class Solver:
             )
             self._state = None  # a jump of its middle is flagged by `_take`, as any answer's
         else:
-            result = self._follow(*right.loop_terms(), lambda: right, record_path)
+            W, H = right.loop_terms()
+            anchored = self._anchors(previous) and not record_path
+            short_cut = self._anchored_step(W, H) if anchored else None
+            result = short_cut or self._follow(W, H, lambda: right, record_path)
         if hint is not None:
             hint = mirror_point(hint) if self.side == "left" else hint
             step_from = previous if self.method == "middle" else None
@@ -220,13 +240,46 @@ class Solver:
         target_W, H = (W[0], W[1], W[2]), chain_hand_from_values(R_values)
         previous = self._previous_answer()
         before = self._state if previous is not None else None  # its numbers, when kept
-        if self.method != "human":
+        if self._anchors(previous):
+            result = self._anchored_step(target_W, H)
+        elif self.method != "human":
             result = self._converged_step(target_W, H)
         else:
             result = self._prior_step(target_W, H) if self.prior_step_rad is not None else None
         if result is None:
             result = self._follow(target_W, H, target)
         return self._take(result, previous, target_W, before)
+
+    def _anchors(self, previous: ArmPosture | None) -> bool:
+        """True when this solve is an anchored stream's step (``kinematics.anchor_step``)."""
+        return (
+            previous is not None
+            and self.method in ANCHORED_METHODS
+            and not self.trajectory_dependent
+        )
+
+    def _anchor_state(self) -> ChainState:
+        """The chain state of the stream's start, which the anchor's loop runs from."""
+        if self._anchor is None:
+            first = self._first_posture if self._first_posture is not None else self.posture
+            self._anchor = ChainState.from_posture(first)
+        return self._anchor
+
+    def _anchor_step_rad(self) -> float:
+        """``prior_step_rad``, or a whole turn for None (all the way the arc allows)."""
+        return 2.0 * math.pi if self.prior_step_rad is None else self.prior_step_rad
+
+    def _anchored_step(self, W: Vec, H: Mat) -> IKResult | None:
+        """An anchored stream's cycle in one compiled call; None: ``_follow``, the long way."""
+        key = (self.limits, self.params, self.body, self.method, self._anchor_step_rad())
+        cycle = self._anchor_cycle
+        if cycle is None or not cycle.binds(key):
+            cycle = self._anchor_cycle = AnchorCycleCall(*key)
+        moved = cycle(self._anchor_state(), self._start_state(), W, H, self.side)
+        if moved is None:
+            return None
+        result, self._state = moved
+        return result
 
     def _previous_answer(self) -> ArmPosture | None:
         """The last answer, when this solve goes on from it (a stream's step); else None."""
@@ -349,14 +402,20 @@ class Solver:
         The first target is solved with these parameters (the comfort posture of step 2 imposed
         if they say so), every later one without it, so the arm moves continuously along the
         path (Wang 1999, Fig. 4). With ``"human"`` the first elbow moves all the way to the
-        prior's swivel, every later one a step towards it.
+        prior's swivel, every later one a step towards it; with ``"rules"`` and
+        ``"optimization"`` every later one a step towards its anchor, the loop's answer from the
+        path's start (``kinematics.anchor_step``), unless ``trajectory_dependent``. A ``start``
+        given begins a new stream from it (``reset``).
         """
         if not targets:
             return []
+        if start is not None:
+            _check_start(start, given=True)
+            self.reset(start)
         params, step = self.params, self.prior_step_rad
         self.prior_step_rad = None
         try:
-            results = [self.solve(targets[0], start)]
+            results = [self.solve(targets[0])]
             self.params = replace(params, impose_comfort=False)
             self.prior_step_rad = STREAM_PRIOR_STEP_RAD if step is None else step
             results += [self.solve(target) for target in targets[1:]]
@@ -374,6 +433,7 @@ class Solver:
         self.posture = start
         self._state = self._state_of = None
         self._first_posture, self._start_out = self.posture, None
+        self._anchor = None
         self._last_wrist_target = None
 
     def _follow(
@@ -382,6 +442,7 @@ class Solver:
         """The behavioural loop from the current posture (its chain state kept from last time)."""
         state = self._start_state()
         human = self.method == "human"
+        anchored = self._anchors(self._previous_answer())
         result, final = behavioural_solve(
             W,
             H,
@@ -402,6 +463,12 @@ class Solver:
                 self.prior, self.prior_step_rad, self.posture,
             )  # fmt: skip
             final = None  # the posture moved: the next pose starts from it, not the loop's state
+        elif anchored:
+            result = toward_anchor(
+                result, target(), W, H, self._anchor_state(), self.body, self.limits,
+                self.params, self._anchor_step_rad(),
+            )  # fmt: skip
+            final = None  # as for "human"
         self._state = final
         return result
 
@@ -527,14 +594,19 @@ def solve_path(
     side: Side = "right",
     params: WangParameters | None = None,
     prior: SwivelPrior | None = None,
+    trajectory_dependent: bool = False,
 ) -> list[IKResult]:
-    """A one-off ``Solver(...).solve_path(targets)`` from ``start`` (default: rest)."""
+    """A one-off ``Solver(...).solve_path(targets)`` from ``start`` (default: rest).
+
+    ``trajectory_dependent``: the paper's stream for ``"rules"`` and ``"optimization"``, not
+    anchored (``Solver``).
+    """
     params = _PAPER_PARAMETERS if params is None else params  # {} is a wrong type, not "none"
     if start is not None:
         _check_start(start, given=True)
     solver = Solver(
         body, limits, method=method, side=side, params=params,
-        posture=start or rest_posture(), prior=prior,
+        posture=start or rest_posture(), prior=prior, trajectory_dependent=trajectory_dependent,
     )  # fmt: skip
     return solver.solve_path(targets)
 
@@ -557,3 +629,4 @@ def warm_up(body: ArmBody, limits: JointLimits) -> None:
     swivel_warm_up(circle, chain_hand(target.R_shoulder_hand), limits)
     x, y, z = (0.9 * float(c) for c in points.wrist)  # a wrist reached with the elbow bent
     prior_warm_up((x, y, z), target.R_shoulder_hand, body, limits)
+    anchor_warm_up((x, y, z), target.loop_terms()[1], body, limits)

@@ -45,43 +45,58 @@ def test_a_closed_loop_never_jumps_silently(centre):
     assert all(r.limits.ok for r in results)
 
 
-TRAJECTORY_DEPENDENT = pytest.mark.xfail(
-    strict=True,
-    reason="Wang (1999, §4): the loop 'is a variation of the generalized pseudoinverse method and "
-    "has the property of end-effector trajectory dependence (Klein and Huang, 1983)'; each lap "
-    "turns the elbow by the solid angle the ring subtends (the test below) until a limit stops "
-    "it: with optimisation the first ring's elbow drifts 16, 14, 14, 13, 5 mm lap to lap, on the "
-    "second ring both strategies climb ~26 mm a lap for 10-16 laps (docs/interpretations.md, "
-    "'Closed paths'); --method human does not drift (the tests below)",
-)
-#: The second ring: no limit nearby, so the paper's strategies climb for 10 laps and more.
+#: The second ring: no limit nearby, so the paper's own stream climbs for 10 laps and more.
 CLIMBING_RING = (0.10, 0.35, -0.25)
 
 
-@pytest.mark.parametrize(
-    ("centre", "method"),
-    [
-        ((0.05, 0.35, -0.15), "rules"),  # stopped by the wrist limit in its second lap
-        pytest.param((0.05, 0.35, -0.15), "optimization", marks=TRAJECTORY_DEPENDENT),
-        pytest.param(CLIMBING_RING, "rules", marks=TRAJECTORY_DEPENDENT),
-        pytest.param(CLIMBING_RING, "optimization", marks=TRAJECTORY_DEPENDENT),
-    ],
-)
+@pytest.mark.parametrize("centre", [(0.05, 0.35, -0.15), CLIMBING_RING])
+@pytest.mark.parametrize("method", ["rules", "optimization"])
 def test_after_its_first_lap_a_feasible_loop_stays_on_one_arc_without_drift(centre, method):
-    # Every target of these rings holds an in-limit posture (arcs of 30° and more). From rest the
-    # elbow may start on an arc that closes (one flagged jump); then it stays on the one that
-    # goes all the way round, lap after lap.
+    # Every target of these rings holds an in-limit posture (arcs of 30° and more). The paper's
+    # loop alone drifts lap after lap here (the test below); the anchored stream draws each
+    # answer towards the loop's answer from the path's start, a function of the target: after
+    # its first lap it repeats, without a jump.
     targets = ring(centre)
     results = solve_path(targets * 4, body=BODY, limits=LIMITS, method=method)
-    assert all(r.converged for r in results)
+    assert all(r.converged and r.limits.ok for r in results)
     elbows = np.array([r.points.elbow for r in results]).reshape(4, len(targets), 3)
-    for lap in (2, 3):
+    for lap in (1, 2, 3):
         steps = np.linalg.norm(np.diff(elbows[lap], axis=0), axis=1)
         assert steps.max() < 0.03
         assert not any(
             r.discontinuity for r in results[lap * len(targets) : (lap + 1) * len(targets)]
         )
-    assert np.linalg.norm(elbows[3] - elbows[2], axis=1).max() < 0.005  # periodic
+    assert np.linalg.norm(elbows[3] - elbows[2], axis=1).max() < 1e-4  # periodic
+    assert np.linalg.norm(elbows[2] - elbows[1], axis=1).max() < 1e-4
+
+
+@pytest.mark.parametrize("method", ["rules", "optimization"])
+def test_the_papers_own_stream_drifts_on_a_closed_loop_as_section_4_says(method):
+    # Wang (1999, §4): the loop "has the property of end-effector trajectory dependence (Klein
+    # and Huang, 1983)". With trajectory_dependent=True the stream is the loop alone, each
+    # answer from the previous one: on the climbing ring its elbow comes back some 26 mm from
+    # where it was a lap before, and higher (docs/interpretations.md §15).
+    targets = ring(CLIMBING_RING)
+    solver = StreamingSolver(BODY, LIMITS, method=method, trajectory_dependent=True)
+    results = solver.solve_path(targets * 4)
+    assert all(r.converged and r.limits.ok for r in results)
+    elbows = np.array([r.points.elbow for r in results]).reshape(4, len(targets), 3)
+    for lap in (1, 2):
+        assert np.linalg.norm(elbows[lap + 1] - elbows[lap], axis=1).max() > 0.02
+        assert elbows[lap + 1, 0, 2] - elbows[lap, 0, 2] > 0.005
+
+
+def test_the_anchor_is_the_loops_answer_from_the_paths_start():
+    # Once drawn in, a stream's answer at a target is what the one-off solve from the path's
+    # start gives that target (without the comfort posture, as every later pose of a path).
+    from dataclasses import replace
+
+    targets = ring(CLIMBING_RING)
+    results = solve_path(targets * 2, body=BODY, limits=LIMITS, method="rules")
+    params = replace(StreamingSolver(BODY, LIMITS).params, impose_comfort=False)
+    for k in (72, 90, 108, 126):
+        alone = solve(targets[k % 72], body=BODY, limits=LIMITS, method="rules", params=params)
+        np.testing.assert_allclose(results[k].points.elbow, alone.points.elbow, atol=1e-9)
 
 
 def solid_angle_rad(points: list[np.ndarray]) -> float:
@@ -104,7 +119,8 @@ def test_a_rules_stream_turns_the_elbow_by_the_solid_angle_its_loop_subtends():
     targets = ring(CLIMBING_RING)
     omega = solid_angle_rad([t.position_m for t in targets])
     assert math.radians(-7.5) < omega < math.radians(-7.0)  # the ring, seen from the shoulder
-    results = solve_path(targets * 4, body=BODY, limits=LIMITS, method="rules")
+    solver = StreamingSolver(BODY, LIMITS, method="rules", trajectory_dependent=True)
+    results = solver.solve_path(targets * 4)
     circle = swivel_circle(targets[0].position_m, BODY.upper_arm_m, BODY.forearm_m)
     assert circle is not None
     psi = [circle.psi_of(results[lap * len(targets)].points.elbow) for lap in range(4)]
@@ -113,12 +129,16 @@ def test_a_rules_stream_turns_the_elbow_by_the_solid_angle_its_loop_subtends():
         assert turned == pytest.approx(omega, abs=math.radians(0.1))
 
 
-def test_a_stream_over_the_same_loop_agrees_with_the_path():
+@pytest.mark.parametrize("trajectory_dependent", [False, True])
+def test_a_stream_over_the_same_loop_agrees_with_the_path(trajectory_dependent):
     targets = ring((0.05, 0.35, -0.15))
-    path = solve_path(targets * 2, body=BODY, limits=LIMITS)
-    stream = StreamingSolver(BODY, LIMITS, posture=path[0].posture)
+    path = StreamingSolver(BODY, LIMITS, trajectory_dependent=trajectory_dependent).solve_path(
+        targets * 2
+    )
+    stream = StreamingSolver(BODY, LIMITS, trajectory_dependent=trajectory_dependent)
     from dataclasses import replace
 
+    stream.solve(targets[0])
     stream.params = replace(stream.params, impose_comfort=False)
     streamed = [path[0]] + [stream.solve(t) for t in (targets * 2)[1:]]
     for a, b in zip(path, streamed, strict=True):

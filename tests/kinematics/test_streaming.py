@@ -59,7 +59,11 @@ def assert_same_result(a, b):
 @pytest.mark.parametrize("method", ["optimization", "rules", "middle"])
 @pytest.mark.parametrize("side", ["right", "left"])
 def test_a_stream_gives_solve_warm_started_from_each_previous_answer(method, side, body, limits):
-    stream = StreamingSolver(body, limits, method=method, side=side, params=FOLLOW)
+    # The paper's stream (trajectory_dependent): the loop alone, from each previous answer. An
+    # anchored stream is that loop's answer moved a step (tests/kinematics/test_anchor_step.py).
+    stream = StreamingSolver(
+        body, limits, method=method, side=side, params=FOLLOW, trajectory_dependent=True
+    )
     previous = rest_posture()
     reached = 0
     for target in hand_path(60, body, side=side):
@@ -147,7 +151,7 @@ def test_a_blocked_target_in_a_stream_takes_the_swivel_fallback_like_solve(body,
 
 def test_solve_path_is_a_stream_after_its_first_pose(body, limits):
     path = list(hand_path(30, body))
-    results = solve_path(path, body=body, limits=limits)
+    results = solve_path(path, body=body, limits=limits, trajectory_dependent=True)
     first = solve(path[0], body=body, limits=limits)
     assert_same_result(results[0], first)
     previous = first.posture
@@ -197,7 +201,7 @@ def test_a_target_of_non_numbers_or_too_far_is_an_input_error_both_ways(
 
 
 def test_a_stream_whose_params_or_limits_change_solves_with_the_new_ones(body, limits):
-    stream = StreamingSolver(body, limits, params=FOLLOW)
+    stream = StreamingSolver(body, limits, params=FOLLOW, trajectory_dependent=True)
     targets = list(hand_path(20, body))
     for target in targets[:10]:
         stream.update(target.position_m, target.R_shoulder_hand)
@@ -205,7 +209,10 @@ def test_a_stream_whose_params_or_limits_change_solves_with_the_new_ones(body, l
     narrow = replace(limits, elbow_flexion=replace(elbow, low_rad=elbow.low_rad + 0.9))
     rules = replace(FOLLOW, max_iterations=FOLLOW.max_iterations + 1)
     stream.limits, stream.params, stream.method = narrow, rules, "rules"
-    fresh = StreamingSolver(body, narrow, method="rules", params=rules, posture=stream.posture)
+    fresh = StreamingSolver(
+        body, narrow, method="rules", params=rules, posture=stream.posture,
+        trajectory_dependent=True,
+    )  # fmt: skip
     for target in targets[10:]:
         ours = stream.update(target.position_m, target.R_shoulder_hand)
         assert_same_result(ours, fresh.update(target.position_m, target.R_shoulder_hand))

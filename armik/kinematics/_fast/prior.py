@@ -25,7 +25,13 @@ from armik.kinematics._fast.frames import Mat, Vec, matmul_nt, norm, rotvec, sub
 from armik.kinematics._fast.jit import CompiledKernel, jitable
 from armik.kinematics._fast.limits import LimitTables, Violations, unpack_tables
 from armik.kinematics._fast.settings import LoopSettings, unpack_settings
-from armik.kinematics._fast.swivel import circle_through, humerus_at, step_towards, swivel_of
+from armik.kinematics._fast.swivel import (
+    CircleNumbers,
+    circle_through,
+    humerus_at,
+    step_towards,
+    swivel_of,
+)
 from armik.kinematics._fast.wang1999 import behaviour_loop
 
 #: Floats a swivel prior travels as: intercept, 4 coefficients, 4 means, 4 scales.
@@ -118,6 +124,62 @@ def prior_swivel_out(prior: Any, W: Vec, arm_length_m: float, start_out_rad: flo
 
 
 @jitable
+def answer_circle(
+    W: Vec, upper_arm_m: float, forearm_m: float, near_m: float, far_m: float
+) -> tuple[bool, CircleNumbers]:
+    """The swivel circle a converged answer for the wrist ``W`` lies on; not ok: none.
+
+    A wrist within the loop's tolerance outside the elbow's reach (``near_m``..``far_m``) is
+    projected onto that shell first; a wrist at the shoulder has no circle.
+    """
+    l1, l2 = upper_arm_m, forearm_m
+    distance = norm(W)
+    on_shell = W
+    if not near_m <= distance <= far_m:  # within the loop's tolerance of the shell: onto it
+        if distance <= 1e-9:
+            return circle_through((0.0, 0.0, 0.0), l1, l2)  # not ok: no circle there
+        reach = min(max(distance, near_m), far_m)
+        on_shell = (W[0] / distance * reach, W[1] / distance * reach, W[2] / distance * reach)
+    ok, circle = circle_through(on_shell, l1, l2)
+    if not ok:  # only at the exact shell edge with rounding: pull in by a hair
+        pulled = 1.0 - 1e-9
+        ok, circle = circle_through(
+            (on_shell[0] * pulled, on_shell[1] * pulled, on_shell[2] * pulled), l1, l2
+        )
+    return ok, circle
+
+
+@jitable
+def step_on_circle(
+    t: LimitTables,
+    circle: CircleNumbers,
+    H: Mat,
+    R_h: Mat,
+    turn_rad: float,
+    step_rad: float,
+    grid_rad: float,
+    tolerance_rad: float,
+) -> PriorStep:
+    """The answer ``R_h`` swivelled by ``turn_rad``, at most ``step_rad``, along its feasible arc.
+
+    Not ``moved`` when the answer reads a limit as crossed where it starts (``prior_step.py``).
+    """
+    psi_now = swivel_of(circle, R_h)  # the answer's; a straight arm's off its humerus
+    turn = max(-step_rad, min(step_rad, turn_rad))
+    psi_to = psi_now + turn
+    psi, values = step_towards(t, circle, H, psi_now, psi_to, grid_rad, tolerance_rad)
+    worst = values[0]
+    for i in range(1, len(values)):
+        worst = values[i] if values[i] > worst else worst
+    if worst > 0.0:  # the answer itself on a limit, read as crossed by rounding
+        return PriorStep(False, Chain(R_h, 0.0, 0.0, 0.0, 0.0), values)
+    moved = humerus_at(circle, psi)
+    flexion = circle[5]
+    p, f, a = distal_for_hand(moved, flexion, H)
+    return PriorStep(True, Chain(moved, flexion, p, f, a), values)
+
+
+@jitable
 def step_to_prior(
     t: LimitTables,
     R_h: Mat,
@@ -138,37 +200,12 @@ def step_to_prior(
     Not ``moved`` when the step must be left to the search of the whole circle (a wrist at the
     shoulder, or an answer that reads a limit as crossed where it starts: ``prior_step.py``).
     """
-    l1, l2 = upper_arm_m, forearm_m
-    distance = norm(W)
-    on_shell = W
-    nothing = PriorStep(False, Chain(R_h, 0.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 0.0, 0.0))
-    if not near_m <= distance <= far_m:  # within the loop's tolerance of the shell: onto it
-        if distance <= 1e-9:
-            return nothing
-        reach = min(max(distance, near_m), far_m)
-        on_shell = (W[0] / distance * reach, W[1] / distance * reach, W[2] / distance * reach)
-    ok, circle = circle_through(on_shell, l1, l2)
-    if not ok:  # only at the exact shell edge with rounding: pull in by a hair
-        pulled = 1.0 - 1e-9
-        ok, circle = circle_through(
-            (on_shell[0] * pulled, on_shell[1] * pulled, on_shell[2] * pulled), l1, l2
-        )
+    ok, circle = answer_circle(W, upper_arm_m, forearm_m, near_m, far_m)
     if not ok:
-        return nothing
-    psi_now = swivel_of(circle, R_h)  # the answer's; a straight arm's off its humerus
-    wanted = -prior_swivel_out(prior, W, l1 + l2, start_out_rad)
-    turn = prior_weight(W) * wrap_angle(wanted - psi_now)
-    psi_to = psi_now + (-step_rad if turn < -step_rad else (step_rad if turn > step_rad else turn))
-    psi, values = step_towards(t, circle, H, psi_now, psi_to, grid_rad, tolerance_rad)
-    worst = values[0]
-    for i in range(1, len(values)):
-        worst = values[i] if values[i] > worst else worst
-    if worst > 0.0:  # the answer itself on a limit, read as crossed by rounding
-        return nothing
-    moved = humerus_at(circle, psi)
-    flexion = circle[5]
-    p, f, a = distal_for_hand(moved, flexion, H)
-    return PriorStep(True, Chain(moved, flexion, p, f, a), values)
+        return PriorStep(False, Chain(R_h, 0.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 0.0, 0.0))
+    wanted = -prior_swivel_out(prior, W, upper_arm_m + forearm_m, start_out_rad)
+    turn = prior_weight(W) * wrap_angle(wanted - swivel_of(circle, R_h))
+    return step_on_circle(t, circle, H, R_h, turn, step_rad, grid_rad, tolerance_rad)
 
 
 @jitable

@@ -1,0 +1,149 @@
+"""Anchored streams of the paper's strategies (``kinematics.anchor_step``).
+
+A ``rules`` or ``optimization`` stream's answer is the loop's from the previous answer, moved a
+step along its arc towards the loop's answer from the stream's start. The compiled short cut
+must give the long way's answers (``toward_anchor``, with the arcs of the whole circle); each
+answer must hold the hand and the limits by independent geometry; a closed path driven through
+``update`` must repeat.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+import armik.kinematics.solver as solver_module
+from armik.kinematics import HandTarget, Solver, forward_kinematics, solve
+from armik.kinematics.posture import rest_posture
+from armik.teleop.motions import MOTIONS
+
+FOLLOW_STEP_RAD = math.radians(1.0)
+
+
+def stream(body, limits, poses, method, short_cut, monkeypatch, side="right"):
+    """The anchored stream's answers to ``poses`` by ``update``, and how many took the short cut."""
+    taken = []
+    real = solver_module.AnchorCycleCall.__call__
+
+    def counted(self, *args, **kwargs):
+        moved = real(self, *args, **kwargs)
+        taken.append(moved is not None)
+        return moved if short_cut else None
+
+    monkeypatch.setattr(solver_module.AnchorCycleCall, "__call__", counted)
+    solver = Solver(body, limits, method=method, side=side)
+    first = solver.solve(HandTarget(*poses[0]))
+    solver.params = replace(solver.params, impose_comfort=False)
+    results = [first] + [solver.update(position, R) for position, R in poses[1:]]
+    return results, sum(taken)
+
+
+def motion(name, count=300):
+    """``count`` poses of a demo motion, 10 ms apart, as (position, hand frame) pairs."""
+    poses = [MOTIONS[name].pose_at(k / 100.0) for k in range(count)]
+    return [(p.position_m, p.R_body_hand) for p in poses]
+
+
+def astuple(target):
+    return target.position_m, target.R_shoulder_hand
+
+
+@pytest.mark.parametrize("method", ["rules", "optimization"])
+@pytest.mark.parametrize(
+    ("name", "side"), [("figure8", "right"), ("steering_wheel", "right"), ("figure8", "left")]
+)
+def test_the_short_cut_gives_the_answers_of_the_arc_search(
+    body, limits, method, name, side, monkeypatch
+):
+    poses = motion(name)
+    if side == "left":  # the same motion done by a left arm (sagittal mirror)
+        poses = [astuple(HandTarget(position, R).mirrored()) for position, R in poses]
+    fast, used = stream(body, limits, poses, method, True, monkeypatch, side)
+    slow, _ = stream(body, limits, poses, method, False, monkeypatch, side)
+    assert used > 0.85 * len(poses)  # the short cut is what runs, almost every cycle
+    for a, b in zip(fast, slow, strict=True):
+        np.testing.assert_allclose(a.points.elbow, b.points.elbow, atol=1e-5)
+        assert (a.converged, a.limits.ok, a.fallback, a.method, a.discontinuity) == (
+            b.converged, b.limits.ok, b.fallback, b.method, b.discontinuity,
+        )  # fmt: skip
+
+
+@pytest.mark.parametrize("method", ["rules", "optimization"])
+def test_each_anchored_answer_holds_the_hand_inside_the_limits(body, limits, method, monkeypatch):
+    poses = motion("figure8")
+    results, used = stream(body, limits, poses, method, True, monkeypatch)
+    assert used > 250
+    for (position, _), result in zip(poses[1:], results[1:], strict=True):
+        points = forward_kinematics(result.posture, body)  # numpy, not the chain's scalar twin
+        np.testing.assert_allclose(points.wrist, position, atol=1e-3)
+        assert np.linalg.norm(points.elbow) == pytest.approx(body.upper_arm_m, abs=1e-12)
+        assert np.linalg.norm(points.wrist - points.elbow) == pytest.approx(
+            body.forearm_m, abs=1e-12
+        )
+        assert limits.check(result.posture).ok
+        assert result.converged
+    elbows = np.array([r.points.elbow for r in results])
+    swivel_steps = np.linalg.norm(np.diff(elbows, axis=0), axis=1)
+    assert swivel_steps.max() < 0.03  # continuous: no answer leaps
+
+
+def ring_poses(centre, n=72):
+    hand = np.array([[0, 0, 1], [1, 0, 0], [0, 1, 0.0]])  # pointing forward, thumb up
+    cx, cy, cz = centre
+    return [
+        (np.array([cx + 0.1 * math.cos(a), cy, cz + 0.1 * math.sin(a)]), hand)
+        for a in np.linspace(0, 2 * math.pi, n, endpoint=False)
+    ]
+
+
+@pytest.mark.parametrize("method", ["rules", "optimization"])
+def test_an_updated_stream_round_a_closed_ring_repeats_lap_after_lap(body, limits, method):
+    # The ring the paper's own stream climbs 26 mm a lap on (test_continuity.py).
+    poses = ring_poses((0.10, 0.35, -0.25)) * 4
+    solver = Solver(body, limits, method=method)
+    elbows = np.array([solver.update(p, R).points.elbow for p, R in poses]).reshape(4, 72, 3)
+    assert np.linalg.norm(elbows[3] - elbows[2], axis=1).max() < 1e-4
+    assert np.linalg.norm(elbows[2] - elbows[1], axis=1).max() < 1e-4
+
+
+def test_a_reset_anchors_the_stream_at_its_new_start(body, limits):
+    # The anchor is the loop's answer from the stream's start: after reset(posture), from that
+    # posture; the one-off solve from it (no comfort posture) is where a repeated target ends.
+    position, R = ring_poses((0.10, 0.35, -0.25))[0]
+    start = solve(HandTarget(np.array([0.2, 0.2, -0.35]), np.eye(3)), body=body,
+                  limits=limits).posture  # fmt: skip
+    solver = Solver(body, limits, method="rules")
+    solver.update(np.array([0.15, 0.3, -0.2]), R)
+    solver.reset(start)
+    solver.params = replace(solver.params, impose_comfort=False)
+    for _ in range(200):  # the same target over and over: drawn all the way in
+        answer = solver.update(position, R)
+    alone = solve(HandTarget(position, R), start, body=body, limits=limits, method="rules",
+                  params=solver.params)  # fmt: skip
+    from_rest = solve(HandTarget(position, R), rest_posture(), body=body, limits=limits,
+                      method="rules", params=solver.params)  # fmt: skip
+    np.testing.assert_allclose(answer.points.elbow, alone.points.elbow, atol=1e-9)
+    assert np.linalg.norm(alone.points.elbow - from_rest.points.elbow) > 0.01  # it matters
+
+
+def test_the_paper_stream_is_the_loop_alone(body, limits):
+    # trajectory_dependent=True: no anchor; the answer is the warm loop's, bit for bit.
+    poses = ring_poses((0.10, 0.35, -0.25))
+    paper = Solver(body, limits, trajectory_dependent=True)
+    previous = rest_posture()
+    for position, R in poses[:20]:
+        ours = paper.update(position, R)
+        expected = solve(HandTarget(position, R), previous, body=body, limits=limits,
+                         params=paper.params)  # fmt: skip
+        np.testing.assert_array_equal(ours.points.elbow, expected.points.elbow)
+        previous = expected.posture
+
+
+def test_trajectory_dependent_must_be_a_bool(body, limits):
+    from armik.errors import InputError
+
+    with pytest.raises(InputError, match="trajectory_dependent"):
+        Solver(body, limits, trajectory_dependent="no")  # type: ignore[arg-type]
