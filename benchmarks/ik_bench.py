@@ -262,17 +262,26 @@ def armik_contender(
 
 
 def armik_stream_contender(
-    label: str, method: str, params: WangParameters, body: ArmBody, limits: JointLimits
+    label: str,
+    method: str,
+    params: WangParameters,
+    body: ArmBody,
+    limits: JointLimits,
+    trajectory_dependent: bool = False,
 ) -> Contender:
-    """armik's streaming API: one ``StreamingSolver`` per pass, fed raw poses."""
+    """armik's streaming API: one ``StreamingSolver`` per pass, fed raw poses.
+
+    ``trajectory_dependent``: the paper's stream (the loop alone), not anchored.
+    """
     current: list[StreamingSolver] = []
     prior = load_swivel_prior() if method == "human" else None
 
     def start_from(posture: ArmPosture) -> StreamingSolver:
         current[:] = [
             StreamingSolver(
-                body, limits, method=method, params=params, posture=posture, prior=prior
-            )
+                body, limits, method=method, params=params, posture=posture, prior=prior,
+                trajectory_dependent=trajectory_dependent,
+            )  # fmt: skip
         ]
         return current[0]
 
@@ -820,6 +829,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     stream.insert(
         2,
+        armik_stream_contender(
+            "armik optimization StreamingSolver, trajectory_dependent", "optimization",
+            stream_params, body, limits, trajectory_dependent=True,
+        ),
+    )  # fmt: skip
+    stream.insert(
+        3,
         armik_stream_contender("armik human StreamingSolver", "human", stream_params, body, limits),
     )
     for name, module in (

@@ -295,6 +295,35 @@ def test_a_prior_without_method_human_is_bad_usage(monkeypatch, capsys):
     assert code == 2 and results == [] and "--method human" in err
 
 
+def test_trajectory_dependent_without_path_is_bad_usage(monkeypatch, capsys):
+    code, results, err = run(monkeypatch, capsys, [json.dumps(CYLINDER)], "--trajectory-dependent")
+    assert code == 2 and results == [] and "add --path" in err
+
+
+@pytest.mark.parametrize("method", ["optimization", "rules"])
+def test_a_closed_path_repeats_lap_after_lap_unless_asked_for_the_papers_drift(
+    monkeypatch, capsys, method
+):
+    # The ring tests/kinematics/test_continuity.py climbs on, four laps as JSON lines.
+    hand = {"matrix": [[0, 0, 1], [1, 0, 0], [0, 1, 0]]}
+    angles = np.linspace(0, 2 * np.pi, 72, endpoint=False)
+    ring = [
+        json.dumps({"position": [0.1 + 0.1 * np.cos(a), 0.35, -0.25 + 0.1 * np.sin(a)],
+                    "orientation": hand})
+        for a in angles
+    ]  # fmt: skip
+    laps = {}
+    for flags in ([], ["--trajectory-dependent"]):
+        code, results, err = run(
+            monkeypatch, capsys, ring * 4, "--path", "--method", method, *flags
+        )
+        assert code == 0 and err == "" and len(results) == 4 * 72
+        elbows = np.array([r["points_m"]["elbow"] for r in results]).reshape(4, 72, 3)
+        laps[bool(flags)] = np.linalg.norm(elbows[3] - elbows[2], axis=1).max()
+    assert laps[False] < 1e-4  # anchored: the same answers every lap
+    assert laps[True] > 0.02  # the paper's loop alone: the elbow some 26 mm on, a lap later
+
+
 @pytest.mark.parametrize("path", [[], ["--path"]])
 def test_a_hint_meters_off_names_its_line_as_every_field_error_does(monkeypatch, capsys, path):
     # A review: "elbow hint 300 m from the shoulder" came without the line it was on.
