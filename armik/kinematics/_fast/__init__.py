@@ -17,6 +17,9 @@ finds a formula's two faces side by side; the others are the loop's own:
                once), returning the loop's numbers (``LoopResult``) or a ``LoopOutcome``
 ``prior``      a ``"human"`` stream's cycle in one call, the loop then a step to the prior
                (``PRIOR_CYCLE``, driven by ``kinematics.prior_step``)
+``anchor``     a ``"rules"``/``"optimization"`` stream's cycle in one call: the loop, and a
+               step to the loop's answer from the stream's start (``ANCHORED_CYCLE``, driven
+               by ``kinematics.anchor_step``)
 ``jit``        how they are compiled: ``@jitable`` helpers, cached ``CompiledKernel``
 =============  ====================================================================
 
