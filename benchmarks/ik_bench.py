@@ -279,9 +279,14 @@ def armik_stream_contender(
     def start_from(posture: ArmPosture) -> StreamingSolver:
         current[:] = [
             StreamingSolver(
-                body, limits, method=method, params=params, posture=posture, prior=prior,
+                body,
+                limits,
+                method=method,
+                params=params,
+                posture=posture,
+                prior=prior,
                 trajectory_dependent=trajectory_dependent,
-            )  # fmt: skip
+            )
         ]
         return current[0]
 
