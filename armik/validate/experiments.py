@@ -278,13 +278,17 @@ def run_steering_wheel(
 ) -> SteeringSequence:
     """Turn ``tasks.SteeringWheel()`` with the hand fixed to the rim, warm-started (Fig. 4).
 
-    The grip is the comfortable one (``SteeringWheel.with_comfortable_grip``).
+    The grip is the comfortable one (``SteeringWheel.with_comfortable_grip``). The stream is
+    the paper's loop alone (``trajectory_dependent``), as the figure was made, not anchored.
     """
     wheel = SteeringWheel().with_comfortable_grip(body, limits)
     turns = tuple(math.radians(t) for t in turns_deg)
     targets = [wheel.target(t, body) for t in turns]
     results = solve_path(
-        [HandTarget(t.position_m, t.R_shoulder_hand) for t in targets], body=body, limits=limits
+        [HandTarget(t.position_m, t.R_shoulder_hand) for t in targets],
+        body=body,
+        limits=limits,
+        trajectory_dependent=True,
     )
     joints = np.array(
         [[joints_from_posture(r.posture)[name] for name in JOINT_NAMES] for r in results]
