@@ -276,7 +276,8 @@ def steering_section(sequence: SteeringSequence, postures: str, joints: str) -> 
         f"rim at {_deg(wheel.grip_angle_rad)} from 12 o'clock, turned about the rim for the most "
         "comfortable grip (`with_comfortable_grip`); the hand turns rigidly with the rim. The "
         "first posture is solved from rest, every next one warm-started from the previous "
-        "(`solve_path`, optimisation, the paper's loop alone: `trajectory_dependent=True`). Turn: 0° → +90° (clockwise) → 0°, 5° steps. Every third "
+        "(`solve_path`, optimisation, the paper's loop alone: `trajectory_dependent=True`). "
+        "Turn: 0° → +90° (clockwise) → 0°, 5° steps. Every third "
         "step and every non-converged step:",
         "",
         *_table(["wheel turn", "elbow (mm)", "wrist (mm)", "converged", "fallback"], rows),

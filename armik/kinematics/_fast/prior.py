@@ -32,7 +32,7 @@ from armik.kinematics._fast.swivel import (
     step_towards,
     swivel_of,
 )
-from armik.kinematics._fast.wang1999 import behaviour_loop
+from armik.kinematics._fast.wang1999 import LoopResult, behaviour_loop
 
 #: Floats a swivel prior travels as: intercept, 4 coefficients, 4 means, 4 scales.
 PRIOR_NUMBERS = 13
@@ -209,6 +209,46 @@ def step_to_prior(
 
 
 @jitable
+def loop_finite(r: LoopResult) -> bool:
+    """True when the loop ended on a finite posture (every number of its chain finite)."""
+    finite = math.isfinite(r.elbow + r.pronation + r.wrist_flexion + r.wrist_abduction)
+    for value in r.R_h:
+        finite = finite and math.isfinite(value)
+    return finite
+
+
+@jitable
+def declined_cycle(r: LoopResult) -> PriorCycle:
+    """A stream cycle that leaves the answer to the long way, with the loop's numbers."""
+    return PriorCycle(False, r.R_h, r.elbow, r.pronation, r.wrist_flexion, r.wrist_abduction,
+                      r.iterations, r.active, math.nan, math.nan, r.violations)  # fmt: skip
+
+
+@jitable
+def measured_cycle(
+    r: LoopResult, step: PriorStep, W: Vec, H: Mat, upper_arm_m: float, forearm_m: float
+) -> PriorCycle:
+    """The stream cycle's answer: the loop ``r`` moved by ``step``, its errors measured."""
+    if not step.moved:
+        return declined_cycle(r)
+    c = step.chain
+    position_error = norm(sub(W, wrist_of(c.R_h, c.elbow, upper_arm_m, forearm_m)))
+    _, orientation_error = rotvec(matmul_nt(H, chain_hand(c)))
+    return PriorCycle(True, c.R_h, c.elbow, c.pronation, c.wrist_flexion, c.wrist_abduction,
+                      r.iterations, r.active, position_error, orientation_error,
+                      step.violations)  # fmt: skip
+
+
+@jitable
+def cycle_tuple(c: PriorCycle) -> tuple[Any, ...]:
+    """A cycle's answer as the plain tuple an entry point returns (``wang1999.packed_loop``)."""
+    return (
+        c.answered, c.R_h, c.elbow, c.pronation, c.wrist_flexion, c.wrist_abduction,
+        c.iterations, c.active, c.position_error_m, c.orientation_error_rad, c.violations,
+    )  # fmt: skip
+
+
+@jitable
 def prior_cycle(
     t: LimitTables,
     s: LoopSettings,
@@ -239,14 +279,8 @@ def prior_cycle(
         t, s, R_h, elbow, pronation, wrist_flexion, wrist_abduction, W, H, upper_arm_m,
         forearm_m, path,
     )  # fmt: skip
-    finite = math.isfinite(r.elbow + r.pronation + r.wrist_flexion + r.wrist_abduction)
-    for value in r.R_h:
-        finite = finite and math.isfinite(value)
-    declined = PriorCycle(False, r.R_h, r.elbow, r.pronation, r.wrist_flexion,
-                          r.wrist_abduction, r.iterations, r.active, math.nan, math.nan,
-                          r.violations)  # fmt: skip
-    if not (r.converged and finite):
-        return declined
+    if not (r.converged and loop_finite(r)):
+        return declined_cycle(r)
     if prior_weight(W) == 0.0:  # the prior has no say here: the loop's answer, as it is
         answer = Chain(r.R_h, r.elbow, r.pronation, r.wrist_flexion, r.wrist_abduction)
         step = PriorStep(True, answer, r.violations)
@@ -255,14 +289,7 @@ def prior_cycle(
             t, r.R_h, W, H, upper_arm_m, forearm_m, near_m, far_m, prior, start_out_rad,
             step_rad, grid_rad, tolerance_rad,
         )  # fmt: skip
-    if not step.moved:
-        return declined
-    c = step.chain
-    position_error = norm(sub(W, wrist_of(c.R_h, c.elbow, upper_arm_m, forearm_m)))
-    _, orientation_error = rotvec(matmul_nt(H, chain_hand(c)))
-    return PriorCycle(True, c.R_h, c.elbow, c.pronation, c.wrist_flexion, c.wrist_abduction,
-                      r.iterations, r.active, position_error, orientation_error,
-                      step.violations)  # fmt: skip
+    return measured_cycle(r, step, W, H, upper_arm_m, forearm_m)
 
 
 def packed_prior_cycle(
@@ -295,10 +322,7 @@ def packed_prior_cycle(
         wrist_abduction, W, H, upper_arm_m, forearm_m, path, near_m, far_m, prior,
         start_out_rad, step_rad, grid_rad, tolerance_rad,
     )  # fmt: skip
-    return (
-        c.answered, c.R_h, c.elbow, c.pronation, c.wrist_flexion, c.wrist_abduction,
-        c.iterations, c.active, c.position_error_m, c.orientation_error_rad, c.violations,
-    )  # fmt: skip
+    return cycle_tuple(c)
 
 
 #: ``prior_cycle`` and its compiled twin.
