@@ -147,3 +147,17 @@ def test_trajectory_dependent_must_be_a_bool(body, limits):
 
     with pytest.raises(InputError, match="trajectory_dependent"):
         Solver(body, limits, trajectory_dependent="no")  # type: ignore[arg-type]
+
+
+def test_an_anchored_stream_calls_the_machine_code_directly(body, limits):
+    # jit.DirectCall finds the entry point by the arguments' flat types; an entry point taking
+    # *args was never found, and every cycle went through numba's dispatcher without a word.
+    from armik.kinematics._fast.anchor import ANCHORED_CYCLE
+
+    if ANCHORED_CYCLE.get() is None:
+        pytest.skip("numba compilation is switched off (ARMIK_JIT=0)")
+    solver = Solver(body, limits)
+    for position, R in ring_poses((0.10, 0.35, -0.25))[:5]:
+        solver.update(position, R)
+    assert solver._anchor_cycle is not None
+    assert solver._anchor_cycle._direct.machine_code(()) is not None
