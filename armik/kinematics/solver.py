@@ -15,6 +15,11 @@ prediction); or, when the loop stalls, the feasible posture on the swivel arc co
 it got (``fallback="swivel"``); or, when no in-limit posture holds the hand pose at all, the
 closest in-limit posture (``fallback="closest_in_limits"``, ``converged=False``).
 
+A stream (a solve that goes on from the last answer) then moves the elbow a step along its arc
+towards a swivel that depends on the target alone, so a closed hand path repeats: the prior's for
+``"human"``, the anchor's for ``"rules"`` and ``"optimization"`` (``anchor_step``; not with
+``trajectory_dependent=True``, the paper's loop alone).
+
 A left arm is solved as the mirror image of a right arm (``side="left"``): inputs are mirrored
 across the sagittal plane (X negated), outputs mirrored back; joint angles are those of the
 mirrored right arm, which is what a mirror-built left rig needs.
