@@ -7,9 +7,10 @@ arm's start-frame median wrist deviation is its neutral). ``EXCLUDED`` lists the
 wrist can take (docs/joint_limits.md, "What is still excluded"); the postures and the fit
 recipe live in ``armik.validate.wrist_fit``, which the validation refits per held-out person.
 
-Run it to print the fractions inside each limit, or the wrist fit of ``config/body.toml``::
+Run it to print the fractions inside each limit, the wrist fit of ``config/body.toml``, or the
+rigid-hand check of the landmarks (``hand_centre_residuals``)::
 
-    python tests/kinematics/measured_postures.py [--body FILE] [--fit-wrist]
+    python tests/kinematics/measured_postures.py [--body FILE] [--fit-wrist] [--landmarks]
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from collections import defaultdict
 from functools import cache
 
 import numpy as np
@@ -53,12 +55,66 @@ def wrist_fit_points_rad() -> np.ndarray:
     return wrist_fit.wrist_fit_points_rad(measured_postures())
 
 
+#: Offsets of the hand's turning centre along the forearm axis tried (mm, distal of W).
+CENTRE_OFFSETS_MM = np.arange(-40.0, 41.0, 1.0)
+
+
+def hand_centre_residuals(
+    centre_mm: float | None = None,
+) -> tuple[float, list[tuple[tuple[str, str, str, str, int], float]]]:
+    """How far each frame's hand landmark FB is from a rigid hand turning about the wrist.
+
+    A hand that turns about a point P on the forearm axis (P = W + c·unit(W − E)) keeps FB at
+    one distance from P: the arm's median over its 60 frames. The residual of each frame is its
+    |P − FB| less that median, millimetres, signed. The forearm's roll (the styloid line) does
+    not enter, so a misplaced styloid cannot move it. ``centre_mm`` is c; None fits it, one
+    value for every arm, by least squares on the grid ``CENTRE_OFFSETS_MM``. Returns c and the
+    residuals keyed (participant, side, task, instant, trial).
+    """
+    frames = []
+    for row in load_adl_endpoints():
+        for instant, landmarks in (("start", row.start), ("final", row.key)):
+            axis = landmarks.wrist_m - landmarks.elbow_m
+            axis = axis / np.linalg.norm(axis)
+            offset = 1e3 * (landmarks.finger_base_m - landmarks.wrist_m)
+            along = float(offset @ axis)
+            across = float(np.linalg.norm(offset - along * axis))
+            frames.append(
+                ((row.participant, row.side, row.task, instant, row.trial), along, across)
+            )
+
+    def residuals(c: float) -> list[float]:
+        by_arm: dict[tuple[str, str], list[float]] = defaultdict(list)
+        for key, along, across in frames:
+            by_arm[key[:2]].append(math.hypot(along - c, across))
+        median = {arm: float(np.median(values)) for arm, values in by_arm.items()}
+        return [math.hypot(a - c, r) - median[key[:2]] for key, a, r in frames]
+
+    if centre_mm is None:
+        centre_mm = float(
+            min(CENTRE_OFFSETS_MM, key=lambda c: float(np.sum(np.square(residuals(c)))))
+        )
+    return centre_mm, [
+        (key, r) for (key, _, _), r in zip(frames, residuals(centre_mm), strict=True)
+    ]
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--body", help="body file (default: the shipped config/body.toml)")
     parser.add_argument("--fit-wrist", action="store_true", help="print the wrist-ellipse fit")
+    parser.add_argument(
+        "--landmarks", action="store_true", help="print the rigid-hand check of every frame"
+    )
     args = parser.parse_args(argv)
     out = sys.stdout
+    if args.landmarks:
+        centre, found = hand_centre_residuals()
+        found.sort(key=lambda item: -abs(item[1]))
+        out.write(f"hand turning centre {centre:+.0f} mm along E->W from W; largest residuals:\n")
+        for key, residual in found[:10]:
+            out.write(f"  {' '.join(str(k) for k in key)}: {residual:+.1f} mm\n")
+        return 0
     if args.fit_wrist:
         fit = smallest_wrist_ellipse(wrist_fit_points_rad())
         d = math.degrees

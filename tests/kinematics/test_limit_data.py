@@ -75,6 +75,24 @@ def test_excluded_postures_are_what_no_wrist_can_take(limits, measured):
         assert math.degrees(anatomical_from_posture(m.posture).wrist_adduction_rad) < -40
 
 
+def test_the_excluded_rows_are_the_ones_whose_hand_landmarks_are_not_a_rigid_hand(measured):
+    # Evidence from the raw landmarks, not the limits: FB rides the hand, so a hand turning about
+    # a point on the forearm axis keeps it at one distance from that point. With the centre
+    # fitted on all 480 frames (24 mm distal of W), the five excluded cup grasps are 16-24 mm
+    # off where every other frame is within 13 mm; for any centre 20-35 mm distal they are still
+    # the five farthest. (At 15 mm and nearer they are not: the check has its own fitted number.)
+    centre, found = measured.hand_centre_residuals()
+    assert 20 <= centre <= 30
+    found.sort(key=lambda item: -abs(item[1]))
+    assert min(abs(r) for _, r in found[:5]) > 15.0
+    assert max(abs(r) for _, r in found[5:]) < 13.5
+    for c in (centre, 20.0, 35.0):
+        _, found = measured.hand_centre_residuals(c)
+        found.sort(key=lambda item: -abs(item[1]))
+        worst = {key[:4] for key, _ in found[:5]}
+        assert worst == set(measured.EXCLUDED) and len({key for key, _ in found[:5]}) == 5
+
+
 def test_shipped_wrist_ellipse_is_the_documented_fit_rounded_outward(limits, measured):
     """``measured_postures.py --fit-wrist`` makes config/body.toml's ellipse, axes rounded up."""
     points = measured.wrist_fit_points_rad()
