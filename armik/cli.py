@@ -124,6 +124,11 @@ def _run_solve(args: argparse.Namespace) -> int:
 
     if args.trajectory_dependent and not args.path:
         raise UsageError("--trajectory-dependent is about a path's answers; add --path")
+    if args.trajectory_dependent and args.method not in ("optimization", "rules"):
+        raise UsageError(
+            f"--trajectory-dependent is the paper's loop alone: --method optimization or rules, "
+            f"not {args.method}"
+        )
     if args.prior is not None and args.method != "human":
         raise UsageError("--prior is the swivel prior of --method human; add --method human")
     config = load_body(args.body)
@@ -155,7 +160,7 @@ def _run_solve(args: argparse.Namespace) -> int:
                             prior_step_rad=None, trajectory_dependent=args.trajectory_dependent,
                         )  # fmt: skip
                     assert path is not None  # narrowing
-                    path.body = request.body  # other lengths: the path goes on (DESIGN)
+                    path.body = request.body  # a line's own lengths: the same path goes on
                     result = path.solve(request.target, elbow_hint=request.elbow_hint)
                     if first:  # later lines go on from here, as Solver.solve_path's do
                         path.params, path.prior_step_rad = following, STREAM_PRIOR_STEP_RAD

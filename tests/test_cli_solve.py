@@ -300,6 +300,16 @@ def test_trajectory_dependent_without_path_is_bad_usage(monkeypatch, capsys):
     assert code == 2 and results == [] and "add --path" in err
 
 
+@pytest.mark.parametrize("method", ["human", "middle"])
+def test_trajectory_dependent_is_only_for_the_papers_methods(monkeypatch, capsys, method):
+    # A review: it was taken and ignored with human and middle, whose streams it does not touch.
+    lines = [json.dumps(CYLINDER)]
+    code, results, err = run(
+        monkeypatch, capsys, lines, "--path", "--trajectory-dependent", "--method", method
+    )
+    assert code == 2 and results == [] and "optimization or rules" in err and err.count("\n") == 1
+
+
 @pytest.mark.parametrize("method", ["optimization", "rules"])
 def test_a_closed_path_repeats_lap_after_lap_unless_asked_for_the_papers_drift(
     monkeypatch, capsys, method

@@ -9,10 +9,12 @@ The anchor is a function of the target alone, so the answers on a closed path re
 lap once the elbow has reached it; a step per pose keeps the stream continuous where the anchor
 moves fast. ``Solver(trajectory_dependent=True)`` turns it off (the paper's stream as printed).
 
-Two ways compute it, with the same answers: ``AnchorCycleCall``, one compiled call for the teleop
-loop's ``Solver.update`` (``_fast.anchor``, the step checked on the short stretch it takes, as
-``prior_step`` explains for ``"human"``), and ``solve_steps.toward_anchor`` with the arcs of the
-whole circle, which every other solve and every answer the short cut declines go through.
+Two ways compute it, with the same answers (to the arc-end bisection's tolerance): the short
+cut ``AnchorCycleCall``, one compiled call (``_fast.anchor``, the step checked on the short
+stretch it takes, as ``prior_step`` explains for ``"human"``), which ``Solver.update`` and
+``Solver.solve`` take; and ``solve_steps.toward_anchor`` with the arcs of the whole circle, for
+the answers the short cut declines and for solves that record their path. A stream following an
+elbow hint is not drawn to the anchor (the hint is its goal).
 """
 
 from __future__ import annotations

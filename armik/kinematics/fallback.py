@@ -50,17 +50,30 @@ def posture_on_circle(circle: SwivelCircle, H_design: FloatArray, psi: float) ->
     return ArmPosture(R_h, flexion, *distal_angles(R_h, flexion, H_design))
 
 
+def onto_reach_shell(
+    target: HandTarget, body: ArmBody, limits: JointLimits
+) -> tuple[HandTarget, bool]:
+    """The target with its wrist moved onto the shell the elbow's limits reach, and whether it was.
+
+    A wrist nearer or farther from the shoulder than the elbow's flexion range allows is moved
+    along its direction to the nearest distance the range reaches; a reachable one is returned as
+    it is (True).
+    """
+    near, far = reach_range(body.upper_arm_m, body.forearm_m, limits)
+    W = target.position_m
+    distance = float(np.linalg.norm(W))
+    if near <= distance <= far:
+        return target, True
+    direction = W / distance if distance > 1e-9 else np.array([0.0, 1.0, 0.0])
+    return HandTarget(direction * min(max(distance, near), far), target.R_shoulder_hand), False
+
+
 def reachable_circle(
     target: HandTarget, body: ArmBody, limits: JointLimits
 ) -> tuple[SwivelCircle, bool]:
     """The swivel circle of the target, or of its projection onto the reachable shell."""
-    near, far = reach_range(body.upper_arm_m, body.forearm_m, limits)
-    W = target.position_m
-    distance = float(np.linalg.norm(W))
-    reachable = near <= distance <= far
-    if not reachable:
-        direction = W / distance if distance > 1e-9 else np.array([0.0, 1.0, 0.0])
-        W = direction * min(max(distance, near), far)
+    on_shell, reachable = onto_reach_shell(target, body, limits)
+    W = on_shell.position_m
     circle = swivel_circle(W, body.upper_arm_m, body.forearm_m)
     if circle is None:  # only at the exact shell edge with rounding: pull in by a hair
         circle = swivel_circle(W * (1.0 - 1e-9), body.upper_arm_m, body.forearm_m)

@@ -42,6 +42,7 @@ from armik.kinematics.fallback import (
     arm_swivel,
     chain_hand,
     closest_in_limits,
+    onto_reach_shell,
     reachable_circle,
     swivel_fallback,
 )
@@ -258,8 +259,11 @@ def toward_anchor(
 
     The anchor is the loop's answer to the same target (``W``, ``H``) from the stream's start
     (``anchor``, its chain state), a function of the target alone (``kinematics.anchor_step``).
-    An answer that no in-limit posture gave (``closest_in_limits``), or a target the loop does
-    not reach from the start, is left as it is.
+    The step is the compiled cycle's (``_fast.anchor``): at most ``step_rad`` from the answer's
+    swivel towards the anchor's, on the arc that holds the answer, and a wrist the loop left a
+    hair outside the elbow's reach is moved onto its shell first. An answer that no in-limit
+    posture gave (``closest_in_limits``), or a target the loop does not reach from the start, is
+    left as it is.
     """
     if result.fallback == "closest_in_limits":
         return result
@@ -268,12 +272,12 @@ def toward_anchor(
     )
     if not (from_start.converged and from_start.state.is_finite()):
         return result
-    circle, reachable = reachable_circle(target, body, limits)
-    if not reachable:
-        return result
+    on_shell, _ = onto_reach_shell(target, body, limits)
+    circle, _ = reachable_circle(on_shell, body, limits)
     psi_now = arm_swivel(circle, result.posture, body)
-    psi_goal = arm_swivel(circle, from_start.state.to_posture(), body)
-    posture = step_along_arc(target, body, limits, psi_goal, psi_now, step_rad)
+    turn = wrap_angle(arm_swivel(circle, from_start.state.to_posture(), body) - psi_now)
+    psi_wanted = psi_now + max(-step_rad, min(step_rad, turn))
+    posture = posture_at_swivel(on_shell, body, limits, psi_wanted, psi_from=psi_now)
     return _moved_to(result, target, posture, body, limits, params, result.method)
 
 

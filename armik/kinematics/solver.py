@@ -115,6 +115,7 @@ class Solver:
     _state_of: ArmPosture | None = field(default=None, init=False, repr=False)
     _first_posture: ArmPosture | None = field(default=None, init=False, repr=False)
     _start_out: tuple[float] | None = field(default=None, init=False, repr=False)
+    _start_out_body: ArmBody | None = field(default=None, init=False, repr=False)
     _prior_cycle: PriorCycleCall | None = field(default=None, init=False, repr=False)
     _loop: BoundLoop | None = field(default=None, init=False, repr=False)
     _anchor: ChainState | None = field(default=None, init=False, repr=False)
@@ -144,11 +145,13 @@ class Solver:
         Computed on first need (forward kinematics cost more than a warm solve), always of the
         first posture, so a stream's prior input stays fixed as its answers move on.
         """
-        if self._start_out is None:
+        body = self._start_out_body
+        if self._start_out is None or (body is not self.body and body != self.body):
             posture = self._first_posture if self._first_posture is not None else self.posture
             begin = forward_kinematics(posture, self.body)
             assert self.prior is not None  # narrowing: only "human" reads it, with its prior
             self._start_out = (self.prior.start_of(begin.elbow, begin.wrist),)
+            self._start_out_body = self.body  # other segment lengths: the start read anew
         return self._start_out[0]
 
     def solve(
@@ -164,7 +167,9 @@ class Solver:
 
         Args:
             target: The hand pose, in the body frame of ``side``.
-            start: Start posture in right-arm sense (default: the current posture).
+            start: Start posture in right-arm sense (default: the current posture). The stream's
+                own start — the anchor's and the prior's — stays the one it was made or
+                ``reset`` with.
             elbow_hint: A measured elbow position (the side's body frame, metres): the answer
                 then takes the in-limit swivel nearest it, whatever the method.
             hint_step_rad: With a hint, move the elbow at most this far along the swivel circle
@@ -195,10 +200,12 @@ class Solver:
             )
             self._state = None  # a jump of its middle is flagged by `_take`, as any answer's
         else:
+            # A stream's hint is its goal: no draw to the prior or the anchor to pull against it.
+            draw = hint is None or previous is None
             W, H = right.loop_terms()
-            anchored = self._anchors(previous) and not record_path
+            anchored = draw and self._anchors(previous) and not record_path
             short_cut = self._anchored_step(W, H) if anchored else None
-            result = short_cut or self._follow(W, H, lambda: right, record_path)
+            result = short_cut or self._follow(W, H, lambda: right, record_path, draw)
         if hint is not None:
             hint = mirror_point(hint) if self.side == "left" else hint
             step_from = previous if self.method == "middle" else None
@@ -410,7 +417,8 @@ class Solver:
         prior's swivel, every later one a step towards it; with ``"rules"`` and
         ``"optimization"`` every later one a step towards its anchor, the loop's answer from the
         path's start (``kinematics.anchor_step``), unless ``trajectory_dependent``. A ``start``
-        given begins a new stream from it (``reset``).
+        given begins a new stream from it (``reset``); without one, a solver already streaming
+        goes on, its first pose a step like every later one.
         """
         if not targets:
             return []
@@ -418,7 +426,8 @@ class Solver:
             _check_start(start, given=True)
             self.reset(start)
         params, step = self.params, self.prior_step_rad
-        self.prior_step_rad = None
+        if self._previous_answer() is None:  # a fresh stream: its first pose all the way
+            self.prior_step_rad = None
         try:
             results = [self.solve(targets[0])]
             self.params = replace(params, impose_comfort=False)
@@ -442,12 +451,21 @@ class Solver:
         self._last_wrist_target = None
 
     def _follow(
-        self, W: Vec, H: Mat, target: Callable[[], HandTarget], record_path: bool = False
+        self,
+        W: Vec,
+        H: Mat,
+        target: Callable[[], HandTarget],
+        record_path: bool = False,
+        draw: bool = True,
     ) -> IKResult:
-        """The behavioural loop from the current posture (its chain state kept from last time)."""
+        """The behavioural loop from the current posture (its chain state kept from last time).
+
+        ``draw``: then the step towards the prior (``"human"``) or the anchor (a stream of the
+        paper's strategies); False leaves the loop's answer (a stream following a hint).
+        """
         state = self._start_state()
         human = self.method == "human"
-        anchored = self._anchors(self._previous_answer())
+        anchored = draw and self._anchors(self._previous_answer())
         result, final = behavioural_solve(
             W,
             H,
@@ -461,7 +479,9 @@ class Solver:
             params=self.params,
             record_path=record_path,
         )
-        if human:
+        if human and not draw:
+            result = result._replace(method="human")
+        elif human:
             assert self.prior is not None  # narrowing: checked at construction
             result = toward_prior(
                 result, target(), self._start_swivel_out(), self.body, self.limits, self.params,

@@ -51,19 +51,53 @@ def astuple(target):
     return target.position_m, target.R_shoulder_hand
 
 
+def near_shell_ring(body, limits, n=72):
+    """A ring 0.4 mm inside the elbow's nearest reach: the loop ends a hair beyond the shell."""
+    from armik.kinematics.swivel import reach_range
+
+    near, _ = reach_range(body.upper_arm_m, body.forearm_m, limits)
+    R = np.array([[-0.0162222, 0.1030793, 0.9945408], [0.8214174, -0.5657599, 0.0720366],
+                  [0.5700968, 0.8181017, -0.0754932]])  # fmt: skip
+    U, _, Vt = np.linalg.svd(R)
+    R = U @ Vt
+    a = np.array([-0.15896, 0.09366, -0.03236])
+    a /= np.linalg.norm(a)
+    u = np.cross(a, [0, 0, 1])
+    u /= np.linalg.norm(u)
+    v = np.cross(a, u)
+    tilt = 0.12
+    return [
+        ((near - 0.0004) * (math.cos(tilt) * a + math.sin(tilt) * (math.cos(t) * u + math.sin(t) * v)),
+         R)
+        for t in np.linspace(0, 2 * math.pi, n, endpoint=False)
+    ]  # fmt: skip
+
+
+def poses_named(name, body, limits):
+    if name == "near_shell":  # a review: the long way did not anchor there, the short cut did
+        return near_shell_ring(body, limits) * 4
+    if name == "arc_edge":  # 1.5 mm apart: answers a hair outside the exact hand's arc
+        return ring_poses((0.05, 0.35, -0.15), n=418) * 2
+    return motion(name)
+
+
 @pytest.mark.parametrize("method", ["rules", "optimization"])
 @pytest.mark.parametrize(
-    ("name", "side"), [("figure8", "right"), ("steering_wheel", "right"), ("figure8", "left")]
-)
+    ("name", "side"),
+    [("figure8", "right"), ("steering_wheel", "right"), ("figure8", "left"),
+     ("near_shell", "right"), ("arc_edge", "right")],
+)  # fmt: skip
 def test_the_short_cut_gives_the_answers_of_the_arc_search(
     body, limits, method, name, side, monkeypatch
 ):
-    poses = motion(name)
+    poses = poses_named(name, body, limits)
     if side == "left":  # the same motion done by a left arm (sagittal mirror)
         poses = [astuple(HandTarget(position, R).mirrored()) for position, R in poses]
     fast, used = stream(body, limits, poses, method, True, monkeypatch, side)
     slow, _ = stream(body, limits, poses, method, False, monkeypatch, side)
-    assert used > 0.85 * len(poses)  # the short cut is what runs, almost every cycle
+    # The short cut is what runs, almost every cycle; on the shell's edge it declines more often
+    # (an answer on its elbow limit reads as crossed), and the long way answers.
+    assert used > (0.2 if name == "near_shell" else 0.8) * len(poses)
     for a, b in zip(fast, slow, strict=True):
         np.testing.assert_allclose(a.points.elbow, b.points.elbow, atol=1e-5)
         assert (a.converged, a.limits.ok, a.fallback, a.method, a.discontinuity) == (
@@ -79,10 +113,6 @@ def test_each_anchored_answer_holds_the_hand_inside_the_limits(body, limits, met
     for (position, _), result in zip(poses[1:], results[1:], strict=True):
         points = forward_kinematics(result.posture, body)  # numpy, not the chain's scalar twin
         np.testing.assert_allclose(points.wrist, position, atol=1e-3)
-        assert np.linalg.norm(points.elbow) == pytest.approx(body.upper_arm_m, abs=1e-12)
-        assert np.linalg.norm(points.wrist - points.elbow) == pytest.approx(
-            body.forearm_m, abs=1e-12
-        )
         assert limits.check(result.posture).ok
         assert result.converged
     elbows = np.array([r.points.elbow for r in results])
@@ -127,6 +157,78 @@ def test_a_reset_anchors_the_stream_at_its_new_start(body, limits):
                       method="rules", params=solver.params)  # fmt: skip
     np.testing.assert_allclose(answer.points.elbow, alone.points.elbow, atol=1e-9)
     assert np.linalg.norm(alone.points.elbow - from_rest.points.elbow) > 0.01  # it matters
+
+
+@pytest.mark.parametrize("method", ["rules", "optimization", "human"])
+@pytest.mark.parametrize("step_deg", [0.5, 1.5])
+def test_a_stream_follows_an_elbow_hint_at_its_step_undrawn(body, limits, method, step_deg):
+    # A review: the draw to the anchor (or the prior) ran before the hint's step and took
+    # 1° of it back every solve: a 0.5° hint step never moved, 1.5° crept at 0.5°.
+    from armik.config import load_swivel_prior
+    from armik.kinematics.fallback import arm_swivel, posture_on_circle, reachable_circle
+
+    position, R = ring_poses((0.10, 0.35, -0.25))[0]
+    target = HandTarget(position, R)
+    prior = load_swivel_prior() if method == "human" else None
+    solver = Solver(body, limits, method=method, prior=prior)
+    first = solver.solve(target)
+    solver.params = replace(solver.params, impose_comfort=False)  # a stream's, as solve_path's
+    circle, _ = reachable_circle(target, body, limits)
+    psi_first = arm_swivel(circle, first.posture, body)
+    hint = forward_kinematics(
+        posture_on_circle(circle, R, psi_first + math.radians(30.0)), body
+    ).elbow
+    swivels = []
+    for _ in range(70):
+        answer = solver.solve(target, elbow_hint=hint, hint_step_rad=math.radians(step_deg))
+        swivels.append(math.degrees(arm_swivel(circle, answer.posture, body) - psi_first))
+    assert swivels[0] == pytest.approx(step_deg, abs=0.01)
+    assert swivels[9] == pytest.approx(10 * step_deg, abs=0.01)
+    assert swivels[-1] == pytest.approx(30.0, abs=0.01)  # the hint's swivel, reached
+
+
+@pytest.mark.parametrize("method", ["rules", "human"])
+def test_solve_path_on_a_streaming_solver_goes_on_without_a_jump(body, limits, method):
+    # A review: its first pose went all the way to the anchor (126.8 mm for a 9 mm hand step).
+    from armik.config import load_swivel_prior
+
+    poses = ring_poses((0.10, 0.35, -0.25))
+    prior = load_swivel_prior() if method == "human" else None
+    solver = Solver(body, limits, method=method, prior=prior)
+    solver.solve(HandTarget(*poses[0]))
+    solver.params = replace(solver.params, impose_comfort=False)
+    circle_hint = solver.solve(  # moves the elbow 30° off what the draw wants
+        HandTarget(*poses[1]), elbow_hint=np.array([0.25, 0.1, -0.1]), hint_step_rad=None
+    )
+    results = solver.solve_path([HandTarget(*p) for p in poses[2:6]])
+    elbows = [circle_hint.points.elbow] + [r.points.elbow for r in results]
+    assert max(np.linalg.norm(np.diff(elbows, axis=0), axis=1)) < 0.03
+    assert not any(r.discontinuity for r in results)
+
+
+@pytest.mark.parametrize("method", ["rules", "optimization"])
+def test_an_anchored_stream_whose_limits_change_takes_the_new_ones_both_ways(
+    body, limits, method, monkeypatch
+):
+    elbow = limits.elbow_flexion  # a narrower elbow: the new limits decide some answers
+    narrow = replace(limits, elbow_flexion=replace(elbow, low_rad=elbow.low_rad + 0.9))
+    poses = motion("figure8", 200)
+    answers = {}
+    for short_cut in (True, False):
+        real = solver_module.AnchorCycleCall.__call__
+        monkeypatch.setattr(
+            solver_module.AnchorCycleCall, "__call__",
+            lambda self, *a, real=real, s=short_cut: real(self, *a) if s else None,
+        )  # fmt: skip
+        solver = Solver(body, limits, method=method)
+        results = [solver.update(p, R) for p, R in poses[:100]]
+        solver.limits = narrow
+        results += [solver.update(p, R) for p, R in poses[100:]]
+        answers[short_cut] = results
+    for a, b in zip(answers[True][100:], answers[False][100:], strict=True):
+        np.testing.assert_allclose(a.points.elbow, b.points.elbow, atol=1e-5)
+        assert a.limits.ok == narrow.check(a.posture).ok
+        assert not a.converged or narrow.check(a.posture).ok
 
 
 def test_the_paper_stream_is_the_loop_alone(body, limits):

@@ -140,7 +140,10 @@ def test_a_stream_over_the_same_loop_agrees_with_the_path(trajectory_dependent):
 
     stream.solve(targets[0])
     stream.params = replace(stream.params, impose_comfort=False)
-    streamed = [path[0]] + [stream.solve(t) for t in (targets * 2)[1:]]
+    # the teleop loop's way in (arrays, no target built), against the path's (solve)
+    streamed = [path[0]] + [
+        stream.update(t.position_m, t.R_shoulder_hand) for t in (targets * 2)[1:]
+    ]
     for a, b in zip(path, streamed, strict=True):
         assert a.discontinuity == b.discontinuity
         np.testing.assert_allclose(a.points.elbow, b.points.elbow, atol=1e-9)
