@@ -26,3 +26,27 @@ def _helper(name: str) -> ModuleType:
 def measured() -> ModuleType:
     """``measured_postures.py``: the shared data's start and final postures, calibrated."""
     return _helper("measured_postures")
+
+
+@pytest.fixture
+def short_cuts(monkeypatch):
+    """Count a stream cycle's short cuts, and optionally refuse them (the long way answers).
+
+    ``short_cuts(cycle_class, take)`` patches the class's ``__call__`` (``PriorCycleCall``,
+    ``AnchorCycleCall``) and returns a list that gets True for each cycle it answered; with
+    ``take`` False every cycle is declined, so the solver answers the long way.
+    """
+
+    def patch(cycle_class: type, take: bool) -> list[bool]:
+        taken: list[bool] = []
+        real = cycle_class.__call__
+
+        def counted(self, *args, **kwargs):
+            moved = real(self, *args, **kwargs)
+            taken.append(moved is not None)
+            return moved if take else None
+
+        monkeypatch.setattr(cycle_class, "__call__", counted)
+        return taken
+
+    return patch

@@ -23,17 +23,9 @@ from armik.teleop.motions import MOTIONS
 FOLLOW_STEP_RAD = math.radians(1.0)
 
 
-def stream(body, limits, poses, method, short_cut, monkeypatch, side="right"):
+def stream(body, limits, poses, method, short_cut, short_cuts, side="right"):
     """The anchored stream's answers to ``poses`` by ``update``, and how many took the short cut."""
-    taken = []
-    real = solver_module.AnchorCycleCall.__call__
-
-    def counted(self, *args, **kwargs):
-        moved = real(self, *args, **kwargs)
-        taken.append(moved is not None)
-        return moved if short_cut else None
-
-    monkeypatch.setattr(solver_module.AnchorCycleCall, "__call__", counted)
+    taken = short_cuts(solver_module.AnchorCycleCall, short_cut)
     solver = Solver(body, limits, method=method, side=side)
     first = solver.solve(HandTarget(*poses[0]))
     solver.params = replace(solver.params, impose_comfort=False)
@@ -88,13 +80,13 @@ def poses_named(name, body, limits):
      ("near_shell", "right"), ("arc_edge", "right")],
 )  # fmt: skip
 def test_the_short_cut_gives_the_answers_of_the_arc_search(
-    body, limits, method, name, side, monkeypatch
+    body, limits, method, name, side, short_cuts
 ):
     poses = poses_named(name, body, limits)
     if side == "left":  # the same motion done by a left arm (sagittal mirror)
         poses = [astuple(HandTarget(position, R).mirrored()) for position, R in poses]
-    fast, used = stream(body, limits, poses, method, True, monkeypatch, side)
-    slow, _ = stream(body, limits, poses, method, False, monkeypatch, side)
+    fast, used = stream(body, limits, poses, method, True, short_cuts, side)
+    slow, _ = stream(body, limits, poses, method, False, short_cuts, side)
     # The short cut is what runs, almost every cycle; on the shell's edge it declines more often
     # (an answer on its elbow limit reads as crossed), and the long way answers.
     assert used > (0.2 if name == "near_shell" else 0.8) * len(poses)
@@ -106,9 +98,9 @@ def test_the_short_cut_gives_the_answers_of_the_arc_search(
 
 
 @pytest.mark.parametrize("method", ["rules", "optimization"])
-def test_each_anchored_answer_holds_the_hand_inside_the_limits(body, limits, method, monkeypatch):
+def test_each_anchored_answer_holds_the_hand_inside_the_limits(body, limits, method, short_cuts):
     poses = motion("figure8")
-    results, used = stream(body, limits, poses, method, True, monkeypatch)
+    results, used = stream(body, limits, poses, method, True, short_cuts)
     assert used > 250
     for (position, _), result in zip(poses[1:], results[1:], strict=True):
         points = forward_kinematics(result.posture, body)  # numpy, not the chain's scalar twin
@@ -208,18 +200,14 @@ def test_solve_path_on_a_streaming_solver_goes_on_without_a_jump(body, limits, m
 
 @pytest.mark.parametrize("method", ["rules", "optimization"])
 def test_an_anchored_stream_whose_limits_change_takes_the_new_ones_both_ways(
-    body, limits, method, monkeypatch
+    body, limits, method, short_cuts
 ):
     elbow = limits.elbow_flexion  # a narrower elbow: the new limits decide some answers
     narrow = replace(limits, elbow_flexion=replace(elbow, low_rad=elbow.low_rad + 0.9))
     poses = motion("figure8", 200)
     answers = {}
     for short_cut in (True, False):
-        real = solver_module.AnchorCycleCall.__call__
-        monkeypatch.setattr(
-            solver_module.AnchorCycleCall, "__call__",
-            lambda self, *a, real=real, s=short_cut: real(self, *a) if s else None,
-        )  # fmt: skip
+        short_cuts(solver_module.AnchorCycleCall, short_cut)
         solver = Solver(body, limits, method=method)
         results = [solver.update(p, R) for p, R in poses[:100]]
         solver.limits = narrow

@@ -25,17 +25,9 @@ from armik.teleop.motions import MOTIONS
 PRIOR = load_swivel_prior()
 
 
-def stream(body, limits, poses, short_cut: bool, monkeypatch):
+def stream(body, limits, poses, short_cut: bool, short_cuts):
     """The human stream's answers to ``poses``, and how many cycles took the short cut."""
-    taken = []
-    real = solver_module.PriorCycleCall.__call__
-
-    def counted(self, *args, **kwargs):
-        moved = real(self, *args, **kwargs)
-        taken.append(moved is not None)
-        return moved if short_cut else None
-
-    monkeypatch.setattr(solver_module.PriorCycleCall, "__call__", counted)
+    taken = short_cuts(solver_module.PriorCycleCall, short_cut)
     solver = Solver(body, limits, method="human", prior=PRIOR)
     first = solver.solve(HandTarget(poses[0].position_m, poses[0].R_body_hand))
     results = [first] + [solver.update(p.position_m, p.R_body_hand) for p in poses[1:]]
@@ -50,11 +42,11 @@ def stream(body, limits, poses, short_cut: bool, monkeypatch):
     [("figure8", 0.0, 1e-12), ("steering_wheel", 0.0, 1e-12), ("cylinder_reach", 14.0, 1e-5)],
 )
 def test_the_short_cut_gives_the_answers_of_the_arc_search(
-    body, limits, motion, start_s, atol_m, monkeypatch
+    body, limits, motion, start_s, atol_m, short_cuts
 ):
     poses = [MOTIONS[motion].pose_at(start_s + k / 100.0) for k in range(400)]
-    fast, used = stream(body, limits, poses, True, monkeypatch)
-    slow, _ = stream(body, limits, poses, False, monkeypatch)
+    fast, used = stream(body, limits, poses, True, short_cuts)
+    slow, _ = stream(body, limits, poses, False, short_cuts)
     assert used > 0.85 * len(poses)  # the short cut is what runs, almost every cycle
     for a, b in zip(fast, slow, strict=True):
         np.testing.assert_allclose(a.points.elbow, b.points.elbow, atol=atol_m)
@@ -69,9 +61,9 @@ def test_the_short_cut_gives_the_answers_of_the_arc_search(
         )
 
 
-def test_each_short_cut_answer_holds_the_hand_inside_the_limits(body, limits, monkeypatch):
+def test_each_short_cut_answer_holds_the_hand_inside_the_limits(body, limits, short_cuts):
     poses = [MOTIONS["figure8"].pose_at(k / 100.0) for k in range(300)]
-    results, used = stream(body, limits, poses, True, monkeypatch)
+    results, used = stream(body, limits, poses, True, short_cuts)
     assert used > 250
     for pose, result in zip(poses[1:], results[1:], strict=True):
         points = forward_kinematics(result.posture, body)  # numpy, not the chain's scalar twin
