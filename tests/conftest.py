@@ -7,6 +7,7 @@ that a real-time test never waits seconds for numba in the middle of its loop.
 from __future__ import annotations
 
 import os
+import signal
 import sys
 import time
 from collections.abc import Callable, Iterator
@@ -25,6 +26,19 @@ from armik.kinematics.solver import warm_up
 def _compiled_kernels_loaded() -> None:
     config = load_body()
     warm_up(config.body, config.limits)
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _ctrl_c_heard() -> None:
+    """Ctrl-C raises KeyboardInterrupt here and in the commands the tests start, as at a terminal.
+
+    A shell without job control starts a background job (``... &``, ``nohup``) with SIGINT
+    ignored, and an ignored signal stays ignored across ``exec``: the tests that press Ctrl-C
+    then saw a session run to its end. A handler installed here is reset to the default in
+    every child.
+    """
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 @pytest.fixture(scope="session", autouse=True)
