@@ -88,7 +88,7 @@ class AnchorCycleCall:
 
         None: the long way (``toward_anchor``).
         """
-        chains = (*_numbers(anchor), *_numbers(start), W, H)
+        chains = (*anchor.numbers(), *start.numbers(), W, H)
         tables, settings, tail = self._compiled
         python_tables, python_settings, _ = self._python
         out = PriorCycle._make(
@@ -98,13 +98,6 @@ class AnchorCycleCall:
         )
         _, params, body, strategy, _ = self.key
         return cycle_result(out, params, strategy, side, body)
-
-
-def _numbers(state: ChainState) -> tuple[Mat, float, float, float, float]:
-    return (
-        state.R_h, float(state.elbow), float(state.pronation), float(state.wrist_flexion),
-        float(state.wrist_abduction),
-    )  # fmt: skip
 
 
 def warm_up(W: Vec, H: Mat, body: ArmBody, limits: JointLimits) -> None:

@@ -96,10 +96,7 @@ class PriorCycleCall:
         """
         tables, settings, l1, l2, prior, near, far = self._compiled
         start_out = self.prior.start_input(start_out_rad)
-        state = (
-            start.R_h, float(start.elbow), float(start.pronation), float(start.wrist_flexion),
-            float(start.wrist_abduction), W, H, l1, l2, NO_PATH, near, far,
-        )  # fmt: skip
+        state = (*start.numbers(), W, H, l1, l2, NO_PATH, near, far)
         tail = (float(start_out), float(self.step_rad), ARC_GRID_RAD, ARC_TOLERANCE_RAD)
         python_tables, python_settings, _, _, python_prior, _, _ = self._python
         out = PriorCycle._make(

@@ -92,8 +92,15 @@ class ChainState:
         )
 
     def numbers(self) -> Chain:
-        """This state as the compiled steps take it."""
-        return Chain(self.R_h, self.elbow, self.pronation, self.wrist_flexion, self.wrist_abduction)
+        """This state as the compiled steps take it, its angles as Python floats.
+
+        Floats, not whatever a posture held (numpy scalars, an int): a stream cycle calls the
+        kernel's machine code, which is found only for float64 arguments (``jit.DirectCall``).
+        """
+        return Chain(
+            self.R_h, float(self.elbow), float(self.pronation), float(self.wrist_flexion),
+            float(self.wrist_abduction),
+        )  # fmt: skip
 
     def copy(self) -> ChainState:
         """An independent copy."""
