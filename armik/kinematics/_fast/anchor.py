@@ -21,16 +21,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from armik.kinematics._fast.chain import Chain
 from armik.kinematics._fast.frames import Mat, Vec, wrap_angle
 from armik.kinematics._fast.jit import CompiledKernel, jitable
 from armik.kinematics._fast.limits import LimitTables, unpack_tables
 from armik.kinematics._fast.prior import (
     PriorCycle,
-    PriorStep,
     answer_circle,
     cycle_tuple,
     declined_cycle,
+    loop_answer,
     loop_finite,
     measured_cycle,
     step_on_circle,
@@ -81,8 +80,7 @@ def anchored_cycle(
         t, s, anchor_R_h, anchor_elbow, anchor_pronation, anchor_wrist_flexion,
         anchor_wrist_abduction, W, H, upper_arm_m, forearm_m, path,
     )  # fmt: skip
-    answer = Chain(r.R_h, r.elbow, r.pronation, r.wrist_flexion, r.wrist_abduction)
-    step = PriorStep(True, answer, r.violations)
+    step = loop_answer(r)  # the loop from the start did not converge: no anchor to step to
     if a.converged and loop_finite(a):
         ok, circle = answer_circle(W, upper_arm_m, forearm_m, near_m, far_m)
         if not ok:

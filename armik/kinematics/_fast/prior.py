@@ -218,6 +218,14 @@ def loop_finite(r: LoopResult) -> bool:
 
 
 @jitable
+def loop_answer(r: LoopResult) -> PriorStep:
+    """The loop's own answer as a step that moved nothing (no goal to step towards)."""
+    return PriorStep(
+        True, Chain(r.R_h, r.elbow, r.pronation, r.wrist_flexion, r.wrist_abduction), r.violations
+    )
+
+
+@jitable
 def declined_cycle(r: LoopResult) -> PriorCycle:
     """A stream cycle that leaves the answer to the long way, with the loop's numbers."""
     return PriorCycle(False, r.R_h, r.elbow, r.pronation, r.wrist_flexion, r.wrist_abduction,
@@ -282,8 +290,7 @@ def prior_cycle(
     if not (r.converged and loop_finite(r)):
         return declined_cycle(r)
     if prior_weight(W) == 0.0:  # the prior has no say here: the loop's answer, as it is
-        answer = Chain(r.R_h, r.elbow, r.pronation, r.wrist_flexion, r.wrist_abduction)
-        step = PriorStep(True, answer, r.violations)
+        step = loop_answer(r)
     else:
         step = step_to_prior(
             t, r.R_h, W, H, upper_arm_m, forearm_m, near_m, far_m, prior, start_out_rad,
