@@ -17,7 +17,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, TypeVar
 
-from armik.errors import ConfigError, UsageError
+from armik.errors import ConfigError, UsageError, check_known_keys
 from armik.kinematics.body import ArmBody
 from armik.kinematics.limits import (
     AxialRotationRange,
@@ -105,11 +105,7 @@ class _Section:
 
     def only(self, *keys: str) -> _Section:
         """This table, checked to hold no key but ``keys``: a typo is an error, not a default."""
-        unknown = sorted(set(self.data) - set(keys))
-        if unknown:
-            raise self.error(
-                f"unknown key {unknown[0]!r} (valid keys: {', '.join(keys)})", unknown[0]
-            )
+        check_known_keys(self.dotted, self.data, keys, where=self.where)
         return self
 
     def table(self, key: str) -> _Section:

@@ -75,19 +75,25 @@ class InputError(ArmikError):
         self.field, self.source, self.line = field, source, line
 
 
-def check_known_keys(table: str, given: Iterable[str], valid: Sequence[str]) -> None:
+def check_known_keys(
+    table: str, given: Iterable[str], valid: Sequence[str], where: str | None = None
+) -> None:
     """Refuse a key of ``[table]`` (dotted: ``"filter.position"``) that is not in ``valid``.
 
-    A typo must be an error, not a silent default.
+    A typo must be an error, not a silent default. ``where`` begins the message (default
+    ``[table]``; a config file's tables say their file too); ``table`` is ``""`` for a file's
+    top level.
 
     Raises:
         ConfigError: The first unknown key, in sorted order, naming ``table.key``.
     """
     unknown = sorted(set(given) - set(valid))
     if unknown:
+        name = unknown[0]
+        where = where or f"[{table}]"
         raise ConfigError(
-            f"[{table}]: unknown key {unknown[0]!r} (valid keys: {', '.join(valid)})",
-            key=f"{table}.{unknown[0]}",
+            f"{where}: unknown key {name!r} (valid keys: {', '.join(valid)})",
+            key=f"{table}.{name}" if table else name,
         )
 
 
