@@ -205,7 +205,10 @@ class Solver:
             W, H = right.loop_terms()
             anchored = draw and self._anchors(previous) and not record_path
             short_cut = self._anchored_step(W, H) if anchored else None
-            result = short_cut or self._follow(W, H, lambda: right, record_path, draw)
+            if short_cut is None:
+                result = self._follow(W, H, lambda: right, record_path, draw)
+            else:
+                result = short_cut
         if hint is not None:
             hint = mirror_point(hint) if self.side == "left" else hint
             step_from = previous if self.method == "middle" else None
