@@ -218,18 +218,25 @@ def _check_backup(data: dict[str, Any], path: str) -> None:
 
 
 class RestoreRefused(RestoreError):
-    """The servo refused some of a backup's values (out of its range); the others were written.
+    """The servo refused one of a backup's values (out of its range); the restore was undone.
 
     Attributes:
-        changes: What changed, one line per register, the refused ones included.
-        refused: The registers it refused.
+        changes: What was written and put back, one line per write, the refused one included.
+        refused: The register it refused.
+        kept: Registers that could not be put back (empty: the servo is as it was).
     """
 
-    def __init__(self, changes: list[str], refused: list[str]) -> None:
-        self.changes, self.refused = changes, refused
+    def __init__(self, changes: list[str], refused: str, kept: list[str]) -> None:
+        self.changes, self.refused, self.kept = changes, refused, kept
+        undone = (
+            "nothing of the backup was kept, the servo is as it was"
+            if not kept
+            else f"{', '.join(kept)} could not be put back: restore the servo as it was before "
+            "from the file named above"
+        )
         super().__init__(
-            f"the servo refused {', '.join(refused)} (see the error codes above): the backup "
-            "does not fit it; the other registers listed were written"
+            f"the servo refused {refused} (see the error code above): the backup does not "
+            f"fit it; {undone}"
         )
 
 
@@ -245,10 +252,13 @@ def restore_backup(io: Any, backup: dict[str, Any], servo_id: int | None = None)
         What changed, one line per register (ID and then Baud_Rate last: after them the servo
         answers at its old ID and rate).
 
+    All or nothing: where the servo refuses a value (beyond its range), what was written before
+    it is put back, last first, and the restore stops there (`RestoreRefused`).
+
     Raises:
         BackupMismatchError: The servo is another model than the backup's (bad input).
         RestoreError: The servo holds torque, or would take the ID of another servo on the bus.
-        RestoreRefused: The servo refused some values (the others were written).
+        RestoreRefused: The servo refused a value; what was written before it was put back.
         CommError: The servo stopped answering.
     """
     current = int(backup["id"]) if servo_id is None else servo_id
@@ -279,7 +289,7 @@ def restore_backup(io: Any, backup: dict[str, Any], servo_id: int | None = None)
     order = [n for n in saved if n not in READ_ONLY_EEPROM and n not in ("ID", "Baud_Rate")]
     order += [n for n in ("ID", "Baud_Rate") if n in saved]
     changes: list[str] = []
-    refused: list[str] = []
+    written: list[tuple[str, int]] = []  # (register, the value it held), in the order written
     for name in order:
         if not table.has(name):
             continue
@@ -290,11 +300,35 @@ def restore_backup(io: Any, backup: dict[str, Any], servo_id: int | None = None)
         error = io.write(current, reg, saved[name])
         if error & 0x7F:
             changes.append(f"{name}: {now} -> {saved[name]} refused (error {error:#x})")
-            refused.append(name)
-            continue
+            kept = _put_back(io, table, current, written, changes)
+            raise RestoreRefused(changes, name, kept)
         changes.append(f"{name}: {now} -> {saved[name]}")
+        written.append((name, now))
         if name == "ID":
             current = saved[name]
-    if refused:
-        raise RestoreRefused(changes, refused)
     return changes
+
+
+def _put_back(
+    io: Any, table: ModelTable, servo_id: int, written: list[tuple[str, int]], changes: list[str]
+) -> list[str]:
+    """Write back what a refused restore had written, last first; the registers that stayed.
+
+    Baud_Rate is written last of all, so no refusal follows it: the servo still answers at the
+    rate the restore found it at. Only ID may have changed, and it is put back last.
+    """
+    kept: list[str] = []
+    for name, before in reversed(written):
+        try:
+            failed = bool(io.write(servo_id, table[name], before) & 0x7F)
+        except BusError as err:
+            logger.warning("putting %s back on ID %d failed: %s", name, servo_id, err)
+            failed = True
+        if failed:
+            changes.append(f"{name}: could not be put back to {before}")
+            kept.append(name)
+            continue
+        changes.append(f"{name}: put back to {before}")
+        if name == "ID":
+            servo_id = before
+    return kept

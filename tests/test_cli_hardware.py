@@ -280,10 +280,23 @@ def test_restore_refuses_values_no_register_holds_and_says_what_the_servo_refuse
         code, out, err = restore({"ID": 300, "Return_Delay_Time": 0})
         assert code == 2 and out == "" and "'ID' = 300 does not fit" in err
         code, out, err = restore({"Return_Delay_Time": 0, "Max_Position_Limit": 99999})
-        assert code == 2 and "Max_Position_Limit: 4095 -> 99999 refused" in out
-        assert "Return_Delay_Time: 250 -> 0" in out and "restored" not in out
+        assert code == 2 and "restored" not in out
+        assert out.splitlines()[:3] == [
+            "Return_Delay_Time: 250 -> 0",
+            "Max_Position_Limit: 4095 -> 99999 refused (error 0x4)",
+            "Return_Delay_Time: put back to 250",  # half a restore was left in the servo
+        ]
         assert "the servo as it was before: " in out  # the file that undoes this
-        assert "refused Max_Position_Limit" in err and len(err.strip().splitlines()) == 1
+        assert "refused Max_Position_Limit" in err and "the servo is as it was" in err
+        assert len(err.strip().splitlines()) == 1
+        code, out, err = restore({"Return_Delay_Time": 250})  # read back from the servo
+        assert code == 0 and out.startswith("the servo already matches"), out
+        code, out, err = restore({"ID": 3, "Baud_Rate": 200})  # refused after the ID moved
+        assert code == 2 and out.splitlines()[:3] == [
+            "ID: 1 -> 3",
+            "Baud_Rate: 3 -> 200 refused (error 0x4)",
+            "ID: put back to 1",
+        ], out
         code, out, err = restore({"Homing_Offset": -100})  # signed, as a person writes it
         assert code == 0 and f"Homing_Offset: 0 -> {2**32 - 100}" in out, err
         code, out, err = restore({"Torque_Enable": 1, "Goal_Position": 10})  # RAM: it moved
@@ -298,8 +311,12 @@ def test_restore_refuses_values_no_register_holds_and_says_what_the_servo_refuse
         assert main(["scan", "--port", str(link), "--baud", "1000000", "--protocol", "2.0"]) == 0
         assert [r.split()[0] for r in capsys.readouterr().out.splitlines()[1:]] == ["1"]
         state = tmp_path / "state" / "armik" / "eeprom"
-        assert len(list(state.glob("id1-*.json"))) == 2  # the servo as it was before each write
+        # The servo as it was before each write: the same content each time, until the offset.
+        assert len(list(state.glob("id1-*.json"))) == 1
         logged = [json.loads(r)["register"] for r in (state / "eeprom-writes.jsonl").open()]
-        assert logged == ["Return_Delay_Time", "Max_Position_Limit", "Homing_Offset"]
+        assert logged == [
+            "Return_Delay_Time", "Max_Position_Limit", "Return_Delay_Time",
+            "ID", "Baud_Rate", "ID", "Homing_Offset",
+        ]  # fmt: skip
     finally:
         stop(process)
