@@ -240,7 +240,10 @@ def toward_prior(
         if holds and (candidate.converged or not result.converged):
             return candidate._replace(discontinuity=jumped)
         return result._replace(method="human")
-    posture = posture_at_swivel(target, body, limits, psi_wanted, psi_from=psi_now)
+    # the loop converged within its tolerance: a wrist a hair beyond the elbow's reach goes
+    # onto the shell, as the compiled cycle's (``_fast.prior.answer_circle``)
+    on_shell, _ = onto_reach_shell(target, body, limits)
+    posture = posture_at_swivel(on_shell, body, limits, psi_wanted, psi_from=psi_now)
     return _moved_to(result, target, posture, body, limits, params, "human")
 
 

@@ -28,6 +28,12 @@ def measured() -> ModuleType:
     return _helper("measured_postures")
 
 
+@pytest.fixture(scope="session")
+def hand_rings() -> ModuleType:
+    """``hand_rings.py``: hand paths the stream tests share (``near_shell_ring``)."""
+    return _helper("hand_rings")
+
+
 @pytest.fixture
 def short_cuts(monkeypatch):
     """Count a stream cycle's short cuts, and optionally refuse them (the long way answers).

@@ -43,31 +43,9 @@ def astuple(target):
     return target.position_m, target.R_shoulder_hand
 
 
-def near_shell_ring(body, limits, n=72):
-    """A ring 0.4 mm inside the elbow's nearest reach: the loop ends a hair beyond the shell."""
-    from armik.kinematics.swivel import reach_range
-
-    near, _ = reach_range(body.upper_arm_m, body.forearm_m, limits)
-    R = np.array([[-0.0162222, 0.1030793, 0.9945408], [0.8214174, -0.5657599, 0.0720366],
-                  [0.5700968, 0.8181017, -0.0754932]])  # fmt: skip
-    U, _, Vt = np.linalg.svd(R)
-    R = U @ Vt
-    a = np.array([-0.15896, 0.09366, -0.03236])
-    a /= np.linalg.norm(a)
-    u = np.cross(a, [0, 0, 1])
-    u /= np.linalg.norm(u)
-    v = np.cross(a, u)
-    tilt = 0.12
-    return [
-        ((near - 0.0004) * (math.cos(tilt) * a + math.sin(tilt) * (math.cos(t) * u + math.sin(t) * v)),
-         R)
-        for t in np.linspace(0, 2 * math.pi, n, endpoint=False)
-    ]  # fmt: skip
-
-
-def poses_named(name, body, limits):
+def poses_named(name, body, limits, hand_rings):
     if name == "near_shell":  # a review: the long way did not anchor there, the short cut did
-        return near_shell_ring(body, limits) * 4
+        return hand_rings.near_shell_ring(body, limits) * 4
     if name == "arc_edge":  # 1.5 mm apart: answers a hair outside the exact hand's arc
         return ring_poses((0.05, 0.35, -0.15), n=418) * 2
     return motion(name)
@@ -80,9 +58,9 @@ def poses_named(name, body, limits):
      ("near_shell", "right"), ("arc_edge", "right")],
 )  # fmt: skip
 def test_the_short_cut_gives_the_answers_of_the_arc_search(
-    body, limits, method, name, side, short_cuts
+    body, limits, method, name, side, short_cuts, hand_rings
 ):
-    poses = poses_named(name, body, limits)
+    poses = poses_named(name, body, limits, hand_rings)
     if side == "left":  # the same motion done by a left arm (sagittal mirror)
         poses = [astuple(HandTarget(position, R).mirrored()) for position, R in poses]
     fast, used = stream(body, limits, poses, method, True, short_cuts, side)

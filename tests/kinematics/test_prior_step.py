@@ -8,6 +8,7 @@ limits by independent geometry: numpy forward kinematics and ``JointLimits.check
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -59,6 +60,24 @@ def test_the_short_cut_gives_the_answers_of_the_arc_search(
         assert any(
             np.any(a.points.elbow != b.points.elbow) for a, b in zip(fast, slow, strict=True)
         )
+
+
+def test_a_hair_beyond_the_elbow_s_reach_the_long_way_moves_the_elbow_as_the_short_cut(
+    body, limits, short_cuts, hand_rings
+):
+    # A review: the loop converges a hair inside the elbow's nearest reach, and the compiled cycle
+    # moved its answer onto that shell before the step; the long way (``toward_prior``) found
+    # no circle there and left the answer unmoved: 138 of 144 elbows differed, by up to 8.4 mm.
+    ring = hand_rings.near_shell_ring(body, limits)
+    poses = [SimpleNamespace(position_m=p, R_body_hand=R) for p, R in ring] * 2
+    fast, used = stream(body, limits, poses, True, short_cuts)
+    slow, _ = stream(body, limits, poses, False, short_cuts)
+    assert used > 0.2 * len(poses)  # on the shell's edge the short cut declines more often
+    for a, b in zip(fast, slow, strict=True):
+        np.testing.assert_allclose(a.points.elbow, b.points.elbow, atol=1e-5)
+        assert (a.converged, a.limits.ok, a.fallback) == (b.converged, b.limits.ok, b.fallback)
+    elbows = np.array([r.points.elbow for r in fast])
+    assert np.linalg.norm(np.diff(elbows, axis=0), axis=1).max() > 1e-3  # it does go round
 
 
 def test_each_short_cut_answer_holds_the_hand_inside_the_limits(body, limits, short_cuts):
