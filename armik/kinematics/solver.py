@@ -133,6 +133,11 @@ class Solver:
         _check_start(self.posture)
         _check_step("prior_step_rad", self.prior_step_rad)
         check_types(("trajectory_dependent", self.trajectory_dependent, bool, "True or False"))
+        if self.trajectory_dependent and self.method not in ANCHORED_METHODS:
+            raise InputError(
+                "trajectory_dependent=True is the paper's loop alone, for method 'optimization' "
+                f"or 'rules', not {self.method!r} (whose streams it would leave as they are)"
+            )
         if self.method == "human" and self.prior is None:
             raise InputError(
                 "method 'human' needs its swivel prior: prior=armik.config.load_swivel_prior()"

@@ -217,6 +217,22 @@ def test_trajectory_dependent_must_be_a_bool(body, limits):
         Solver(body, limits, trajectory_dependent="no")  # type: ignore[arg-type]
 
 
+@pytest.mark.parametrize("method", ["human", "middle"])
+def test_trajectory_dependent_is_refused_where_it_would_change_nothing(body, limits, method):
+    # A user's trial: accepted with `human` and `middle`, and the answers were the default's
+    # (the CLI refused the same request).
+    import armik
+    from armik.config import load_swivel_prior
+    from armik.errors import InputError
+
+    prior = load_swivel_prior() if method == "human" else None
+    with pytest.raises(InputError, match=f"not '{method}'"):
+        Solver(body, limits, method=method, prior=prior, trajectory_dependent=True)
+    with pytest.raises(InputError, match="paper's loop alone"):
+        armik.solve_path(ring_poses((0.10, 0.35, -0.25))[:3], method=method,
+                         trajectory_dependent=True)  # fmt: skip
+
+
 def test_an_anchored_stream_calls_the_machine_code_directly(body, limits):
     # jit.DirectCall finds the entry point by the arguments' flat types; an entry point taking
     # *args was never found, and every cycle went through numba's dispatcher without a word.

@@ -60,9 +60,11 @@ def assert_same_result(a, b):
 @pytest.mark.parametrize("side", ["right", "left"])
 def test_a_stream_gives_solve_warm_started_from_each_previous_answer(method, side, body, limits):
     # The paper's stream (trajectory_dependent): the loop alone, from each previous answer. An
-    # anchored stream is that loop's answer moved a step (tests/kinematics/test_anchor_step.py).
+    # anchored stream is that loop's answer moved a step (tests/kinematics/test_anchor_step.py);
+    # `middle` is never anchored (the flag is refused there).
+    paper = method != "middle"
     stream = StreamingSolver(
-        body, limits, method=method, side=side, params=FOLLOW, trajectory_dependent=True
+        body, limits, method=method, side=side, params=FOLLOW, trajectory_dependent=paper
     )
     previous = rest_posture()
     reached = 0
