@@ -31,6 +31,7 @@ from armik_hardware.errors import BackupError, BackupMismatchError, BusError, Re
 
 __all__ = [
     "READ_ONLY_EEPROM",
+    "SIGNED_EEPROM",
     "state_dir",
     "EepromGuard",
     "read_eeprom",
@@ -47,6 +48,14 @@ _LOG_MAX_BYTES = 1_000_000
 
 READ_ONLY_EEPROM = frozenset({"Model_Number", "Model_Information", "Firmware_Version"})
 """EEPROM registers that are read-only on every model: backed up, never written back."""
+
+SIGNED_EEPROM = frozenset({"Homing_Offset", "Multi_Turn_Offset"})
+"""EEPROM registers that hold a signed number (the eManuals' ranges go below zero).
+
+A backup stores what the servo reads, two's complement included; a person editing one may write
+these as signed numbers instead. Every other EEPROM register is unsigned: a negative value there
+is a mistake, not a number to wrap.
+"""
 
 
 def state_dir() -> Path:
@@ -192,6 +201,13 @@ def _check_backup(data: dict[str, Any], path: str) -> None:
         table = model_table(data["model_number"])
     except BusError as err:  # unknown or unsupported
         raise RestoreError(f"{path}: {err}") from err
+    named = data.get("model")
+    if named is not None and str(named).lower().replace("-", "_") != table.model_name:
+        raise RestoreError(
+            f"{path}: 'model' {named!r} is not model number {table.model_number} (a "
+            f"{table.model_name.replace('_', '-')}): which servo is the file of? nothing was "
+            "written"
+        )
     for name, value in data["eeprom"].items():
         if not _integer(value):
             raise RestoreError(f"{path}: eeprom '{name}' must be an integer, got {value!r}")
@@ -209,7 +225,7 @@ def _check_backup(data: dict[str, Any], path: str) -> None:
             )
         size = table[name].size
         top = max_id(data.get("protocol", 2.0)) if name == "ID" else 256**size - 1
-        low = 0 if name == "ID" else -(256**size // 2)  # written by hand as a signed number
+        low = -(256**size // 2) if name in SIGNED_EEPROM else 0  # signed: as a person writes it
         if not low <= value <= top:
             raise RestoreError(
                 f"{path}: eeprom '{name}' = {value} does not fit that register ({low}..{top}); "

@@ -305,6 +305,17 @@ def test_restore_refuses_values_no_register_holds_and_says_what_the_servo_refuse
         assert code == 2 and out == "" and "did you mean 'Homing_Offset'" in err
         code, out, err = restore({"Homing_Offset": -(2**31) - 1})
         assert code == 2 and "does not fit that register (-2147483648.." in err
+        code, out, err = restore({"Return_Delay_Time": -56})  # unsigned: it was written as 200
+        assert code == 2 and out == "" and "does not fit that register (0..255)" in err
+        record = {"id": 1, "model_number": 1020, "model": "xm540-w270", "eeprom": {"ID": 1}}
+        backup.write_text(json.dumps(record))  # a name that is not its number: which servo?
+        assert main(["restore", str(backup), "--port", str(link), "--baud", "1000000"]) == 2
+        assert "'model' 'xm540-w270' is not model number 1020" in capsys.readouterr().err
+        record["model"] = "xm430-w350"
+        backup.write_text(json.dumps(record))
+        assert main(["restore", str(backup), "--port", str(link), "--id", "999"]) == 2
+        err = capsys.readouterr().err  # it was a protocol error on the wire, exit 1
+        assert err.strip() == "armik restore: --id 999: a servo's ID is 0..252 in Protocol 2", err
         backup.write_text(json.dumps({"id": 1, "eeprom": {"ID": 1}}))  # no model number
         assert main(["restore", str(backup), "--port", str(link), "--baud", "1000000"]) == 2
         assert "'model_number' must be an integer" in capsys.readouterr().err

@@ -108,6 +108,7 @@ def _run_restore(args: argparse.Namespace) -> int:
         RestoreError,
         RestoreRefused,
         load_backup,
+        max_id,
         restore_backup,
     )
     from armik_hardware.servo_io import ServoIO
@@ -119,6 +120,10 @@ def _run_restore(args: argparse.Namespace) -> int:
     check_baud(args.baud, "--baud")
     baud = args.baud or int(backup.get("baud", 1_000_000))
     protocol = args.protocol or float(backup.get("protocol", 2.0))
+    if args.id is not None and not 0 <= args.id <= max_id(protocol):
+        raise InputError(
+            f"--id {args.id}: a servo's ID is 0..{max_id(protocol)} in Protocol {protocol:g}"
+        )
     table = model_table(backup["model_number"])
     handler = open_port(args.port, baud)
     try:
