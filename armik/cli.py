@@ -228,10 +228,20 @@ def _add_bringup(commands: argparse._SubParsersAction[_Parser]) -> None:
 
 
 def _session_reads(path: str) -> object:
-    """A rig file read as ``armik teleop`` reads it (``armik check`` reports what it refuses)."""
+    """A rig file read as ``armik teleop`` reads it (``armik check`` reports what it refuses).
+
+    Its ``[teleop]`` rate is checked against each bus's watchdog, as a session at that rate
+    (no ``--rate``) checks it.
+    """
     from armik.teleop.session import load_setup
 
-    return load_setup(path)
+    setup = load_setup(path)
+    for rig in setup.buses or (setup.rig,):
+        try:
+            setup.teleop.check_bus_watchdog(rig.bus.watchdog_timeout_s)
+        except ConfigError as err:
+            raise ConfigError(f"{path}: {err}", path=path) from err
+    return setup
 
 
 def _add_describe(commands: argparse._SubParsersAction[_Parser]) -> None:

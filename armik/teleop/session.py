@@ -194,13 +194,7 @@ def run_session(
     if source is None or bindings:
         raise ConfigError(f"{setup.rig_path} has one arm: give it one source, not bound to an arm")
     loop_config = teleop or setup.teleop
-    watchdog = setup.rig.bus.watchdog_timeout_s
-    if watchdog > 0 and loop_config.period_s >= watchdog:
-        raise ConfigError(
-            f"control rate {loop_config.rate_hz:g} Hz is too slow for the servos' bus watchdog "
-            f"({watchdog:g} s): run at least {2.0 / watchdog:g} Hz, or raise [bus] "
-            "watchdog_timeout_s in the rig file"
-        )
+    loop_config.check_bus_watchdog(setup.rig.bus.watchdog_timeout_s)
     recorder = None
     if record is not None:
         recorder = RecordingWriter(

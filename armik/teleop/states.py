@@ -135,6 +135,22 @@ class TeleopConfig:
         """One cycle, seconds."""
         return 1.0 / self.rate_hz
 
+    def check_bus_watchdog(self, watchdog_timeout_s: float) -> None:
+        """Refuse a rate whose cycle outlasts the servos' bus watchdog (0: no watchdog).
+
+        Each cycle's goals feed the watchdog; a cycle as long as its timeout trips it, and every
+        servo stops where it is.
+
+        Raises:
+            ConfigError: The rate is too slow for ``watchdog_timeout_s``.
+        """
+        if watchdog_timeout_s > 0 and self.period_s >= watchdog_timeout_s:
+            raise ConfigError(
+                f"control rate {self.rate_hz:g} Hz is too slow for the servos' bus watchdog "
+                f"({watchdog_timeout_s:g} s): run at least {2.0 / watchdog_timeout_s:g} Hz, or "
+                "raise [bus] watchdog_timeout_s in the rig file"
+            )
+
 
 @dataclass(slots=True)
 class LoopStatus:

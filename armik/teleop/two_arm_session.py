@@ -88,15 +88,10 @@ def run_two_arm_session(
         ConfigError: No source, a source bound to an arm the rig lacks, or a rate too slow
             for the bus watchdog.
     """
-    rate_hz = (teleop or setup.teleop).rate_hz
+    session_teleop = teleop or setup.teleop
+    rate_hz = session_teleop.rate_hz
     for rig in setup.buses:
-        watchdog = rig.bus.watchdog_timeout_s
-        if watchdog > 0 and 1.0 / rate_hz >= watchdog:
-            raise ConfigError(
-                f"control rate {rate_hz:g} Hz is too slow for the servos' bus watchdog "
-                f"({watchdog:g} s): run at least {2.0 / watchdog:g} Hz, or raise [bus] "
-                "watchdog_timeout_s in the rig file"
-            )
+        session_teleop.check_bus_watchdog(rig.bus.watchdog_timeout_s)
     if not bindings:
         raise ConfigError("a two-arm session needs a pose source")
     try:

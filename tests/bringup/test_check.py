@@ -318,7 +318,12 @@ def test_a_servo_holding_through_a_voltage_error_is_reported_holding(rig: Rig) -
 
 @pytest.mark.parametrize(
     ("line", "words"),
-    [("rate_hz = nan", "rate_hz"), ("align_min_s = -5.0", "align_min_s")],
+    [
+        ("rate_hz = nan", "rate_hz"),
+        ("align_min_s = -5.0", "align_min_s"),
+        # a user's trial: "ready", and teleop refused the rate for the bus watchdog (0.1 s)
+        ("rate_hz = 5.0", "too slow for the servos' bus watchdog"),
+    ],
 )
 def test_check_reads_the_rig_files_teleop_table_as_teleop_does(
     rig: Rig,

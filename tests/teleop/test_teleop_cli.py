@@ -227,6 +227,20 @@ def test_a_source_bound_wrongly_is_one_line_exit_2(sources, says, capsys):
     assert len(err) == 1 and says in err[0], err
 
 
+@pytest.mark.parametrize("rig_name", ["rig.toml", "two_arms.toml"])
+def test_a_rate_too_slow_for_the_bus_watchdog_is_one_line_exit_2(rig_name, capsys):
+    # 5 Hz is a 0.2 s cycle: the servos' 0.1 s watchdog would trip between any two goals.
+    from armik.cli import main
+    from armik.config import shipped_config_path
+
+    rig = str(shipped_config_path(rig_name))
+    args = ["--port", "/dev/null", "--source", "motion:figure8", "--seconds", "1"]
+    assert main(["teleop", "--rig", rig, "--rate", "5", *args]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "too slow for the servos' bus watchdog (0.1 s)" in err[0], err
+    assert "run at least 20 Hz" in err[0]
+
+
 def test_a_two_arm_recording_replayed_into_a_one_arm_rig_is_refused(tmp_path, capsys):
     # Its left arm's poses were dropped without a word (a user's trial).
     from armik.cli import main
