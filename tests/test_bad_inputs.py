@@ -193,7 +193,9 @@ def test_a_posture_angle_that_is_no_number_is_an_input_error_not_a_value_error()
     import armik
     from armik.errors import InputError
 
-    with pytest.raises(InputError, match="elbow_flexion_rad must be a number, got 'a'"):
+    with pytest.raises(
+        InputError, match=r"elbow_flexion_rad must be a number \(radians\), got 'a'"
+    ):
         armik.ArmPosture(np.eye(3), "a", 0.0, 0.0, 0.0)
 
 

@@ -25,6 +25,7 @@ Representations converted to and from a posture:
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
@@ -35,6 +36,8 @@ from armik.kinematics.body import ArmBody
 from armik.kinematics.frames import (
     ORTHONORMAL_TOLERANCE,
     FloatArray,
+    check_rotation_matrix,
+    numeric_array,
     orthonormality_error,
     rot_x,
     rot_y,
@@ -113,11 +116,7 @@ class ArmPosture:
             "wrist_flexion_rad",
             "wrist_abduction_rad",
         ):
-            given = getattr(self, name)
-            try:
-                value = float(given)
-            except (TypeError, ValueError) as err:
-                raise InputError(f"posture {name} must be a number, got {given!r}") from err
+            value = _angle(f"posture {name}", getattr(self, name))
             if not math.isfinite(value) or abs(value) > MAX_JOINT_ANGLE_RAD:
                 raise InputError(
                     f"posture {name} is {value}: must be finite and within ±720° "
@@ -243,7 +242,7 @@ def posture_from_joints(joints: Mapping[str, float]) -> ArmPosture:
         raise InputError(
             f"unknown joint name(s) {sorted(unknown)}; expected some of {list(JOINT_NAMES)}"
         )
-    q = {name: float(joints.get(name, 0.0)) for name in JOINT_NAMES}
+    q = {name: _angle(f"joint {name}", joints.get(name, 0.0)) for name in JOINT_NAMES}
     bad = [name for name, value in q.items() if not math.isfinite(value)]
     if bad:
         raise InputError(f"joint angle(s) {bad} not finite")
@@ -259,6 +258,19 @@ def posture_from_joints(joints: Mapping[str, float]) -> ArmPosture:
         q["wrist_flexion"],
         q["wrist_abduction"],
     )
+
+
+def _angle(what: str, given: object) -> float:
+    """A joint angle as a float; a string or a bool is refused, not read as a number.
+
+    Raises:
+        InputError: ``given`` is not a real number.
+    """
+    if isinstance(given, numbers.Real) and not isinstance(given, bool):
+        return float(given)
+    if isinstance(given, np.ndarray) and given.ndim == 0 and given.dtype.kind in "iuf":
+        return float(given)
+    raise InputError(f"{what} must be a number (radians), got {given!r}")
 
 
 # --- anatomical angles ------------------------------------------------------------------------
@@ -358,6 +370,14 @@ def humerus_frame(upper_arm_direction: FloatArray, elbow_axis: FloatArray) -> Fl
     return np.column_stack([a_ef, np.cross(z_h, a_ef), z_h])
 
 
+def _point(value: object, what: str) -> FloatArray:
+    """A measured point as a (3,) float array, or an ``InputError`` naming it."""
+    point = numeric_array(value, what)
+    if point.shape != (3,) or not np.isfinite(point).all():
+        raise InputError(f"{what} must be 3 finite numbers (metres), got {value!r}")
+    return point
+
+
 def posture_from_points(
     elbow: FloatArray, wrist: FloatArray, R_shoulder_hand: FloatArray
 ) -> ArmPosture:
@@ -369,11 +389,11 @@ def posture_from_points(
     direction (``w``) made perpendicular to the arm, i.e. pronation absorbs no twist.
 
     Raises:
-        InputError: The elbow is at the shoulder or the wrist at the elbow.
+        InputError: A point that is not 3 finite numbers, a hand frame that is not a rotation,
+            the elbow at the shoulder or the wrist at the elbow.
     """
-    E = np.asarray(elbow, dtype=float)
-    W = np.asarray(wrist, dtype=float)
-    H = np.asarray(R_shoulder_hand, dtype=float)
+    E, W = _point(elbow, "elbow"), _point(wrist, "wrist")
+    H = check_rotation_matrix(R_shoulder_hand, "hand frame")
     if float(E @ E) < 1e-12 or float((W - E) @ (W - E)) < 1e-12:
         raise InputError("elbow and wrist must be distinct from the shoulder and each other")
     e_h = unit(E)

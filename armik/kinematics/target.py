@@ -84,7 +84,7 @@ def checked_position(position_m: object) -> tuple[FloatArray, list[float]]:
     x, y, z = values
     if math.sqrt(x * x + y * y + z * z) > MAX_TARGET_DISTANCE_M:
         raise InputError(
-            f"target position {values} m: a hand target lies within "
+            f"target position {values} m: a hand target must lie within "
             f"{MAX_TARGET_DISTANCE_M:g} m of the shoulder (check the units: metres)"
         )
     return position, values

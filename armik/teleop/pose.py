@@ -222,8 +222,9 @@ def position_from_message(value: object, field: str = "position") -> FloatArray:
     """
     position = _numbers(value, field, 3)
     if float(np.max(np.abs(position))) > MAX_DEVICE_COORDINATE_M:
+        what = "elbow position" if field == "elbow" else "hand position"
         raise MessageFieldError(
-            field, f"a coordinate beyond {MAX_DEVICE_COORDINATE_M:g} m is no hand position"
+            field, f"a coordinate beyond {MAX_DEVICE_COORDINATE_M:g} m is no {what}"
         )
     return position
 

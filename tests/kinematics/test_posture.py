@@ -313,6 +313,40 @@ def test_bad_postures_are_rejected():
         posture_from_points(np.zeros(3), np.array([0, 0, -0.5]), np.eye(3))
 
 
+@pytest.mark.parametrize("given", ["1", True, None, [1.0]], ids=["str", "bool", "None", "list"])
+def test_a_joint_angle_that_is_no_number_is_refused_not_read_as_one(given):
+    # A user's trial: {"elbow_flexion": "1"} was taken as 1 rad without a word.
+    from armik.errors import InputError
+
+    with pytest.raises(InputError, match=r"joint elbow_flexion must be a number \(radians\)"):
+        posture_from_joints({"elbow_flexion": given})
+    with pytest.raises(InputError, match="posture elbow_flexion_rad must be a number"):
+        ArmPosture(np.eye(3), given)
+
+
+def test_a_joint_angle_of_any_numeric_type_is_taken():
+    posture = posture_from_joints({"elbow_flexion": np.array(0.5), "wrist_flexion": 1,
+                                   "forearm_pronation": np.float32(0.25)})  # fmt: skip
+    assert (posture.elbow_flexion_rad, posture.wrist_flexion_rad) == (0.5, 1.0)
+    assert posture.forearm_pronation_rad == 0.25
+
+
+@pytest.mark.parametrize(
+    ("points", "words"),
+    [
+        (([0, 0, float("nan")], [0, 0.3, -0.3], np.eye(3)), "elbow must be 3 finite numbers"),
+        (([0, 0, -0.3], [0, 0.3], np.eye(3)), "wrist must be 3 finite numbers"),
+        (([0, 0, -0.3], [0, 0.3, -0.3], np.eye(3) * 2.0), "hand frame is not a rotation"),
+    ],
+)
+def test_points_that_make_no_arm_are_refused_naming_the_point(points, words):
+    # A user's trial: a NaN elbow was blamed on "R_shoulder_humerus", which the user never gave.
+    from armik.errors import InputError
+
+    with pytest.raises(InputError, match=words):
+        posture_from_points(*points)
+
+
 def test_rotation_helpers_agree_with_hand_values():
     assert_close(rot_x(deg(90)) @ Y, Z)
     assert_close(rot_y(deg(90)) @ Z, X)

@@ -247,6 +247,10 @@ def test_a_pose_that_would_overflow_the_filter_never_breaks_it():
         pose_from_json(
             '{"t": 1, "position": [1e308, 0, 0], "orientation": {"quat_wxyz": [1,0,0,0]}}'
         )
+    with pytest.raises(MessageFieldError, match="no elbow position") as refused:  # not "hand"
+        pose_from_json('{"t": 1, "position": [0, 0.3, 0], "elbow": [0, 0, 1e6], '
+                       '"orientation": {"quat_wxyz": [1,0,0,0]}}')  # fmt: skip
+    assert refused.value.field == "elbow"
     f = OneEuroVector(OneEuroParams())
     f.update(0.0, np.zeros(3))
     with np.errstate(over="ignore", invalid="ignore"):
