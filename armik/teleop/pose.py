@@ -63,8 +63,6 @@ ORIENTATION_KEYS = ("matrix", "quat_wxyz", "quat_xyzw")
 MESSAGE_KEYS = ("t", "position", "orientation", "enabled", "seq", "gripper", "elbow", "arm")
 #: The values of a message's ``arm`` (the arms a two-arm rig may have).
 ARM_NAMES = ("left", "right")
-#: Quaternions with a smaller norm carry no direction and are rejected rather than normalised.
-MIN_QUATERNION_NORM = 1e-9
 
 
 class MessageFieldError(InputError):
@@ -299,13 +297,13 @@ def orientation_from_message(value: object, field: str = "orientation") -> Float
         return matrix_from_rows(value[key], f"{field}.matrix")
     quat = _numbers(value[key], f"{field}.{key}", 4)
     largest = float(np.abs(quat).max())
-    if largest > 1e6:  # only the direction matters; scale first so the norm cannot overflow
-        quat = quat / largest
-    norm = float(np.linalg.norm(quat))
-    if norm < MIN_QUATERNION_NORM:
+    if largest == 0.0:
         raise MessageFieldError(f"{field}.{key}", "zero quaternion has no orientation")
+    # Any non-zero norm is a direction (DESIGN.md): scaled by its largest component first, so
+    # that neither 1e300 nor 1e-300 over- or underflows the norm.
+    quat = quat / largest
     xyzw = np.roll(quat, -1) if key == "quat_wxyz" else quat
-    matrix: FloatArray = Rotation.from_quat(xyzw / norm).as_matrix()
+    matrix: FloatArray = Rotation.from_quat(xyzw / float(np.linalg.norm(xyzw))).as_matrix()
     return matrix
 
 

@@ -60,6 +60,16 @@ def test_quaternion_orders_give_the_same_matrix(rng: np.random.Generator) -> Non
         np.testing.assert_allclose(from_xyzw, Rotation.from_quat(xyzw).as_matrix(), atol=1e-12)
 
 
+@pytest.mark.parametrize("scale", [1e-300, 1e-12, 1e300])
+def test_a_quaternion_of_any_non_zero_norm_is_its_direction(scale: float) -> None:
+    # DESIGN.md: "a quaternion of any non-zero norm is accepted (normalised)"; below a norm of
+    # 1e-9 it had been refused as a zero quaternion.
+    c = math.cos(math.pi / 4)
+    np.testing.assert_allclose(
+        orientation_from_message({"quat_wxyz": [c * scale, 0, 0, c * scale]}), R_Z90, atol=1e-12
+    )
+
+
 def test_wxyz_order_is_really_w_first() -> None:
     # 90° about Z: w = cos 45°, z = sin 45°.
     c = math.cos(math.pi / 4)
