@@ -176,7 +176,7 @@ def _run_solve(args: argparse.Namespace) -> int:
                 defer_loading(False)  # the same answers from here on, compiled
             message = message_from_result(result, config.limits)
             if args.ergonomics:
-                message.update(ergonomics_fields(result))
+                message.update(ergonomics_fields(result, config.limits))
             sys.stdout.write(json.dumps(message) + "\n")
             sys.stdout.flush()
     finally:

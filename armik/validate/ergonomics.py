@@ -28,6 +28,7 @@ from enum import StrEnum
 from typing import Any
 
 from armik.errors import InputError
+from armik.kinematics.limits import JointLimits
 from armik.kinematics.posture import anatomical_from_posture, forward_kinematics
 from armik.kinematics.solver import IKResult
 
@@ -263,13 +264,17 @@ def _across_or_out(posture: ArmPostureAngles) -> tuple[bool, str | None]:
 
 
 def score_arm_posture(
-    posture: ArmPostureAngles, context: PostureContext | None = None
+    posture: ArmPostureAngles,
+    context: PostureContext | None = None,
+    forearm_range_rad: tuple[float, float] = (-SUPINATION_MAX_RAD, PRONATION_MAX_RAD),
 ) -> ErgonomicScores:
     """Score one arm posture with the arm and wrist parts of RULA, REBA, ISO 11226 and EN 1005-4.
 
     Args:
         posture: The posture, radians (and optional points in metres, body frame).
         context: Flags the geometry cannot give; default: all "no".
+        forearm_range_rad: The person's forearm range (supination < 0, pronation > 0), whose
+            end the wrist twist is scored against; default the shipped body's.
 
     Returns:
         The scores, with the derived upper-arm flexion and abduction (radians).
@@ -280,7 +285,7 @@ def score_arm_posture(
     abducted = abduction > UPPER_ARM_ABDUCTED_MIN_RAD + _EPS_RAD
     deviated = abs(posture.wrist_abduction_rad) > WRIST_NEUTRAL_MAX_RAD + _EPS_RAD
     rho = posture.forearm_pronation_rad
-    rho_limit = PRONATION_MAX_RAD if rho > 0 else SUPINATION_MAX_RAD
+    rho_limit = abs(forearm_range_rad[1] if rho > 0 else forearm_range_rad[0])
     twisted = abs(rho) > TWIST_END_FRACTION * rho_limit + _EPS_RAD  # near the end of the range
     across_or_out, note = _across_or_out(posture)
     wrist_bend = abs(posture.wrist_flexion_rad)
@@ -346,8 +351,12 @@ def _check_cell(table: str, cell: tuple[int, ...], maxima: tuple[int, ...]) -> N
         raise InputError(f"{table} has no cell {cell}; valid partial scores, in order: {ranges}")
 
 
-def ergonomics_fields(result: IKResult) -> dict[str, Any]:
-    """The ergonomic scores of a result's posture (``armik solve --ergonomics``)."""
+def ergonomics_fields(result: IKResult, limits: JointLimits | None = None) -> dict[str, Any]:
+    """The ergonomic scores of a result's posture (``armik solve --ergonomics``).
+
+    ``limits``: the body's; its forearm range is the one the wrist twist is scored against
+    (default: the shipped body's).
+    """
     a = anatomical_from_posture(result.posture)
     points = forward_kinematics(result.posture, result.body)  # right-arm sense, as scored
     angles = ArmPostureAngles(
@@ -361,4 +370,9 @@ def ergonomics_fields(result: IKResult) -> dict[str, Any]:
         wrist_m=(float(points.wrist[0]), float(points.wrist[1]), float(points.wrist[2])),
         shoulder_m=(0.0, 0.0, 0.0),
     )
-    return {"ergonomics": score_arm_posture(angles).to_dict()}
+    forearm = (
+        (-SUPINATION_MAX_RAD, PRONATION_MAX_RAD)
+        if limits is None
+        else (limits.forearm_pronation.low_rad, limits.forearm_pronation.high_rad)
+    )
+    return {"ergonomics": score_arm_posture(angles, forearm_range_rad=forearm).to_dict()}

@@ -312,6 +312,33 @@ def test_wrist_twist(rho: float, twist: int, reba: int) -> None:
     assert (scores.rula_wrist_twist, scores.reba_wrist) == (twist, reba)
 
 
+def test_wrist_twist_is_scored_against_the_body_s_own_forearm_range() -> None:
+    # A user's trial: with a body file allowing 40° of pronation, 40° still scored "mid-range"
+    # (the shipped body's 80° was written into the score).
+    narrow = (d(-90.0), d(40.0))
+    inside = score_arm_posture(posture(forearm_pronation=29.9), forearm_range_rad=narrow)
+    beyond = score_arm_posture(posture(forearm_pronation=30.1), forearm_range_rad=narrow)
+    assert (inside.rula_wrist_twist, beyond.rula_wrist_twist) == (1, 2)  # 75 % of 40°: 30°
+    assert score_arm_posture(posture(forearm_pronation=30.1)).rula_wrist_twist == 1
+
+
+def test_ergonomics_fields_read_the_forearm_range_of_the_limits_given() -> None:
+    import armik
+    from armik.config import load_body
+    from armik.kinematics.limits import RangeLimit
+    from armik.kinematics.posture import posture_from_joints
+    from armik.validate.ergonomics import ergonomics_fields
+
+    limits = load_body().limits
+    narrow = dataclasses.replace(limits, forearm_pronation=RangeLimit(d(-90.0), d(40.0)))
+    result = armik.solve([0.0, 0.3, -0.3], [[0, 0, 1], [1, 0, 0], [0, 1, 0]])
+    turned = result._replace(posture=posture_from_joints({"forearm_pronation": d(35.0),
+                                                          "elbow_flexion": 1.2}))  # fmt: skip
+    assert ergonomics_fields(turned)["ergonomics"]["rula"]["wrist_twist"] == 1
+    assert ergonomics_fields(turned, limits)["ergonomics"]["rula"]["wrist_twist"] == 1
+    assert ergonomics_fields(turned, narrow)["ergonomics"]["rula"]["wrist_twist"] == 2
+
+
 def test_reba_wrist_deviated_and_twisted_add_once() -> None:
     scores = score_arm_posture(
         posture(wrist_flexion=20.0, wrist_abduction=10.0, forearm_pronation=70.0)
