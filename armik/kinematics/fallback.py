@@ -18,6 +18,7 @@ from armik.kinematics._fast.frames import array_from_mat
 from armik.kinematics._fast.swivel import humerus_at
 from armik.kinematics.body import ArmBody
 from armik.kinematics.frames import FloatArray, angle_between_rotations, wrap_angle
+from armik.kinematics.hand_turn import turned_nearest
 from armik.kinematics.limits import LIMIT_NAMES, JointLimits, RangeLimit
 from armik.kinematics.posture import (
     AnatomicalAngles,
@@ -189,7 +190,9 @@ def closest_in_limits(
     distance from ``psi_from`` (continuity). The violations only stand in for the errors: the
     `CLOSEST_CANDIDATES` best swivels are clamped into every limit, with a margin (so the answer
     is always inside), and the one whose clamped posture holds the wrist nearest the target wins,
-    then the one that turns the hand least from it, then the nearest ``psi_from``.
+    then the one that turns the hand least from it, then the nearest ``psi_from``. Its forearm
+    and wrist are then turned to hold the hand as near the target as their limits allow
+    (``hand_turn.turned_nearest``; the wrist centre does not move).
     """
     grid = np.linspace(-math.pi, math.pi, 720, endpoint=False)
     excess = np.clip(
@@ -218,7 +221,7 @@ def closest_in_limits(
         if best is None or score < best:
             best, answer = score, posture
     assert answer is not None  # narrowing: the grid is never empty
-    return answer
+    return turned_nearest(answer, target.R_shoulder_hand, limits)  # the wrist stays: the hand
 
 
 #: How many of the best-ranked swivels ``closest_in_limits`` clamps and measures, and how many

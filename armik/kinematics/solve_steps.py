@@ -56,6 +56,7 @@ from armik.kinematics.frames import (
     mirror_point,
     wrap_angle,
 )
+from armik.kinematics.hand_turn import turned_nearest
 from armik.kinematics.limits import (
     LIMIT_NAMES,
     JointLimits,
@@ -230,8 +231,9 @@ def toward_prior(
             if goes_on
             else result.discontinuity
         )
-        clamped = clamp_into_limits(
-            posture_on_circle(circle, target.R_shoulder_hand, psi_wanted), limits
+        on_circle = posture_on_circle(circle, target.R_shoulder_hand, psi_wanted)
+        clamped = turned_nearest(
+            clamp_into_limits(on_circle, limits), target.R_shoulder_hand, limits
         )
         candidate = _moved_to(result, target, clamped, body, limits, params, "human")
         holds = candidate.position_error_m <= max(

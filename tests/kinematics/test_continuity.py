@@ -187,10 +187,54 @@ def infeasible_targets(count, seed=7):
     return out
 
 
-def test_closest_in_limits_is_always_inside_the_limits_and_says_it_did_not_converge():
-    for _, result in infeasible_targets(40):
+def test_closest_in_limits_is_always_inside_the_limits_and_converged_only_within_tolerance():
+    # The hand turned nearest the target inside the limits may come within the 0.5° tolerance
+    # where no exact in-limit posture holds it (1 of these 40): then, and only then, converged.
+    from armik.kinematics import WangParameters
+    from armik.kinematics.frames import angle_between_rotations
+
+    params = WangParameters()
+    for target, result in infeasible_targets(40):
         assert result.limits.ok, result.limits.describe()
-        assert not result.converged
+        reached = forward_kinematics(result.posture, BODY)
+        within = (
+            np.linalg.norm(reached.wrist - target.position_m) <= params.position_tolerance_m
+            and angle_between_rotations(reached.R_shoulder_hand, target.R_shoulder_hand)
+            <= params.orientation_tolerance_rad
+        )
+        assert result.converged == within
+
+
+def test_closest_in_limits_turns_the_hand_as_near_as_any_in_limit_forearm_and_wrist_would():
+    # A review: a hand turned 158° from its target (`human`; 68° `optimization`) where the same
+    # shoulder and elbow, with forearm and wrist inside their limits, held it 17° (20°) off.
+    # Checked against 20 000 random in-limit forearm and wrist angles on the answer's own arm.
+    from scipy.spatial.transform import Rotation
+
+    from armik.config import load_swivel_prior
+    from armik.kinematics import ArmPosture
+    from armik.kinematics.frames import angle_between_rotations
+
+    rng = np.random.default_rng(3)
+    w, x, y, z = 0.4143, -0.1389, -0.4548, -0.776
+    q = Rotation.from_quat([x, y, z, w]).as_matrix()
+    target = HandTarget(np.array([0.1679, 0.412, 0.0028]), q)
+    pronation = LIMITS.forearm_pronation
+    for method, prior in (("optimization", None), ("human", load_swivel_prior())):
+        result = solve(target, body=BODY, limits=LIMITS, method=method, prior=prior)
+        assert result.fallback == "closest_in_limits" and result.limits.ok
+        arm = result.posture
+        best = math.pi
+        for rho, flexion, abduction in zip(
+            rng.uniform(pronation.low_rad, pronation.high_rad, 20_000),
+            rng.uniform(-1.6, 1.6, 20_000), rng.uniform(-0.8, 0.8, 20_000), strict=True,
+        ):  # fmt: skip
+            turned = ArmPosture(arm.R_shoulder_humerus, arm.elbow_flexion_rad, rho, flexion,
+                                abduction)  # fmt: skip
+            if LIMITS.is_inside(turned):
+                best = min(best, angle_between_rotations(turned.R_shoulder_hand(), q))
+        assert best < math.radians(30.0)  # the samples do find a near turn
+        assert result.orientation_error_rad <= best + math.radians(0.5), (method, best)
 
 
 def test_closest_in_limits_keeps_the_wrist_where_only_the_hand_must_give():
