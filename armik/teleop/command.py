@@ -312,6 +312,12 @@ def _run_teleop(args: argparse.Namespace) -> int:
             f"--source: {twice[0]}= given twice; bind one source to each arm (left= and right=), "
             "or give one unbound source that carries both hands"
         )
+    unbound = len(bound) - len(arms)
+    if unbound > 1:  # each arm would follow whichever source it polled last, in turns
+        raise UsageError(
+            f"--source given {unbound} times without an arm; bind one source to each arm (left= "
+            "and right=), or give one unbound source that carries both hands"
+        )
     bindings: list[Binding] = []
     try:
         for arm, spec in bound:
