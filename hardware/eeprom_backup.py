@@ -114,8 +114,8 @@ class EepromGuard:
             except OSError as err:
                 raise BackupError(
                     f"cannot back up the EEPROM of ID {servo_id} to {self.directory} "
-                    f"({err.strerror or err}); armik writes no EEPROM without a backup: set "
-                    "XDG_STATE_HOME to a writable directory"
+                    f"({err.strerror or err}); armik writes no EEPROM without a backup: make "
+                    "that directory writable or choose another (--backup-dir, or XDG_STATE_HOME)"
                 ) from err
             finally:
                 self._busy = False

@@ -44,6 +44,10 @@ def test_scan_finds_the_simulated_servos(tmp_path, capsys):
         table = capsys.readouterr().out.splitlines()
         assert [line.split()[0] for line in table[1:]] == ["1", "2", "3", "7"]
         assert all(line.split()[1] == "xl430-w250" for line in table[1:])
+        # Nobody at another rate: a runtime failure (DESIGN.md), not a table saying so, exit 0.
+        assert main(["scan", "--port", str(link), "--baud", "57600", "--protocol", "2.0"]) == 1
+        out, err = capsys.readouterr()
+        assert out == "" and err.startswith("armik scan: no servos answered (check power"), err
     finally:
         assert stop(process) == 0
     assert not link.exists()  # the link is removed on SIGTERM

@@ -10,7 +10,7 @@ import argparse
 import sys
 from typing import TYPE_CHECKING, Any
 
-from armik.errors import EXIT_OK, UsageError
+from armik.errors import EXIT_OK, EXIT_RUNTIME, UsageError
 
 if TYPE_CHECKING:
     from armik_hardware.rig import Rig
@@ -282,7 +282,11 @@ def _run_scan(args: argparse.Namespace) -> int:
     check_baud(args.baud, "--baud")
     bauds = (args.baud,) if args.baud else SCAN_BAUDS
     protocols = (args.protocol,) if args.protocol else PROTOCOLS
-    sys.stdout.write(format_scan(scan_all(args.port, bauds, protocols)) + "\n")
+    found = scan_all(args.port, bauds, protocols)
+    if not found:  # a runtime failure, as DESIGN.md has "servo not answering": scripts see it
+        sys.stderr.write(f"armik scan: {format_scan(found)}\n")
+        return EXIT_RUNTIME
+    sys.stdout.write(format_scan(found) + "\n")
     return EXIT_OK
 
 
