@@ -210,6 +210,7 @@ class FilePoseSource(_CountingSource):
         self._last_at: float | None = None
         self._t_offset = 0.0  # what the jumps taken out so far add to a line's time
         self._jumps_said: set[str] = set()
+        self._last_t_of_arm: dict[str | None, float] = {}  # each hand's last line's t
 
     @property
     def exhausted(self) -> bool:
@@ -222,7 +223,12 @@ class FilePoseSource(_CountingSource):
 
     def _timeline(self, pose: HandPose) -> float:
         """The line's time on the replay's timeline: its time with the jumps taken out."""
-        at = self._line_t(pose) + self._t_offset
+        t = self._line_t(pose)
+        if self._last_t_of_arm.get(pose.arm) == t:  # both hands may share a t; one hand may not
+            self._say_jump("still", f"t = {t:g} s again: lines of one t play together, and only "
+                           "the last is followed (give each line its own t)")  # fmt: skip
+        self._last_t_of_arm[pose.arm] = t
+        at = t + self._t_offset
         if self._last_at is not None:
             gap = at - self._last_at
             if gap < 0.0:  # due with the line before; a restarted clock moves the timeline

@@ -185,6 +185,26 @@ def test_file_plays_a_clock_that_went_back_or_jumped_on_without_a_burst_or_a_sta
     assert any("line 5: t jumps 1e+09 s ahead: played 10 s after" in m for m in said)
 
 
+def test_file_whose_t_does_not_advance_says_so_once(
+    tmp_path: Path, clock: FakeClock, caplog: pytest.LogCaptureFixture
+) -> None:
+    # A user's trial: 300 lines all at t = 0 played in one cycle, the last line followed, with
+    # nothing said but "299 superseded". Two hands sharing a t are not that.
+    caplog.set_level(logging.WARNING, logger="armik.teleop.sources")
+    both = [msg(k / 100.0, arm=arm) for k in range(5) for arm in ("left", "right")]
+    source = FilePoseSource(write_lines(tmp_path / "both.jsonl", both), clock)
+    while not source.exhausted:
+        source.poll()
+        clock.advance(0.01)
+    assert [r for r in caplog.records if r.levelname == "WARNING"] == []
+    source = FilePoseSource(write_lines(tmp_path / "p.jsonl", [msg(0.0)] * 300), clock)
+    source.poll()
+    assert source.exhausted and source.stats().superseded == 299
+    said = [r.getMessage() for r in caplog.records if r.levelname == "WARNING"]
+    assert len(said) == 1 and "line 2: t = 0 s again" in said[0], said
+    assert "give each line its own t" in said[0]
+
+
 def test_file_lines_a_little_out_of_order_play_with_the_line_before_not_later(
     tmp_path: Path, clock: FakeClock
 ) -> None:
