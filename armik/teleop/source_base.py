@@ -46,6 +46,9 @@ _Item = TypeVar("_Item")
 DEFAULT_MAX_DATAGRAM_BYTES = 4096
 #: Datagrams read per ``poll``, so a flooding sender cannot stall the loop.
 MAX_DATAGRAMS_PER_POLL = 256
+#: Messages parsed per ``poll``, newest first: parsing is what costs (a 4 KB message of numbers
+#: takes about 0.2 ms), and 256 malformed ones had taken 50–100 ms, the bus watchdog's budget.
+MAX_PARSES_PER_POLL = 16
 
 
 class Clock(Protocol):
@@ -112,6 +115,7 @@ class _CountingSource:
     def __init__(self, name: str) -> None:
         self.name = name
         self._received = self._dropped = self._superseded = self._unknown = 0
+        self._flood_said = False  # the drop of unread messages behind malformed ones was said
         self.per_arm = False  # keep the newest pose of each arm (module docstring)
         self._held: list[HandPose] = []  # the other arms' newest, for the next polls
 
@@ -166,14 +170,29 @@ class _CountingSource:
         """
         if self.per_arm:
             return self._newest_of_each_arm(received, payload, max_bytes, what)
-        for i in range(len(received) - 1, -1, -1):
+        oldest = max(0, len(received) - MAX_PARSES_PER_POLL)
+        for i in range(len(received) - 1, oldest - 1, -1):
             item, arrived_s = received[i]
             pose = self._parsed(item, payload, max_bytes, what)
             if pose is None:
                 continue
             self._superseded += i
             return pose.derived(received_s=arrived_s)
+        self._skipped_unread(oldest, what)
         return None
+
+    def _skipped_unread(self, count: int, what: str) -> None:
+        """Count ``count`` messages behind `MAX_PARSES_PER_POLL` malformed ones, left unparsed."""
+        if count <= 0:
+            return
+        self._dropped += count
+        if not self._flood_said:
+            self._flood_said = True
+            logger.warning(
+                "%s: %d %ss dropped unread behind %d malformed ones in one cycle (a flood?); "
+                "further ones are counted",
+                self.name, count, what, MAX_PARSES_PER_POLL,
+            )  # fmt: skip
 
     def _parsed(
         self, item: _Item, payload: Callable[[_Item], bytes], max_bytes: int, what: str
@@ -198,7 +217,8 @@ class _CountingSource:
         """`_newest_valid` per arm: parse newest first until two arms are found (or all read)."""
         newest: dict[str | None, HandPose] = {}
         i = len(received) - 1
-        while i >= 0 and len(newest) < 2:
+        oldest = max(0, len(received) - MAX_PARSES_PER_POLL)
+        while i >= oldest and len(newest) < 2:
             item, arrived_s = received[i]
             i -= 1
             pose = self._parsed(item, payload, max_bytes, what)
@@ -208,7 +228,10 @@ class _CountingSource:
                 self._superseded += 1
             else:
                 newest[pose.arm] = pose.derived(received_s=arrived_s)
-        self._superseded += i + 1
+        if newest:
+            self._superseded += i + 1
+        else:
+            self._skipped_unread(i + 1, what)
         return self._keep_others(list(newest.values()))
 
     def _drop(self, where: str, err: Exception) -> None:

@@ -124,6 +124,33 @@ def test_udp_newest_valid_wins_over_a_newer_bad_one(udp: Udp) -> None:
     assert source.stats().dropped == 1
 
 
+def test_udp_parses_few_malformed_datagrams_a_poll_however_many_came(
+    udp: Udp, monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
+) -> None:
+    # A user's trial: 256 malformed 4 KB datagrams a poll took 50-100 ms to parse, the bus
+    # watchdog's whole budget; the loop faulted.
+    from armik.teleop import source_base
+
+    source, sender = udp
+    parsed: list[int] = []
+    real = type(source)._parse
+    monkeypatch.setattr(
+        type(source), "_parse", lambda self, data: parsed.append(1) or real(self, data)
+    )
+    caplog.set_level(logging.WARNING, logger="armik.teleop.sources")
+    sender.sendto(msg(1.0).encode(), source.address)  # a valid pose behind the flood
+    for _ in range(60):  # small: the kernel's buffer must hold them all
+        sender.sendto(b"[" + b"1.5," * 100 + b"1.5]", source.address)
+    time.sleep(0.05)
+    assert source.poll() is None  # the valid pose lies behind the newest 16, all malformed
+    assert len(parsed) == source_base.MAX_PARSES_PER_POLL
+    assert source.stats().received == 61 and source.stats().dropped == 61
+    said = [r.getMessage() for r in caplog.records if r.levelno == logging.WARNING]
+    assert any("45 datagrams dropped unread behind 16 malformed ones" in m for m in said), said
+    sender.sendto(msg(2.0).encode(), source.address)
+    assert [p.t_s for p in poll_until(source, 1)] == [2.0]
+
+
 def test_udp_port_in_use_is_an_input_error(udp: Udp) -> None:
     source, _ = udp
     with pytest.raises(InputError, match="cannot listen"):
