@@ -517,6 +517,14 @@ class DynamixelBus:
                     + "support the arm, fix the fault, then connect again"
                 )
             lowered = True
+        except (KeyboardInterrupt, SystemExit) as stop:  # the operator's stop: say where it left
+            plain = "Ctrl-C" if isinstance(stop, KeyboardInterrupt) else "an exit"
+            logger.error(
+                "stopped by %s while lowering the arm to configure it: it is left holding where "
+                "it stopped (torque on); support it and turn torque off, then connect again",
+                getattr(stop, "signal_name", plain),  # SignalExit: "SIGTERM", "SIGHUP"
+            )
+            raise
         finally:
             if not lowered:  # a failure or Ctrl-C: the arm stays held, and nothing else acts on it
                 self._leave_holding()

@@ -472,7 +472,7 @@ def test_lower_to_configure_refuses_when_rest_lies_outside_the_old_limits():
     assert holding(chain) == list(range(1, 8))
 
 
-def test_ctrl_c_while_lowering_to_configure_leaves_the_arm_holding():
+def test_ctrl_c_while_lowering_to_configure_leaves_the_arm_holding(caplog):
     chain, clock, port = hold_raised(shipped_rig("hold"))
     t_restart = clock()
     calls = []
@@ -491,6 +491,12 @@ def test_ctrl_c_while_lowering_to_configure_leaves_the_arm_holding():
     assert host_drops(chain, t_restart) == []
     assert holding(chain) == list(range(1, 8))
     assert [s.read("Bus_Watchdog") for s in chain.servos] == [0] * 7
+    # A user's trial: a SIGTERM there said nothing at all; the operator must know it holds.
+    said = [r.getMessage() for r in caplog.records if r.levelname == "ERROR"]
+    assert said == [
+        "stopped by Ctrl-C while lowering the arm to configure it: it is left holding where it "
+        "stopped (torque on); support it and turn torque off, then connect again"
+    ]
 
 
 @pytest.mark.parametrize(("fault", "limp"), [("reboot", True), ("voltage", False)])
