@@ -11,6 +11,10 @@ import numpy as np
 #: limit, the solve and the checks on its answer), ``write`` (goals out), ``read`` (present in).
 STAGES: tuple[str, ...] = ("input", "ik", "write", "read")
 
+#: A pose's lag (arrival − sender stamp) this much off the one before is a new sender clock (a
+#: sender restarted, or switched from seconds-since-start to epoch time), not a slower network.
+SENDER_CLOCK_JUMP_S = 1.0
+
 
 @dataclass(slots=True)
 class CycleStats:
@@ -35,6 +39,7 @@ class CycleStats:
     _starts: deque[float] = field(default_factory=lambda: deque(maxlen=101))
     _last_arrival_s: float | None = None
     _merged_ages: list[float] = field(default_factory=list)
+    _clock_starts: list[int] = field(default_factory=list)  # where a new sender clock began
 
     def add(self, start_s: float, **durations_s: float) -> None:
         """One cycle: when it started and how long each stage took."""
@@ -53,7 +58,10 @@ class CycleStats:
         above the quickest pose of the run. The interval between arrivals shows the input's
         jitter.
         """
-        self.lags.append(arrived_s - sent_s)
+        lag = arrived_s - sent_s
+        if self.lags and abs(lag - self.lags[-1]) > SENDER_CLOCK_JUMP_S:
+            self._clock_starts.append(len(self.lags))
+        self.lags.append(lag)
         if self._last_arrival_s is not None:
             self.intervals.append(arrived_s - self._last_arrival_s)
         self._last_arrival_s = arrived_s
@@ -64,10 +72,17 @@ class CycleStats:
 
         The quickest is taken over the run, not so far: a first pose that came late reads its
         delay, not 0. That is what the network, the sender's queue or the operator's device
-        added to the pose.
+        added to the pose. A sender clock that jumped (`SENDER_CLOCK_JUMP_S`) starts a new
+        stretch, measured above its own quickest: one pose stamped in epoch seconds among ones
+        stamped from 0 read an age of 57 years.
         """
-        quickest = min(self.lags, default=0.0)
-        return [lag - quickest for lag in self.lags] + self._merged_ages
+        ages: list[float] = []
+        bounds = [0, *self._clock_starts, len(self.lags)]
+        for start, end in zip(bounds, bounds[1:], strict=False):
+            stretch = self.lags[start:end]
+            quickest = min(stretch, default=0.0)
+            ages += [lag - quickest for lag in stretch]
+        return ages + self._merged_ages
 
     def merge_ages(self, other: CycleStats) -> None:
         """Pool another input's ages with these (each measured against its own clock)."""

@@ -386,6 +386,17 @@ def test_a_first_pose_that_came_late_reads_its_delay_as_its_age():
     assert stats.ages == pytest.approx([0.048, 0.0, 0.0, 0.0, 0.003])
 
 
+def test_a_sender_clock_that_jumps_starts_its_ages_afresh():
+    # A user's trial: poses stamped t = 1 mixed with epoch-time ones read a p99 age of 1.8e12 ms.
+    from armik.teleop.stats import CycleStats
+
+    stats = CycleStats()
+    # (sent, arrived): 10 ms apart; delays 2, 4 ms, then on the epoch clock 3, 2 ms
+    for sent, arrived in ((1.0, 50.002), (1.01, 50.014), (1.8e9, 50.023), (1.8e9 + 0.01, 50.032)):
+        stats.add_arrival(arrived, sent)
+    assert stats.ages == pytest.approx([0.0, 0.002, 0.001, 0.0], abs=1e-6)
+
+
 def test_a_folder_given_as_a_pose_file_is_named_a_folder(tmp_path):
     with pytest.raises(InputError, match="a folder, not a pose file"):
         source_from_spec(str(tmp_path), FakeClock())
