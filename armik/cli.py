@@ -117,14 +117,20 @@ def _run_solve(args: argparse.Namespace) -> int:
 
     from armik.config import load_body, load_swivel_prior
     from armik.kinematics.posture import rest_posture
-    from armik.kinematics.solver import STREAM_PRIOR_STEP_RAD, Solver, defer_loading, solve
+    from armik.kinematics.solver import (
+        ANCHORED_METHODS,
+        STREAM_PRIOR_STEP_RAD,
+        Solver,
+        defer_loading,
+        solve,
+    )
     from armik.kinematics.wang_parameters import WangParameters
     from armik.solve_io import ergonomics_fields, message_from_result, request_from_message
     from armik.teleop.pose import load_json
 
     if args.trajectory_dependent and not args.path:
         raise UsageError("--trajectory-dependent is about a path's answers; add --path")
-    if args.trajectory_dependent and args.method not in ("optimization", "rules"):
+    if args.trajectory_dependent and args.method not in ANCHORED_METHODS:
         raise UsageError(
             f"--trajectory-dependent is the paper's loop alone: --method optimization or rules, "
             f"not {args.method}"

@@ -276,4 +276,6 @@ def clamp_into_limits(posture: ArmPosture, limits: JointLimits) -> ArmPosture:
 
 
 def _inside(limit: RangeLimit, value_rad: float) -> float:
+    if limit.high_rad - limit.low_rad < 2.0 * CLAMP_MARGIN_RAD:  # a joint that cannot move
+        return 0.5 * (limit.low_rad + limit.high_rad)
     return min(limit.high_rad - CLAMP_MARGIN_RAD, max(limit.low_rad + CLAMP_MARGIN_RAD, value_rad))

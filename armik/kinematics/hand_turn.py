@@ -5,7 +5,8 @@ holds the wrist nearest the target still leaves three joints free: forearm prona
 wrist angles turn the hand about the wrist centre without moving it. Clamping each of them into
 its limit on its own (``fallback.clamp_into_limits``) keeps the angles the target asked for as far
 as each limit lets it, but that is not the nearest orientation the limits allow: a review found a
-hand turned 158° from its target where the same shoulder and elbow could hold it 17° off.
+hand turned 158° from its target where the same shoulder and elbow hold it 13° off (this search)
+and random sampling found 17°.
 
 ``turned_nearest`` searches those three joints instead. The hand frame is
 ``A · Rz(ρ) · Ry(wf) · Rx(wa) · C`` (``ArmPosture.R_shoulder_hand``), with ``A`` the humerus and
@@ -44,10 +45,15 @@ def turned_nearest(posture: ArmPosture, R_target: FloatArray, limits: JointLimit
     itself when no in-limit turn holds the hand nearer (or its own distal angles are outside
     their limits: only the clamp that made it decides those).
     """
+    if not limits.check(posture).ok:
+        return posture
     M = HAND_FROM_CHAIN @ np.asarray(R_target, dtype=float).T @ posture.R_shoulder_humerus
     M = M @ rot_x(posture.elbow_flexion_rad)
+    m = M.tolist()
     pronation = limits.forearm_pronation
     low, high = pronation.low_rad + MARGIN_RAD, pronation.high_rad - MARGIN_RAD
+    if high < low:  # a forearm that (almost) cannot turn: held at the middle of its range
+        low = high = 0.5 * (pronation.low_rad + pronation.high_rad)
     wrist = _WristDisk(limits)
     rho = np.linspace(low, high, PRONATION_STEPS)
     u, v = wrist.grid()
@@ -56,34 +62,78 @@ def turned_nearest(posture: ArmPosture, R_target: FloatArray, limits: JointLimit
     p, k = np.unravel_index(int(np.argmax(scores)), scores.shape)
     start = np.array([rho[p], u[k], v[k]])
 
-    def score(x: NDArray[np.float64]) -> float:
-        f, a = wrist.joint_angles(x[1:2], x[2:3])
-        return -float(np.trace(M @ _rz(x[0:1])[0] @ (_ry(f) @ _rx(a))[0]))
+    def score(x: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
+        f, a = wrist.joint_angle(float(x[1]), float(x[2]))
+        value, d_rho, d_f, d_a = _trace_and_slopes(M, float(x[0]), f, a)
+        (fu, fv), (au, av) = wrist.slopes
+        return -value, -np.array([d_rho, d_f * fu + d_a * au, d_f * fv + d_a * av])
 
     polished = minimize(
         score,
         start,
+        jac=True,
         method="SLSQP",
         bounds=[(low, high), (-1.0, 1.0), (-1.0, 1.0)],
-        constraints=[{"type": "ineq", "fun": lambda x: wrist.inside - x[1] ** 2 - x[2] ** 2}],
+        constraints=[
+            {
+                "type": "ineq",
+                "fun": lambda x: wrist.inside - x[1] ** 2 - x[2] ** 2,
+                "jac": lambda x: np.array([0.0, -2.0 * x[1], -2.0 * x[2]]),
+            }
+        ],
         options={"ftol": 1e-12, "maxiter": 100},
     )
     best = posture
-    best_trace = float(np.trace(M @ _rz(np.array([posture.forearm_pronation_rad]))[0]
-                                @ (_ry(np.array([posture.wrist_flexion_rad]))
-                                   @ _rx(np.array([posture.wrist_abduction_rad])))[0]))  # fmt: skip
-    if not limits.check(posture).ok:
-        return posture
+    best_trace = _trace(
+        m, posture.forearm_pronation_rad, posture.wrist_flexion_rad, posture.wrist_abduction_rad
+    )
     for x in (polished.x, start):
-        f, a = wrist.joint_angles(x[1:2], x[2:3])
+        if not np.all(np.isfinite(x)):
+            continue
+        f, a = wrist.joint_angle(float(x[1]), float(x[2]))
+        trace = _trace(m, float(x[0]), f, a)
+        if trace <= best_trace + 1e-12:
+            continue
         turned = ArmPosture(
-            posture.R_shoulder_humerus, posture.elbow_flexion_rad, float(x[0]), float(f[0]),
-            float(a[0]),
-        )  # fmt: skip
-        trace = -score(x)
-        if trace > best_trace + 1e-12 and limits.check(turned).ok:
+            posture.R_shoulder_humerus, posture.elbow_flexion_rad, float(x[0]), f, a
+        )
+        if limits.check(turned).ok:
             best, best_trace = turned, trace
     return best
+
+
+def _trace_and_slopes(
+    M: FloatArray, rho: float, flexion: float, abduction: float
+) -> tuple[float, float, float, float]:
+    """``tr(M · Rz(ρ) · Ry(wf) · Rx(wa))`` and its slopes along ρ, wf and wa."""
+    z, y, x = _rz(np.array([rho]))[0], _ry(np.array([flexion]))[0], _rx(np.array([abduction]))[0]
+    cp, sp = math.cos(rho), math.sin(rho)
+    cf, sf = math.cos(flexion), math.sin(flexion)
+    ca, sa = math.cos(abduction), math.sin(abduction)
+    dz = np.array([[-sp, -cp, 0.0], [cp, -sp, 0.0], [0.0, 0.0, 0.0]])
+    dy = np.array([[-sf, 0.0, cf], [0.0, 0.0, 0.0], [-cf, 0.0, -sf]])
+    dx = np.array([[0.0, 0.0, 0.0], [0.0, -sa, -ca], [0.0, ca, -sa]])
+    Mz = M @ z
+    yx = y @ x
+    return (
+        float(np.trace(Mz @ yx)),
+        float(np.trace(M @ dz @ yx)),
+        float(np.trace(Mz @ dy @ x)),
+        float(np.trace(Mz @ y @ dx)),
+    )
+
+
+def _trace(m: list[list[float]], rho: float, flexion: float, abduction: float) -> float:
+    """``tr(M · Rz(ρ) · Ry(wf) · Rx(wa))``, written out: the search's score, on plain floats."""
+    cp, sp = math.cos(rho), math.sin(rho)
+    cf, sf = math.cos(flexion), math.sin(flexion)
+    ca, sa = math.cos(abduction), math.sin(abduction)
+    r = (
+        (cp * cf, -sp * ca + cp * sf * sa, sp * sa + cp * sf * ca),
+        (sp * cf, cp * ca + sp * sf * sa, -cp * sa + sp * sf * ca),
+        (-sf, cf * sa, cf * ca),
+    )
+    return sum(m[i][j] * r[j][i] for i in range(3) for j in range(3))
 
 
 class _WristDisk:
@@ -94,6 +144,11 @@ class _WristDisk:
         self._e = e
         self._c, self._s = math.cos(e.alpha_rad), math.sin(e.alpha_rad)
         self.inside = (1.0 - 1e-9) ** 2  # u² + v² at most this: the clamp's shrink
+        # d(flexion, abduction)/d(u, v): flexion = −extension, abduction = −adduction
+        self.slopes = (
+            (-e.a_rad * self._s, -e.b_rad * self._c),
+            (-e.a_rad * self._c, e.b_rad * self._s),
+        )
 
     def grid(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Points spread over the disk: its centre and rings of spokes out to its edge."""
@@ -111,6 +166,14 @@ class _WristDisk:
         adduction = e.adduction_centre_rad + p * self._c - q * self._s
         extension = e.extension_centre_rad + p * self._s + q * self._c
         return -extension, -adduction  # flexion = −extension, abduction = −adduction
+
+    def joint_angle(self, u: float, v: float) -> tuple[float, float]:
+        """``joint_angles`` of one disk point, on plain floats (the polish calls it often)."""
+        e = self._e
+        p, q = e.a_rad * u, e.b_rad * v
+        adduction = e.adduction_centre_rad + p * self._c - q * self._s
+        extension = e.extension_centre_rad + p * self._s + q * self._c
+        return -extension, -adduction
 
 
 def _rz(angles: NDArray[np.float64]) -> NDArray[np.float64]:

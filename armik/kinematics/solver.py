@@ -13,7 +13,8 @@ with the loop's own numbers for it. Every way in goes through it:
 Every answer is an ``IKResult`` (``solve_steps``): converged by the behavioural loop (the paper's
 prediction); or, when the loop stalls, the feasible posture on the swivel arc connected to where
 it got (``fallback="swivel"``); or, when no in-limit posture holds the hand pose at all, the
-closest in-limit posture (``fallback="closest_in_limits"``, ``converged=False``).
+closest in-limit posture (``fallback="closest_in_limits"``; ``converged`` only where its hand,
+turned as near as the limits allow, still meets the tolerances).
 
 A stream (a solve that goes on from the last answer) then moves the elbow a step along its arc
 towards a swivel that depends on the target alone, so a closed hand path repeats: the prior's for

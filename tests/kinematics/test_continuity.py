@@ -207,7 +207,8 @@ def test_closest_in_limits_is_always_inside_the_limits_and_converged_only_within
 
 def test_closest_in_limits_turns_the_hand_as_near_as_any_in_limit_forearm_and_wrist_would():
     # A review: a hand turned 158° from its target (`human`; 68° `optimization`) where the same
-    # shoulder and elbow, with forearm and wrist inside their limits, held it 17° (20°) off.
+    # shoulder and elbow, with forearm and wrist inside their limits, hold it 13° (26°) off; the
+    # review's random sampling found 17° (20°).
     # Checked against 20 000 random in-limit forearm and wrist angles on the answer's own arm.
     from scipy.spatial.transform import Rotation
 
