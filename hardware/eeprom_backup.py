@@ -331,7 +331,8 @@ def _put_back(
     """Write back what a refused restore had written, last first; the registers that stayed.
 
     Baud_Rate is written last of all, so no refusal follows it: the servo still answers at the
-    rate the restore found it at. Only ID may have changed, and it is put back last.
+    rate the restore found it at. Only ID may have changed; written last but one, it is put back
+    first, and the others then go back at the ID the servo had.
     """
     kept: list[str] = []
     for name, before in reversed(written):

@@ -295,11 +295,14 @@ def test_restore_refuses_values_no_register_holds_and_says_what_the_servo_refuse
         assert len(err.strip().splitlines()) == 1
         code, out, err = restore({"Return_Delay_Time": 250})  # read back from the servo
         assert code == 0 and out.startswith("the servo already matches"), out
-        code, out, err = restore({"ID": 3, "Baud_Rate": 200})  # refused after the ID moved
-        assert code == 2 and out.splitlines()[:3] == [
+        # refused after the ID moved: the ID goes back first, then the delay at the old ID
+        code, out, err = restore({"Return_Delay_Time": 0, "ID": 3, "Baud_Rate": 200})
+        assert code == 2 and out.splitlines()[:5] == [
+            "Return_Delay_Time: 250 -> 0",
             "ID: 1 -> 3",
             "Baud_Rate: 3 -> 200 refused (error 0x4)",
             "ID: put back to 1",
+            "Return_Delay_Time: put back to 250",
         ], out
         code, out, err = restore({"Homing_Offset": -100})  # signed, as a person writes it
         assert code == 0 and f"Homing_Offset: 0 -> {2**32 - 100}" in out, err
@@ -331,7 +334,7 @@ def test_restore_refuses_values_no_register_holds_and_says_what_the_servo_refuse
         logged = [json.loads(r)["register"] for r in (state / "eeprom-writes.jsonl").open()]
         assert logged == [
             "Return_Delay_Time", "Max_Position_Limit", "Return_Delay_Time",
-            "ID", "Baud_Rate", "ID", "Homing_Offset",
+            "Return_Delay_Time", "ID", "Baud_Rate", "ID", "Return_Delay_Time", "Homing_Offset",
         ]  # fmt: skip
     finally:
         stop(process)

@@ -313,10 +313,11 @@ def _run_teleop(args: argparse.Namespace) -> int:
             "or give one unbound source that carries both hands"
         )
     unbound = len(bound) - len(arms)
-    if unbound > 1:  # each arm would follow whichever source it polled last, in turns
+    if unbound > 1 or (unbound and arms):  # an arm would follow two sources, in turns
+        given = f"{unbound} times without an arm" if unbound > 1 else "both bound and unbound"
         raise UsageError(
-            f"--source given {unbound} times without an arm; bind one source to each arm (left= "
-            "and right=), or give one unbound source that carries both hands"
+            f"--source given {given}; bind one source to each arm (left= and right=), or give "
+            "one unbound source that carries both hands"
         )
     bindings: list[Binding] = []
     try:

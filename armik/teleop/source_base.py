@@ -182,14 +182,14 @@ class _CountingSource:
         return None
 
     def _skipped_unread(self, count: int, what: str) -> None:
-        """Count ``count`` messages behind `MAX_PARSES_PER_POLL` malformed ones, left unparsed."""
+        """Count ``count`` messages behind the `MAX_PARSES_PER_POLL` newest, left unparsed."""
         if count <= 0:
             return
         self._dropped += count
         if not self._flood_said:
             self._flood_said = True
             logger.warning(
-                "%s: %d %ss dropped unread behind %d malformed ones in one cycle (a flood?); "
+                "%s: %d %ss dropped unread behind the %d newest in one cycle (a flood?); "
                 "further ones are counted",
                 self.name, count, what, MAX_PARSES_PER_POLL,
             )  # fmt: skip
@@ -228,9 +228,9 @@ class _CountingSource:
                 self._superseded += 1
             else:
                 newest[pose.arm] = pose.derived(received_s=arrived_s)
-        if newest:
-            self._superseded += i + 1
-        else:
+        if len(newest) == 2 or i < 0:
+            self._superseded += i + 1  # older poses of arms already found
+        else:  # one arm found, or none: the other's pose may lie unread behind the cap
             self._skipped_unread(i + 1, what)
         return self._keep_others(list(newest.values()))
 

@@ -146,7 +146,7 @@ def test_udp_parses_few_malformed_datagrams_a_poll_however_many_came(
     assert len(parsed) == source_base.MAX_PARSES_PER_POLL
     assert source.stats().received == 61 and source.stats().dropped == 61
     said = [r.getMessage() for r in caplog.records if r.levelno == logging.WARNING]
-    assert any("45 datagrams dropped unread behind 16 malformed ones" in m for m in said), said
+    assert any("45 datagrams dropped unread behind the 16 newest" in m for m in said), said
     sender.sendto(msg(2.0).encode(), source.address)
     assert [p.t_s for p in poll_until(source, 1)] == [2.0]
 

@@ -213,8 +213,9 @@ def test_an_overload_mid_run_lowers_the_other_joints_then_exits_1(gravity_rig):
         (["left="], "give a source after left="),
         # a user's trial: two unbound motions, the left arm idle and the right taking turns
         (["motion:figure8", "motion:steering_wheel"], "--source given 2 times without an arm"),
+        (["right=motion:figure8", "motion:steering_wheel"], "given both bound and unbound"),
     ],
-    ids=["one-arm-twice", "no-such-arm", "nothing-after", "two-unbound"],
+    ids=["one-arm-twice", "no-such-arm", "nothing-after", "two-unbound", "bound-and-unbound"],
 )
 def test_a_source_bound_wrongly_is_one_line_exit_2(sources, says, capsys):
     # Two streams into the left arm and none into the right was accepted: the right arm stayed
