@@ -518,11 +518,10 @@ class DynamixelBus:
                 )
             lowered = True
         except (KeyboardInterrupt, SystemExit) as stop:  # the operator's stop: say where it left
-            plain = "Ctrl-C" if isinstance(stop, KeyboardInterrupt) else "an exit"
             logger.error(
                 "stopped by %s while lowering the arm to configure it: it is left holding where "
                 "it stopped (torque on); support it and turn torque off, then connect again",
-                getattr(stop, "signal_name", plain),  # SignalExit: "SIGTERM", "SIGHUP"
+                _stop_name(stop),
             )
             raise
         finally:
@@ -799,9 +798,9 @@ class DynamixelBus:
                     self._exit_quietly()  # the port closed and the signal guard restored
                 return
             if self.torque_enabled and isinstance(exc, (KeyboardInterrupt, SystemExit)):
-                plain = "Ctrl-C" if isinstance(exc, KeyboardInterrupt) else "an exit"
-                why = getattr(exc, "signal_name", plain)  # SignalExit: "SIGTERM", "SIGHUP"
-                logger.warning("stopped by %s with torque on: applying the torque policy", why)
+                logger.warning(
+                    "stopped by %s with torque on: applying the torque policy", _stop_name(exc)
+                )
             elif self.torque_enabled:
                 logger.error("leaving the bus on an error (%s): applying the torque policy", exc)
             self._exit_quietly()
@@ -813,6 +812,12 @@ class DynamixelBus:
             logger.error("torque policy on exit failed: %s", err)
         finally:
             self._sigterm.restore()
+
+
+def _stop_name(stop: BaseException) -> str:
+    """What stopped the session, for the log: a signal's name (`SignalExit`), Ctrl-C or an exit."""
+    plain = "Ctrl-C" if isinstance(stop, KeyboardInterrupt) else "an exit"
+    return str(getattr(stop, "signal_name", plain))
 
 
 if TYPE_CHECKING:  # mypy checks here that DynamixelBus satisfies the ServoBus protocol
