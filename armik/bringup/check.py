@@ -24,7 +24,7 @@ from armik_hardware.mapping import JointMapper
 from armik_hardware.port import SYSFS_USB_SERIAL, latency_advice, read_latency_timer_ms
 from armik_hardware.probe import ServoProbe, bus_ticks, probe_servos
 from armik_hardware.register_map import register_map
-from armik_hardware.rig import Rig, ServoSpec
+from armik_hardware.rig import GRIPPER, Rig, ServoSpec, arm_of
 from dynamixel_sdk import PortHandler
 
 from armik.bringup.findings import Finding, seam_problem
@@ -151,14 +151,18 @@ def _settings(spec: ServoSpec, probe: ServoProbe) -> Finding:
     detail = "will be set at connect: " + ", ".join(differ)
     if not shifts:
         return Finding("settings", _who(spec), "OK", detail)
+    against = (  # `armik calibrate` leaves the gripper out: its ticks are read off check
+        "read the gripper's open and closed ticks off those (armik calibrate leaves it out)"
+        if arm_of(spec.joint)[1] == GRIPPER
+        else "calibrate against those (armik calibrate does)"
+    )
     return Finding(
         "settings",
         _who(spec),
         "WARN",
         detail,
         f"{'/'.join(shifts)} {'changes' if len(shifts) == 1 else 'change'} what the servo reads "
-        "at connect: positions here are shown "
-        "as the bus will read them; calibrate against those (armik calibrate does)",
+        f"at connect: positions here are shown as the bus will read them; {against}",
     )
 
 

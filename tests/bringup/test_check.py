@@ -146,6 +146,18 @@ def test_out_of_the_box_offsets_are_read_as_the_bus_will(rig: Rig) -> None:
     assert abs(report.joints_rad["shoulder_rotation"]) < 1e-9
 
 
+def test_a_gripper_whose_reading_shifts_is_not_sent_to_calibrate() -> None:
+    # A user's trial: a two-arm rig's gripper was told to "calibrate against those (armik
+    # calibrate does)"; calibrate leaves grippers out (docs/teleop.md, the gripper).
+    two = load_rig(RIG_PATH.with_name("two_arms.toml"))
+    gripper = next(s for s in two.servos if s.joint == "right.gripper")
+    start = gripper.zero_ticks + 100
+    chain = rig_chain(two, {gripper.id: {"Present_Position": start, "Homing_Offset": 100}})
+    settings = find(run_check(two, sim_port_handler(chain)), "settings", f"ID {gripper.id} ")
+    assert settings.status == "WARN" and "calibrate against" not in settings.action
+    assert "open and closed ticks off those" in settings.action
+
+
 def test_range_near_the_encoder_seam_warns(rig: Rig) -> None:
     elbow = rig.servo("elbow_flexion")
     top = ticks_from_rad(elbow.max_rad, 0, 1, 1.0)
