@@ -224,6 +224,30 @@ def closest_in_limits(
     return turned_nearest(answer, target.R_shoulder_hand, limits)  # the wrist stays: the hand
 
 
+def closest_near_swivel(
+    circle: SwivelCircle, target: HandTarget, limits: JointLimits, psi_wanted: float
+) -> ArmPosture | None:
+    """Where no in-limit posture holds the hand: the elbow nearest ``psi_wanted``, wrist held.
+
+    Among the swivels of the target's circle (the same 0.5° grid as `closest_in_limits`) whose
+    shoulder and elbow are inside their limits, so the wrist stays on the target, the one
+    nearest ``psi_wanted``; its forearm and wrist are clamped, then turned to hold the hand as
+    near the target as their limits allow. None when no swivel holds the wrist (the shoulder
+    must give, and the wrist with it).
+    """
+    grid = np.linspace(-math.pi, math.pi, 720, endpoint=False)
+    excess = np.clip(
+        violations_at(circle, chain_hand(target.R_shoulder_hand), grid, limits), 0, None
+    )
+    holding = np.flatnonzero(np.round(excess[:, _PROXIMAL].sum(axis=1), 6) == 0.0)
+    if holding.size == 0:
+        return None
+    distance = np.abs(np.angle(np.exp(1j * (grid[holding] - psi_wanted))))
+    psi = float(grid[holding[int(np.argmin(distance))]])
+    posture = clamp_into_limits(posture_on_circle(circle, target.R_shoulder_hand, psi), limits)
+    return turned_nearest(posture, target.R_shoulder_hand, limits)
+
+
 #: How many of the best-ranked swivels ``closest_in_limits`` clamps and measures, and how many
 #: more it samples evenly among those that hold the wrist as near: the ranking by violation alone
 #: picked a hand turned 118° from the target where one 95° off held the wrist as well

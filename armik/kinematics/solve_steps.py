@@ -42,6 +42,7 @@ from armik.kinematics.fallback import (
     arm_swivel,
     chain_hand,
     closest_in_limits,
+    closest_near_swivel,
     onto_reach_shell,
     reachable_circle,
     swivel_fallback,
@@ -69,6 +70,7 @@ from armik.kinematics.posture import (
     forward_kinematics,
 )
 from armik.kinematics.swivel import (
+    SwivelCircle,
     choose_arc,
     feasible_arcs,
 )
@@ -311,12 +313,45 @@ def toward_hint(
     if math.hypot(float(off @ circle.u), float(off @ circle.v)) < MIN_HINT_OFF_AXIS_M:
         return result
     psi_hint = circle.psi_of(hint)
+    psi_now = arm_swivel(circle, result.posture if step_from is None else step_from, body)
+    if result.fallback == "closest_in_limits":  # no in-limit posture holds the hand
+        return _hinted_closest(result, target, circle, psi_hint, psi_now, body, limits, params,
+                               step_rad)  # fmt: skip
     if step_rad is None:
         posture = posture_at_swivel(target, body, limits, psi_hint)
     else:  # a step the way the elbow's own arc goes towards its swivel nearest the hint
-        psi_now = arm_swivel(circle, result.posture if step_from is None else step_from, body)
         posture = step_along_arc(target, body, limits, psi_hint, psi_now, step_rad)
     return _moved_to(result, target, posture, body, limits, params, result.method)
+
+
+def _hinted_closest(
+    result: IKResult,
+    target: HandTarget,
+    circle: SwivelCircle,
+    psi_hint: float,
+    psi_now: float,
+    body: ArmBody,
+    limits: JointLimits,
+    params: WangParameters,
+    step_rad: float | None,
+) -> IKResult:
+    """A closest-in-limits answer with its elbow moved towards the hint, the wrist held as near.
+
+    The elbow goes to the swivel nearest the hint (a step towards it in a stream) among those
+    that keep the wrist on the target (``fallback.closest_near_swivel``); taken only if it holds
+    the wrist as near as the answer does, position first as the fallback has it.
+    """
+    psi_wanted = psi_hint
+    if step_rad is not None:
+        psi_wanted = psi_now + max(-step_rad, min(step_rad, wrap_angle(psi_hint - psi_now)))
+    posture = closest_near_swivel(circle, target, limits, psi_wanted)
+    if posture is None:
+        return result
+    candidate = _moved_to(result, target, posture, body, limits, params, result.method)
+    holds = candidate.position_error_m <= max(params.position_tolerance_m, result.position_error_m)
+    if holds and (candidate.converged or not result.converged):
+        return candidate
+    return result
 
 
 def check_types(*checks: tuple[str, object, type | tuple[type, ...], str]) -> None:

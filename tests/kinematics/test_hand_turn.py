@@ -76,3 +76,31 @@ def test_the_turn_keeps_the_wrist_and_never_turns_the_hand_further(body, limits,
         )
         checked += 1
     assert checked >= 5
+
+
+@pytest.mark.parametrize("method", ["optimization", "rules", "middle", "human"])
+def test_an_elbow_hint_moves_the_elbow_where_no_in_limit_posture_holds_the_hand(
+    body, limits, method
+):
+    # A review: three very different hints left the elbow exactly where it was, every method.
+    # The elbow goes to the swivel nearest each hint that still holds the wrist on the target.
+    from armik.config import load_swivel_prior
+
+    prior = load_swivel_prior() if method == "human" else None
+    plain = armik.solve(*FAR_TURN, method=method, prior=prior, body=body, limits=limits)
+    assert plain.fallback == "closest_in_limits"
+    W = FAR_TURN[0]
+    axis = W / np.linalg.norm(W)
+    moved = []
+    for turn_deg in (-40.0, 0.0, 40.0):  # the plain answer's elbow turned about the S-W axis
+        hint = Rotation.from_rotvec(np.radians(turn_deg) * axis).apply(plain.points.elbow)
+        hinted = armik.solve(*FAR_TURN, method=method, prior=prior, body=body, limits=limits,
+                             elbow_hint=hint)  # fmt: skip
+        points = forward_kinematics(hinted.posture, body)
+        assert hinted.limits.ok
+        assert np.linalg.norm(points.wrist - W) <= max(1e-3, plain.position_error_m) + 1e-9
+        off_plain = np.linalg.norm(plain.points.elbow - hint)
+        # never further, up to the 0.5° grid of swivels (about 1 mm on this circle)
+        assert np.linalg.norm(points.elbow - hint) <= off_plain + 1e-3
+        moved.append(np.linalg.norm(points.elbow - plain.points.elbow))
+    assert max(moved) > 0.02  # some hint does move the elbow
