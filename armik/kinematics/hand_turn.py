@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import minimize
 
-from armik.kinematics.frames import FloatArray, rot_x
+from armik.kinematics.frames import FloatArray, rot_x, rot_y, rot_z
 from armik.kinematics.limits import JointLimits
 from armik.kinematics.posture import HAND_FROM_CHAIN, ArmPosture
 
@@ -49,7 +49,6 @@ def turned_nearest(posture: ArmPosture, R_target: FloatArray, limits: JointLimit
         return posture
     M = HAND_FROM_CHAIN @ np.asarray(R_target, dtype=float).T @ posture.R_shoulder_humerus
     M = M @ rot_x(posture.elbow_flexion_rad)
-    m = M.tolist()
     pronation = limits.forearm_pronation
     low, high = pronation.low_rad + MARGIN_RAD, pronation.high_rad - MARGIN_RAD
     if high < low:  # a forearm that (almost) cannot turn: held at the middle of its range
@@ -63,7 +62,7 @@ def turned_nearest(posture: ArmPosture, R_target: FloatArray, limits: JointLimit
     start = np.array([rho[p], u[k], v[k]])
 
     def score(x: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
-        f, a = wrist.joint_angle(float(x[1]), float(x[2]))
+        f, a = wrist.joint_angle(x)
         value, d_rho, d_f, d_a = _trace_and_slopes(M, float(x[0]), f, a)
         (fu, fv), (au, av) = wrist.slopes
         return -value, -np.array([d_rho, d_f * fu + d_a * au, d_f * fv + d_a * av])
@@ -84,14 +83,14 @@ def turned_nearest(posture: ArmPosture, R_target: FloatArray, limits: JointLimit
         options={"ftol": 1e-12, "maxiter": 100},
     )
     best = posture
-    best_trace = _trace(
-        m, posture.forearm_pronation_rad, posture.wrist_flexion_rad, posture.wrist_abduction_rad
-    )
+    best_trace = _trace_and_slopes(
+        M, posture.forearm_pronation_rad, posture.wrist_flexion_rad, posture.wrist_abduction_rad
+    )[0]
     for x in (polished.x, start):
         if not np.all(np.isfinite(x)):
             continue
-        f, a = wrist.joint_angle(float(x[1]), float(x[2]))
-        trace = _trace(m, float(x[0]), f, a)
+        f, a = wrist.joint_angle(x)
+        trace = _trace_and_slopes(M, float(x[0]), f, a)[0]
         if trace <= best_trace + 1e-12:
             continue
         turned = ArmPosture(
@@ -105,8 +104,8 @@ def turned_nearest(posture: ArmPosture, R_target: FloatArray, limits: JointLimit
 def _trace_and_slopes(
     M: FloatArray, rho: float, flexion: float, abduction: float
 ) -> tuple[float, float, float, float]:
-    """``tr(M · Rz(ρ) · Ry(wf) · Rx(wa))`` and its slopes along ρ, wf and wa."""
-    z, y, x = _rz(np.array([rho]))[0], _ry(np.array([flexion]))[0], _rx(np.array([abduction]))[0]
+    """``tr(M · Rz(ρ) · Ry(wf) · Rx(wa))`` (the search's score) and its slopes along ρ, wf, wa."""
+    z, y, x = rot_z(rho), rot_y(flexion), rot_x(abduction)
     cp, sp = math.cos(rho), math.sin(rho)
     cf, sf = math.cos(flexion), math.sin(flexion)
     ca, sa = math.cos(abduction), math.sin(abduction)
@@ -121,19 +120,6 @@ def _trace_and_slopes(
         float(np.trace(Mz @ dy @ x)),
         float(np.trace(Mz @ y @ dx)),
     )
-
-
-def _trace(m: list[list[float]], rho: float, flexion: float, abduction: float) -> float:
-    """``tr(M · Rz(ρ) · Ry(wf) · Rx(wa))``, written out: the search's score, on plain floats."""
-    cp, sp = math.cos(rho), math.sin(rho)
-    cf, sf = math.cos(flexion), math.sin(flexion)
-    ca, sa = math.cos(abduction), math.sin(abduction)
-    r = (
-        (cp * cf, -sp * ca + cp * sf * sa, sp * sa + cp * sf * ca),
-        (sp * cf, cp * ca + sp * sf * sa, -cp * sa + sp * sf * ca),
-        (-sf, cf * sa, cf * ca),
-    )
-    return sum(m[i][j] * r[j][i] for i in range(3) for j in range(3))
 
 
 class _WristDisk:
@@ -167,13 +153,10 @@ class _WristDisk:
         extension = e.extension_centre_rad + p * self._s + q * self._c
         return -extension, -adduction  # flexion = −extension, abduction = −adduction
 
-    def joint_angle(self, u: float, v: float) -> tuple[float, float]:
-        """``joint_angles`` of one disk point, on plain floats (the polish calls it often)."""
-        e = self._e
-        p, q = e.a_rad * u, e.b_rad * v
-        adduction = e.adduction_centre_rad + p * self._c - q * self._s
-        extension = e.extension_centre_rad + p * self._s + q * self._c
-        return -extension, -adduction
+    def joint_angle(self, x: NDArray[np.float64]) -> tuple[float, float]:
+        """``joint_angles`` of the search's point ``x = (ρ, u, v)``, as floats."""
+        flexion, abduction = self.joint_angles(x[1:2], x[2:3])
+        return float(flexion[0]), float(abduction[0])
 
 
 def _rz(angles: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -11,7 +11,7 @@ from scipy.spatial.transform import Rotation
 
 import armik
 from armik.kinematics.frames import angle_between_rotations, rot_x
-from armik.kinematics.hand_turn import _trace, _trace_and_slopes, turned_nearest
+from armik.kinematics.hand_turn import _trace_and_slopes, turned_nearest
 from armik.kinematics.limits import RangeLimit
 from armik.kinematics.posture import (
     HAND_FROM_CHAIN,
@@ -36,12 +36,10 @@ def test_the_score_is_the_trace_of_the_hand_frames_and_its_slopes_are_its_deriva
         turned = ArmPosture(arm.R_shoulder_humerus, arm.elbow_flexion_rad, rho, f, a)
         M = HAND_FROM_CHAIN @ H.T @ arm.R_shoulder_humerus @ rot_x(arm.elbow_flexion_rad)
         expected = float(np.trace(H.T @ turned.R_shoulder_hand()))
-        assert _trace(M.tolist(), rho, f, a) == pytest.approx(expected, abs=1e-12)
         value, *slopes = _trace_and_slopes(M, rho, f, a)
         assert value == pytest.approx(expected, abs=1e-12)
-        m = M.tolist()
-        error = check_grad(
-            lambda x, m=m: _trace(m, *x),
+        error = check_grad(  # the slopes against finite differences of the score
+            lambda x, M=M: _trace_and_slopes(M, *x)[0],
             lambda x, M=M: np.array(_trace_and_slopes(M, *x)[1:]),
             np.array([rho, f, a]),
         )
