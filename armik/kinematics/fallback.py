@@ -194,14 +194,11 @@ def closest_in_limits(
     and wrist are then turned to hold the hand as near the target as their limits allow
     (``hand_turn.turned_nearest``; the wrist centre does not move).
     """
-    grid = np.linspace(-math.pi, math.pi, 720, endpoint=False)
-    excess = np.clip(
-        violations_at(circle, chain_hand(target.R_shoulder_hand), grid, limits), 0, None
-    )
+    grid, excess = _swivel_excess(circle, target, limits)
     # Buckets of 1e-6 rad, so that rounding noise never outranks the next criterion.
     proximal = np.round(excess[:, _PROXIMAL].sum(axis=1), 6)
     distal = np.round(excess[:, _DISTAL].sum(axis=1), 6)
-    distance = np.abs(np.angle(np.exp(1j * (grid - psi_from))))
+    distance = _swivel_distance(grid, psi_from)
     ranked = np.lexsort((distance, distal, proximal))
     least = np.flatnonzero(proximal == proximal[ranked[0]])  # as near the target as it gets
     spread = least[:: max(1, len(least) // CLOSEST_SPREAD)]
@@ -235,17 +232,41 @@ def closest_near_swivel(
     near the target as their limits allow. None when no swivel holds the wrist (the shoulder
     must give, and the wrist with it).
     """
+    grid, excess = _swivel_excess(circle, target, limits)
+    holding = np.flatnonzero(np.round(excess[:, _PROXIMAL].sum(axis=1), 6) == 0.0)
+    if holding.size == 0:
+        return None
+    psi = float(grid[holding[int(np.argmin(_swivel_distance(grid[holding], psi_wanted)))]])
+    return turned_in_limits(circle, target, limits, psi)
+
+
+def turned_in_limits(
+    circle: SwivelCircle, target: HandTarget, limits: JointLimits, psi: float
+) -> ArmPosture:
+    """The posture at swivel ``psi`` clamped into the limits, its hand then turned nearest.
+
+    Clamping the shoulder moves the wrist; forearm and wrist are then turned to hold the hand as
+    near the target as their limits allow (``hand_turn.turned_nearest``).
+    """
+    clamped = clamp_into_limits(posture_on_circle(circle, target.R_shoulder_hand, psi), limits)
+    return turned_nearest(clamped, target.R_shoulder_hand, limits)
+
+
+def _swivel_excess(
+    circle: SwivelCircle, target: HandTarget, limits: JointLimits
+) -> tuple[FloatArray, FloatArray]:
+    """The 0.5° grid of the target's swivels and each limit's violation there (0 inside)."""
     grid = np.linspace(-math.pi, math.pi, 720, endpoint=False)
     excess = np.clip(
         violations_at(circle, chain_hand(target.R_shoulder_hand), grid, limits), 0, None
     )
-    holding = np.flatnonzero(np.round(excess[:, _PROXIMAL].sum(axis=1), 6) == 0.0)
-    if holding.size == 0:
-        return None
-    distance = np.abs(np.angle(np.exp(1j * (grid[holding] - psi_wanted))))
-    psi = float(grid[holding[int(np.argmin(distance))]])
-    posture = clamp_into_limits(posture_on_circle(circle, target.R_shoulder_hand, psi), limits)
-    return turned_nearest(posture, target.R_shoulder_hand, limits)
+    return grid, excess
+
+
+def _swivel_distance(psi: FloatArray, psi_to: float) -> FloatArray:
+    """How far each swivel of ``psi`` lies from ``psi_to`` the short way round, radians."""
+    distance: FloatArray = np.abs(np.angle(np.exp(1j * (psi - psi_to))))
+    return distance
 
 
 #: How many of the best-ranked swivels ``closest_in_limits`` clamps and measures, and how many

@@ -46,6 +46,7 @@ from armik.kinematics.fallback import (
     onto_reach_shell,
     reachable_circle,
     swivel_fallback,
+    turned_in_limits,
 )
 from armik.kinematics.fallback import (
     clamp_into_limits as clamp_into_limits,
@@ -57,7 +58,6 @@ from armik.kinematics.frames import (
     mirror_point,
     wrap_angle,
 )
-from armik.kinematics.hand_turn import turned_nearest
 from armik.kinematics.limits import (
     LIMIT_NAMES,
     JointLimits,
@@ -224,7 +224,7 @@ def toward_prior(
     psi_from = arm_swivel(circle, previous, body) if goes_on and previous is not None else psi_now
     psi_wanted = psi_from + weight * wrap_angle(-wanted_out - psi_from)
     if step_rad is not None:  # a stream: a step, never across the circle in one pose
-        psi_wanted = psi_from + max(-step_rad, min(step_rad, wrap_angle(psi_wanted - psi_from)))
+        psi_wanted = _stepped(psi_from, psi_wanted, step_rad)
     if closest:
         if not reachable:
             return result._replace(method="human")
@@ -233,15 +233,9 @@ def toward_prior(
             if goes_on
             else result.discontinuity
         )
-        on_circle = posture_on_circle(circle, target.R_shoulder_hand, psi_wanted)
-        clamped = turned_nearest(
-            clamp_into_limits(on_circle, limits), target.R_shoulder_hand, limits
-        )
+        clamped = turned_in_limits(circle, target, limits, psi_wanted)
         candidate = _moved_to(result, target, clamped, body, limits, params, "human")
-        holds = candidate.position_error_m <= max(
-            params.position_tolerance_m, result.position_error_m
-        )
-        if holds and (candidate.converged or not result.converged):
+        if _holds_as_near(candidate, result, params):
             return candidate._replace(discontinuity=jumped)
         return result._replace(method="human")
     # the loop converged within its tolerance: a wrist a hair beyond the elbow's reach goes
@@ -282,8 +276,9 @@ def toward_anchor(
     on_shell, _ = onto_reach_shell(target, body, limits)
     circle, _ = reachable_circle(on_shell, body, limits)
     psi_now = arm_swivel(circle, result.posture, body)
-    turn = wrap_angle(arm_swivel(circle, from_start.state.to_posture(), body) - psi_now)
-    psi_wanted = psi_now + max(-step_rad, min(step_rad, turn))
+    psi_wanted = _stepped(
+        psi_now, arm_swivel(circle, from_start.state.to_posture(), body), step_rad
+    )
     posture = posture_at_swivel(on_shell, body, limits, psi_wanted, psi_from=psi_now)
     return _moved_to(result, target, posture, body, limits, params, result.method)
 
@@ -341,17 +336,27 @@ def _hinted_closest(
     that keep the wrist on the target (``fallback.closest_near_swivel``); taken only if it holds
     the wrist as near as the answer does, position first as the fallback has it.
     """
-    psi_wanted = psi_hint
-    if step_rad is not None:
-        psi_wanted = psi_now + max(-step_rad, min(step_rad, wrap_angle(psi_hint - psi_now)))
+    psi_wanted = psi_hint if step_rad is None else _stepped(psi_now, psi_hint, step_rad)
     posture = closest_near_swivel(circle, target, limits, psi_wanted)
     if posture is None:
         return result
     candidate = _moved_to(result, target, posture, body, limits, params, result.method)
-    holds = candidate.position_error_m <= max(params.position_tolerance_m, result.position_error_m)
-    if holds and (candidate.converged or not result.converged):
-        return candidate
-    return result
+    return candidate if _holds_as_near(candidate, result, params) else result
+
+
+def _holds_as_near(candidate: IKResult, result: IKResult, params: WangParameters) -> bool:
+    """Whether a fallback's moved answer may replace it: position first, convergence kept.
+
+    It must hold the wrist as near as ``result`` (or within the tolerance), and a ``result``
+    that met the tolerances is replaced only by one that meets them too.
+    """
+    near = candidate.position_error_m <= max(params.position_tolerance_m, result.position_error_m)
+    return near and (candidate.converged or not result.converged)
+
+
+def _stepped(psi_from: float, psi_goal: float, step_rad: float) -> float:
+    """The swivel at most ``step_rad`` from ``psi_from`` towards ``psi_goal``, the short way."""
+    return psi_from + max(-step_rad, min(step_rad, wrap_angle(psi_goal - psi_from)))
 
 
 def check_types(*checks: tuple[str, object, type | tuple[type, ...], str]) -> None:
