@@ -7,13 +7,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from armik.teleop.ordering import TIME_WINDOW_S
+
 #: The stages of one cycle: ``input`` (poll the source, map, filter, clutch), ``ik`` (the speed
 #: limit, the solve and the checks on its answer), ``write`` (goals out), ``read`` (present in).
 STAGES: tuple[str, ...] = ("input", "ik", "write", "read")
-
-#: A pose's lag (arrival − sender stamp) this much off the one before is a new sender clock (a
-#: sender restarted, or switched from seconds-since-start to epoch time), not a slower network.
-SENDER_CLOCK_JUMP_S = 1.0
 
 
 @dataclass(slots=True)
@@ -59,7 +57,7 @@ class CycleStats:
         jitter.
         """
         lag = arrived_s - sent_s
-        if self.lags and abs(lag - self.lags[-1]) > SENDER_CLOCK_JUMP_S:
+        if self.lags and abs(lag - self.lags[-1]) > TIME_WINDOW_S:  # a restarted sender clock
             self._clock_starts.append(len(self.lags))
         self.lags.append(lag)
         if self._last_arrival_s is not None:
@@ -72,7 +70,7 @@ class CycleStats:
 
         The quickest is taken over the run, not so far: a first pose that came late reads its
         delay, not 0. That is what the network, the sender's queue or the operator's device
-        added to the pose. A sender clock that jumped (`SENDER_CLOCK_JUMP_S`) starts a new
+        added to the pose. A sender clock that jumped (`ordering.TIME_WINDOW_S`) starts a new
         stretch, measured above its own quickest: one pose stamped in epoch seconds among ones
         stamped from 0 read an age of 57 years.
         """
