@@ -198,6 +198,18 @@ def numeric_array(value: object, what: str) -> FloatArray:
         raise InputError(f"{what} must be an array of numbers ({err})") from None
 
 
+def finite_point(value: object, what: str) -> FloatArray:
+    """A point given as 3 finite numbers (metres), as a (3,) float array.
+
+    Raises:
+        InputError: Not an array of 3 finite numbers; the message names ``what``.
+    """
+    point = numeric_array(value, what)
+    if point.shape != (3,) or not np.isfinite(point).all():
+        raise InputError(f"{what} must be 3 finite numbers (metres)")
+    return point
+
+
 def check_rotation_matrix(R: object, what: str = "rotation matrix") -> FloatArray:
     """Return ``R`` as a float (3, 3) array if it is a proper rotation, else raise.
 

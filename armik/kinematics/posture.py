@@ -37,7 +37,7 @@ from armik.kinematics.frames import (
     ORTHONORMAL_TOLERANCE,
     FloatArray,
     check_rotation_matrix,
-    numeric_array,
+    finite_point,
     orthonormality_error,
     rot_x,
     rot_y,
@@ -370,14 +370,6 @@ def humerus_frame(upper_arm_direction: FloatArray, elbow_axis: FloatArray) -> Fl
     return np.column_stack([a_ef, np.cross(z_h, a_ef), z_h])
 
 
-def _point(value: object, what: str) -> FloatArray:
-    """A measured point as a (3,) float array, or an ``InputError`` naming it."""
-    point = numeric_array(value, what)
-    if point.shape != (3,) or not np.isfinite(point).all():
-        raise InputError(f"{what} must be 3 finite numbers (metres), got {value!r}")
-    return point
-
-
 def posture_from_points(
     elbow: FloatArray, wrist: FloatArray, R_shoulder_hand: FloatArray
 ) -> ArmPosture:
@@ -392,7 +384,7 @@ def posture_from_points(
         InputError: A point that is not 3 finite numbers, a hand frame that is not a rotation,
             the elbow at the shoulder or the wrist at the elbow.
     """
-    E, W = _point(elbow, "elbow"), _point(wrist, "wrist")
+    E, W = finite_point(elbow, "elbow"), finite_point(wrist, "wrist")
     H = check_rotation_matrix(R_shoulder_hand, "hand frame")
     if float(E @ E) < 1e-12 or float((W - E) @ (W - E)) < 1e-12:
         raise InputError("elbow and wrist must be distinct from the shoulder and each other")

@@ -11,14 +11,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
-
 from armik.errors import InputError
 from armik.kinematics._fast.chain import chain_hand_from_design
 from armik.kinematics._fast.frames import Mat, Vec
 from armik.kinematics.frames import (
     FloatArray,
     check_rotation_matrix,
+    finite_point,
     mirror_hand_frame,
     mirror_point,
     numeric_array,
@@ -96,9 +95,7 @@ def checked_elbow_hint(elbow_m: object) -> FloatArray:
     Raises:
         InputError: Not 3 finite numbers, or farther than ``MAX_ELBOW_HINT_M`` from the shoulder.
     """
-    hint = numeric_array(elbow_m, "elbow hint")
-    if hint.shape != (3,) or not np.isfinite(hint).all():
-        raise InputError("elbow hint must be 3 finite numbers (metres)")
+    hint = finite_point(elbow_m, "elbow hint")
     problem = too_far_for_an_arm(hint, "an elbow lies")
     if problem is not None:
         raise InputError(f"elbow hint {problem}")
