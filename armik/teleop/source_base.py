@@ -115,7 +115,7 @@ class _CountingSource:
     def __init__(self, name: str) -> None:
         self.name = name
         self._received = self._dropped = self._superseded = self._unknown = 0
-        self._flood_said = False  # the drop of unread messages behind malformed ones was said
+        self._said: set[str] = set()  # the kinds of drop already logged at warning level
         self.per_arm = False  # keep the newest pose of each arm (module docstring)
         self._held: list[HandPose] = []  # the other arms' newest, for the next polls
 
@@ -186,8 +186,8 @@ class _CountingSource:
         if count <= 0:
             return
         self._dropped += count
-        if not self._flood_said:
-            self._flood_said = True
+        if "unread" not in self._said:
+            self._said.add("unread")
             logger.warning(
                 "%s: %d %ss dropped unread behind the %d newest in one cycle (a flood?); "
                 "further ones are counted",
@@ -236,7 +236,8 @@ class _CountingSource:
 
     def _drop(self, where: str, err: Exception) -> None:
         self._dropped += 1
-        first = self._dropped == 1
+        first = "malformed" not in self._said  # unread drops are counted too, said apart
+        self._said.add("malformed")
         logger.log(
             logging.WARNING if first else logging.DEBUG,
             "%s: dropped %s: %s%s",

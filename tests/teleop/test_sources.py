@@ -151,6 +151,28 @@ def test_udp_parses_few_malformed_datagrams_a_poll_however_many_came(
     assert [p.t_s for p in poll_until(source, 1)] == [2.0]
 
 
+def test_a_malformed_datagram_after_unread_ones_is_still_said(
+    udp: Udp, caplog: pytest.LogCaptureFixture
+) -> None:
+    # The first malformed message is said at warning level; it had been kept quiet once unread
+    # drops (a burst of one hand's poses behind the parse cap) had counted first.
+    from armik.teleop.source_base import keep_newest_per_arm
+
+    source, sender = udp
+    keep_newest_per_arm(source)
+    caplog.set_level(logging.WARNING, logger="armik.teleop.sources")
+    for k in range(30):
+        sender.sendto(msg(k / 100.0, arm="right").encode(), source.address)
+    time.sleep(0.05)
+    assert source.poll() is not None and source.stats().dropped == 14  # 30 - 16 parsed
+    sender.sendto(b"not json", source.address)
+    time.sleep(0.02)
+    assert source.poll() is None
+    said = [r.getMessage() for r in caplog.records if r.levelno == logging.WARNING]
+    assert any("dropped unread behind the 16 newest" in m for m in said), said
+    assert any("dropped datagram: message: not valid JSON" in m for m in said), said
+
+
 def test_udp_port_in_use_is_an_input_error(udp: Udp) -> None:
     source, _ = udp
     with pytest.raises(InputError, match="cannot listen"):
